@@ -1,0 +1,67 @@
+//! The `armcheck` command: parses arguments, calls the library, maps outcomes to exit codes
+//! (0 every scenario passed, 1 a plan failed its checks, 2 an error such as a bad scenario).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use armcheck::{plan, report, scenario};
+
+#[derive(Parser)]
+#[command(
+    version,
+    about = "Plans minimum-time robot-arm motions and proves them before any hardware moves."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Plan the minimum-time trajectory of each scenario (or validate its fixed intervals) and
+    /// print the intervals, T and per-joint maxima against the limits.
+    Plan {
+        /// Scenario files (TOML).
+        #[arg(required = true)]
+        scenarios: Vec<PathBuf>,
+        /// Print one JSON object per scenario (SI units) instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Plan { scenarios, json } => {
+            let mut code = 0u8;
+            for path in &scenarios {
+                let outcome = match scenario::load(path) {
+                    Ok(s) => {
+                        let p = plan::plan(&s);
+                        if json {
+                            let r = report::plan_report(&s, &p);
+                            let text = if scenarios.len() == 1 {
+                                serde_json::to_string_pretty(&r)
+                            } else {
+                                serde_json::to_string(&r)
+                            };
+                            println!("{}", text.expect("a report serialises"));
+                        } else {
+                            print!("{}", report::plan_text(&s, &p));
+                        }
+                        if p.passed() { 0 } else { 1 }
+                    }
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        2
+                    }
+                };
+                code = code.max(outcome);
+            }
+            ExitCode::from(code)
+        }
+    }
+}

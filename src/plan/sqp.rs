@@ -1,0 +1,620 @@
+//! A sequential quadratic programming (SQP) solver for smooth inequality-constrained problems
+//!
+//! ```text
+//! minimise f(x)  subject to  c_i(x) <= 0 (i = 1..m),  x >= x_lo.
+//! ```
+//!
+//! Each iteration linearises the constraints that are near-active (`c_i >= -working_margin`)
+//! and solves the quadratic subproblem
+//!
+//! ```text
+//! minimise g'd + d'Bd/2  subject to  c_W + J_W d <= 0,  max(x_lo - x, -Δ) <= d <= Δ
+//! ```
+//!
+//! with Clarabel, where `B` is a damped-BFGS (Powell) approximation of the Lagrangian's Hessian and
+//! `Δ` a per-variable step bound relative to `|x|`. If the linearisation is inconsistent, an
+//! elastic subproblem (one slack, penalised) is solved instead. Globalisation is a backtracking
+//! line search on the exact l1 merit function `f + ν Σ max(0, c_i)`, with one second-order
+//! correction step when the full step is rejected (against the Maratos effect).
+//!
+//! The solver knows nothing of arms or splines; its own tests solve textbook problems.
+//! Outcomes are data ([`SqpStatus`]), with the KKT residuals of the final point.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
+};
+use nalgebra::{DMatrix, DVector};
+
+/// A smooth nonlinear program with inequality constraints `c(x) <= 0` and lower bounds on `x`.
+pub trait Nlp {
+    /// Number of variables.
+    fn num_vars(&self) -> usize;
+    /// Lower bounds on the variables (may be `-inf`).
+    fn lower_bounds(&self) -> Vec<f64>;
+    /// Objective value.
+    fn objective(&self, x: &[f64]) -> f64;
+    /// Objective gradient.
+    fn gradient(&self, x: &[f64]) -> DVector<f64>;
+    /// All constraint values; feasible where every entry is `<= 0`. Scale them to order one.
+    fn constraints(&self, x: &[f64]) -> Vec<f64>;
+    /// Jacobian rows (`rows.len() x num_vars`) of the constraints listed in `rows`.
+    fn jacobian(&self, x: &[f64], rows: &[usize]) -> DMatrix<f64>;
+}
+
+/// Settings of [`solve`]; every field has its default in [`SqpSettings::default`].
+#[derive(Clone, Debug)]
+pub struct SqpSettings {
+    /// Iteration limit (default 200).
+    pub max_iterations: usize,
+    /// Largest constraint violation a converged point may have (same units as `c`; 1e-10).
+    pub feasibility_tol: f64,
+    /// Largest stationarity and complementarity residual of a converged point, relative to
+    /// `max(1, |∇f|∞)` (1e-9).
+    pub kkt_tol: f64,
+    /// Smallest step, relative to `max(1, |x|∞)`, below which the solver stops (1e-14).
+    pub step_tol: f64,
+    /// Constraints with `c_i >= -working_margin` enter the subproblem (0.5).
+    pub working_margin: f64,
+    /// Step bound per variable: `|d_i| <= max_relative_step * max(|x_i|, step_floor)` (0.5).
+    pub max_relative_step: f64,
+    /// See `max_relative_step` (1.0).
+    pub step_floor: f64,
+    /// Armijo constant of the line search (1e-4).
+    pub armijo: f64,
+    /// Smallest line-search step length before the solver reports a stall (1e-12).
+    pub min_step_length: f64,
+}
+
+impl Default for SqpSettings {
+    fn default() -> Self {
+        Self {
+            max_iterations: 200,
+            feasibility_tol: 1e-10,
+            kkt_tol: 1e-9,
+            step_tol: 1e-14,
+            working_margin: 0.5,
+            max_relative_step: 0.5,
+            step_floor: 1.0,
+            armijo: 1e-4,
+            min_step_length: 1e-12,
+        }
+    }
+}
+
+/// How [`solve`] ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SqpStatus {
+    /// A KKT point within the tolerances.
+    Converged,
+    /// The linearised constraints stayed inconsistent at a point where the violation could not
+    /// be reduced further: locally infeasible.
+    Infeasible,
+    /// The iteration limit was reached.
+    MaxIterations,
+    /// No progress was possible (line search or subproblem failure) before the KKT tolerances
+    /// were met.
+    Stalled,
+}
+
+/// First-order optimality residuals of a point with its multiplier estimates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct KktResiduals {
+    /// |∇f + J'λ - μ|∞ / max(1, |∇f|∞).
+    pub stationarity: f64,
+    /// max(0, max c_i, max(x_lo - x)).
+    pub feasibility: f64,
+    /// max |λ_i c_i| and |μ_i (x_i - x_lo,i)|, relative as stationarity.
+    pub complementarity: f64,
+}
+
+/// The result of [`solve`].
+#[derive(Clone, Debug)]
+pub struct SqpReport {
+    /// How it ended.
+    pub status: SqpStatus,
+    /// Final point.
+    pub x: Vec<f64>,
+    /// Objective at `x`.
+    pub objective: f64,
+    /// Constraint multipliers (one per constraint; zero where not in the last subproblem).
+    pub multipliers: Vec<f64>,
+    /// Multipliers of the lower bounds.
+    pub bound_multipliers: Vec<f64>,
+    /// KKT residuals at `x`.
+    pub kkt: KktResiduals,
+    /// SQP iterations taken.
+    pub iterations: usize,
+    /// Quadratic subproblems solved.
+    pub qp_solves: usize,
+    /// The final quasi-Newton approximation of the Lagrangian's Hessian.
+    pub hessian: DMatrix<f64>,
+}
+
+/// One quadratic subproblem's solution.
+struct QpStep {
+    d: DVector<f64>,
+    /// Multipliers of the working constraints.
+    lambda: Vec<f64>,
+    /// Multipliers of the lower step bounds, and whether that bound is the variable's own.
+    mu_lower: Vec<f64>,
+    /// Elastic slack (0 when the linearisation is consistent).
+    slack: f64,
+}
+
+/// Minimises `problem` from `x0` (which need not be feasible). `hessian`, if given, starts the
+/// quasi-Newton approximation (for example from an earlier solve of a nearby problem).
+pub fn solve(
+    problem: &impl Nlp,
+    x0: &[f64],
+    hessian: Option<DMatrix<f64>>,
+    settings: &SqpSettings,
+) -> SqpReport {
+    let n = problem.num_vars();
+    let lower = problem.lower_bounds();
+    let mut x: Vec<f64> = x0.iter().zip(&lower).map(|(&xi, &lo)| xi.max(lo)).collect();
+    let mut f = problem.objective(&x);
+    let mut g = problem.gradient(&x);
+    let mut c = problem.constraints(&x);
+    // The working margin starts wide and follows the size of the last step: a constraint far
+    // below its bound cannot become active within a small step.
+    let mut margin = settings.working_margin;
+    let mut working = working_set(&c, margin);
+    let mut jac = problem.jacobian(&x, &working);
+
+    let g_scale = g.amax().max(1.0);
+    let x_scale = x.iter().fold(settings.step_floor, |m, v| m.max(v.abs()));
+    let mut hessian = hessian
+        .filter(|h| h.nrows() == n)
+        .unwrap_or_else(|| DMatrix::identity(n, n) * (g_scale / (0.1 * x_scale)));
+    let mut penalty = 1.0_f64;
+    let mut out = SqpReport {
+        status: SqpStatus::MaxIterations,
+        x: vec![],
+        objective: f,
+        multipliers: vec![0.0; c.len()],
+        bound_multipliers: vec![0.0; n],
+        kkt: KktResiduals::default(),
+        iterations: settings.max_iterations,
+        qp_solves: 0,
+        hessian: DMatrix::zeros(0, 0),
+    };
+
+    for iteration in 0..settings.max_iterations {
+        let step_bounds = step_bounds(&x, &lower, settings);
+        let rhs: Vec<f64> = working.iter().map(|&i| -c[i]).collect();
+        out.qp_solves += 1;
+        let Some(step) = solve_subproblem(&hessian, &g, &jac, &rhs, &step_bounds, penalty) else {
+            out.status = SqpStatus::Stalled;
+            out.iterations = iteration;
+            break;
+        };
+
+        // Multipliers and KKT residuals at the current point.
+        out.multipliers.iter_mut().for_each(|m| *m = 0.0);
+        for (k, &i) in working.iter().enumerate() {
+            out.multipliers[i] = step.lambda[k].max(0.0);
+        }
+        out.bound_multipliers = (0..n)
+            .map(|i| {
+                if step_bounds.lower_is_bound[i] {
+                    step.mu_lower[i].max(0.0)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        out.kkt = residuals(
+            &g,
+            &jac,
+            &working,
+            &out.multipliers,
+            &out.bound_multipliers,
+            &c,
+            &x,
+            &lower,
+        );
+        let kkt = out.kkt;
+        let step_norm = step.d.amax();
+        if std::env::var_os("ARMCHECK_TRACE").is_some() {
+            eprintln!(
+                "it {iteration:3} f {f:.12} |d| {step_norm:.3e} stat {:.2e} feas {:.2e} compl {:.2e} slack {:.1e} W {}",
+                kkt.stationarity,
+                kkt.feasibility,
+                kkt.complementarity,
+                step.slack,
+                working.len()
+            );
+        }
+        out.iterations = iteration;
+        if kkt.feasibility <= settings.feasibility_tol
+            && kkt.stationarity <= settings.kkt_tol
+            && kkt.complementarity <= settings.kkt_tol
+        {
+            out.status = SqpStatus::Converged;
+            break;
+        }
+        let x_norm = x.iter().fold(1.0_f64, |m, v| m.max(v.abs()));
+        if step_norm <= settings.step_tol * x_norm {
+            out.status = if step.slack > settings.feasibility_tol {
+                SqpStatus::Infeasible
+            } else {
+                SqpStatus::Stalled
+            };
+            break;
+        }
+
+        // Exact l1 merit function and its directional derivative along d.
+        let lambda_max = step.lambda.iter().fold(0.0_f64, |m, v| m.max(*v));
+        penalty = penalty.max(1.5 * lambda_max + 1e-3 * g_scale);
+        let merit = |fv: f64, cv: &[f64]| fv + penalty * cv.iter().map(|v| v.max(0.0)).sum::<f64>();
+        let phi0 = merit(f, &c);
+        // Merit changes below this are rounding noise: near a solution the predicted decrease
+        // (second order in a step along the active constraints) falls below it, and a strict
+        // test would stall the iteration short of the KKT tolerances.
+        let noise = MERIT_NOISE * (1.0 + phi0.abs());
+        let jd = &jac * &step.d;
+        let linear_violation: f64 = jd
+            .iter()
+            .zip(&working)
+            .map(|(jd, &i)| (c[i] + jd).max(0.0))
+            .sum();
+        let violation: f64 = c.iter().map(|v| v.max(0.0)).sum();
+        let slope = (g.dot(&step.d) + penalty * (linear_violation - violation)).min(0.0);
+
+        // Backtracking line search, with one second-order correction of the full step.
+        let mut alpha = 1.0;
+        let mut accepted = None;
+        while alpha >= settings.min_step_length {
+            let xt: Vec<f64> = x
+                .iter()
+                .zip(step.d.iter())
+                .map(|(xi, di)| xi + alpha * di)
+                .collect();
+            let ft = problem.objective(&xt);
+            let ct = problem.constraints(&xt);
+            if merit(ft, &ct) <= phi0 + settings.armijo * alpha * slope + noise {
+                accepted = Some((xt, ft, ct));
+                break;
+            }
+            if alpha == 1.0 {
+                // Second-order correction: the least-norm step p that zeroes the linearised
+                // active constraints at x + d (variables on their bound held), d̂ = d + p.
+                if let Some(p) = least_norm_correction(
+                    &jac,
+                    &working,
+                    &step,
+                    &ct,
+                    &step_bounds,
+                    &x,
+                    &lower,
+                    &step.d,
+                ) {
+                    let xs: Vec<f64> = x
+                        .iter()
+                        .zip(step.d.iter().zip(p.iter()))
+                        .map(|(a, (b, c))| a + b + c)
+                        .collect();
+                    if xs.iter().zip(&lower).all(|(v, lo)| *v >= *lo) {
+                        let fs = problem.objective(&xs);
+                        let cs = problem.constraints(&xs);
+                        if merit(fs, &cs) <= phi0 + settings.armijo * slope + noise {
+                            accepted = Some((xs, fs, cs));
+                            break;
+                        }
+                    }
+                }
+            }
+            alpha *= 0.5;
+        }
+        let Some((x_new, f_new, c_new)) = accepted else {
+            out.status = SqpStatus::Stalled;
+            break;
+        };
+
+        // The next working set; one Jacobian evaluation serves the BFGS update and the next
+        // subproblem.
+        let relative_step = x_new
+            .iter()
+            .zip(&x)
+            .map(|(a, b)| (a - b).abs() / b.abs().max(settings.step_floor))
+            .fold(0.0, f64::max);
+        margin =
+            (MARGIN_PER_STEP * relative_step).clamp(MIN_WORKING_MARGIN, settings.working_margin);
+        let g_new = problem.gradient(&x_new);
+        let working_new = working_set(&c_new, margin);
+        let old = working.len();
+        let position: std::collections::HashMap<usize, usize> =
+            working.iter().enumerate().map(|(k, &i)| (i, k)).collect();
+        let mut rows = working.clone();
+        rows.extend(working_new.iter().filter(|i| !position.contains_key(i)));
+        let jac_all = problem.jacobian(&x_new, &rows);
+        let lambda = DVector::from_iterator(old, working.iter().map(|&i| out.multipliers[i]));
+        let s = DVector::from_iterator(n, x_new.iter().zip(&x).map(|(a, b)| a - b));
+        let y = (&g_new + jac_all.rows(0, old).transpose() * &lambda)
+            - (&g + jac.transpose() * &lambda);
+        damped_bfgs_update(&mut hessian, &s, &y);
+
+        let mut extra = old;
+        let picks: Vec<usize> = working_new
+            .iter()
+            .map(|i| {
+                position.get(i).copied().unwrap_or_else(|| {
+                    extra += 1;
+                    extra - 1
+                })
+            })
+            .collect();
+        jac = jac_all.select_rows(&picks);
+        x = x_new;
+        f = f_new;
+        g = g_new;
+        c = c_new;
+        working = working_new;
+    }
+    out.x = x;
+    out.objective = f;
+    out.hessian = hessian;
+    out
+}
+
+/// The working margin is this many times the last relative step...
+const MARGIN_PER_STEP: f64 = 4.0;
+/// ...and at least this (in units of the scaled constraints).
+const MIN_WORKING_MARGIN: f64 = 0.05;
+
+/// Least-norm correction `p = -J_A' (J_A J_A')⁺ c_A(x + d)` over the constraints active in the
+/// subproblem (multiplier above zero), with the columns of variables on their bound removed.
+#[allow(clippy::too_many_arguments)]
+fn least_norm_correction(
+    jac: &DMatrix<f64>,
+    working: &[usize],
+    step: &QpStep,
+    c_trial: &[f64],
+    bounds: &StepBounds,
+    x: &[f64],
+    lower: &[f64],
+    d: &DVector<f64>,
+) -> Option<DVector<f64>> {
+    let n = x.len();
+    let lambda_max = step.lambda.iter().fold(0.0_f64, |m, v| m.max(*v));
+    let active: Vec<usize> = (0..working.len())
+        .filter(|&k| step.lambda[k] > ACTIVE_MULTIPLIER * lambda_max)
+        .collect();
+    if active.is_empty() {
+        return None;
+    }
+    let free: Vec<usize> = (0..n)
+        .filter(|&i| {
+            !(bounds.lower_is_bound[i] && x[i] + d[i] <= lower[i] + ACTIVE_MULTIPLIER * x[i].abs())
+        })
+        .collect();
+    let ja = DMatrix::from_fn(active.len(), free.len(), |r, col| {
+        jac[(active[r], free[col])]
+    });
+    let ca = DVector::from_iterator(active.len(), active.iter().map(|&k| c_trial[working[k]]));
+    let gram = &ja * ja.transpose();
+    let y = gram.svd(true, true).solve(&ca, 1e-12).ok()?;
+    let pf = -(ja.transpose() * y);
+    let mut p = DVector::zeros(n);
+    for (col, &i) in free.iter().enumerate() {
+        p[i] = pf[col];
+    }
+    Some(p)
+}
+
+/// Multipliers above this fraction of the largest count as active (dimensionless).
+const ACTIVE_MULTIPLIER: f64 = 1e-8;
+
+/// Relative size of merit-function rounding noise (dimensionless).
+const MERIT_NOISE: f64 = 1e-13;
+
+/// Indices of the constraints with `c_i >= -margin`.
+fn working_set(c: &[f64], margin: f64) -> Vec<usize> {
+    (0..c.len()).filter(|&i| c[i] >= -margin).collect()
+}
+
+/// Per-variable step bounds of one subproblem.
+struct StepBounds {
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    /// Whether `lower[i]` is the variable's own bound (not the step limit).
+    lower_is_bound: Vec<bool>,
+}
+
+fn step_bounds(x: &[f64], lower: &[f64], settings: &SqpSettings) -> StepBounds {
+    let mut b = StepBounds {
+        lower: vec![],
+        upper: vec![],
+        lower_is_bound: vec![],
+    };
+    for (xi, lo) in x.iter().zip(lower) {
+        let delta = settings.max_relative_step * xi.abs().max(settings.step_floor);
+        let to_bound = lo - xi;
+        b.lower_is_bound.push(to_bound >= -delta);
+        b.lower.push(to_bound.max(-delta));
+        b.upper.push(delta);
+    }
+    b
+}
+
+/// Solves the subproblem `min g'd + d'Bd/2 s.t. J d <= rhs, bounds`; if that is infeasible, the
+/// elastic form `J d - v <= rhs, v >= 0` with `penalty_scale * 1e3 * v` added to the objective.
+fn solve_subproblem(
+    hessian: &DMatrix<f64>,
+    g: &DVector<f64>,
+    jac: &DMatrix<f64>,
+    rhs: &[f64],
+    bounds: &StepBounds,
+    penalty: f64,
+) -> Option<QpStep> {
+    solve_qp(hessian, g, jac, rhs, bounds, None)
+        .or_else(|| solve_qp(hessian, g, jac, rhs, bounds, Some(1e3 * penalty.max(1.0))))
+}
+
+fn solve_qp(
+    hessian: &DMatrix<f64>,
+    g: &DVector<f64>,
+    jac: &DMatrix<f64>,
+    rhs: &[f64],
+    bounds: &StepBounds,
+    elastic: Option<f64>,
+) -> Option<QpStep> {
+    let n = g.len();
+    let m = jac.nrows();
+    let nv = n + usize::from(elastic.is_some());
+    // Rows: working constraints, step lower bounds, step upper bounds, [slack >= 0].
+    let rows = m + 2 * n + usize::from(elastic.is_some());
+    let mut triplets: Vec<(usize, usize, f64)> = Vec::new();
+    let mut b = Vec::with_capacity(rows);
+    for r in 0..m {
+        for col in 0..n {
+            let v = jac[(r, col)];
+            if v != 0.0 {
+                triplets.push((r, col, v));
+            }
+        }
+        if elastic.is_some() {
+            triplets.push((r, n, -1.0));
+        }
+        b.push(rhs[r]);
+    }
+    for i in 0..n {
+        triplets.push((m + i, i, -1.0));
+        b.push(-bounds.lower[i]);
+    }
+    for i in 0..n {
+        triplets.push((m + n + i, i, 1.0));
+        b.push(bounds.upper[i]);
+    }
+    if elastic.is_some() {
+        triplets.push((m + 2 * n, n, -1.0));
+        b.push(0.0);
+    }
+    let a = csc_from_triplets(rows, nv, &triplets);
+    let mut p_trip = Vec::new();
+    for col in 0..n {
+        for r in 0..=col {
+            let v = hessian[(r, col)];
+            if v != 0.0 {
+                p_trip.push((r, col, v));
+            }
+        }
+    }
+    let p = csc_from_triplets(nv, nv, &p_trip);
+    let mut q: Vec<f64> = g.iter().copied().collect();
+    if let Some(weight) = elastic {
+        q.push(weight);
+    }
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .max_threads(1)
+        .tol_gap_abs(1e-12)
+        .tol_gap_rel(1e-12)
+        .tol_feas(1e-12)
+        .tol_ktratio(1e-9)
+        .presolve_enable(false)
+        .iterative_refinement_enable(std::env::var_os("QP_NOREF").is_none())
+        .equilibrate_enable(std::env::var_os("QP_NOEQ").is_none())
+        .build()
+        .ok()?;
+    let cones = [NonnegativeConeT(rows)];
+    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
+    solver.solve();
+    if std::env::var_os("ARMCHECK_TRACE_QP").is_some() {
+        eprintln!(
+            "qp rows {rows} iters {} time {:.3} ms",
+            solver.info.iterations,
+            solver.info.solve_time * 1e3
+        );
+    }
+    match solver.solution.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+        _ => return None,
+    }
+    let sol = &solver.solution;
+    Some(QpStep {
+        d: DVector::from_column_slice(&sol.x[..n]),
+        lambda: sol.z[..m].to_vec(),
+        mu_lower: sol.z[m..m + n].to_vec(),
+        slack: if elastic.is_some() {
+            sol.x[n].max(0.0)
+        } else {
+            0.0
+        },
+    })
+}
+
+fn csc_from_triplets(rows: usize, cols: usize, triplets: &[(usize, usize, f64)]) -> CscMatrix<f64> {
+    let mut sorted = triplets.to_vec();
+    sorted.sort_by_key(|&(r, c, _)| (c, r));
+    let mut colptr = vec![0; cols + 1];
+    let mut rowval = Vec::with_capacity(sorted.len());
+    let mut nzval = Vec::with_capacity(sorted.len());
+    for &(r, c, v) in &sorted {
+        colptr[c + 1] += 1;
+        rowval.push(r);
+        nzval.push(v);
+    }
+    for c in 0..cols {
+        colptr[c + 1] += colptr[c];
+    }
+    CscMatrix::new(rows, cols, colptr, rowval, nzval)
+}
+
+/// Powell-damped BFGS update of `b` with step `s` and gradient change `y`; keeps `b` positive
+/// definite.
+fn damped_bfgs_update(b: &mut DMatrix<f64>, s: &DVector<f64>, y: &DVector<f64>) {
+    let bs = &*b * s;
+    let sbs = s.dot(&bs);
+    if !(sbs > 0.0) || !sbs.is_finite() {
+        return;
+    }
+    let sy = s.dot(y);
+    let theta = if sy >= 0.2 * sbs {
+        1.0
+    } else {
+        0.8 * sbs / (sbs - sy)
+    };
+    let r = y * theta + &bs * (1.0 - theta);
+    let sr = s.dot(&r);
+    if !(sr > 0.0) {
+        return;
+    }
+    *b -= &bs * bs.transpose() / sbs;
+    *b += &r * r.transpose() / sr;
+    // Keep it exactly symmetric.
+    let sym = (&*b + b.transpose()) * 0.5;
+    *b = sym;
+}
+
+#[allow(clippy::too_many_arguments)]
+fn residuals(
+    g: &DVector<f64>,
+    jac: &DMatrix<f64>,
+    working: &[usize],
+    multipliers: &[f64],
+    bound_multipliers: &[f64],
+    c: &[f64],
+    x: &[f64],
+    lower: &[f64],
+) -> KktResiduals {
+    let lambda = DVector::from_iterator(working.len(), working.iter().map(|&i| multipliers[i]));
+    let grad_l = g + jac.transpose() * lambda - DVector::from_column_slice(bound_multipliers);
+    let scale = g.amax().max(1.0);
+    let mut feasibility = c.iter().fold(0.0_f64, |m, v| m.max(*v));
+    let mut complementarity = 0.0_f64;
+    for (i, &lam) in multipliers.iter().enumerate() {
+        complementarity = complementarity.max((lam * c[i]).abs());
+    }
+    for i in 0..x.len() {
+        feasibility = feasibility.max(lower[i] - x[i]);
+        complementarity = complementarity.max((bound_multipliers[i] * (x[i] - lower[i])).abs());
+    }
+    KktResiduals {
+        stationarity: grad_l.amax() / scale,
+        feasibility,
+        complementarity: complementarity / scale,
+    }
+}

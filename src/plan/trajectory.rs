@@ -1,0 +1,114 @@
+//! A multi-joint trajectory: one [`JointSpline`] per joint on a shared knot grid.
+
+use crate::plan::spline::{JointSpline, JointState, SplineError, locate};
+use crate::scalar::{Dual, Real};
+
+/// Positions (rad), velocities (rad/s) and accelerations (rad/s²) of every joint at one instant.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ArmState<T> {
+    /// Positions.
+    pub q: Vec<T>,
+    /// Velocities.
+    pub qd: Vec<T>,
+    /// Accelerations.
+    pub qdd: Vec<T>,
+}
+
+/// One spline per joint through the scenario's points, sharing the intervals.
+#[derive(Clone, Debug)]
+pub struct Trajectory<T> {
+    joints: Vec<JointSpline<T>>,
+}
+
+impl<T: Real> Trajectory<T> {
+    /// Builds the splines through `points` (one row of joint angles per point, rad) with the
+    /// intervals `h` (s).
+    pub fn new(points: &[Vec<f64>], h: &[T]) -> Result<Self, SplineError> {
+        let num_joints = points.first().map_or(0, Vec::len);
+        let joints = (0..num_joints)
+            .map(|j| {
+                let column: Vec<f64> = points.iter().map(|p| p[j]).collect();
+                JointSpline::new(&column, h)
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(Self { joints })
+    }
+
+    /// The spline of joint `j`.
+    pub fn joint(&self, j: usize) -> &JointSpline<T> {
+        &self.joints[j]
+    }
+
+    /// Number of joints.
+    pub fn num_joints(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Number of segments.
+    pub fn num_segments(&self) -> usize {
+        self.joints[0].num_segments()
+    }
+
+    /// State of joint `j` on segment `i` at fraction `s`.
+    pub fn joint_state(&self, j: usize, i: usize, s: T) -> JointState<T> {
+        self.joints[j].state(i, s)
+    }
+
+    /// State of every joint on segment `i` at fraction `s`.
+    pub fn state(&self, i: usize, s: T) -> ArmState<T> {
+        gather(self.joints.iter().map(|spline| spline.state(i, s)))
+    }
+}
+
+impl Trajectory<f64> {
+    /// State of every joint on segment `i` at a dual fraction `s` (derivatives along `s`).
+    pub fn state_ds(&self, i: usize, s: Dual) -> ArmState<Dual> {
+        gather(self.joints.iter().map(|spline| spline.state_ds(i, s)))
+    }
+
+    /// The intervals (s).
+    pub fn intervals(&self) -> &[f64] {
+        self.joints[0].intervals()
+    }
+
+    /// Total duration (s).
+    pub fn duration(&self) -> f64 {
+        self.intervals().iter().sum()
+    }
+
+    /// Knot times (s), starting at 0.
+    pub fn knot_times(&self) -> Vec<f64> {
+        let mut t = vec![0.0];
+        for h in self.intervals() {
+            t.push(t.last().copied().unwrap_or(0.0) + h);
+        }
+        t
+    }
+
+    /// State of every joint at time `t` (s), clamped to [0, T].
+    pub fn at_time(&self, t: f64) -> ArmState<f64> {
+        let (i, s) = locate(self.intervals(), t);
+        self.state(i, s)
+    }
+
+    /// Time (s) of fraction `s` of segment `i`.
+    pub fn time_of(&self, i: usize, s: f64) -> f64 {
+        self.intervals()[..i].iter().sum::<f64>() + s * self.intervals()[i]
+    }
+}
+
+/// Collects per-joint states into an [`ArmState`].
+fn gather<S>(states: impl ExactSizeIterator<Item = JointState<S>>) -> ArmState<S> {
+    let n = states.len();
+    let mut out = ArmState {
+        q: Vec::with_capacity(n),
+        qd: Vec::with_capacity(n),
+        qdd: Vec::with_capacity(n),
+    };
+    for st in states {
+        out.q.push(st.q);
+        out.qd.push(st.v);
+        out.qdd.push(st.a);
+    }
+    out
+}

@@ -1,0 +1,166 @@
+//! The scalar type the core numerics are written over: `f64` for values, [`Dual`] for exact
+//! first derivatives.
+//!
+//! The spline system, the constraint functions and the arm's inverse dynamics are generic over
+//! [`Real`]. Evaluated on [`Dual`] numbers seeded with a unit tangent on one interval `h_j`,
+//! they return the value together with its exact derivative with respect to `h_j`
+//! (forward-mode automatic differentiation). No finite differences are used anywhere in the
+//! planner; the tests compare these derivatives against finite differences.
+
+use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
+
+/// A real number type the core numerics can be evaluated on.
+pub trait Real:
+    Copy
+    + std::fmt::Debug
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+    + SubAssign
+{
+    /// A constant (zero derivative).
+    fn cst(x: f64) -> Self;
+    /// The value, without derivative.
+    fn value(self) -> f64;
+    /// Sine.
+    fn sin(self) -> Self;
+    /// Cosine.
+    fn cos(self) -> Self;
+    /// Absolute value (derivative sign(x) x'; at 0 the derivative of +x is taken).
+    fn abs(self) -> Self {
+        if self.value() < 0.0 { -self } else { self }
+    }
+}
+
+impl Real for f64 {
+    fn cst(x: f64) -> Self {
+        x
+    }
+    fn value(self) -> f64 {
+        self
+    }
+    fn sin(self) -> Self {
+        f64::sin(self)
+    }
+    fn cos(self) -> Self {
+        f64::cos(self)
+    }
+}
+
+/// A dual number `v + d ε` with `ε² = 0`: a value and its derivative along one direction.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Dual {
+    /// The value.
+    pub v: f64,
+    /// The derivative along the seeded direction.
+    pub d: f64,
+}
+
+impl Dual {
+    /// A variable with value `v` and derivative `d`.
+    pub fn new(v: f64, d: f64) -> Self {
+        Self { v, d }
+    }
+}
+
+impl Real for Dual {
+    fn cst(x: f64) -> Self {
+        Self { v: x, d: 0.0 }
+    }
+    fn value(self) -> f64 {
+        self.v
+    }
+    fn sin(self) -> Self {
+        Self {
+            v: self.v.sin(),
+            d: self.d * self.v.cos(),
+        }
+    }
+    fn cos(self) -> Self {
+        Self {
+            v: self.v.cos(),
+            d: -self.d * self.v.sin(),
+        }
+    }
+}
+
+impl Add for Dual {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        Self {
+            v: self.v + o.v,
+            d: self.d + o.d,
+        }
+    }
+}
+
+impl Sub for Dual {
+    type Output = Self;
+    fn sub(self, o: Self) -> Self {
+        Self {
+            v: self.v - o.v,
+            d: self.d - o.d,
+        }
+    }
+}
+
+impl Mul for Dual {
+    type Output = Self;
+    fn mul(self, o: Self) -> Self {
+        Self {
+            v: self.v * o.v,
+            d: self.d * o.v + self.v * o.d,
+        }
+    }
+}
+
+impl Div for Dual {
+    type Output = Self;
+    fn div(self, o: Self) -> Self {
+        let v = self.v / o.v;
+        Self {
+            v,
+            d: (self.d - v * o.d) / o.v,
+        }
+    }
+}
+
+impl Neg for Dual {
+    type Output = Self;
+    fn neg(self) -> Self {
+        Self {
+            v: -self.v,
+            d: -self.d,
+        }
+    }
+}
+
+impl AddAssign for Dual {
+    fn add_assign(&mut self, o: Self) {
+        *self = *self + o;
+    }
+}
+
+impl SubAssign for Dual {
+    fn sub_assign(&mut self, o: Self) {
+        *self = *self - o;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dual_quotient_and_trig_rules() {
+        let x = Dual::new(0.7, 1.0);
+        let f = (x * x).sin() / (x + Dual::cst(2.0));
+        let exact = (2.0 * 0.7 * (0.49f64).cos() * 2.7 - (0.49f64).sin()) / (2.7 * 2.7);
+        // Exact up to rounding of a handful of operations (dimensionless).
+        const ROUNDING_TOL: f64 = 1e-14;
+        assert!((f.d - exact).abs() < ROUNDING_TOL);
+    }
+}

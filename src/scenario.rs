@@ -1,0 +1,522 @@
+//! Scenario files: what the user asks armcheck to plan and check, read from TOML.
+//!
+//! A scenario names an arm (a planar chain of revolute joints), joint-space via points, optional
+//! per-joint limits and the plan settings. Angles in the file are in the file's `angle_unit`
+//! (`"rad"`, the default, or `"deg"`); everything returned from here is SI (rad, s, N m). Every
+//! table rejects unknown keys, so a typo fails loudly. Errors name the file, line, column and
+//! field at fault ([`ScenarioError`]); this module never panics on bad input.
+//!
+//! See the README for the format; `scenarios/` has one file per benchmark problem.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::model::{Arm, Link};
+
+/// A validated scenario, in SI units.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Scenario {
+    /// Display name (the file stem unless the file gives `name`).
+    pub name: String,
+    /// Free text from the file.
+    pub description: String,
+    /// The arm.
+    pub arm: Arm,
+    /// Joint-space via points (rad), at least two, each with one angle per joint.
+    pub points: Vec<Vec<f64>>,
+    /// Per-joint limits.
+    pub limits: Limits,
+    /// Planner settings.
+    pub plan: PlanSettings,
+}
+
+impl Scenario {
+    /// Number of joints.
+    pub fn num_joints(&self) -> usize {
+        self.arm.num_joints()
+    }
+}
+
+/// Per-joint limits on |velocity| (rad/s), |acceleration| (rad/s²), |jerk| (rad/s³) and
+/// |torque| (N m); `None` where a quantity is unlimited.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Limits {
+    /// |velocity| (rad/s).
+    pub velocity: Option<Vec<f64>>,
+    /// |acceleration| (rad/s²).
+    pub acceleration: Option<Vec<f64>>,
+    /// |jerk| (rad/s³).
+    pub jerk: Option<Vec<f64>>,
+    /// |torque| (N m).
+    pub torque: Option<Vec<f64>>,
+}
+
+/// What the planner minimises.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Objective {
+    /// Total time T = Σ h_i.
+    #[default]
+    Time,
+}
+
+/// Planner settings: the `[plan]` table. Defaults in [`PlanSettings::default`].
+#[derive(Clone, Debug, PartialEq, Deserialize, serde::Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlanSettings {
+    /// What to minimise (default `"time"`).
+    pub objective: Objective,
+    /// Smallest allowed interval between knots, s (default 0.01).
+    pub min_interval: f64,
+    /// Number of starting points of the optimisation; the best converged plan wins (default 4).
+    pub starts: usize,
+    /// Seed of the random starts (default 0).
+    pub seed: u64,
+    /// SQP iteration limit per start and refinement round (default 200).
+    pub max_iterations: usize,
+    /// Torque sample points per segment in the optimisation, before adaptive refinement
+    /// (default 8).
+    pub torque_samples: usize,
+    /// Fixed intervals (s): validate this plan instead of optimising (default: optimise).
+    pub intervals: Option<Vec<f64>>,
+}
+
+impl Default for PlanSettings {
+    fn default() -> Self {
+        Self {
+            objective: Objective::Time,
+            min_interval: 0.01,
+            starts: 4,
+            seed: 0,
+            max_iterations: 200,
+            torque_samples: 8,
+            intervals: None,
+        }
+    }
+}
+
+/// A scenario that cannot be used: where (file, line, column, field) and why.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScenarioError {
+    /// The file.
+    pub file: PathBuf,
+    /// 1-based line, 0 when unknown (I/O errors).
+    pub line: usize,
+    /// 1-based column, 0 when unknown.
+    pub column: usize,
+    /// Dotted path of the field at fault (`arm.links[1].mass`), empty for the whole file.
+    pub field: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        if self.line > 0 {
+            write!(f, ":{}:{}", self.line, self.column)?;
+        }
+        if !self.field.is_empty() {
+            write!(f, ": field `{}`", self.field)?;
+        }
+        write!(f, ": {}", self.message)
+    }
+}
+
+impl std::error::Error for ScenarioError {}
+
+/// Angle unit of a scenario file.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum AngleUnit {
+    #[default]
+    Rad,
+    Deg,
+}
+
+impl AngleUnit {
+    fn to_rad(self) -> f64 {
+        match self {
+            AngleUnit::Rad => 1.0,
+            AngleUnit::Deg => std::f64::consts::PI / 180.0,
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScenario {
+    name: Option<String>,
+    #[serde(default)]
+    description: String,
+    #[serde(default)]
+    angle_unit: AngleUnit,
+    arm: RawArm,
+    path: RawPath,
+    #[serde(default)]
+    limits: RawLimits,
+    #[serde(default)]
+    plan: PlanSettings,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawArm {
+    #[serde(default)]
+    gravity: f64,
+    links: Vec<RawLink>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLink {
+    length: f64,
+    mass: f64,
+    com: f64,
+    inertia: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPath {
+    points: Vec<Vec<f64>>,
+}
+
+#[derive(Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLimits {
+    velocity: Option<PerJoint>,
+    acceleration: Option<PerJoint>,
+    jerk: Option<PerJoint>,
+    torque: Option<PerJoint>,
+}
+
+/// A per-joint value: one number for every joint, or an array with one per joint.
+enum PerJoint {
+    All(f64),
+    Each(Vec<f64>),
+}
+
+impl<'de> Deserialize<'de> for PerJoint {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = PerJoint;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a number (for every joint) or an array of numbers, one per joint")
+            }
+            fn visit_f64<E>(self, v: f64) -> Result<PerJoint, E> {
+                Ok(PerJoint::All(v))
+            }
+            fn visit_i64<E>(self, v: i64) -> Result<PerJoint, E> {
+                Ok(PerJoint::All(v as f64))
+            }
+            fn visit_u64<E>(self, v: u64) -> Result<PerJoint, E> {
+                Ok(PerJoint::All(v as f64))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<PerJoint, A::Error> {
+                let mut values = Vec::new();
+                while let Some(v) = seq.next_element::<f64>()? {
+                    values.push(v);
+                }
+                Ok(PerJoint::Each(values))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// Reads and validates the scenario file at `path`.
+pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
+        file: path.to_path_buf(),
+        line: 0,
+        column: 0,
+        field: String::new(),
+        message: format!("cannot read the file: {e}"),
+    })?;
+    parse(&text, path)
+}
+
+/// Parses and validates scenario `text`; `path` names it in errors and gives the default name.
+pub fn parse(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
+    let located = |field: String, span: Option<std::ops::Range<usize>>, message: String| {
+        let (line, column) = span.map_or((1, 1), |s| line_column(text, s.start));
+        ScenarioError {
+            file: path.to_path_buf(),
+            line,
+            column,
+            field,
+            message,
+        }
+    };
+    let deserializer = toml::Deserializer::parse(text)
+        .map_err(|e| located(String::new(), e.span(), e.message().to_string()))?;
+    let raw: RawScenario = serde_path_to_error::deserialize(deserializer).map_err(|e| {
+        let field = e.path().to_string();
+        let field = if field == "." { String::new() } else { field };
+        let inner = e.into_inner();
+        located(field, inner.span(), inner.message().to_string())
+    })?;
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    Validator { text, path }.scenario(raw, stem)
+}
+
+/// Line and column (1-based, in characters) of byte `offset` in `text`.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+/// A step of a field path.
+#[derive(Clone)]
+enum Step<'a> {
+    Key(&'a str),
+    Index(usize),
+}
+
+/// Semantic checks of a parsed file; errors are located by looking the field up in the text.
+struct Validator<'a> {
+    text: &'a str,
+    path: &'a Path,
+}
+
+impl Validator<'_> {
+    fn error(&self, steps: &[Step], message: String) -> ScenarioError {
+        let mut field = String::new();
+        for step in steps {
+            match step {
+                Step::Key(k) => {
+                    if !field.is_empty() {
+                        field.push('.');
+                    }
+                    field.push_str(k);
+                }
+                Step::Index(i) => field.push_str(&format!("[{i}]")),
+            }
+        }
+        let (line, column) = self
+            .span_of(steps)
+            .map_or((1, 1), |s| line_column(self.text, s));
+        ScenarioError {
+            file: self.path.to_path_buf(),
+            line,
+            column,
+            field,
+            message,
+        }
+    }
+
+    /// Byte offset of the deepest part of `steps` present in the document.
+    fn span_of(&self, steps: &[Step]) -> Option<usize> {
+        let doc = toml::de::DeValue::parse(self.text).ok()?;
+        let mut node = &doc;
+        let mut best = None;
+        for step in steps {
+            let next = match step {
+                Step::Key(k) => node.get_ref().get(*k),
+                Step::Index(i) => node.get_ref().get(*i),
+            };
+            match next {
+                Some(n) => {
+                    node = n;
+                    best = Some(n.span().start);
+                }
+                None => break,
+            }
+        }
+        best
+    }
+
+    fn scenario(&self, raw: RawScenario, stem: String) -> Result<Scenario, ScenarioError> {
+        use Step::{Index, Key};
+        let unit = raw.angle_unit.to_rad();
+        let gravity = raw.arm.gravity;
+        if !(gravity.is_finite() && gravity >= 0.0) {
+            return Err(self.error(
+                &[Key("arm"), Key("gravity")],
+                format!(
+                    "gravity must be a finite magnitude >= 0 m/s^2 (acting along -y), got {gravity}"
+                ),
+            ));
+        }
+        if raw.arm.links.is_empty() {
+            return Err(self.error(
+                &[Key("arm"), Key("links")],
+                "the arm needs at least one link".into(),
+            ));
+        }
+        let mut links = Vec::new();
+        for (i, l) in raw.arm.links.iter().enumerate() {
+            let at = |f| [Key("arm"), Key("links"), Index(i), Key(f)];
+            let checks = [
+                ("length", l.length, l.length > 0.0, "a length > 0 m"),
+                ("mass", l.mass, l.mass >= 0.0, "a mass >= 0 kg"),
+                ("com", l.com, true, "a finite distance in m"),
+                (
+                    "inertia",
+                    l.inertia,
+                    l.inertia >= 0.0,
+                    "an inertia >= 0 kg m^2",
+                ),
+            ];
+            for (field, value, ok, what) in checks {
+                if !(ok && value.is_finite()) {
+                    return Err(self.error(&at(field), format!("expected {what}, got {value}")));
+                }
+            }
+            links.push(Link {
+                length: l.length,
+                mass: l.mass,
+                com: l.com,
+                inertia: l.inertia,
+            });
+        }
+        let n = links.len();
+        let points = &raw.path.points;
+        if points.len() < 2 {
+            return Err(self.error(
+                &[Key("path"), Key("points")],
+                format!("a path needs at least 2 points, got {}", points.len()),
+            ));
+        }
+        for (k, p) in points.iter().enumerate() {
+            let at = [Key("path"), Key("points"), Index(k)];
+            if p.len() != n {
+                return Err(self.error(
+                    &at,
+                    format!(
+                        "point {} has {} angles but the arm has {n} joints",
+                        k + 1,
+                        p.len()
+                    ),
+                ));
+            }
+            if let Some(j) = p.iter().position(|v| !v.is_finite()) {
+                let mut at = at.to_vec();
+                at.push(Index(j));
+                return Err(self.error(&at, "angles must be finite".into()));
+            }
+        }
+        let points = points
+            .iter()
+            .map(|p| p.iter().map(|v| v * unit).collect())
+            .collect();
+        let limit = |name: &'static str, value: &Option<PerJoint>, scale: f64, unit_name: &str| {
+            let Some(value) = value else { return Ok(None) };
+            let at = [Key("limits"), Key(name)];
+            let values = match value {
+                PerJoint::All(v) => vec![*v; n],
+                PerJoint::Each(v) if v.len() == n => v.clone(),
+                PerJoint::Each(v) => {
+                    return Err(self.error(
+                        &at,
+                        format!(
+                            "{} values given for {n} joints; give one per joint or a single number",
+                            v.len()
+                        ),
+                    ));
+                }
+            };
+            if let Some(j) = values.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
+                return Err(self.error(
+                    &at,
+                    format!(
+                        "joint {} limit must be > 0 {unit_name} and finite, got {}",
+                        j + 1,
+                        values[j]
+                    ),
+                ));
+            }
+            Ok(Some(values.iter().map(|v| v * scale).collect()))
+        };
+        let angle = match raw.angle_unit {
+            AngleUnit::Rad => "rad",
+            AngleUnit::Deg => "deg",
+        };
+        let limits = Limits {
+            velocity: limit(
+                "velocity",
+                &raw.limits.velocity,
+                unit,
+                &format!("{angle}/s"),
+            )?,
+            acceleration: limit(
+                "acceleration",
+                &raw.limits.acceleration,
+                unit,
+                &format!("{angle}/s^2"),
+            )?,
+            jerk: limit("jerk", &raw.limits.jerk, unit, &format!("{angle}/s^3"))?,
+            torque: limit("torque", &raw.limits.torque, 1.0, "N m")?,
+        };
+        let plan = raw.plan;
+        if !(plan.min_interval.is_finite() && plan.min_interval > 0.0) {
+            return Err(self.error(
+                &[Key("plan"), Key("min_interval")],
+                format!(
+                    "must be a positive number of seconds, got {}",
+                    plan.min_interval
+                ),
+            ));
+        }
+        if plan.starts == 0 {
+            return Err(self.error(
+                &[Key("plan"), Key("starts")],
+                "at least one start is needed".into(),
+            ));
+        }
+        if plan.max_iterations == 0 {
+            return Err(self.error(
+                &[Key("plan"), Key("max_iterations")],
+                "must be at least 1".into(),
+            ));
+        }
+        if plan.torque_samples == 0 {
+            return Err(self.error(
+                &[Key("plan"), Key("torque_samples")],
+                "must be at least 1".into(),
+            ));
+        }
+        if let Some(h) = &plan.intervals {
+            let needed = raw.path.points.len() + 1;
+            if h.len() != needed {
+                return Err(self.error(
+                    &[Key("plan"), Key("intervals")],
+                    format!(
+                        "{} points need {needed} intervals (two of them to the virtual knots), got {}",
+                        raw.path.points.len(),
+                        h.len()
+                    ),
+                ));
+            }
+            if let Some(i) = h.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
+                return Err(self.error(
+                    &[Key("plan"), Key("intervals"), Index(i)],
+                    format!(
+                        "intervals must be positive numbers of seconds, got {}",
+                        h[i]
+                    ),
+                ));
+            }
+        }
+        Ok(Scenario {
+            name: raw.name.unwrap_or(stem),
+            description: raw.description,
+            arm: Arm { links, gravity },
+            points,
+            limits,
+            plan,
+        })
+    }
+}

@@ -1,0 +1,61 @@
+//! Exact derivatives (forward-mode dual numbers through the spline system and the inverse
+//! dynamics) against central finite differences.
+
+use std::path::Path;
+
+use armcheck::plan::sqp::Nlp;
+use armcheck::plan::{Sample, TimingProblem};
+use armcheck::scenario;
+
+/// Central differences with this step (s) have truncation and rounding errors near 1e-8
+/// relative for these smooth functions.
+const FD_STEP: f64 = 1e-6;
+/// Agreement required between exact and finite-difference derivatives, relative to
+/// max(1, |derivative|) (dimensionless).
+const FD_REL_TOL: f64 = 1e-6;
+
+fn check_jacobian(file: &str, h: &[f64]) {
+    let sc = scenario::load(Path::new(file)).expect("shipped scenario loads");
+    let ns = sc.points.len() + 1;
+    let samples: Vec<Sample> = (0..ns)
+        .flat_map(|segment| [0.13, 0.5, 0.91].map(|s| Sample { segment, s }))
+        .collect();
+    let problem = TimingProblem::new(&sc, samples, vec![]);
+    let rows: Vec<usize> = (0..problem.rows.len()).collect();
+    let jac = problem.jacobian(h, &rows);
+    for col in 0..h.len() {
+        let mut hp = h.to_vec();
+        let mut hm = h.to_vec();
+        hp[col] += FD_STEP;
+        hm[col] -= FD_STEP;
+        let (cp, cm) = (problem.constraints(&hp), problem.constraints(&hm));
+        for r in 0..rows.len() {
+            let fd = (cp[r] - cm[r]) / (2.0 * FD_STEP);
+            let exact = jac[(r, col)];
+            assert!(
+                (fd - exact).abs() <= FD_REL_TOL * exact.abs().max(1.0),
+                "{file}: row {r} ({:?}) column {col}: exact {exact}, finite difference {fd}",
+                problem.rows[r]
+            );
+        }
+    }
+}
+
+#[test]
+fn p1_constraint_jacobian_matches_finite_differences() {
+    check_jacobian("scenarios/p1-2r-three-points.toml", &[0.35, 0.7, 0.6, 0.25]);
+}
+
+#[test]
+fn p2_constraint_jacobian_matches_finite_differences() {
+    let h = [
+        0.33, 0.75, 0.14, 0.09, 0.068, 0.085, 0.078, 0.096, 0.39, 0.79, 0.02,
+    ];
+    check_jacobian("scenarios/p2-2r-ten-points.toml", &h);
+}
+
+#[test]
+fn p3_constraint_jacobian_matches_finite_differences() {
+    let h = [0.31, 4.4, 5.18, 3.74, 3.71, 5.1, 3.85, 0.29];
+    check_jacobian("scenarios/p3-3r-circle.toml", &h);
+}
