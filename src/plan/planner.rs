@@ -14,6 +14,7 @@
 
 use std::time::{Duration, Instant};
 
+use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -23,12 +24,8 @@ use crate::plan::trajectory::Trajectory;
 use crate::plan::verify::{self, Verification, torque_peaks};
 use crate::scenario::Scenario;
 use crate::tolerance::{
-    DENSE_SAMPLES_PER_SEGMENT, KKT_TOL, LIMIT_REL_TOL, PLAN_FEASIBILITY_TOL,
-    START_SAMPLES_PER_SEGMENT, START_TORQUE_MARGIN,
+    KKT_TOL, LIMIT_REL_TOL, PLAN_FEASIBILITY_TOL, START_SAMPLES_PER_SEGMENT, START_TORQUE_MARGIN,
 };
-
-/// Converged starts whose T are this close (relative) reached the same optimum.
-const SAME_OPTIMUM_REL: f64 = 1e-9;
 
 /// Refinement rounds of the torque sample points before the planner gives up.
 const MAX_REFINEMENT_ROUNDS: usize = 10;
@@ -171,106 +168,85 @@ fn finished(
 
 fn optimise(scenario: &Scenario) -> Plan {
     let shapes = start_shapes(scenario);
-    if let Some(reason) = endpoint_gravity_check(scenario) {
-        let h = shapes[0].1.clone();
-        return finished(
+    let infeasible = |starts, reason| {
+        let h: Vec<f64> = shapes[0].1.clone();
+        finished(
             scenario,
             PlanStatus::Infeasible,
             h,
             None,
             0,
             None,
-            vec![],
+            starts,
             Some(reason),
-        );
+        )
+    };
+    if let Some(reason) = endpoint_gravity_check(scenario) {
+        return infeasible(vec![], reason);
     }
-    let mut starts = Vec::new();
+    // Explore every start at a loose tolerance.
+    let mut runs = Vec::new();
     let mut blocked = None;
     for (name, shape) in &shapes {
-        let mut report = StartReport {
-            shape: name.clone(),
-            initial_total_time: None,
-            total_time: None,
-            status: None,
-            iterations: 0,
-            rounds: 0,
-            kkt: None,
-            torque_samples: 0,
-            intervals: None,
-        };
+        let mut run = Run::new(scenario, name);
         match scale_to_feasible(scenario, shape) {
             Ok(h0) => {
-                report.initial_total_time = Some(h0.iter().sum());
-                run_start(scenario, h0, &mut report);
+                run.report.initial_total_time = Some(h0.iter().sum());
+                run.x = Some(h0);
+                run.solve(scenario, &explore_settings(scenario));
             }
             Err(reason) => blocked = Some(reason),
         }
-        starts.push(report);
+        runs.push(run);
     }
-    // The best converged start; among starts within [`SAME_OPTIMUM_REL`] of it, the first.
-    let converged = |s: &StartReport| s.status == Some(SqpStatus::Converged);
-    let best_time = starts
-        .iter()
-        .filter(|s| converged(s))
-        .filter_map(|s| s.total_time)
-        .reduce(f64::min);
-    let best = best_time.and_then(|t| {
-        starts.iter().position(|s| {
-            converged(s)
-                && s.total_time
-                    .is_some_and(|v| v <= t * (1.0 + SAME_OPTIMUM_REL))
-        })
+    // Polish the explored starts, converged ones first and shortest first, until one converges
+    // at the full tolerance with its torque maxima resolved.
+    let mut order: Vec<usize> = (0..runs.len()).filter(|&i| runs[i].x.is_some()).collect();
+    let key = |r: &Run| {
+        (
+            r.report.status != Some(SqpStatus::Converged),
+            r.report.total_time.unwrap_or(f64::INFINITY),
+        )
+    };
+    order.sort_by(|&a, &b| {
+        key(&runs[a])
+            .partial_cmp(&key(&runs[b]))
+            .expect("finite times")
     });
-    if let Some(i) = best {
-        let s = &starts[i];
-        let (h, kkt, it) = (
-            s.intervals.clone().expect("converged start"),
-            s.kkt,
-            s.iterations,
-        );
-        let mut plan = finished(
-            scenario,
-            PlanStatus::Converged,
-            h,
-            kkt,
-            it,
-            Some(i),
-            starts,
-            None,
-        );
-        if !plan.verification.violations.is_empty() {
-            plan.diagnosis = Some(
-                "the optimiser converged but the independent re-check finds violations: report this".into(),
-            );
-        }
-        return plan;
+    // Starts that explored to the same T (within the exploration tolerance) keep their order.
+    if let Some(&first) = order.first() {
+        let (_, best) = key(&runs[first]);
+        let same = |i: usize| {
+            key(&runs[i]).0 == key(&runs[first]).0
+                && key(&runs[i]).1 <= best * (1.0 + SAME_OPTIMUM_REL)
+        };
+        let (mut tied, rest): (Vec<usize>, Vec<usize>) = order.iter().partition(|&&i| same(i));
+        tied.sort_unstable();
+        order = tied.into_iter().chain(rest).collect();
     }
-    // No start converged: report the most advanced one.
-    let tried = starts
-        .iter()
-        .enumerate()
-        .find(|(_, s)| s.intervals.is_some())
-        .map(|(i, _)| i);
+    let mut chosen = None;
+    for &i in &order {
+        runs[i].polish(scenario);
+        if runs[i].report.status == Some(SqpStatus::Converged) {
+            chosen = Some(i);
+            break;
+        }
+    }
+    let tried = chosen.or(order.first().copied());
+    let starts: Vec<StartReport> = runs.iter().map(|r| r.report.clone()).collect();
     let Some(i) = tried else {
-        let reason = blocked.unwrap_or_else(|| "no start could be built".into());
-        let h = shapes[0].1.clone();
-        return finished(
-            scenario,
-            PlanStatus::Infeasible,
-            h,
-            None,
-            0,
-            None,
+        return infeasible(
             starts,
-            Some(reason),
+            blocked.unwrap_or_else(|| "no start could be built".into()),
         );
     };
     let s = &starts[i];
     let status = match s.status {
+        Some(SqpStatus::Converged) => PlanStatus::Converged,
         Some(SqpStatus::Infeasible) => PlanStatus::Infeasible,
         _ => PlanStatus::MaxIterations,
     };
-    let h = s.intervals.clone().expect("start was run");
+    let h = s.intervals.clone().expect("a polished start has intervals");
     let (kkt, it) = (s.kkt, s.iterations);
     let mut plan = finished(scenario, status, h, kkt, it, Some(i), starts, None);
     let worst = plan
@@ -278,90 +254,134 @@ fn optimise(scenario: &Scenario) -> Plan {
         .violations
         .first()
         .map(|v| v.message.clone());
-    let what = match status {
-        PlanStatus::Infeasible => "the optimiser found no feasible timing",
-        _ => "the optimiser stopped before converging (iteration limit or no progress)",
+    plan.diagnosis = match (status, worst) {
+        (PlanStatus::Converged, None) => None,
+        (PlanStatus::Converged, Some(w)) => Some(format!(
+            "the optimiser converged but the independent re-check finds a violation ({w}): please report this"
+        )),
+        (status, worst) => {
+            let what = match status {
+                PlanStatus::Infeasible => "the optimiser found no feasible timing",
+                _ => "the optimiser stopped before converging (iteration limit or no progress)",
+            };
+            Some(match worst {
+                Some(w) => format!("{what}; at its last point: {w}"),
+                None => what.to_string(),
+            })
+        }
     };
-    plan.diagnosis = Some(match worst {
-        Some(w) => format!("{what}; at its last point: {w}"),
-        None => what.to_string(),
-    });
     plan
 }
 
-/// The SQP with torque refinement rounds from the feasible start `h0`.
-fn run_start(scenario: &Scenario, h0: Vec<f64>, report: &mut StartReport) {
-    let settings = SqpSettings {
+/// SQP settings of the exploration of a start: loose, to tell the starts apart cheaply.
+fn explore_settings(scenario: &Scenario) -> SqpSettings {
+    SqpSettings {
         max_iterations: scenario.plan.max_iterations,
-        feasibility_tol: PLAN_FEASIBILITY_TOL,
-        kkt_tol: KKT_TOL,
+        feasibility_tol: EXPLORE_TOL,
+        kkt_tol: EXPLORE_TOL,
+        qp_tol: EXPLORE_QP_TOL,
         step_floor: scenario.plan.min_interval,
         ..SqpSettings::default()
-    };
-    let k = scenario.plan.torque_samples;
-    let ns = scenario.points.len() + 1;
-    let mut samples: Vec<Sample> = Vec::new();
-    if scenario.limits.torque.is_some() {
-        for segment in 0..ns {
-            // The start of the first segment is at rest: its torque does not depend on h.
-            let first = usize::from(segment == 0);
-            samples.extend((first..k).map(|j| Sample {
-                segment,
-                s: j as f64 / k as f64,
-            }));
+    }
+}
+
+/// Explored starts whose T are this close (relative) count as the same optimum.
+const SAME_OPTIMUM_REL: f64 = 1e-5;
+
+/// Tolerance (feasibility and KKT) of the exploration of a start (dimensionless).
+const EXPLORE_TOL: f64 = 1e-6;
+/// Clarabel's tolerances during exploration.
+const EXPLORE_QP_TOL: f64 = 1e-9;
+
+/// One start: its report and the state carried from exploration to polishing.
+struct Run {
+    report: StartReport,
+    x: Option<Vec<f64>>,
+    samples: Vec<Sample>,
+    peaks: Vec<TrackedPeak>,
+    hessian: Option<DMatrix<f64>>,
+}
+
+impl Run {
+    fn new(scenario: &Scenario, shape: &str) -> Self {
+        let k = scenario.plan.torque_samples;
+        let mut samples = Vec::new();
+        if scenario.limits.torque.is_some() {
+            for segment in 0..=scenario.points.len() {
+                // The start of the first segment is at rest: its torque does not depend on h.
+                let first = usize::from(segment == 0);
+                samples.extend((first..k).map(|j| Sample {
+                    segment,
+                    s: j as f64 / k as f64,
+                }));
+            }
+        }
+        Self {
+            report: StartReport {
+                shape: shape.to_string(),
+                initial_total_time: None,
+                total_time: None,
+                status: None,
+                iterations: 0,
+                rounds: 0,
+                kkt: None,
+                torque_samples: 0,
+                intervals: None,
+            },
+            x: None,
+            samples,
+            peaks: Vec::new(),
+            hessian: None,
         }
     }
-    let mut peaks: Vec<TrackedPeak> = Vec::new();
-    let mut x = h0;
-    let mut hessian = None;
-    for _ in 0..MAX_REFINEMENT_ROUNDS {
-        let problem = TimingProblem::new(scenario, samples.clone(), peaks.clone());
-        let result = sqp::solve(&problem, &x, hessian.take(), &settings);
-        hessian = Some(result.hessian.clone());
-        report.rounds += 1;
-        report.iterations += result.iterations;
-        report.status = Some(result.status);
-        report.kkt = Some(result.kkt);
-        report.total_time = Some(result.objective);
-        if std::env::var_os("ARMCHECK_TRACE").is_some() {
-            eprintln!(
-                "round: {:?} it {} T {} samples {} peaks {}",
-                result.status,
-                result.iterations,
-                result.objective,
-                samples.len(),
-                peaks.len()
-            );
-        }
-        x = result.x;
-        report.intervals = Some(x.clone());
-        report.torque_samples = samples.len() + peaks.len();
-        if result.status != SqpStatus::Converged {
-            return;
-        }
-        let Some(limits) = &scenario.limits.torque else {
-            return;
+
+    /// One SQP solve with the current torque points, from the current point.
+    fn solve(&mut self, scenario: &Scenario, settings: &SqpSettings) {
+        let Some(x) = self.x.take() else { return };
+        // Initial Lagrangian Hessian: the limited quantities scale like h^-p (p = 1..3), so at
+        // a minimum-time point the Lagrangian's curvature in h_i is of order 1/h_i.
+        let hessian = self.hessian.take().unwrap_or_else(|| {
+            DMatrix::from_diagonal(&DVector::from_iterator(x.len(), x.iter().map(|h| 1.0 / h)))
+        });
+        let problem = TimingProblem::new(scenario, self.samples.clone(), self.peaks.clone());
+        let result = sqp::solve(&problem, &x, Some(hessian), settings);
+        let r = &mut self.report;
+        r.rounds += 1;
+        r.iterations += result.iterations;
+        r.status = Some(result.status);
+        r.kkt = Some(result.kkt);
+        r.total_time = Some(result.objective);
+        r.intervals = Some(result.x.clone());
+        r.torque_samples = self.samples.len() + self.peaks.len();
+        self.hessian = Some(result.hessian);
+        self.x = Some(result.x);
+    }
+
+    /// Starts tracking every local torque maximum at the current point above `fraction` of its
+    /// limit that is not tracked yet; returns whether there was any.
+    fn track_peaks(&mut self, scenario: &Scenario, fraction: f64) -> bool {
+        let (Some(limits), Some(x)) = (&scenario.limits.torque, &self.x) else {
+            return false;
         };
-        let traj = Trajectory::new(&scenario.points, &x).expect("positive intervals");
-        let tau_at = |i: usize, s: f64, j: usize| verify::torque_at(&scenario.arm, &traj, i, s)[j];
+        let traj = Trajectory::new(&scenario.points, x).expect("positive intervals");
+        let w = PEAK_HALF_WIDTH;
         let mut added = false;
-        for segment in 0..ns {
-            for peak in torque_peaks(&scenario.arm, &traj, segment, DENSE_SAMPLES_PER_SEGMENT) {
-                if peak.value <= limits[peak.joint] * (1.0 + PLAN_FEASIBILITY_TOL) {
+        for segment in 0..traj.num_segments() {
+            for peak in torque_peaks(&scenario.arm, &traj, segment, REFINE_SAMPLES_PER_SEGMENT) {
+                if peak.value <= limits[peak.joint] * fraction {
                     continue;
                 }
-                // Track this maximum from now on (unless it is tracked already).
-                let sign = tau_at(segment, peak.s, peak.joint).signum();
-                let tracked = peaks.iter().any(|p| {
+                let sign =
+                    verify::torque_at(&scenario.arm, &traj, segment, peak.s)[peak.joint].signum();
+                let tracked = self.peaks.iter().any(|p| {
                     p.segment == segment
                         && p.joint == peak.joint
                         && p.sign == sign
                         && (p.bracket[0]..=p.bracket[1]).contains(&peak.s)
                 });
                 if !tracked {
-                    let w = PEAK_BRACKET / k as f64;
                     let bracket = [(peak.s - w).max(0.0), (peak.s + w).min(1.0)];
-                    peaks.push(TrackedPeak {
+                    self.peaks.push(TrackedPeak {
                         segment,
                         joint: peak.joint,
                         sign,
@@ -371,16 +391,42 @@ fn run_start(scenario: &Scenario, h0: Vec<f64>, report: &mut StartReport) {
                 }
             }
         }
-        if !added {
-            return;
-        }
+        added
     }
-    // Out of refinement rounds with the dense check still failing.
-    report.status = Some(SqpStatus::MaxIterations);
+
+    /// Full-tolerance SQP rounds; after each, local torque maxima over the limit become tracked
+    /// peaks, until there are none.
+    fn polish(&mut self, scenario: &Scenario) {
+        let settings = SqpSettings {
+            max_iterations: scenario.plan.max_iterations,
+            feasibility_tol: PLAN_FEASIBILITY_TOL,
+            kkt_tol: KKT_TOL,
+            step_floor: scenario.plan.min_interval,
+            ..SqpSettings::default()
+        };
+        for _ in 0..MAX_REFINEMENT_ROUNDS {
+            self.solve(scenario, &settings);
+            if self.report.status != Some(SqpStatus::Converged) {
+                return;
+            }
+            let added = self.track_peaks(scenario, 1.0 + PLAN_FEASIBILITY_TOL);
+            if !added {
+                return;
+            }
+        }
+        // Out of refinement rounds with the dense check still failing.
+        self.report.status = Some(SqpStatus::MaxIterations);
+    }
 }
 
-/// Half-width of a tracked peak's bracket, in units of the base torque grid's spacing.
-const PEAK_BRACKET: f64 = 0.75;
+/// Torque grid per segment on which the refinement rounds look for local maxima (each one is
+/// then refined); the final re-check uses [`crate::tolerance::DENSE_SAMPLES_PER_SEGMENT`].
+const REFINE_SAMPLES_PER_SEGMENT: usize = 128;
+
+/// Half-width of a tracked peak's bracket (fraction of a segment). Narrow, so that the bracket
+/// holds one local maximum: a maximum that drifts out of it is picked up again by the next
+/// round's dense scan.
+const PEAK_HALF_WIDTH: f64 = 0.05;
 
 /// The torque at the ends of the motion is the gravity torque (the arm is at rest there).
 fn endpoint_gravity_check(scenario: &Scenario) -> Option<String> {

@@ -22,7 +22,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::model::Arm;
 use crate::plan::sqp::Nlp;
-use crate::plan::trajectory::Trajectory;
+use crate::plan::trajectory::{JointValues, Trajectory};
 use crate::scalar::{Dual, Real};
 use crate::scenario::Scenario;
 
@@ -140,9 +140,27 @@ impl<'a> TimingProblem<'a> {
             }
         }
         if let Some(t) = &lim.torque {
-            for (k, sample) in samples.iter().enumerate() {
+            for (k, sm) in samples.iter().enumerate() {
                 for j in 0..nj {
-                    push(RowKind::Torque { sample: k }, j, sample.segment, t[j]);
+                    for sign in [1.0, -1.0] {
+                        // A tracked peak whose bracket holds this sample bounds it already.
+                        let covered = peaks.iter().any(|p| {
+                            p.segment == sm.segment
+                                && p.joint == j
+                                && p.sign == sign
+                                && (p.bracket[0]..=p.bracket[1]).contains(&sm.s)
+                        });
+                        if !covered {
+                            let kind = RowKind::Torque { sample: k };
+                            rows.push(Row {
+                                kind,
+                                joint: j,
+                                segment: sm.segment,
+                                sign,
+                                limit: t[j],
+                            });
+                        }
+                    }
                 }
             }
             for (k, p) in peaks.iter().enumerate() {
@@ -188,7 +206,7 @@ impl<'a> TimingProblem<'a> {
         let arm = &self.scenario.arm;
         let nj = arm.num_joints();
         let one = T::cst(1.0);
-        let mut tau = vec![T::cst(0.0); nj];
+        let mut tau: JointValues<T> = smallvec::smallvec![T::cst(0.0); nj];
         let mut tau_sample = usize::MAX;
         rows.iter()
             .map(|&r| {
@@ -275,7 +293,7 @@ impl Nlp for TimingProblem<'_> {
 /// end of the bracket when dτ/ds does not change sign there.
 pub fn locate_torque_max(arm: &Arm, traj: &Trajectory<f64>, peak: &TrackedPeak) -> f64 {
     let nj = arm.num_joints();
-    let mut tau = vec![Dual::cst(0.0); nj];
+    let mut tau: JointValues<Dual> = smallvec::smallvec![Dual::cst(0.0); nj];
     // (sign τ, sign dτ/ds) at s.
     let mut eval = |s: f64| {
         let st = traj.state_ds(peak.segment, Dual::new(s, 1.0));

@@ -64,6 +64,8 @@ pub struct SqpSettings {
     pub armijo: f64,
     /// Smallest line-search step length before the solver reports a stall (1e-12).
     pub min_step_length: f64,
+    /// Clarabel's gap and feasibility tolerances for the subproblems (1e-12).
+    pub qp_tol: f64,
 }
 
 impl Default for SqpSettings {
@@ -78,6 +80,7 @@ impl Default for SqpSettings {
             step_floor: 1.0,
             armijo: 1e-4,
             min_step_length: 1e-12,
+            qp_tol: 1e-12,
         }
     }
 }
@@ -185,7 +188,15 @@ pub fn solve(
         let step_bounds = step_bounds(&x, &lower, settings);
         let rhs: Vec<f64> = working.iter().map(|&i| -c[i]).collect();
         out.qp_solves += 1;
-        let Some(step) = solve_subproblem(&hessian, &g, &jac, &rhs, &step_bounds, penalty) else {
+        let Some(step) = solve_subproblem(
+            &hessian,
+            &g,
+            &jac,
+            &rhs,
+            &step_bounds,
+            penalty,
+            settings.qp_tol,
+        ) else {
             out.status = SqpStatus::Stalled;
             out.iterations = iteration;
             break;
@@ -448,9 +459,19 @@ fn solve_subproblem(
     rhs: &[f64],
     bounds: &StepBounds,
     penalty: f64,
+    qp_tol: f64,
 ) -> Option<QpStep> {
-    solve_qp(hessian, g, jac, rhs, bounds, None)
-        .or_else(|| solve_qp(hessian, g, jac, rhs, bounds, Some(1e3 * penalty.max(1.0))))
+    solve_qp(hessian, g, jac, rhs, bounds, None, qp_tol).or_else(|| {
+        solve_qp(
+            hessian,
+            g,
+            jac,
+            rhs,
+            bounds,
+            Some(1e3 * penalty.max(1.0)),
+            qp_tol,
+        )
+    })
 }
 
 fn solve_qp(
@@ -460,7 +481,9 @@ fn solve_qp(
     rhs: &[f64],
     bounds: &StepBounds,
     elastic: Option<f64>,
+    qp_tol: f64,
 ) -> Option<QpStep> {
+    let clock = std::time::Instant::now();
     let n = g.len();
     let m = jac.nrows();
     let nv = n + usize::from(elastic.is_some());
@@ -510,13 +533,11 @@ fn solve_qp(
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .max_threads(1)
-        .tol_gap_abs(1e-12)
-        .tol_gap_rel(1e-12)
-        .tol_feas(1e-12)
-        .tol_ktratio(1e-9)
+        .tol_gap_abs(qp_tol)
+        .tol_gap_rel(qp_tol)
+        .tol_feas(qp_tol)
+        .tol_ktratio(1e-6)
         .presolve_enable(false)
-        .iterative_refinement_enable(std::env::var_os("QP_NOREF").is_none())
-        .equilibrate_enable(std::env::var_os("QP_NOEQ").is_none())
         .build()
         .ok()?;
     let cones = [NonnegativeConeT(rows)];
@@ -524,9 +545,10 @@ fn solve_qp(
     solver.solve();
     if std::env::var_os("ARMCHECK_TRACE_QP").is_some() {
         eprintln!(
-            "qp rows {rows} iters {} time {:.3} ms",
+            "qp rows {rows} iters {} time {:.3} ms wall {:.3}",
             solver.info.iterations,
-            solver.info.solve_time * 1e3
+            solver.info.solve_time * 1e3,
+            clock.elapsed().as_secs_f64() * 1e3
         );
     }
     match solver.solution.status {

@@ -1,17 +1,22 @@
 //! A multi-joint trajectory: one [`JointSpline`] per joint on a shared knot grid.
 
+use smallvec::SmallVec;
+
 use crate::plan::spline::{JointSpline, JointState, SplineError, locate};
 use crate::scalar::{Dual, Real};
+
+/// Per-joint values, kept inline (no allocation) for arms of up to 8 joints.
+pub type JointValues<T> = SmallVec<[T; 8]>;
 
 /// Positions (rad), velocities (rad/s) and accelerations (rad/s²) of every joint at one instant.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ArmState<T> {
     /// Positions.
-    pub q: Vec<T>,
+    pub q: JointValues<T>,
     /// Velocities.
-    pub qd: Vec<T>,
+    pub qd: JointValues<T>,
     /// Accelerations.
-    pub qdd: Vec<T>,
+    pub qdd: JointValues<T>,
 }
 
 /// One spline per joint through the scenario's points, sharing the intervals.
@@ -101,9 +106,9 @@ impl Trajectory<f64> {
 fn gather<S>(states: impl ExactSizeIterator<Item = JointState<S>>) -> ArmState<S> {
     let n = states.len();
     let mut out = ArmState {
-        q: Vec::with_capacity(n),
-        qd: Vec::with_capacity(n),
-        qdd: Vec::with_capacity(n),
+        q: SmallVec::with_capacity(n),
+        qd: SmallVec::with_capacity(n),
+        qdd: SmallVec::with_capacity(n),
     };
     for st in states {
         out.q.push(st.q);

@@ -6,7 +6,7 @@
 //! [`MAXIMISER_TOL`] of the segment. This module does not optimise; it measures.
 
 use crate::model::Arm;
-use crate::plan::trajectory::Trajectory;
+use crate::plan::trajectory::{JointValues, Trajectory};
 use crate::scenario::Scenario;
 use crate::tolerance::{DENSE_SAMPLES_PER_SEGMENT, LIMIT_REL_TOL, MAXIMISER_TOL};
 
@@ -111,9 +111,9 @@ pub struct TorquePeak {
 }
 
 /// Joint torques (N m) on segment `i` at fraction `s`.
-pub fn torque_at(arm: &Arm, traj: &Trajectory<f64>, i: usize, s: f64) -> Vec<f64> {
+pub fn torque_at(arm: &Arm, traj: &Trajectory<f64>, i: usize, s: f64) -> JointValues<f64> {
     let st = traj.state(i, s);
-    let mut tau = vec![0.0; arm.num_joints()];
+    let mut tau: JointValues<f64> = smallvec::smallvec![0.0; arm.num_joints()];
     arm.inverse_dynamics(&st.q, &st.qd, &st.qdd, &mut tau);
     tau
 }
@@ -127,7 +127,7 @@ pub fn torque_peaks(
     samples: usize,
 ) -> Vec<TorquePeak> {
     let nj = arm.num_joints();
-    let grid: Vec<Vec<f64>> = (0..=samples)
+    let grid: Vec<JointValues<f64>> = (0..=samples)
         .map(|k| torque_at(arm, traj, i, k as f64 / samples as f64))
         .collect();
     let mut peaks = Vec::new();
