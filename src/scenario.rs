@@ -77,10 +77,12 @@ pub struct PlanSettings {
     /// SQP iteration limit per start and refinement round (default 200).
     pub max_iterations: usize,
     /// Torque sample points per segment in the optimisation, before adaptive refinement
-    /// (default 8).
+    /// (default 4).
     pub torque_samples: usize,
     /// Fixed intervals (s): validate this plan instead of optimising (default: optimise).
     pub intervals: Option<Vec<f64>>,
+    /// Print the SQP's iterations to stderr (default false).
+    pub trace: bool,
 }
 
 impl Default for PlanSettings {
@@ -91,8 +93,9 @@ impl Default for PlanSettings {
             starts: 4,
             seed: 0,
             max_iterations: 200,
-            torque_samples: 8,
+            torque_samples: 4,
             intervals: None,
+            trace: false,
         }
     }
 }

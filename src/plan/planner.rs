@@ -281,6 +281,7 @@ fn explore_settings(scenario: &Scenario) -> SqpSettings {
         kkt_tol: EXPLORE_TOL,
         qp_tol: EXPLORE_QP_TOL,
         step_floor: scenario.plan.min_interval,
+        trace: scenario.plan.trace,
         ..SqpSettings::default()
     }
 }
@@ -402,6 +403,7 @@ impl Run {
             feasibility_tol: PLAN_FEASIBILITY_TOL,
             kkt_tol: KKT_TOL,
             step_floor: scenario.plan.min_interval,
+            trace: scenario.plan.trace,
             ..SqpSettings::default()
         };
         for _ in 0..MAX_REFINEMENT_ROUNDS {

@@ -66,6 +66,8 @@ pub struct SqpSettings {
     pub min_step_length: f64,
     /// Clarabel's gap and feasibility tolerances for the subproblems (1e-12).
     pub qp_tol: f64,
+    /// Print one line per iteration to stderr (false).
+    pub trace: bool,
 }
 
 impl Default for SqpSettings {
@@ -81,6 +83,7 @@ impl Default for SqpSettings {
             armijo: 1e-4,
             min_step_length: 1e-12,
             qp_tol: 1e-12,
+            trace: false,
         }
     }
 }
@@ -228,7 +231,7 @@ pub fn solve(
         );
         let kkt = out.kkt;
         let step_norm = step.d.amax();
-        if std::env::var_os("ARMCHECK_TRACE").is_some() {
+        if settings.trace {
             eprintln!(
                 "it {iteration:3} f {f:.12} |d| {step_norm:.3e} stat {:.2e} feas {:.2e} compl {:.2e} slack {:.1e} W {}",
                 kkt.stationarity,
@@ -483,7 +486,6 @@ fn solve_qp(
     elastic: Option<f64>,
     qp_tol: f64,
 ) -> Option<QpStep> {
-    let clock = std::time::Instant::now();
     let n = g.len();
     let m = jac.nrows();
     let nv = n + usize::from(elastic.is_some());
@@ -543,14 +545,6 @@ fn solve_qp(
     let cones = [NonnegativeConeT(rows)];
     let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
     solver.solve();
-    if std::env::var_os("ARMCHECK_TRACE_QP").is_some() {
-        eprintln!(
-            "qp rows {rows} iters {} time {:.3} ms wall {:.3}",
-            solver.info.iterations,
-            solver.info.solve_time * 1e3,
-            clock.elapsed().as_secs_f64() * 1e3
-        );
-    }
     match solver.solution.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved => {}
         _ => return None,
