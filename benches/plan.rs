@@ -39,5 +39,10 @@ fn planning(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, planning);
-criterion_main!(benches);
+// criterion's macros generate undocumented items.
+#[allow(missing_docs)]
+mod harness {
+    use super::*;
+    criterion_group!(benches, planning);
+}
+criterion_main!(harness::benches);

@@ -8,6 +8,7 @@ use std::fmt::Write as _;
 use serde::Serialize;
 
 use crate::plan::sqp::KktResiduals;
+use crate::plan::verify::significant;
 use crate::plan::{Peak, Plan, PlanStatus, Quantity, StartReport, Violation};
 use crate::scenario::{Limits, Scenario};
 use crate::tolerance::ACTIVE_REL_TOL;
@@ -105,14 +106,14 @@ pub fn is_active(peak: f64, limit: f64) -> bool {
     peak >= limit * (1.0 - ACTIVE_REL_TOL)
 }
 
+/// A quantity, its per-joint peaks and its per-joint limits.
+type QuantityRow<'a> = (Quantity, &'a [Peak], Option<&'a Vec<f64>>);
+
 fn values(peaks: &[Peak]) -> Vec<f64> {
     peaks.iter().map(|p| p.value).collect()
 }
 
-fn rows<'a>(
-    scenario: &'a Scenario,
-    plan: &'a Plan,
-) -> [(Quantity, &'a [Peak], Option<&'a Vec<f64>>); 4] {
+fn rows<'a>(scenario: &'a Scenario, plan: &'a Plan) -> [QuantityRow<'a>; 4] {
     let v = &plan.verification;
     let l = &scenario.limits;
     [
@@ -235,22 +236,22 @@ pub fn plan_text(scenario: &Scenario, plan: &Plan) -> String {
     }
     let _ = writeln!(
         out,
-        "  {:<6}{:<14}{:>16}  {:>12}  {:<8}{}",
-        "joint", "quantity", "max |value|", "limit", "unit", "where"
+        "  {:<6}{:<14}{:>16}  {:>12}  {:<8}where",
+        "joint", "quantity", "max |value|", "limit", "unit"
     );
     for (quantity, peaks, limit) in rows(scenario, plan) {
         for (j, p) in peaks.iter().enumerate() {
             let (lim, mark) = match limit {
-                Some(l) if is_active(p.value, l[j]) => (format!("{}", l[j]), "*"),
-                Some(l) => (format!("{}", l[j]), " "),
+                Some(l) if is_active(p.value, l[j]) => (significant(l[j]), "*"),
+                Some(l) => (significant(l[j]), " "),
                 None => ("-".to_string(), " "),
             };
             let _ = writeln!(
                 out,
-                "  {:<6}{:<14}{:>15.6}{mark}  {:>12}  {:<8}segment {}, t = {:.4} s",
+                "  {:<6}{:<14}{:>15}{mark}  {:>12}  {:<8}segment {}, t = {:.4} s",
                 j + 1,
                 quantity.name(),
-                p.value,
+                significant(p.value),
                 lim,
                 quantity.unit(),
                 p.segment + 1,

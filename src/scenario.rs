@@ -322,17 +322,17 @@ impl Validator<'_> {
 
     /// Byte offset of the deepest part of `steps` present in the document.
     fn span_of(&self, steps: &[Step]) -> Option<usize> {
-        let doc = toml::de::DeValue::parse(self.text).ok()?;
-        let mut node = &doc;
+        let root = toml::de::DeValue::Table(toml::de::DeTable::parse(self.text).ok()?.into_inner());
+        let mut node = &root;
         let mut best = None;
         for step in steps {
             let next = match step {
-                Step::Key(k) => node.get_ref().get(*k),
-                Step::Index(i) => node.get_ref().get(*i),
+                Step::Key(k) => node.get(*k),
+                Step::Index(i) => node.get(*i),
             };
             match next {
                 Some(n) => {
-                    node = n;
+                    node = n.get_ref();
                     best = Some(n.span().start);
                 }
                 None => break,

@@ -6,11 +6,16 @@
 //! 2. Starts: interval shapes (chord-proportional, uniform, seeded random perturbations), each
 //!    slowed down by uniform time scaling until feasible: v ~ 1/c, a ~ 1/c², jerk ~ 1/c³ exactly,
 //!    and τ = (τ - G)/c² + G at every sample point, so the factor is computed, not searched.
-//! 3. SQP ([`crate::plan::sqp`]) on [`TimingProblem`] with torque rows at a base grid of sample
-//!    points; then every local torque maximum is located densely, those over the limit are added
-//!    as sample points (or move the refined point they belong to) and the SQP is warm-started,
-//!    until the dense check holds (the exchange method for the semi-infinite torque constraint).
-//! 4. The best converged start wins; its plan is re-verified by [`crate::plan::verify`].
+//! 3. Explore: SQP ([`crate::plan::sqp`]) on [`TimingProblem`] from every start, with torque
+//!    rows at a base grid of sample points, to a loose tolerance (1e-6): enough to tell the
+//!    starts' optima apart.
+//! 4. Polish the shortest: full-tolerance SQP rounds, warm-started (point and quasi-Newton
+//!    Hessian); after each, every local torque maximum is located on a dense grid and refined,
+//!    and those over the limit become tracked peaks (rows at the exact moving maximiser), until
+//!    none is over (the exchange method for the semi-infinite torque constraint). Another start
+//!    is polished only if its explored T is shorter by more than 1e-5 relative.
+//! 5. The polished plan is re-checked by [`verify()`](crate::plan::verify()): exact kinematic
+//!    maxima, torque on [`crate::tolerance::DENSE_SAMPLES_PER_SEGMENT`] points per segment.
 
 use std::time::{Duration, Instant};
 
@@ -63,6 +68,8 @@ pub struct StartReport {
     pub shape: String,
     /// T of the start after scaling to feasibility (s); `None` if it could not be made feasible.
     pub initial_total_time: Option<f64>,
+    /// T at the end of exploration (s).
+    pub explored_total_time: Option<f64>,
     /// T at the end (s).
     pub total_time: Option<f64>,
     /// SQP outcome of the last round.
@@ -75,6 +82,10 @@ pub struct StartReport {
     pub kkt: Option<KktResiduals>,
     /// Number of torque sample points at the end.
     pub torque_samples: usize,
+    /// Whether the start was polished to the full tolerance; an unpolished start was only
+    /// explored (KKT and feasibility to 1e-6, base torque grid), and its T is known to that
+    /// accuracy: within 1e-5 of the chosen plan's it counts as the same optimum.
+    pub polished: bool,
     /// The final intervals (s).
     #[serde(skip)]
     pub intervals: Option<Vec<f64>>,
@@ -194,6 +205,7 @@ fn optimise(scenario: &Scenario) -> Plan {
                 run.report.initial_total_time = Some(h0.iter().sum());
                 run.x = Some(h0);
                 run.solve(scenario, &explore_settings(scenario));
+                run.report.explored_total_time = run.report.total_time;
             }
             Err(reason) => blocked = Some(reason),
         }
@@ -224,12 +236,23 @@ fn optimise(scenario: &Scenario) -> Plan {
         tied.sort_unstable();
         order = tied.into_iter().chain(rest).collect();
     }
-    let mut chosen = None;
+    let mut chosen: Option<usize> = None;
     for &i in &order {
+        if let Some(c) = chosen {
+            // Only a start that explored clearly shorter than the chosen one is worth polishing.
+            let explored = |k: usize| runs[k].report.explored_total_time.unwrap_or(f64::INFINITY);
+            if runs[i].report.status != Some(SqpStatus::Converged)
+                || explored(i) >= explored(c) * (1.0 - SAME_OPTIMUM_REL)
+            {
+                continue;
+            }
+        }
         runs[i].polish(scenario);
-        if runs[i].report.status == Some(SqpStatus::Converged) {
+        let time = |k: usize| runs[k].report.total_time.unwrap_or(f64::INFINITY);
+        if runs[i].report.status == Some(SqpStatus::Converged)
+            && chosen.is_none_or(|c| time(i) < time(c))
+        {
             chosen = Some(i);
-            break;
         }
     }
     let tried = chosen.or(order.first().copied());
@@ -321,12 +344,14 @@ impl Run {
             report: StartReport {
                 shape: shape.to_string(),
                 initial_total_time: None,
+                explored_total_time: None,
                 total_time: None,
                 status: None,
                 iterations: 0,
                 rounds: 0,
                 kkt: None,
                 torque_samples: 0,
+                polished: false,
                 intervals: None,
             },
             x: None,
@@ -398,6 +423,7 @@ impl Run {
     /// Full-tolerance SQP rounds; after each, local torque maxima over the limit become tracked
     /// peaks, until there are none.
     fn polish(&mut self, scenario: &Scenario) {
+        self.report.polished = true;
         let settings = SqpSettings {
             max_iterations: scenario.plan.max_iterations,
             feasibility_tol: PLAN_FEASIBILITY_TOL,

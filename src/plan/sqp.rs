@@ -261,7 +261,11 @@ pub fn solve(
 
         // Exact l1 merit function and its directional derivative along d.
         let lambda_max = step.lambda.iter().fold(0.0_f64, |m, v| m.max(*v));
-        penalty = penalty.max(1.5 * lambda_max + 1e-3 * g_scale);
+        // The elastic subproblem's multipliers are bounded by its weight, not estimates of the
+        // problem's own: they do not raise the penalty.
+        if step.slack == 0.0 {
+            penalty = penalty.max(1.5 * lambda_max + 1e-3 * g_scale);
+        }
         let merit = |fv: f64, cv: &[f64]| fv + penalty * cv.iter().map(|v| v.max(0.0)).sum::<f64>();
         let phi0 = merit(f, &c);
         // Merit changes below this are rounding noise: near a solution the predicted decrease
@@ -323,7 +327,13 @@ pub fn solve(
             alpha *= 0.5;
         }
         let Some((x_new, f_new, c_new)) = accepted else {
-            out.status = SqpStatus::Stalled;
+            // No step reduces the merit function: a stationary point of the violation if the
+            // linearisation was inconsistent, a numerical stall otherwise.
+            out.status = if step.slack > settings.feasibility_tol {
+                SqpStatus::Infeasible
+            } else {
+                SqpStatus::Stalled
+            };
             break;
         };
 
@@ -421,6 +431,9 @@ fn least_norm_correction(
 /// Multipliers above this fraction of the largest count as active (dimensionless).
 const ACTIVE_MULTIPLIER: f64 = 1e-8;
 
+/// Weight of the elastic slack relative to the merit penalty.
+const ELASTIC_WEIGHT: f64 = 1e3;
+
 /// Relative size of merit-function rounding noise (dimensionless).
 const MERIT_NOISE: f64 = 1e-13;
 
@@ -454,7 +467,8 @@ fn step_bounds(x: &[f64], lower: &[f64], settings: &SqpSettings) -> StepBounds {
 }
 
 /// Solves the subproblem `min g'd + d'Bd/2 s.t. J d <= rhs, bounds`; if that is infeasible, the
-/// elastic form `J d - v <= rhs, v >= 0` with `penalty_scale * 1e3 * v` added to the objective.
+/// elastic form `J d - v <= rhs, v >= 0` with `ELASTIC_WEIGHT * max(1, penalty) * v` added to
+/// the objective (which minimises the linearised violation first).
 fn solve_subproblem(
     hessian: &DMatrix<f64>,
     g: &DVector<f64>,
@@ -471,7 +485,7 @@ fn solve_subproblem(
             jac,
             rhs,
             bounds,
-            Some(1e3 * penalty.max(1.0)),
+            Some(ELASTIC_WEIGHT * penalty.max(1.0)),
             qp_tol,
         )
     })
@@ -584,7 +598,7 @@ fn csc_from_triplets(rows: usize, cols: usize, triplets: &[(usize, usize, f64)])
 fn damped_bfgs_update(b: &mut DMatrix<f64>, s: &DVector<f64>, y: &DVector<f64>) {
     let bs = &*b * s;
     let sbs = s.dot(&bs);
-    if !(sbs > 0.0) || !sbs.is_finite() {
+    if sbs.is_nan() || sbs <= 0.0 || !sbs.is_finite() {
         return;
     }
     let sy = s.dot(y);
@@ -595,7 +609,7 @@ fn damped_bfgs_update(b: &mut DMatrix<f64>, s: &DVector<f64>, y: &DVector<f64>) 
     };
     let r = y * theta + &bs * (1.0 - theta);
     let sr = s.dot(&r);
-    if !(sr > 0.0) {
+    if sr.is_nan() || sr <= 0.0 {
         return;
     }
     *b -= &bs * bs.transpose() / sbs;

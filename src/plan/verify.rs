@@ -302,13 +302,28 @@ fn violation(joint: usize, quantity: Quantity, p: Peak, limit: f64, knots: &[f64
         segment_time: seg,
         time: p.time,
         message: format!(
-            "joint {joint}: {} {:.6} {unit} exceeds limit {limit} {unit} by {over:.3} % on segment {} (t = {:.4}-{:.4} s, worst at t = {:.4} s)",
+            "joint {joint}: {} {} {unit} exceeds limit {} {unit} by {over:.3} % on segment {} (t = {:.4}-{:.4} s, worst at t = {:.4} s)",
             quantity.name(),
-            p.value,
+            significant(p.value),
+            significant(limit),
             p.segment + 1,
             seg[0],
             seg[1],
             p.time
         ),
+    }
+}
+
+/// `x` with 7 significant digits, trailing zeros trimmed (for messages and tables).
+pub fn significant(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let decimals = (6 - x.abs().log10().floor() as i32).max(0) as usize;
+    let s = format!("{x:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
     }
 }

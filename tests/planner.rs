@@ -1,0 +1,279 @@
+//! The planner on the benchmark problems, re-checked by an independent route: uniform dense
+//! sampling of the whole trajectory in time (not the verifier's per-segment closed forms and
+//! refined maxima), the KKT residuals, uniform time scaling, and the published plans.
+
+use std::path::Path;
+
+use armcheck::plan::sqp::SqpStatus;
+use armcheck::plan::{self, Plan, PlanStatus, Quantity, Trajectory};
+use armcheck::report;
+use armcheck::scenario::{self, Scenario};
+
+/// A plan may exceed a limit by this much under the dense re-check (dimensionless).
+const LIMIT_REL_TOL: f64 = 1e-6;
+/// First-order optimality required of a converged plan (dimensionless).
+const KKT_TOL: f64 = 1e-8;
+/// Time step of the dense re-check (s), per second of plan duration.
+const DENSE_STEP_PER_SECOND: f64 = 2e-5;
+/// An active limit is reached by the dense samples to within this (dimensionless).
+const ACTIVE_SAMPLED_TOL: f64 = 1e-3;
+/// Uniformly scaling a minimum-time plan down by this factor must break a limit.
+const SHRINK: f64 = 1.0 - 1e-4;
+/// Accuracy (relative) of the T of a start that was explored but not polished.
+const EXPLORED_REL_TOL: f64 = 1e-5;
+/// The published maxima in problems.md are given to 4 significant digits.
+const PUBLISHED_REL_TOL: f64 = 2e-4;
+
+fn load(name: &str) -> Scenario {
+    scenario::load(Path::new(&format!("scenarios/{name}.toml"))).expect("shipped scenario loads")
+}
+
+/// Dense maxima of |v|, |a|, |jerk|, |τ| per joint from uniform time samples.
+fn dense_maxima(sc: &Scenario, h: &[f64]) -> [Vec<f64>; 4] {
+    let traj = Trajectory::new(&sc.points, h).unwrap();
+    let total = traj.duration();
+    let n = (1.0 / DENSE_STEP_PER_SECOND) as usize;
+    let nj = sc.num_joints();
+    let mut max = [vec![0.0; nj], vec![0.0; nj], vec![0.0; nj], vec![0.0; nj]];
+    let mut tau = vec![0.0; nj];
+    for k in 0..=n {
+        let t = total * k as f64 / n as f64;
+        let st = traj.at_time(t);
+        sc.arm.inverse_dynamics(&st.q, &st.qd, &st.qdd, &mut tau);
+        for j in 0..nj {
+            let jerk = traj.joint(j).at_time(t).j;
+            for (q, v) in [st.qd[j], st.qdd[j], jerk, tau[j]].into_iter().enumerate() {
+                max[q][j] = f64::max(max[q][j], v.abs());
+            }
+        }
+    }
+    max
+}
+
+fn limits(sc: &Scenario) -> [Option<Vec<f64>>; 4] {
+    let l = &sc.limits;
+    [
+        l.velocity.clone(),
+        l.acceleration.clone(),
+        l.jerk.clone(),
+        l.torque.clone(),
+    ]
+}
+
+/// Plans `name` and checks everything a converged minimum-time plan must satisfy.
+fn check_optimum(name: &str, active: &[(usize, usize)]) -> Plan {
+    let sc = load(name);
+    let p = plan::plan(&sc);
+    assert_eq!(
+        p.status,
+        PlanStatus::Converged,
+        "{}",
+        report::plan_text(&sc, &p)
+    );
+    let kkt = p.kkt.expect("converged plans report KKT residuals");
+    assert!(
+        kkt.stationarity <= KKT_TOL && kkt.feasibility <= KKT_TOL && kkt.complementarity <= KKT_TOL,
+        "{kkt:?}"
+    );
+    assert!(
+        p.verification.violations.is_empty(),
+        "{:?}",
+        p.verification.violations
+    );
+    assert!(
+        p.intervals
+            .iter()
+            .all(|&h| h >= sc.plan.min_interval * (1.0 - LIMIT_REL_TOL))
+    );
+
+    // Independent dense re-check: nothing over its limit; the expected active limits reached.
+    let dense = dense_maxima(&sc, &p.intervals);
+    for (q, limit) in limits(&sc).iter().enumerate() {
+        let Some(limit) = limit else { continue };
+        for j in 0..sc.num_joints() {
+            assert!(
+                dense[q][j] <= limit[j] * (1.0 + LIMIT_REL_TOL),
+                "{name}: quantity {q} joint {j}: {} > {}",
+                dense[q][j],
+                limit[j]
+            );
+        }
+    }
+    for &(q, j) in active {
+        let limit = limits(&sc)[q].as_ref().unwrap()[j];
+        assert!(
+            dense[q][j] >= limit * (1.0 - ACTIVE_SAMPLED_TOL),
+            "{name}: quantity {q} joint {j} should be active: {} vs {limit}",
+            dense[q][j]
+        );
+    }
+
+    // A minimum-time plan has no slack: scaled down uniformly, it breaks a limit.
+    let shrunk: Vec<f64> = p.intervals.iter().map(|h| h * SHRINK).collect();
+    let traj = Trajectory::new(&sc.points, &shrunk).unwrap();
+    assert!(
+        !plan::verify(&sc, &traj).violations.is_empty(),
+        "{name}: {SHRINK} x T is still feasible"
+    );
+
+    // Best of the starts: no polished start found a shorter plan, and no start explored
+    // shorter than the chosen one's exploration (to [`EXPLORED_REL_TOL`]).
+    let chosen = &p.starts[p.chosen_start.unwrap()];
+    let best_explored = chosen.explored_total_time.unwrap();
+    for s in p
+        .starts
+        .iter()
+        .filter(|s| s.status == Some(SqpStatus::Converged))
+    {
+        if s.polished {
+            assert!(
+                s.total_time.unwrap() >= p.total_time() * (1.0 - KKT_TOL),
+                "{name}: start {} is shorter",
+                s.shape
+            );
+        }
+        let explored = s.explored_total_time.unwrap();
+        assert!(
+            explored >= best_explored * (1.0 - EXPLORED_REL_TOL),
+            "{name}: start {} explored shorter",
+            s.shape
+        );
+    }
+    assert!(p.starts.len() >= 3, "several starts");
+    p
+}
+
+const VELOCITY: usize = 0;
+const JERK: usize = 2;
+const TORQUE: usize = 3;
+
+#[test]
+fn p1_plans_to_a_verified_minimum() {
+    // Active set (problems.md): joint-2 jerk; torque inactive.
+    let p = check_optimum("p1-2r-three-points", &[(JERK, 1)]);
+    assert!(
+        p.total_time() > 1.8057,
+        "the published 1.8057 s is infeasible, the optimum must be longer"
+    );
+}
+
+#[test]
+fn p1_point_mass_plans_to_a_verified_minimum() {
+    // Active set: joint-2 jerk and joint-1 torque at the via point.
+    check_optimum("p1-2r-three-points-point-mass", &[(JERK, 1), (TORQUE, 0)]);
+}
+
+#[test]
+fn p2_plans_to_a_verified_minimum() {
+    // Active set: joint-1 torque at several instants and the last interval on h_min.
+    let p = check_optimum("p2-2r-ten-points", &[(TORQUE, 0)]);
+    let last = *p.intervals.last().unwrap();
+    assert!(
+        (last - 0.01).abs() <= LIMIT_REL_TOL,
+        "last interval {last} should sit on min_interval"
+    );
+}
+
+#[test]
+fn p3_plans_to_a_verified_minimum() {
+    // Active set: velocity of joints 1-2 and jerk.
+    let p = check_optimum("p3-3r-circle", &[(VELOCITY, 0), (VELOCITY, 1), (JERK, 0)]);
+    assert!(
+        p.total_time() > 26.5886,
+        "the published 26.5886 s overshoots, the optimum must be longer"
+    );
+}
+
+fn published(name: &str) -> (Scenario, Plan) {
+    let sc = scenario::load(Path::new(&format!("scenarios/published/{name}.toml"))).unwrap();
+    let p = plan::plan(&sc);
+    assert_eq!(p.status, PlanStatus::Fixed);
+    (sc, p)
+}
+
+fn violation(p: &Plan, joint: usize, quantity: Quantity) -> f64 {
+    p.verification
+        .violations
+        .iter()
+        .find(|v| v.joint == joint && v.quantity == quantity)
+        .unwrap_or_else(|| {
+            panic!(
+                "no {quantity:?} violation on joint {joint}: {:?}",
+                p.verification.violations
+            )
+        })
+        .value
+}
+
+#[test]
+fn p1_thesis_plan_breaks_joint_2_jerk() {
+    let (_, p) = published("p1-thesis");
+    let jerk = violation(&p, 2, Quantity::Jerk);
+    assert!((jerk / 38.05 - 1.0).abs() <= PUBLISHED_REL_TOL, "{jerk}");
+    assert!(!p.passed());
+}
+
+#[test]
+fn p2_published_plans_break_joint_1_torque() {
+    for (name, value) in [("p2-thesis", 503.2), ("p2-bianco-piazzi", 520.3)] {
+        let (_, p) = published(name);
+        let tau = violation(&p, 1, Quantity::Torque);
+        assert!(
+            (tau / value - 1.0).abs() <= PUBLISHED_REL_TOL,
+            "{name}: {tau}"
+        );
+        // The independent dense re-check agrees with the verifier's refined maximum.
+        let dense = dense_maxima(&load("p2-2r-ten-points"), &p.intervals)[TORQUE][0];
+        assert!(dense <= tau * (1.0 + LIMIT_REL_TOL) && dense >= tau * (1.0 - ACTIVE_SAMPLED_TOL));
+    }
+}
+
+#[test]
+fn p3_published_plans_overshoot_slightly() {
+    for name in ["p3-thesis", "p3-lu-alcpso"] {
+        let (_, p) = published(name);
+        assert!(!p.verification.violations.is_empty(), "{name}");
+        for v in &p.verification.violations {
+            assert!(v.value / v.limit - 1.0 < 1e-3, "{name}: {}", v.message);
+        }
+    }
+}
+
+#[test]
+fn gravity_above_the_torque_limit_at_the_start_is_diagnosed() {
+    let mut sc = load("p2-2r-ten-points");
+    sc.limits.torque = Some(vec![50.0, 200.0]);
+    let p = plan::plan(&sc);
+    assert_eq!(p.status, PlanStatus::Infeasible);
+    let d = p.diagnosis.expect("an infeasible plan is diagnosed");
+    assert!(
+        d.contains("joint 1") && d.contains("gravity torque") && d.contains("point 1"),
+        "{d}"
+    );
+}
+
+#[test]
+fn fixed_interval_below_min_interval_is_a_violation() {
+    let mut sc = load("p1-2r-three-points");
+    sc.plan.intervals = Some(vec![0.4, 0.8, 0.7, 0.005]);
+    let p = plan::plan(&sc);
+    assert!(
+        p.verification
+            .violations
+            .iter()
+            .any(|v| v.quantity == Quantity::Interval),
+        "{:?}",
+        p.verification.violations
+    );
+}
+
+#[test]
+fn planning_is_deterministic() {
+    let sc = load("p1-2r-three-points-point-mass");
+    let strip = |p: &Plan| {
+        let mut v = serde_json::to_value(report::plan_report(&sc, p)).unwrap();
+        v.as_object_mut().unwrap().remove("solve_time_s");
+        serde_json::to_string(&v).unwrap()
+    };
+    assert_eq!(strip(&plan::plan(&sc)), strip(&plan::plan(&sc)));
+}
