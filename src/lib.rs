@@ -11,4 +11,5 @@ pub mod plan;
 pub mod report;
 pub mod scalar;
 pub mod scenario;
+pub mod simulate;
 pub mod tolerance;
