@@ -6,9 +6,12 @@
 //! The core numerics are generic over [`scalar::Real`] so that the planner's derivatives are
 //! exact. Tolerances live in [`tolerance`].
 
+pub mod check;
 pub mod model;
+pub mod output;
 pub mod plan;
 pub mod report;
+pub mod run;
 pub mod scalar;
 pub mod scenario;
 pub mod simulate;

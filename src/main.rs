@@ -30,6 +30,19 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Plan, simulate in closed loop and check each scenario; write a JSON summary per
+    /// scenario to the output directory.
+    Run {
+        /// Scenario files (TOML).
+        #[arg(required = true)]
+        scenarios: Vec<PathBuf>,
+        /// Output directory (created if missing).
+        #[arg(long, default_value = "recordings")]
+        out: PathBuf,
+        /// Also print each JSON summary.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn main() -> ExitCode {
@@ -63,5 +76,51 @@ fn main() -> ExitCode {
             }
             ExitCode::from(code)
         }
+        Command::Run {
+            scenarios,
+            out,
+            json,
+        } => {
+            let mut code = 0u8;
+            for path in &scenarios {
+                code = code.max(match run_one(path, &out) {
+                    Ok((run, value)) => {
+                        if json {
+                            println!(
+                                "{}",
+                                serde_json::to_string_pretty(&value).expect("serialises")
+                            );
+                        } else {
+                            print!("{}", report::run_text(&run));
+                        }
+                        if run.verdict.passed { 0 } else { 1 }
+                    }
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        2
+                    }
+                });
+            }
+            ExitCode::from(code)
+        }
     }
+}
+
+/// Runs one scenario and writes its JSON summary to `out`/STEM.json (atomically).
+fn run_one(
+    path: &std::path::Path,
+    out: &std::path::Path,
+) -> anyhow::Result<(armcheck::run::Run, serde_json::Value)> {
+    let sc = scenario::load(path)?;
+    let run = armcheck::run::run(sc);
+    let value = report::run_report(&run);
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "scenario".into());
+    armcheck::output::write_atomic(
+        &out.join(format!("{stem}.json")),
+        serde_json::to_string_pretty(&value)?.as_bytes(),
+    )?;
+    Ok((run, value))
 }

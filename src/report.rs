@@ -273,3 +273,98 @@ pub fn plan_text(scenario: &Scenario, plan: &Plan) -> String {
     }
     out
 }
+
+/// The JSON report of a run: the plan report extended with `sim`, `checks`, `passed` (every
+/// check), `expected` and `as_expected`. Deterministic except `solve_time_s`,
+/// `sim.wall_time_s` and `sim.real_time_factor`.
+pub fn run_report(run: &crate::run::Run) -> serde_json::Value {
+    let mut v =
+        serde_json::to_value(plan_report(&run.scenario, &run.plan)).expect("a report serialises");
+    let obj = v.as_object_mut().expect("an object");
+    obj.insert(
+        "plan_passed".into(),
+        serde_json::Value::Bool(run.plan.passed()),
+    );
+    obj.insert(
+        "sim".into(),
+        serde_json::to_value(run.sim.as_ref().map(|s| &s.summary)).expect("serialises"),
+    );
+    obj.insert(
+        "checks".into(),
+        serde_json::to_value(&run.verdict.checks).expect("serialises"),
+    );
+    obj.insert("passed".into(), serde_json::Value::Bool(run.verdict.passed));
+    obj.insert(
+        "expected".into(),
+        serde_json::to_value(run.verdict.expected).expect("serialises"),
+    );
+    obj.insert(
+        "as_expected".into(),
+        serde_json::Value::Bool(run.verdict.as_expected),
+    );
+    v
+}
+
+/// The human-readable report of a run: the plan's, then the simulation and every check.
+pub fn run_text(run: &crate::run::Run) -> String {
+    let mut out = plan_text(&run.scenario, &run.plan);
+    if let Some(s) = &run.sim {
+        let s = &s.summary;
+        let _ = writeln!(
+            out,
+            "  simulation: {:.3} s at {} Hz x {} substeps, {:.0}x real time",
+            s.duration, s.control_rate, s.substeps, s.real_time_factor
+        );
+        let fmt = |v: &[f64]| {
+            v.iter()
+                .map(|x| format!("{x:.3e}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        let _ = writeln!(
+            out,
+            "    max |tracking error| [rad]: {}",
+            fmt(&s.max_tracking_error)
+        );
+        let _ = writeln!(
+            out,
+            "    rms tracking error   [rad]: {}",
+            fmt(&s.rms_tracking_error)
+        );
+        let _ = writeln!(
+            out,
+            "    final error          [rad]: {}",
+            fmt(&s.final_error)
+        );
+        let _ = writeln!(
+            out,
+            "    max |applied torque| [N m]: {}",
+            fmt(&s.max_abs_torque)
+        );
+    }
+    let _ = writeln!(out, "  checks:");
+    for c in &run.verdict.checks {
+        let _ = writeln!(
+            out,
+            "    [{}] {}",
+            if c.passed { "ok" } else { "FAIL" },
+            c.message
+        );
+    }
+    let v = &run.verdict;
+    let _ = writeln!(
+        out,
+        "  verdict: {} (expected {}){}",
+        if v.passed { "pass" } else { "fail" },
+        match v.expected {
+            crate::simulate::Expectation::Pass => "pass",
+            crate::simulate::Expectation::Fail => "fail",
+        },
+        if v.as_expected {
+            ""
+        } else {
+            ": NOT AS EXPECTED"
+        }
+    );
+    out
+}

@@ -14,6 +14,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use crate::model::{Arm, Link};
+use crate::simulate::settings::{CheckSettings, Expectation, SimSettings};
 
 /// A validated scenario, in SI units.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -30,6 +31,10 @@ pub struct Scenario {
     pub limits: Limits,
     /// Planner settings.
     pub plan: PlanSettings,
+    /// Simulation settings.
+    pub sim: SimSettings,
+    /// Checks of a run.
+    pub checks: CheckSettings,
 }
 
 impl Scenario {
@@ -81,6 +86,10 @@ pub struct PlanSettings {
     pub torque_samples: usize,
     /// Fixed intervals (s): validate this plan instead of optimising (default: optimise).
     pub intervals: Option<Vec<f64>>,
+    /// Fraction of every torque limit the plan leaves unused, as authority for the feedback
+    /// (default 0): the plan keeps |τ| <= (1 - headroom) TAU while the actuators still
+    /// saturate at TAU.
+    pub torque_headroom: f64,
     /// Print the SQP's iterations to stderr (default false).
     pub trace: bool,
 }
@@ -95,6 +104,7 @@ impl Default for PlanSettings {
             max_iterations: 200,
             torque_samples: 4,
             intervals: None,
+            torque_headroom: 0.0,
             trace: false,
         }
     }
@@ -162,6 +172,42 @@ struct RawScenario {
     limits: RawLimits,
     #[serde(default)]
     plan: PlanSettings,
+    #[serde(default)]
+    sim: RawSim,
+    #[serde(default)]
+    checks: RawChecks,
+}
+
+#[derive(Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSim {
+    enabled: Option<bool>,
+    control_rate: Option<f64>,
+    substeps: Option<usize>,
+    natural_frequency: Option<f64>,
+    damping_ratio: Option<f64>,
+    settle_time: Option<f64>,
+    mass_scale: Option<PerJoint>,
+    inertia_scale: Option<PerJoint>,
+    payload: Option<f64>,
+    viscous_friction: Option<PerJoint>,
+    coulomb_friction: Option<PerJoint>,
+    position_noise: Option<f64>,
+    velocity_noise: Option<f64>,
+    initial_offset: Option<PerJoint>,
+    seed: Option<u64>,
+}
+
+#[derive(Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawChecks {
+    max_tracking_error: Option<f64>,
+    rms_tracking_error: Option<f64>,
+    final_error: Option<f64>,
+    allow_saturation: Option<bool>,
+    plan_limits: Option<bool>,
+    expect: Option<Expectation>,
+    expect_failures: Option<Vec<String>>,
 }
 
 #[derive(Deserialize)]
@@ -485,6 +531,12 @@ impl Validator<'_> {
                 "must be at least 1".into(),
             ));
         }
+        if !(0.0..1.0).contains(&plan.torque_headroom) {
+            return Err(self.error(
+                &[Key("plan"), Key("torque_headroom")],
+                format!("must be a fraction in [0, 1), got {}", plan.torque_headroom),
+            ));
+        }
         if plan.torque_samples == 0 {
             return Err(self.error(
                 &[Key("plan"), Key("torque_samples")],
@@ -513,6 +565,8 @@ impl Validator<'_> {
                 ));
             }
         }
+        let sim = self.sim(&raw.sim, n, unit)?;
+        let checks = self.checks(&raw.checks, unit)?;
         Ok(Scenario {
             name: raw.name.unwrap_or(stem),
             description: raw.description,
@@ -520,6 +574,202 @@ impl Validator<'_> {
             points,
             limits,
             plan,
+            sim,
+            checks,
+        })
+    }
+
+    /// A per-joint value at `at`: one number for all joints or one per joint, each satisfying
+    /// `ok` (described by `what`), times `scale`.
+    fn per_joint(
+        &self,
+        at: &[Step],
+        value: &Option<PerJoint>,
+        n: usize,
+        default: f64,
+        scale: f64,
+        ok: fn(f64) -> bool,
+        what: &str,
+    ) -> Result<Vec<f64>, ScenarioError> {
+        let values = match value {
+            None => return Ok(vec![default; n]),
+            Some(PerJoint::All(v)) => vec![*v; n],
+            Some(PerJoint::Each(v)) if v.len() == n => v.clone(),
+            Some(PerJoint::Each(v)) => {
+                return Err(self.error(
+                    at,
+                    format!(
+                        "{} values given for {n} joints; give one per joint or a single number",
+                        v.len()
+                    ),
+                ));
+            }
+        };
+        if let Some(j) = values.iter().position(|v| !(v.is_finite() && ok(*v))) {
+            return Err(self.error(
+                at,
+                format!("joint {}: expected {what}, got {}", j + 1, values[j]),
+            ));
+        }
+        Ok(values.iter().map(|v| v * scale).collect())
+    }
+
+    /// A scalar at `at` satisfying `ok`, or `default`.
+    fn scalar(
+        &self,
+        at: &[Step],
+        value: Option<f64>,
+        default: f64,
+        ok: fn(f64) -> bool,
+        what: &str,
+    ) -> Result<f64, ScenarioError> {
+        match value {
+            None => Ok(default),
+            Some(v) if v.is_finite() && ok(v) => Ok(v),
+            Some(v) => Err(self.error(at, format!("expected {what}, got {v}"))),
+        }
+    }
+
+    fn sim(&self, raw: &RawSim, n: usize, unit: f64) -> Result<SimSettings, ScenarioError> {
+        use Step::Key;
+        let d = SimSettings::new(n);
+        let at = |f| [Key("sim"), Key(f)];
+        let positive = |v: f64| v > 0.0;
+        let non_negative = |v: f64| v >= 0.0;
+        let substeps = raw.substeps.unwrap_or(d.substeps);
+        if substeps == 0 {
+            return Err(self.error(&at("substeps"), "at least one substep is needed".into()));
+        }
+        Ok(SimSettings {
+            enabled: raw.enabled.unwrap_or(d.enabled),
+            control_rate: self.scalar(
+                &at("control_rate"),
+                raw.control_rate,
+                d.control_rate,
+                positive,
+                "a rate > 0 Hz",
+            )?,
+            substeps,
+            natural_frequency: self.scalar(
+                &at("natural_frequency"),
+                raw.natural_frequency,
+                d.natural_frequency,
+                positive,
+                "a frequency > 0 rad/s",
+            )?,
+            damping_ratio: self.scalar(
+                &at("damping_ratio"),
+                raw.damping_ratio,
+                d.damping_ratio,
+                positive,
+                "a damping ratio > 0",
+            )?,
+            settle_time: self.scalar(
+                &at("settle_time"),
+                raw.settle_time,
+                d.settle_time,
+                non_negative,
+                "a time >= 0 s",
+            )?,
+            mass_scale: self.per_joint(
+                &at("mass_scale"),
+                &raw.mass_scale,
+                n,
+                1.0,
+                1.0,
+                positive,
+                "a scale factor > 0",
+            )?,
+            inertia_scale: self.per_joint(
+                &at("inertia_scale"),
+                &raw.inertia_scale,
+                n,
+                1.0,
+                1.0,
+                non_negative,
+                "a scale factor >= 0",
+            )?,
+            payload: self.scalar(
+                &at("payload"),
+                raw.payload,
+                d.payload,
+                non_negative,
+                "a mass >= 0 kg",
+            )?,
+            viscous_friction: self.per_joint(
+                &at("viscous_friction"),
+                &raw.viscous_friction,
+                n,
+                0.0,
+                1.0,
+                non_negative,
+                "a coefficient >= 0 N m s/rad",
+            )?,
+            coulomb_friction: self.per_joint(
+                &at("coulomb_friction"),
+                &raw.coulomb_friction,
+                n,
+                0.0,
+                1.0,
+                non_negative,
+                "a torque >= 0 N m",
+            )?,
+            position_noise: self.scalar(
+                &at("position_noise"),
+                raw.position_noise,
+                0.0,
+                non_negative,
+                "a standard deviation >= 0",
+            )? * unit,
+            velocity_noise: self.scalar(
+                &at("velocity_noise"),
+                raw.velocity_noise,
+                0.0,
+                non_negative,
+                "a standard deviation >= 0",
+            )? * unit,
+            initial_offset: self.per_joint(
+                &at("initial_offset"),
+                &raw.initial_offset,
+                n,
+                0.0,
+                unit,
+                |_| true,
+                "a finite angle",
+            )?,
+            seed: raw.seed.unwrap_or(d.seed),
+        })
+    }
+
+    fn checks(&self, raw: &RawChecks, unit: f64) -> Result<CheckSettings, ScenarioError> {
+        use Step::Key;
+        let d = CheckSettings::default();
+        let at = |f| [Key("checks"), Key(f)];
+        let positive = |v: f64| v > 0.0;
+        let bound = |f: &'static str, v: Option<f64>| -> Result<Option<f64>, ScenarioError> {
+            v.map(|v| {
+                self.scalar(&at(f), Some(v), 0.0, positive, "an angle > 0")
+                    .map(|v| v * unit)
+            })
+            .transpose()
+        };
+        let expect_failures = raw.expect_failures.clone().unwrap_or_default();
+        let expect = raw.expect.unwrap_or(d.expect);
+        if !expect_failures.is_empty() && expect == Expectation::Pass {
+            return Err(self.error(
+                &at("expect_failures"),
+                "expected failures need `expect = \"fail\"`".into(),
+            ));
+        }
+        Ok(CheckSettings {
+            max_tracking_error: bound("max_tracking_error", raw.max_tracking_error)?
+                .unwrap_or(d.max_tracking_error),
+            rms_tracking_error: bound("rms_tracking_error", raw.rms_tracking_error)?,
+            final_error: bound("final_error", raw.final_error)?.or(d.final_error),
+            allow_saturation: raw.allow_saturation.unwrap_or(d.allow_saturation),
+            plan_limits: raw.plan_limits.unwrap_or(d.plan_limits),
+            expect,
+            expect_failures,
         })
     }
 }

@@ -129,9 +129,22 @@ impl Plan {
     }
 }
 
-/// Plans (or, with fixed intervals, validates) `scenario`.
+/// Plans (or, with fixed intervals, validates) `scenario`. With a torque headroom, the plan is
+/// made and verified against the reduced torque limits.
 pub fn plan(scenario: &Scenario) -> Plan {
     let clock = Instant::now();
+    let reduced;
+    let scenario = if scenario.plan.torque_headroom > 0.0 {
+        let mut s = scenario.clone();
+        let keep = 1.0 - scenario.plan.torque_headroom;
+        if let Some(t) = &mut s.limits.torque {
+            t.iter_mut().for_each(|v| *v *= keep);
+        }
+        reduced = s;
+        &reduced
+    } else {
+        scenario
+    };
     let mut plan = match &scenario.plan.intervals {
         Some(h) => finished(
             scenario,

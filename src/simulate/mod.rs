@@ -1,6 +1,12 @@
 //! Simulation in the loop: a Rapier plant driven through the plan by a computed-torque
-//! controller.
+//! controller at a realistic control rate, with optional model mismatch, friction and noise.
 
+pub mod controller;
 pub mod plant;
+pub mod settings;
+pub mod simulation;
 
+pub use controller::ComputedTorque;
 pub use plant::Plant;
+pub use settings::{CheckSettings, Expectation, SimSettings};
+pub use simulation::{SimRecord, SimReport, SimSummary, simulate};
