@@ -43,6 +43,18 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run every scenario under the paths (default `scenarios/`) in parallel and compare each
+    /// verdict with the one the scenario expects; print a summary table.
+    Check {
+        /// Scenario files or directories searched recursively for `*.toml`.
+        paths: Vec<PathBuf>,
+        /// Also write each JSON summary to this directory.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: the available cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -102,6 +114,204 @@ fn main() -> ExitCode {
                 });
             }
             ExitCode::from(code)
+        }
+        Command::Check { paths, out, jobs } => check(paths, out, jobs),
+    }
+}
+
+/// Every scenario file under `paths`, sorted.
+fn discover(paths: &[PathBuf]) -> Vec<PathBuf> {
+    fn walk(p: &std::path::Path, out: &mut Vec<PathBuf>) {
+        if p.is_dir() {
+            if let Ok(entries) = std::fs::read_dir(p) {
+                for e in entries.flatten() {
+                    walk(&e.path(), out);
+                }
+            }
+        } else if p.extension().is_some_and(|e| e == "toml") {
+            out.push(p.to_path_buf());
+        }
+    }
+    let mut files = Vec::new();
+    for p in paths {
+        if p.is_file() {
+            files.push(p.clone());
+        } else {
+            walk(p, &mut files);
+        }
+    }
+    files.sort();
+    files.dedup();
+    files
+}
+
+/// `armcheck check`: runs the scenarios on `jobs` threads, a progress bar on a terminal and a
+/// plain line per scenario otherwise, then the summary table.
+fn check(paths: Vec<PathBuf>, out: Option<PathBuf>, jobs: Option<usize>) -> ExitCode {
+    use std::io::IsTerminal;
+    use std::sync::Mutex;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    let paths = if paths.is_empty() {
+        vec![PathBuf::from("scenarios")]
+    } else {
+        paths
+    };
+    let files = discover(&paths);
+    if files.is_empty() {
+        eprintln!(
+            "error: no scenario (*.toml) under {}",
+            paths
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        return ExitCode::from(2);
+    }
+    let clock = std::time::Instant::now();
+    let jobs = jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .clamp(1, files.len());
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let bar = indicatif::ProgressBar::new(files.len() as u64);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} {elapsed} {msg}")
+                .expect("valid template"),
+        );
+        bar
+    });
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<Result<Row, String>>>> = Mutex::new(vec![None; files.len()]);
+    std::thread::scope(|scope| {
+        for _ in 0..jobs {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(path) = files.get(i) else { break };
+                    let result = match &out {
+                        Some(dir) => run_one(path, dir).map(|(run, _)| Row::of(&run)),
+                        None => scenario::load(path)
+                            .map(|sc| Row::of(&armcheck::run::run(sc)))
+                            .map_err(anyhow::Error::from),
+                    }
+                    .map_err(|e| e.to_string());
+                    let line = match &result {
+                        Ok(r) => format!(
+                            "{} {}",
+                            if r.as_expected { "ok  " } else { "FAIL" },
+                            path.display()
+                        ),
+                        Err(e) => format!("ERR  {e}"),
+                    };
+                    match &bar {
+                        Some(b) => {
+                            b.set_message(path.display().to_string());
+                            b.inc(1);
+                        }
+                        None => eprintln!("{line}"),
+                    }
+                    results.lock().expect("no worker panics")[i] = Some(result);
+                }
+            });
+        }
+    });
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let results = results.into_inner().expect("no worker panics");
+    println!(
+        "{:<56} {:<15} {:>11} {:>12} {:>10} {:>8} {:>8}  result",
+        "scenario", "plan", "T [s]", "max err [rad]", "saturated", "verdict", "expected"
+    );
+    let (mut mismatches, mut errors) = (0, 0);
+    for (path, result) in files.iter().zip(results) {
+        match result.expect("every scenario ran") {
+            Ok(r) => {
+                if !r.as_expected {
+                    mismatches += 1;
+                }
+                println!(
+                    "{:<56} {:<15} {:>11.6} {:>12} {:>10} {:>8} {:>8}  {}",
+                    path.display().to_string(),
+                    r.status,
+                    r.total_time,
+                    r.max_error.map_or("-".into(), |e| format!("{e:.2e}")),
+                    r.saturated.map_or("-", |s| if s { "yes" } else { "no" }),
+                    if r.passed { "pass" } else { "fail" },
+                    r.expected,
+                    if r.as_expected {
+                        "ok"
+                    } else {
+                        "NOT AS EXPECTED"
+                    }
+                );
+                if !r.as_expected {
+                    for m in &r.failures {
+                        println!("    {m}");
+                    }
+                }
+            }
+            Err(e) => {
+                errors += 1;
+                println!("{:<56} error: {e}", path.display().to_string());
+            }
+        }
+    }
+    println!(
+        "{} scenarios in {:.2} s on {jobs} threads: {} as expected, {mismatches} not, {errors} errors",
+        files.len(),
+        clock.elapsed().as_secs_f64(),
+        files.len() - mismatches - errors
+    );
+    ExitCode::from(if errors > 0 {
+        2
+    } else if mismatches > 0 {
+        1
+    } else {
+        0
+    })
+}
+
+/// One line of the `check` summary.
+#[derive(Clone)]
+struct Row {
+    status: &'static str,
+    total_time: f64,
+    max_error: Option<f64>,
+    saturated: Option<bool>,
+    passed: bool,
+    expected: &'static str,
+    as_expected: bool,
+    failures: Vec<String>,
+}
+
+impl Row {
+    fn of(run: &armcheck::run::Run) -> Self {
+        let v = &run.verdict;
+        Self {
+            status: run.plan.status.name(),
+            total_time: run.plan.total_time(),
+            max_error: run.sim.as_ref().map(|s| {
+                s.summary
+                    .max_tracking_error
+                    .iter()
+                    .copied()
+                    .fold(0.0, f64::max)
+            }),
+            saturated: run.sim.as_ref().map(|s| s.summary.saturated),
+            passed: v.passed,
+            expected: match v.expected {
+                armcheck::simulate::Expectation::Pass => "pass",
+                armcheck::simulate::Expectation::Fail => "fail",
+            },
+            as_expected: v.as_expected,
+            failures: v
+                .checks
+                .iter()
+                .filter(|c| !c.passed)
+                .map(|c| c.message.clone())
+                .collect(),
         }
     }
 }

@@ -113,3 +113,96 @@ fn a_failing_scenario_does_not_stop_the_batch() {
     assert_eq!(code, 2, "the worst outcome wins");
     assert!(stdout.contains("p1-thesis") && stdout.contains("p1-2r-three-points: converged"));
 }
+
+fn temp_dir(tag: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("armcheck-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn every_shipped_scenario_meets_its_declared_expectation() {
+    // The scenario files are the data-driven suite: `armcheck check` over scenarios/.
+    let (code, stdout, stderr) = armcheck(&["check", "scenarios", "--jobs", "2"]);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    assert!(stdout.contains("0 not, 0 errors"), "{stdout}");
+    assert!(
+        stdout.lines().filter(|l| l.ends_with("  ok")).count() >= 13,
+        "{stdout}"
+    );
+}
+
+#[test]
+fn run_writes_the_json_summary_named_after_the_scenario() {
+    let dir = temp_dir("run");
+    let (code, stdout, _) = armcheck(&[
+        "run",
+        "scenarios/p1-2r-three-points.toml",
+        "--out",
+        dir.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0);
+    let file: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("p1-2r-three-points.json")).unwrap(),
+    )
+    .unwrap();
+    let printed: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(file["intervals"], printed["intervals"]);
+    for key in ["max_tracking_error", "rms_tracking_error", "max_abs_torque"] {
+        assert_eq!(file["sim"][key].as_array().unwrap().len(), 2, "sim.{key}");
+    }
+    assert_eq!(file["sim"]["saturated"], false);
+    assert_eq!(file["passed"], true);
+    for c in file["checks"].as_array().unwrap() {
+        for key in ["name", "value", "limit", "passed"] {
+            assert!(c.get(key).is_some(), "check without {key}: {c}");
+        }
+    }
+    assert!(
+        std::fs::read_dir(&dir).unwrap().all(|e| !e
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .ends_with(".tmp"))
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn run_exits_1_when_a_check_fails() {
+    let dir = temp_dir("run-fail");
+    let (code, stdout, _) = armcheck(&[
+        "run",
+        "scenarios/published/p2-thesis.toml",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1);
+    assert!(stdout.contains("[FAIL] joint 1: torque 503.2"), "{stdout}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn check_reports_an_unexpected_verdict_and_errors() {
+    let dir = temp_dir("check");
+    let good = std::fs::read_to_string("scenarios/p1-2r-three-points.toml").unwrap();
+    // Declares a failure, but passes: not as expected.
+    std::fs::write(
+        dir.join("wrong-expectation.toml"),
+        format!("{good}\n[checks]\nexpect = \"fail\"\n"),
+    )
+    .unwrap();
+    let (code, stdout, _) = armcheck(&["check", dir.to_str().unwrap()]);
+    assert_eq!(code, 1, "{stdout}");
+    assert!(stdout.contains("NOT AS EXPECTED"), "{stdout}");
+    std::fs::write(dir.join("broken.toml"), "[arm\n").unwrap();
+    let (code, stdout, _) = armcheck(&["check", dir.to_str().unwrap()]);
+    assert_eq!(code, 2, "{stdout}");
+    assert!(
+        stdout.contains("broken.toml") && stdout.contains("error"),
+        "{stdout}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

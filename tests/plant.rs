@@ -87,3 +87,69 @@ fn gravity_compensation_holds_2r_and_3r_still() {
     a3.gravity = 9.81;
     hold(&a3, &[0.5, -0.9, -0.7]);
 }
+
+/// Open loop: the plan's feedforward torques (zero-order hold at 1 kHz) on the Rapier plant and
+/// on a fine-step RK4 integration of the analytic model; returns the largest joint-angle
+/// difference over `horizon` (rad).
+fn open_loop_divergence(name: &str, substeps: usize, horizon: f64) -> f64 {
+    use armcheck::plan;
+    let sc = scenario::load(Path::new(&format!("scenarios/{name}.toml"))).unwrap();
+    let traj = plan::plan(&sc).trajectory;
+    let n = sc.num_joints();
+    let dt = 1e-3;
+    let start = traj.at_time(0.0);
+    let mut plant = Plant::new(&sc.arm, &start.q, &vec![0.0; n], dt, substeps);
+    let (mut q, mut qd) = (start.q.to_vec(), vec![0.0; n]);
+    let mut tau = vec![0.0; n];
+    let mut worst = 0.0f64;
+    let fine = 100; // RK4 steps per control step
+    let h = dt / fine as f64;
+    let f = |q: &[f64], qd: &[f64], tau: &[f64]| sc.arm.forward_dynamics(q, qd, tau).unwrap();
+    for k in 0..(horizon / dt).round() as usize {
+        let d = traj.at_time(k as f64 * dt);
+        sc.arm.inverse_dynamics(&d.q, &d.qd, &d.qdd, &mut tau);
+        plant.step(&tau);
+        for _ in 0..fine {
+            let add = |a: &[f64], b: &[f64], s: f64| -> Vec<f64> {
+                a.iter().zip(b).map(|(x, y)| x + s * y).collect()
+            };
+            let k1v = f(&q, &qd, &tau);
+            let k1q = qd.clone();
+            let (q2, v2) = (add(&q, &k1q, h / 2.0), add(&qd, k1v.as_slice(), h / 2.0));
+            let k2v = f(&q2, &v2, &tau);
+            let (q3, v3) = (add(&q, &v2, h / 2.0), add(&qd, k2v.as_slice(), h / 2.0));
+            let k3v = f(&q3, &v3, &tau);
+            let (q4, v4) = (add(&q, &v3, h), add(&qd, k3v.as_slice(), h));
+            let k4v = f(&q4, &v4, &tau);
+            for j in 0..n {
+                q[j] += h / 6.0 * (k1q[j] + 2.0 * v2[j] + 2.0 * v3[j] + v4[j]);
+                qd[j] += h / 6.0 * (k1v[j] + 2.0 * k2v[j] + 2.0 * k3v[j] + k4v[j]);
+            }
+        }
+        let (qp, _) = plant.state();
+        for j in 0..n {
+            worst = worst.max((qp[j] - q[j]).abs());
+        }
+    }
+    worst
+}
+
+/// Open-loop divergence of the plant from RK4 over 0.5 s at the default substeps (rad);
+/// measured 3.6e-4 rad (P1) and 2.7e-4 rad (P2), quoted in the README.
+const OPEN_LOOP_TOL: f64 = 1e-3;
+
+#[test]
+fn rapier_plant_follows_rk4_of_the_model_open_loop() {
+    use armcheck::simulate::settings::DEFAULT_SUBSTEPS;
+    for name in ["p1-2r-three-points", "p2-2r-ten-points"] {
+        let d = open_loop_divergence(name, DEFAULT_SUBSTEPS, 0.5);
+        let d2 = open_loop_divergence(name, 2 * DEFAULT_SUBSTEPS, 0.5);
+        eprintln!(
+            "{name}: open-loop divergence over 0.5 s: {d:.3e} rad at {DEFAULT_SUBSTEPS} substeps, {d2:.3e} at {}",
+            2 * DEFAULT_SUBSTEPS
+        );
+        assert!(d <= OPEN_LOOP_TOL, "{name}: {d}");
+        // First-order integrator: doubling the substeps roughly halves the divergence.
+        assert!(d2 < 0.7 * d && d2 > 0.3 * d, "{name}: {d} -> {d2}");
+    }
+}

@@ -263,3 +263,45 @@ fn arbitrary_bytes_never_panic() {
         }
     }
 }
+
+#[test]
+fn zero_substeps() {
+    let text = format!("{BASE}\n[sim]\nsubsteps = 0\n");
+    expect_error(&text, 26, "sim.substeps", "at least one substep");
+}
+
+#[test]
+fn mass_scale_of_the_wrong_length() {
+    let text = format!("{BASE}\n[sim]\nmass_scale = [1.0, 1.1, 1.2]\n");
+    expect_error(&text, 26, "sim.mass_scale", "3 values given for 2 joints");
+}
+
+#[test]
+fn unknown_check() {
+    let text = format!("{BASE}\n[checks]\nmax_error = 1e-3\n");
+    expect_error(&text, 26, "checks.max_error", "unknown field `max_error`");
+}
+
+#[test]
+fn expected_failures_without_expecting_failure() {
+    let text = format!("{BASE}\n[checks]\nexpect_failures = [\"saturation\"]\n");
+    expect_error(
+        &text,
+        26,
+        "checks.expect_failures",
+        "need `expect = \"fail\"`",
+    );
+}
+
+#[test]
+fn headroom_out_of_range() {
+    expect_error(
+        &edit(
+            "min_interval = 0.01",
+            "min_interval = 0.01\ntorque_headroom = 1.5",
+        ),
+        24,
+        "plan.torque_headroom",
+        "fraction in [0, 1)",
+    );
+}

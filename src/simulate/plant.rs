@@ -20,6 +20,10 @@ pub struct Plant {
     world: PhysicsWorld,
     /// Rigid bodies: the base, then one per link.
     bodies: Vec<RigidBodyHandle>,
+    /// The multibody holding the chain.
+    multibody: MultibodyIndex,
+    /// Per joint, its link's id in the multibody.
+    links: Vec<usize>,
     arm: Arm,
 }
 
@@ -56,89 +60,66 @@ impl Plant {
         for &h in &bodies {
             world.bodies[h].recompute_mass_properties_from_colliders(&world.colliders);
         }
+        let mbj = &world.multibody_joints;
+        let multibody = mbj
+            .rigid_body_link(bodies[1])
+            .expect("link 1 is in the multibody")
+            .multibody;
+        let links = bodies[1..]
+            .iter()
+            .map(|&h| {
+                mbj.rigid_body_link(h)
+                    .expect("every link is in the multibody")
+                    .id
+            })
+            .collect();
         let mut plant = Self {
             world,
             bodies,
+            multibody,
+            links,
             arm: arm.clone(),
         };
         plant.set_state(q, qd);
         plant
     }
 
-    fn multibody_mut(&mut self) -> &mut Multibody {
-        let link = *self
-            .world
-            .multibody_joints
-            .rigid_body_link(self.bodies[1])
-            .expect("link 1 is in the multibody");
+    fn multibody(&self) -> &Multibody {
         self.world
             .multibody_joints
-            .get_multibody_mut(link.multibody)
+            .get_multibody(self.multibody)
             .expect("the multibody exists")
-    }
-
-    fn multibody(&self) -> (&Multibody, Vec<usize>) {
-        let ids = self.bodies[1..]
-            .iter()
-            .map(|&h| {
-                self.world
-                    .multibody_joints
-                    .rigid_body_link(h)
-                    .expect("every link is in the multibody")
-                    .id
-            })
-            .collect();
-        let link = self
-            .world
-            .multibody_joints
-            .rigid_body_link(self.bodies[1])
-            .expect("link 1");
-        (
-            self.world
-                .multibody_joints
-                .get_multibody(link.multibody)
-                .expect("the multibody exists"),
-            ids,
-        )
     }
 
     /// Sets joint angles (rad) and velocities (rad/s).
     pub fn set_state(&mut self, q: &[f64], qd: &[f64]) {
         let (current, _) = self.state();
-        let disp: Vec<f64> = q.iter().zip(&current).map(|(a, b)| a - b).collect();
-        let ids: Vec<usize> = self.multibody().1;
-        let mb = self.multibody_mut();
-        mb.damping_mut().fill(0.0);
-        let mut full = vec![0.0; mb.ndofs()];
-        let mut vel = vec![0.0; mb.ndofs()];
-        for (j, &id) in ids.iter().enumerate() {
-            let dof = mb.link(id).expect("link").assembly_id();
-            full[dof] = disp[j];
-            vel[dof] = qd[j];
-        }
-        mb.apply_displacements(&full);
-        mb.generalized_velocity_mut().copy_from_slice(&vel);
-        let bodies = &mut self.world.bodies;
-        let link = *self
-            .world
-            .multibody_joints
-            .rigid_body_link(self.bodies[1])
-            .expect("link 1");
         let mb = self
             .world
             .multibody_joints
-            .get_multibody_mut(link.multibody)
-            .expect("multibody");
-        mb.forward_kinematics(bodies, false);
-        mb.update_rigid_bodies(bodies, true);
+            .get_multibody_mut(self.multibody)
+            .expect("the multibody exists");
+        mb.damping_mut().fill(0.0);
+        let mut disp = vec![0.0; mb.ndofs()];
+        let mut vel = vec![0.0; mb.ndofs()];
+        for (j, &id) in self.links.iter().enumerate() {
+            // Degrees of freedom are numbered once the root is known to be fixed: look them up.
+            let dof = mb.link(id).expect("link").assembly_id();
+            disp[dof] = q[j] - current[j];
+            vel[dof] = qd[j];
+        }
+        mb.apply_displacements(&disp);
+        mb.generalized_velocity_mut().copy_from_slice(&vel);
+        mb.forward_kinematics(&self.world.bodies, false);
+        mb.update_rigid_bodies(&mut self.world.bodies, true);
     }
 
     /// Joint angles (rad, accumulated, not wrapped) and velocities (rad/s).
     pub fn state(&self) -> (Vec<f64>, Vec<f64>) {
-        let (mb, ids) = self.multibody();
-        let mut q = Vec::with_capacity(ids.len());
-        let mut qd = Vec::with_capacity(ids.len());
-        for id in ids {
+        let mb = self.multibody();
+        let mut q = Vec::with_capacity(self.links.len());
+        let mut qd = Vec::with_capacity(self.links.len());
+        for &id in &self.links {
             let link = mb.link(id).expect("link");
             q.push(link.joint().coords()[3]);
             qd.push(mb.joint_velocity(link)[0]);
@@ -162,14 +143,15 @@ impl Plant {
     /// The joint-space mass matrix seen by Rapier, M = Σ J_vᵀ m J_v + J_ωᵀ I_world J_ω over the
     /// links' centre-of-mass body Jacobians (kg m²): an independent check of the arm model.
     pub fn mass_matrix(&self) -> DMatrix<f64> {
-        let (mb, ids) = self.multibody();
-        let n = ids.len();
-        let dofs: Vec<usize> = ids
+        let mb = self.multibody();
+        let n = self.links.len();
+        let dofs: Vec<usize> = self
+            .links
             .iter()
             .map(|&id| mb.link(id).expect("link").assembly_id())
             .collect();
         let mut m = DMatrix::zeros(n, n);
-        for (k, &id) in ids.iter().enumerate() {
+        for (k, &id) in self.links.iter().enumerate() {
             let jac = mb.body_jacobian(id);
             let link = &self.arm.links[k];
             // Planar: the inertia about the world Z axis is the link's, whatever its rotation.

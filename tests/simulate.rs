@@ -1,0 +1,199 @@
+//! Closed-loop runs of the shipped scenarios: tracking, saturation, verdicts, and the controller
+//! and mismatch building blocks.
+
+use std::path::Path;
+
+use armcheck::model::{Arm, Link};
+use armcheck::run::{self, Run};
+use armcheck::scenario;
+use armcheck::simulate::simulation::plant_arm;
+use armcheck::simulate::{ComputedTorque, SimSettings};
+
+/// The tracking bound of the acceptance (rad).
+const TRACKING_BOUND: f64 = 1e-3;
+/// Rounding agreement of two evaluations of the same dynamics (dimensionless).
+const DYNAMICS_REL_TOL: f64 = 1e-12;
+
+fn run(path: &str) -> Run {
+    run::run(scenario::load(Path::new(path)).unwrap())
+}
+
+fn assert_tracks(r: &Run, saturation_expected: bool) {
+    let s = &r.sim.as_ref().expect("simulated").summary;
+    for (j, e) in s.max_tracking_error.iter().enumerate() {
+        assert!(
+            *e <= TRACKING_BOUND,
+            "{}: joint {}: {e}",
+            r.scenario.name,
+            j + 1
+        );
+    }
+    assert_eq!(
+        s.saturated, saturation_expected,
+        "{}: saturation {}",
+        r.scenario.name, s.saturated_steps
+    );
+    assert!(r.verdict.as_expected, "{:?}", r.verdict);
+}
+
+#[test]
+fn p1_p3_and_headroom_scenarios_track_without_saturation() {
+    for name in [
+        "p1-2r-three-points",
+        "p3-3r-circle",
+        "p2-2r-ten-points-headroom",
+        "p1-2r-three-points-point-mass-headroom",
+    ] {
+        let r = run(&format!("scenarios/{name}.toml"));
+        assert_tracks(&r, false);
+        assert!(r.verdict.passed);
+    }
+}
+
+#[test]
+fn full_torque_plans_track_and_report_their_saturation() {
+    for name in ["p2-2r-ten-points", "p1-2r-three-points-point-mass"] {
+        let r = run(&format!("scenarios/{name}.toml"));
+        assert_tracks(&r, true);
+        let sat = r
+            .verdict
+            .checks
+            .iter()
+            .find(|c| c.name == "saturation")
+            .unwrap();
+        assert!(
+            sat.message.contains("saturated on") && sat.message.contains("allowed"),
+            "{}",
+            sat.message
+        );
+    }
+}
+
+#[test]
+fn published_plans_fail_naming_the_violated_limit() {
+    let cases = [
+        ("p1-thesis", "joint 2: jerk"),
+        ("p2-thesis", "joint 1: torque"),
+        ("p2-bianco-piazzi", "joint 1: torque"),
+        ("p3-thesis", "joint 1: velocity"),
+        ("p3-lu-alcpso", "jerk"),
+    ];
+    for (name, fragment) in cases {
+        let r = run(&format!("scenarios/published/{name}.toml"));
+        assert!(!r.verdict.passed && r.verdict.as_expected, "{name}");
+        let plan = r
+            .verdict
+            .checks
+            .iter()
+            .find(|c| c.name == "plan limits")
+            .unwrap();
+        assert!(!plan.passed);
+        assert!(
+            r.plan
+                .verification
+                .violations
+                .iter()
+                .any(|v| v.message.contains(fragment)),
+            "{name}: {}",
+            plan.message
+        );
+        assert!(r.sim.is_some(), "{name}: its execution is simulated too");
+    }
+}
+
+#[test]
+fn mismatch_scenarios_behave_as_declared() {
+    let ok = run("scenarios/p1-mismatch-tolerated.toml");
+    assert!(
+        ok.verdict.passed && ok.verdict.as_expected,
+        "{:?}",
+        ok.verdict
+    );
+    // The mismatch is felt: worse than the nominal run, within its measured bound.
+    let nominal = run("scenarios/p1-2r-three-points.toml");
+    let worst = |r: &Run| {
+        r.sim
+            .as_ref()
+            .unwrap()
+            .summary
+            .max_tracking_error
+            .iter()
+            .copied()
+            .fold(0.0, f64::max)
+    };
+    assert!(worst(&ok) > 5.0 * worst(&nominal));
+    let bad = run("scenarios/p1-mismatch-fails.toml");
+    assert!(
+        !bad.verdict.passed && bad.verdict.as_expected,
+        "{:?}",
+        bad.verdict
+    );
+    let msg = &bad
+        .verdict
+        .checks
+        .iter()
+        .find(|c| !c.passed && c.name.contains("tracking"))
+        .unwrap()
+        .message;
+    assert!(
+        msg.starts_with("joint ") && msg.contains("rad > 0.001 rad at t = "),
+        "{msg}"
+    );
+}
+
+#[test]
+fn computed_torque_is_the_model_formula() {
+    // τ = M(q)(q̈_d + Kd ė + Kp e) + C(q, q̇) q̇ + G(q), against the assembled matrices.
+    let sc = scenario::load(Path::new("scenarios/p2-2r-ten-points.toml")).unwrap();
+    let (omega, zeta) = (30.0, 0.8);
+    let ctl = ComputedTorque::new(&sc.arm, omega, zeta, None);
+    let (q, qd) = ([0.3, 1.1], [0.5, -0.7]);
+    let (q_d, qd_d, qdd_d) = ([0.31, 1.09], [0.45, -0.6], [2.0, -3.0]);
+    let cmd = ctl.command(&q, &qd, &q_d, &qd_d, &qdd_d);
+    let m = sc.arm.mass_matrix(&q);
+    let c = sc.arm.coriolis(&q, &qd);
+    let g = sc.arm.gravity_torque(&q);
+    for r in 0..2 {
+        let a: Vec<f64> = (0..2)
+            .map(|j| {
+                qdd_d[j] + 2.0 * zeta * omega * (qd_d[j] - qd[j]) + omega * omega * (q_d[j] - q[j])
+            })
+            .collect();
+        let expected = m[(r, 0)] * a[0] + m[(r, 1)] * a[1] + c[r] + g[r];
+        assert!((cmd.commanded[r] - expected).abs() <= DYNAMICS_REL_TOL * expected.abs().max(1.0));
+    }
+    let limited = ComputedTorque::new(&sc.arm, omega, zeta, Some(&[1.0, 1.0]));
+    let cmd = limited.command(&q, &qd, &q_d, &qd_d, &qdd_d);
+    assert!(cmd.saturated && cmd.applied.iter().all(|t| t.abs() <= 1.0));
+}
+
+#[test]
+fn payload_moves_the_last_link_centre_of_mass_and_inertia() {
+    let arm = Arm {
+        links: vec![Link {
+            length: 1.0,
+            mass: 2.0,
+            com: 0.5,
+            inertia: 0.1,
+        }],
+        gravity: 9.81,
+    };
+    let mut sim = SimSettings::new(1);
+    sim.payload = 2.0;
+    sim.mass_scale = vec![1.0];
+    let p = plant_arm(&arm, &sim);
+    let l = &p.links[0];
+    assert!((l.mass - 4.0).abs() < DYNAMICS_REL_TOL && (l.com - 0.75).abs() < DYNAMICS_REL_TOL);
+    // Inertia about the joint is preserved: I_c + m c² = 0.1 + 2 (0.25) + 2 (1) = 2.6.
+    assert!((l.inertia + l.mass * l.com * l.com - 2.6).abs() < DYNAMICS_REL_TOL);
+}
+
+#[test]
+fn runs_are_deterministic() {
+    let a = run("scenarios/p1-mismatch-tolerated.toml");
+    let b = run("scenarios/p1-mismatch-tolerated.toml");
+    assert_eq!(
+        a.sim.as_ref().unwrap().record,
+        b.sim.as_ref().unwrap().record
+    );
+}
