@@ -258,12 +258,13 @@ fn check(paths: Vec<PathBuf>, out: Option<PathBuf>, jobs: Option<usize>) -> Exit
             }
         }
     }
+    let matched = files.len() - mismatches - errors;
     println!(
-        "{} scenarios in {:.2} s on {jobs} threads: {} as expected, {mismatches} not, {errors} errors",
+        "{} scenarios in {:.2} s on {jobs} threads: {matched} as expected, {mismatches} not, {errors} errors",
         files.len(),
         clock.elapsed().as_secs_f64(),
-        files.len() - mismatches - errors
     );
+    println!("check: {matched} passed, {} failed", mismatches + errors);
     ExitCode::from(if errors > 0 {
         2
     } else if mismatches > 0 {
