@@ -321,26 +321,15 @@ pub fn run_text(run: &crate::run::Run) -> String {
                 .collect::<Vec<_>>()
                 .join(" ")
         };
-        let _ = writeln!(
-            out,
-            "    max |tracking error| [rad]: {}",
-            fmt(&s.max_tracking_error)
-        );
-        let _ = writeln!(
-            out,
-            "    rms tracking error   [rad]: {}",
-            fmt(&s.rms_tracking_error)
-        );
-        let _ = writeln!(
-            out,
-            "    final error          [rad]: {}",
-            fmt(&s.final_error)
-        );
-        let _ = writeln!(
-            out,
-            "    max |applied torque| [N m]: {}",
-            fmt(&s.max_abs_torque)
-        );
+        let rows = [
+            ("max |tracking error| [rad]", &s.max_tracking_error),
+            ("rms tracking error   [rad]", &s.rms_tracking_error),
+            ("final error          [rad]", &s.final_error),
+            ("max |applied torque| [N m]", &s.max_abs_torque),
+        ];
+        for (label, values) in rows {
+            let _ = writeln!(out, "    {label}: {}", fmt(values));
+        }
     }
     let _ = writeln!(out, "  checks:");
     for c in &run.verdict.checks {

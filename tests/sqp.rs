@@ -114,10 +114,9 @@ fn hock_schittkowski_35() {
     assert!((r.objective - 1.0 / 9.0).abs() <= EXACT_TOL);
 }
 
-#[test]
-fn rosenbrock_on_the_unit_disk() {
-    // min 100 (x2 - x1²)² + (1 - x1)² s.t. x1² + x2² <= 1: x ≈ (0.7864, 0.6177), f ≈ 0.04567.
-    let p = Problem {
+/// min 100 (x2 - x1²)² + (1 - x1)² s.t. x1² + x2² <= 1: x ≈ (0.7864, 0.6177), f ≈ 0.04567.
+fn rosenbrock_on_disk() -> Problem {
+    Problem {
         n: 2,
         lower: vec![f64::NEG_INFINITY; 2],
         f: Box::new(|x| 100.0 * (x[1] - x[0] * x[0]).powi(2) + (1.0 - x[0]).powi(2)),
@@ -129,7 +128,12 @@ fn rosenbrock_on_the_unit_disk() {
         }),
         c: Box::new(|x| vec![x[0] * x[0] + x[1] * x[1] - 1.0]),
         jac: Box::new(|x| vec![vec![2.0 * x[0], 2.0 * x[1]]]),
-    };
+    }
+}
+
+#[test]
+fn rosenbrock_on_the_unit_disk() {
+    let p = rosenbrock_on_disk();
     let r = solve(&p, &[-0.5, 0.5]);
     assert_converged(&r);
     assert!(
@@ -180,19 +184,7 @@ fn inconsistent_constraints_are_reported_infeasible() {
 
 #[test]
 fn iteration_limit_is_an_outcome() {
-    let p = Problem {
-        n: 2,
-        lower: vec![f64::NEG_INFINITY; 2],
-        f: Box::new(|x| 100.0 * (x[1] - x[0] * x[0]).powi(2) + (1.0 - x[0]).powi(2)),
-        g: Box::new(|x| {
-            vec![
-                -400.0 * x[0] * (x[1] - x[0] * x[0]) - 2.0 * (1.0 - x[0]),
-                200.0 * (x[1] - x[0] * x[0]),
-            ]
-        }),
-        c: Box::new(|x| vec![x[0] * x[0] + x[1] * x[1] - 1.0]),
-        jac: Box::new(|x| vec![vec![2.0 * x[0], 2.0 * x[1]]]),
-    };
+    let p = rosenbrock_on_disk();
     let settings = SqpSettings {
         max_iterations: 2,
         ..SqpSettings::default()
