@@ -37,6 +37,33 @@ fn main() {
             duration / wall
         );
     }
+    // Recordings of P3: the cost of writing both files (and the plot) on top of the run.
+    let path = format!("{}/scenarios/p3-3r-circle.toml", env!("CARGO_MANIFEST_DIR"));
+    let sc = scenario::load(Path::new(&path)).expect("shipped scenario loads");
+    let run = armcheck::run::run(sc);
+    let dir = std::env::temp_dir().join(format!("armcheck-bench-{}", std::process::id()));
+    let mut times = Vec::new();
+    for _ in 0..5 {
+        let clock = Instant::now();
+        let json = armcheck::report::run_report(&run).to_string();
+        let rec =
+            armcheck::record::Recording::new(&run, Path::new(&path), json).expect("simulated");
+        armcheck::record::write_all(&rec, &dir, "p3-3r-circle").expect("recordings written");
+        times.push(clock.elapsed().as_secs_f64());
+    }
+    let size = |ext: &str| {
+        std::fs::metadata(dir.join(format!("p3-3r-circle.{ext}"))).map_or(0, |m| m.len())
+    };
+    println!(
+        "recordings of p3-3r-circle ({} steps): median {:.1} ms on top of the run; mcap {:.2} MB, rrd {:.2} MB, svg {:.2} MB",
+        run.sim.as_ref().map_or(0, |s| s.summary.steps),
+        median(times) * 1e3,
+        size("mcap") as f64 / 1e6,
+        size("rrd") as f64 / 1e6,
+        size("svg") as f64 / 1e6
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+
     let exe = env!("CARGO_BIN_EXE_armcheck");
     let dir = format!("{}/scenarios", env!("CARGO_MANIFEST_DIR"));
     let mut times = Vec::new();

@@ -10,6 +10,7 @@ pub mod check;
 pub mod model;
 pub mod output;
 pub mod plan;
+pub mod record;
 pub mod report;
 pub mod run;
 pub mod scalar;

@@ -43,6 +43,11 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Open a recording (.rrd) in the Rerun viewer.
+    View {
+        /// The recording.
+        file: PathBuf,
+    },
     /// Run every scenario under the paths (default `scenarios/`) in parallel and compare each
     /// verdict with the one the scenario expects; print a summary table.
     Check {
@@ -116,6 +121,7 @@ fn main() -> ExitCode {
             ExitCode::from(code)
         }
         Command::Check { paths, out, jobs } => check(paths, out, jobs),
+        Command::View { file } => view(&file),
     }
 }
 
@@ -317,7 +323,8 @@ impl Row {
     }
 }
 
-/// Runs one scenario and writes its JSON summary to `out`/STEM.json (atomically).
+/// Runs one scenario and writes `out`/STEM.json, STEM.mcap, STEM.rrd and STEM.svg, each
+/// atomically (the recordings only when the plan was simulated).
 fn run_one(
     path: &std::path::Path,
     out: &std::path::Path,
@@ -329,9 +336,28 @@ fn run_one(
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "scenario".into());
-    armcheck::output::write_atomic(
-        &out.join(format!("{stem}.json")),
-        serde_json::to_string_pretty(&value)?.as_bytes(),
-    )?;
+    let json = serde_json::to_string_pretty(&value)?;
+    if let Some(rec) = armcheck::record::Recording::new(&run, path, json.clone()) {
+        armcheck::record::write_all(&rec, out, &stem)?;
+    }
+    armcheck::output::write_atomic(&out.join(format!("{stem}.json")), json.as_bytes())?;
     Ok((run, value))
+}
+
+/// `armcheck view FILE`: the Rerun viewer on PATH, or how to get a matching one.
+fn view(file: &std::path::Path) -> ExitCode {
+    if !file.is_file() {
+        eprintln!("error: {}: no such recording", file.display());
+        return ExitCode::from(2);
+    }
+    match std::process::Command::new("rerun").arg(file).status() {
+        Ok(status) => ExitCode::from(if status.success() { 0 } else { 2 }),
+        Err(_) => {
+            eprintln!(
+                "error: the Rerun viewer (`rerun`) is not on PATH. Install the one matching these recordings with\n    pip install rerun-sdk==0.36.3\nthen run `armcheck view {}` again.",
+                file.display()
+            );
+            ExitCode::from(2)
+        }
+    }
 }

@@ -206,3 +206,24 @@ fn check_reports_an_unexpected_verdict_and_errors() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn view_without_a_viewer_says_how_to_install_one() {
+    let dir = temp_dir("view");
+    let file = dir.join("x.rrd");
+    std::fs::write(&file, b"").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_armcheck"))
+        .args(["view", file.to_str().unwrap()])
+        .env("PATH", "/nonexistent")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("pip install rerun-sdk==0.36.3"));
+    let (code, _, stderr) = armcheck(&["view", "no-such.rrd"]);
+    assert_eq!(code, 2);
+    assert!(
+        stderr.contains("no-such.rrd: no such recording"),
+        "{stderr}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

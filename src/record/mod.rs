@@ -1,0 +1,131 @@
+//! Recordings of a run: MCAP (Foxglove), Rerun (.rrd) and a static SVG plot, each written to a
+//! temporary file in the output directory and renamed when complete, so an interrupted run
+//! never leaves a truncated recording under its final name.
+
+pub mod mcap;
+pub mod plot;
+pub mod rerun;
+
+use std::path::{Path, PathBuf};
+
+use crate::model::Arm;
+use crate::plan::Trajectory;
+use crate::run::Run;
+use crate::scenario::Scenario;
+use crate::simulate::SimRecord;
+
+/// What a recording is made of: the run's data, borrowed.
+pub struct Recording<'a> {
+    /// The scenario.
+    pub scenario: &'a Scenario,
+    /// The scenario file's path, as given.
+    pub source_path: String,
+    /// The scenario file's text.
+    pub source_text: String,
+    /// Joint names (`j1`, `j2`, ...).
+    pub joint_names: Vec<String>,
+    /// Knot times (s).
+    pub knot_times: Vec<f64>,
+    /// Per joint, the knot positions (rad).
+    pub knot_positions: Vec<Vec<f64>>,
+    /// The simulation record.
+    pub sim: &'a SimRecord,
+    /// Control rate (Hz).
+    pub control_rate: f64,
+    /// The JSON summary of the run.
+    pub summary_json: String,
+    /// T (s).
+    pub total_time: f64,
+    /// Plan status.
+    pub status: &'static str,
+    /// Whether every check passed.
+    pub passed: bool,
+    /// Sum of the link lengths (m), for sizing the drawings.
+    pub reach: f64,
+    /// The plan.
+    pub trajectory: &'a Trajectory<f64>,
+}
+
+impl<'a> Recording<'a> {
+    /// The recording of `run` (which must have been simulated), read from `source`.
+    pub fn new(run: &'a Run, source: &Path, summary_json: String) -> Option<Self> {
+        let sim = &run.sim.as_ref()?.record;
+        let traj = &run.plan.trajectory;
+        let n = run.scenario.num_joints();
+        Some(Self {
+            scenario: &run.scenario,
+            source_path: source.display().to_string(),
+            source_text: std::fs::read_to_string(source).unwrap_or_default(),
+            joint_names: (1..=n).map(|j| format!("j{j}")).collect(),
+            knot_times: traj.knot_times(),
+            knot_positions: (0..n)
+                .map(|j| traj.joint(j).knot_positions().to_vec())
+                .collect(),
+            sim,
+            control_rate: run.scenario.sim.control_rate,
+            summary_json,
+            total_time: run.plan.total_time(),
+            status: run.plan.status.name(),
+            passed: run.verdict.passed,
+            reach: run.scenario.arm.links.iter().map(|l| l.length).sum(),
+            trajectory: traj,
+        })
+    }
+
+    /// Planned jerk of joint `j` at time `t` (rad/s³; held at the end after the plan).
+    pub fn jerk_at(&self, j: usize, t: f64) -> f64 {
+        if t > self.trajectory.duration() {
+            0.0
+        } else {
+            self.trajectory.joint(j).at_time(t).j
+        }
+    }
+
+    /// Whether knot `k` is virtual.
+    pub fn is_virtual(&self, k: usize) -> bool {
+        k == 1 || k + 2 == self.knot_times.len()
+    }
+}
+
+/// Joint and tip positions of `arm` at `q` (m).
+pub fn arm_points(arm: &Arm, q: &[f64]) -> Vec<[f64; 2]> {
+    arm.joint_positions(q)
+}
+
+/// The files written for one run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Files {
+    /// The MCAP recording.
+    pub mcap: PathBuf,
+    /// The Rerun recording.
+    pub rrd: PathBuf,
+    /// The SVG plot.
+    pub svg: PathBuf,
+}
+
+/// Writes `DIR/STEM.mcap`, `DIR/STEM.rrd` and `DIR/STEM.svg`, each atomically.
+pub fn write_all(rec: &Recording, dir: &Path, stem: &str) -> anyhow::Result<Files> {
+    std::fs::create_dir_all(dir)?;
+    let files = Files {
+        mcap: dir.join(format!("{stem}.mcap")),
+        rrd: dir.join(format!("{stem}.rrd")),
+        svg: dir.join(format!("{stem}.svg")),
+    };
+    // The MCAP file on another thread while the Rerun file and the plot are written here.
+    std::thread::scope(|scope| {
+        let mcap = scope.spawn(|| {
+            crate::output::write_atomic_with(&files.mcap, |tmp| {
+                use std::io::Write;
+                let file = std::io::BufWriter::new(std::fs::File::create(tmp)?);
+                let mut file = mcap::write(rec, file)?;
+                file.flush()?;
+                file.get_ref().sync_all()?;
+                Ok(())
+            })
+        });
+        crate::output::write_atomic_with(&files.rrd, |tmp| rerun::write(rec, tmp))?;
+        crate::output::write_atomic_with(&files.svg, |tmp| plot::write(rec, tmp))?;
+        mcap.join().expect("the MCAP writer does not panic")
+    })?;
+    Ok(files)
+}

@@ -1,0 +1,255 @@
+//! Recordings: read back in Rust, verified by the real readers (the Rerun CLI and the `mcap`
+//! package from PyPI, installed by `.ci/setup-readers`), written atomically.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The recorded tracking error is rounded to 1e-11 rad; it must match the summary to this (rad).
+const RECORDED_ERROR_TOL: f64 = 1e-9;
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("armcheck-rec-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn armcheck(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_armcheck"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+/// The virtualenv with the readers: `$ARMCHECK_VENV`, else `~/.cache/armcheck-venv`.
+fn venv() -> PathBuf {
+    std::env::var_os("ARMCHECK_VENV")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            PathBuf::from(std::env::var_os("HOME").expect("HOME is set"))
+                .join(".cache/armcheck-venv")
+        })
+}
+
+fn summary(dir: &Path, stem: &str) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join(format!("{stem}.json"))).unwrap())
+        .unwrap()
+}
+
+#[test]
+fn every_shipped_recording_passes_the_real_readers() {
+    let dir = temp_dir("all");
+    let out = armcheck(&["check", "scenarios", "--out", dir.to_str().unwrap()]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let venv = venv();
+    let python = venv.join("bin/python");
+    let rerun = venv.join("bin/rerun");
+    assert!(
+        python.exists() && rerun.exists(),
+        "the independent readers are not installed: run `bash .ci/setup-readers` (looked in {})",
+        venv.display()
+    );
+    let out = Command::new(&python)
+        .args([
+            "tests/readers/verify_recordings.py",
+            dir.to_str().unwrap(),
+            rerun.to_str().unwrap(),
+        ])
+        .env("RERUN_ANALYTICS", "false")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rrds = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .path()
+                .extension()
+                .is_some_and(|x| x == "rrd")
+        })
+        .count();
+    assert!(
+        rrds >= 13 && stdout.contains(&format!("{} passed, 0 failed", 2 * rrds)),
+        "{stdout}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn mcap_reads_back_in_rust() {
+    let dir = temp_dir("mcap");
+    let out = armcheck(&[
+        "run",
+        "scenarios/p1-2r-three-points.toml",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0));
+    let s = summary(&dir, "p1-2r-three-points");
+    let steps = s["sim"]["steps"].as_u64().unwrap();
+    let bytes = std::fs::read(dir.join("p1-2r-three-points.mcap")).unwrap();
+    let summ = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("a summary section");
+    let stats = summ.stats.as_ref().expect("statistics");
+    let topic_id = |topic: &str| {
+        summ.channels
+            .values()
+            .find(|c| c.topic == topic)
+            .unwrap()
+            .id
+    };
+    for topic in [
+        "/planned/state",
+        "/simulated/state",
+        "/torque",
+        "/tracking_error",
+    ] {
+        assert_eq!(
+            stats.channel_message_counts[&topic_id(topic)],
+            steps,
+            "{topic}"
+        );
+    }
+    // Every message parses as JSON; the error topic's maximum is the summary's.
+    let mut worst = [0.0f64; 2];
+    let total = s["total_time"].as_f64().unwrap();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+        if m.channel.topic == "/tracking_error" && v["t"].as_f64().unwrap() <= total + 1e-12 {
+            for j in 0..2 {
+                worst[j] = worst[j].max(v["error"][j].as_f64().unwrap().abs());
+            }
+        }
+    }
+    for j in 0..2 {
+        let want = s["sim"]["max_tracking_error"][j].as_f64().unwrap();
+        assert!(
+            (worst[j] - want).abs() <= RECORDED_ERROR_TOL,
+            "joint {j}: {} vs {want}",
+            worst[j]
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn rrd_reads_back_in_rust() {
+    use re_log_types::LogMsg;
+    let dir = temp_dir("rrd");
+    let out = armcheck(&[
+        "run",
+        "scenarios/p3-3r-circle.toml",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0));
+    let file = std::io::BufReader::new(std::fs::File::open(dir.join("p3-3r-circle.rrd")).unwrap());
+    let mut entities = std::collections::BTreeSet::new();
+    let mut stores = std::collections::BTreeSet::new();
+    for msg in re_log_encoding::DecoderApp::decode_lazy(file) {
+        match msg.unwrap() {
+            LogMsg::SetStoreInfo(info) => {
+                stores.insert(format!("{:?}", info.info.store_id.kind()));
+            }
+            LogMsg::ArrowMsg(_, arrow) => {
+                let chunk = re_chunk::Chunk::from_arrow_msg(&arrow).unwrap();
+                entities.insert(chunk.entity_path().to_string());
+            }
+            LogMsg::BlueprintActivationCommand(_) => {}
+        }
+    }
+    assert!(
+        stores.len() == 2,
+        "a recording and its blueprint: {stores:?}"
+    );
+    for e in [
+        "/arm/simulated/links",
+        "/arm/planned/joints",
+        "/position/j3/simulated",
+        "/torque/j1/applied",
+        "/tracking_error/j2",
+        "/velocity/j1/upper_limit",
+        "/position/j1/virtual_knots",
+        "/scenario",
+    ] {
+        assert!(entities.contains(e), "missing {e}: {entities:?}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn killing_a_run_mid_write_leaves_no_file_under_the_final_name() {
+    // Kill P3's run at several moments; whatever exists under a final name must be complete.
+    let mut interrupted = 0;
+    for delay_ms in [150u64, 250, 300, 350, 400, 450, 600] {
+        let dir = temp_dir(&format!("kill{delay_ms}"));
+        let mut child = Command::new(env!("CARGO_BIN_EXE_armcheck"))
+            .args([
+                "run",
+                "scenarios/p3-3r-circle.toml",
+                "--out",
+                dir.to_str().unwrap(),
+            ])
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        let _ = child.kill();
+        let _ = child.wait();
+        for name in [
+            "p3-3r-circle.mcap",
+            "p3-3r-circle.rrd",
+            "p3-3r-circle.svg",
+            "p3-3r-circle.json",
+        ] {
+            let path = dir.join(name);
+            if !path.exists() {
+                continue;
+            }
+            let bytes = std::fs::read(&path).unwrap();
+            match name.rsplit('.').next().unwrap() {
+                "mcap" => assert!(
+                    mcap::Summary::read(&bytes).unwrap().is_some(),
+                    "{name} truncated after {delay_ms} ms"
+                ),
+                "json" => assert!(
+                    serde_json::from_slice::<serde_json::Value>(&bytes).is_ok(),
+                    "{name} truncated"
+                ),
+                "svg" => assert!(
+                    String::from_utf8_lossy(&bytes)
+                        .trim_end()
+                        .ends_with("</svg>"),
+                    "{name} truncated"
+                ),
+                _ => {
+                    let file = std::io::BufReader::new(std::fs::File::open(&path).unwrap());
+                    assert!(
+                        re_log_encoding::DecoderApp::decode_lazy(file).all(|m| m.is_ok()),
+                        "{name} truncated"
+                    );
+                }
+            }
+        }
+        // The summary is written last: without it, the run was cut short.
+        interrupted += usize::from(!dir.join("p3-3r-circle.json").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+    assert!(
+        interrupted > 0,
+        "no run was interrupted: the test did not test anything"
+    );
+}
