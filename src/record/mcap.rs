@@ -25,9 +25,9 @@ use serde_json::json;
 use crate::record::{Recording, arm_points};
 use crate::simulate::simulation::JointSeries;
 
-/// zstd level of the chunks (the default): level 6 compresses the recorded digits about 7 %
-/// better but doubles the time.
-const ZSTD_LEVEL: u32 = 3;
+/// zstd level of the chunks: 1 is the fastest and, on these digit-heavy JSON messages, also
+/// smaller than the default 3 (P3: 4.27 MB against 4.45 MB).
+const ZSTD_LEVEL: u32 = 1;
 
 /// Rate of the geometry topics (`/tf`, `/scene`), Hz.
 pub const GEOMETRY_RATE: f64 = 25.0;
@@ -93,36 +93,49 @@ impl<'b> JsonObject<'b> {
     }
 }
 
-/// Writes `x` rounded to `decimals` places as a JSON number (null if not finite).
+/// Writes `x` rounded to `decimals` places as a JSON number (null if not finite), without
+/// going through `core::fmt` (this is the hot loop of a recording).
 fn number(buf: &mut Vec<u8>, x: f64, decimals: u32) {
-    use std::io::Write as _;
     if !x.is_finite() {
         buf.extend_from_slice(b"null");
         return;
     }
-    let scale = 10f64.powi(decimals as i32);
-    let scaled = (x * scale).round();
+    let scaled = (x * 10f64.powi(decimals as i32)).round();
     if scaled.abs() >= 9.0e15 {
-        let _ = write!(buf, "{x}");
+        buf.extend_from_slice(format!("{x}").as_bytes());
         return;
     }
     let scaled = scaled as i64;
     if scaled < 0 {
         buf.push(b'-');
     }
-    let (int, mut frac) = (
-        scaled.unsigned_abs() / 10u64.pow(decimals),
-        scaled.unsigned_abs() % 10u64.pow(decimals),
-    );
-    let _ = write!(buf, "{int}");
+    let pow = 10u64.pow(decimals);
+    let (int, mut frac) = (scaled.unsigned_abs() / pow, scaled.unsigned_abs() % pow);
+    push_digits(buf, int, 0);
     if frac > 0 {
-        let mut width = decimals as usize;
+        let mut width = decimals;
         while frac % 10 == 0 {
             frac /= 10;
             width -= 1;
         }
-        let _ = write!(buf, ".{frac:0width$}");
+        buf.push(b'.');
+        push_digits(buf, frac, width);
     }
+}
+
+/// Decimal digits of `v`, left-padded with zeros to `width`.
+fn push_digits(buf: &mut Vec<u8>, mut v: u64, width: u32) {
+    let mut digits = [0u8; 20];
+    let mut n = 0;
+    while v > 0 || n == 0 {
+        digits[n] = b'0' + (v % 10) as u8;
+        v /= 10;
+        n += 1;
+    }
+    for _ in n..width as usize {
+        buf.push(b'0');
+    }
+    buf.extend(digits[..n].iter().rev());
 }
 
 fn nanos(t: f64) -> u64 {
@@ -134,6 +147,7 @@ pub fn write<W: Write + Seek>(rec: &Recording, w: W) -> anyhow::Result<W> {
     let mut out = WriteOptions::new()
         .compression(Some(Compression::Zstd))
         .compression_level(ZSTD_LEVEL)
+        .compression_threads(0)
         .chunk_size(Some(4 << 20))
         .profile("")
         .library(concat!("armcheck ", env!("CARGO_PKG_VERSION")))

@@ -7,6 +7,7 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use crate::record::Recording;
+use crate::simulate::simulation::JointSeries;
 
 const JOINT_COLORS: [RGBColor; 6] = [
     RGBColor(25, 115, 230),
@@ -33,38 +34,30 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
         Vec<&'p [f64]>,
         Option<&'p Vec<f64>>,
     );
+    fn pick(series: &[JointSeries], f: fn(&JointSeries) -> &Vec<f64>) -> Vec<&[f64]> {
+        series.iter().map(|s| f(s).as_slice()).collect()
+    }
+    let (p, q) = (&sim.planned, &sim.simulated);
     let panels: [Panel; 5] = [
         (
             "position",
             "rad",
-            sim.planned.iter().map(|s| s.position.as_slice()).collect(),
-            sim.simulated
-                .iter()
-                .map(|s| s.position.as_slice())
-                .collect(),
+            pick(p, |s| &s.position),
+            pick(q, |s| &s.position),
             None,
         ),
         (
             "velocity",
             "rad/s",
-            sim.planned.iter().map(|s| s.velocity.as_slice()).collect(),
-            sim.simulated
-                .iter()
-                .map(|s| s.velocity.as_slice())
-                .collect(),
+            pick(p, |s| &s.velocity),
+            pick(q, |s| &s.velocity),
             lim.velocity.as_ref(),
         ),
         (
             "acceleration",
             "rad/s^2",
-            sim.planned
-                .iter()
-                .map(|s| s.acceleration.as_slice())
-                .collect(),
-            sim.simulated
-                .iter()
-                .map(|s| s.acceleration.as_slice())
-                .collect(),
+            pick(p, |s| &s.acceleration),
+            pick(q, |s| &s.acceleration),
             lim.acceleration.as_ref(),
         ),
         (
