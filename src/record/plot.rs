@@ -139,33 +139,26 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
                 }
             }
             let step = (sim.time.len() / 2000).max(1);
-            for (j, s) in planned.iter().enumerate() {
-                let color = JOINT_COLORS[j % JOINT_COLORS.len()];
-                let pts = sim
-                    .time
-                    .iter()
-                    .zip(s.iter())
-                    .step_by(step)
-                    .map(|(&t, &v)| (t, v));
-                chart
-                    .draw_series(LineSeries::new(pts, color.mix(0.5).stroke_width(1)))?
-                    .label(format!("{} planned", rec.joint_names[j]))
-                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], color.mix(0.5)));
-            }
-            for (j, s) in simulated.iter().enumerate() {
-                let color = JOINT_COLORS[j % JOINT_COLORS.len()];
-                let pts = sim
-                    .time
-                    .iter()
-                    .zip(s.iter())
-                    .step_by(step)
-                    .map(|(&t, &v)| (t, v));
-                chart
-                    .draw_series(LineSeries::new(pts, color.stroke_width(2)))?
-                    .label(format!("{} simulated", rec.joint_names[j]))
-                    .legend(move |(x, y)| {
-                        PathElement::new([(x, y), (x + 16, y)], color.stroke_width(2))
-                    });
+            // Planned thin and pale, simulated thick.
+            for (series, what, width, alpha) in [
+                (planned, "planned", 1, 0.5),
+                (simulated, "simulated", 2, 1.0),
+            ] {
+                for (j, s) in series.iter().enumerate() {
+                    let style = JOINT_COLORS[j % JOINT_COLORS.len()]
+                        .mix(alpha)
+                        .stroke_width(width);
+                    let pts = sim
+                        .time
+                        .iter()
+                        .zip(s.iter())
+                        .step_by(step)
+                        .map(|(&t, &v)| (t, v));
+                    chart
+                        .draw_series(LineSeries::new(pts, style))?
+                        .label(format!("{} {what}", rec.joint_names[j]))
+                        .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], style));
+                }
             }
             chart
                 .configure_series_labels()
