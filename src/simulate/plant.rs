@@ -116,15 +116,20 @@ impl Plant {
 
     /// Joint angles (rad, accumulated, not wrapped) and velocities (rad/s).
     pub fn state(&self) -> (Vec<f64>, Vec<f64>) {
-        let mb = self.multibody();
-        let mut q = Vec::with_capacity(self.links.len());
-        let mut qd = Vec::with_capacity(self.links.len());
-        for &id in &self.links {
-            let link = mb.link(id).expect("link");
-            q.push(link.joint().coords()[3]);
-            qd.push(mb.joint_velocity(link)[0]);
-        }
+        let n = self.links.len();
+        let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
+        self.state_into(&mut q, &mut qd);
         (q, qd)
+    }
+
+    /// [`Plant::state`] into caller-owned buffers (the control loop's, without allocating).
+    pub fn state_into(&self, q: &mut [f64], qd: &mut [f64]) {
+        let mb = self.multibody();
+        for (j, &id) in self.links.iter().enumerate() {
+            let link = mb.link(id).expect("link");
+            q[j] = link.joint().coords()[3];
+            qd[j] = mb.joint_velocity(link)[0];
+        }
     }
 
     /// Applies joint torques `tau` (N m) for one step of `dt`.

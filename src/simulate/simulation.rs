@@ -172,26 +172,33 @@ pub fn simulate(scenario: &Scenario, traj: &Trajectory<f64>) -> SimReport {
         saturated: Vec::with_capacity(steps),
     };
     let mut ff = vec![0.0; n];
+    let (mut q, mut qd, mut qm, mut qdm, mut torque) = (
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+    );
     for k in 0..steps {
         let t = k as f64 * dt;
         // After the plan, hold its last point at rest.
         let desired = traj.at_time(t.min(plan_time));
-        let (q, qd) = plant.state();
-        let qm: Vec<f64> = q.iter().map(|v| v + sample(&noise_q, &mut rng)).collect();
-        let qdm: Vec<f64> = qd.iter().map(|v| v + sample(&noise_v, &mut rng)).collect();
+        plant.state_into(&mut q, &mut qd);
+        for j in 0..n {
+            qm[j] = q[j] + sample(&noise_q, &mut rng);
+            qdm[j] = qd[j] + sample(&noise_v, &mut rng);
+        }
         let cmd = controller.command(&qm, &qdm, &desired.q, &desired.qd, &desired.qdd);
         model.inverse_dynamics(&desired.q, &desired.qd, &desired.qdd, &mut ff);
         // Friction in the plant opposes its true velocity.
-        let torque: Vec<f64> = (0..n)
-            .map(|j| {
-                let coulomb = if qd[j] == 0.0 {
-                    0.0
-                } else {
-                    sim.coulomb_friction[j] * qd[j].signum()
-                };
-                cmd.applied[j] - sim.viscous_friction[j] * qd[j] - coulomb
-            })
-            .collect();
+        for j in 0..n {
+            let coulomb = if qd[j] == 0.0 {
+                0.0
+            } else {
+                sim.coulomb_friction[j] * qd[j].signum()
+            };
+            torque[j] = cmd.applied[j] - sim.viscous_friction[j] * qd[j] - coulomb;
+        }
         rec.time.push(t);
         for j in 0..n {
             rec.planned[j].position.push(desired.q[j]);
