@@ -1,10 +1,12 @@
 //! armcheck plans minimum-time motions of planar robot arms and proves them before any hardware
 //! moves.
 //!
-//! The data flow is the module order: [`scenario`] (the file) -> [`model`] (the arm's dynamics)
-//! -> [`plan`] (splines, SQP, verification) -> [`report`] (what people and CI read).
+//! The data flow: [`scenario`] (the file) -> [`model`] (the arm's dynamics) -> [`plan`]
+//! (splines, SQP, independent re-check) -> [`simulate`] (Rapier plant under computed-torque
+//! control) -> [`record`] (MCAP, Rerun, SVG) -> [`check`] (verdicts); [`run`] chains them for
+//! one scenario and [`report`] renders the results for people and CI.
 //! The core numerics are generic over [`scalar::Real`] so that the planner's derivatives are
-//! exact. Tolerances live in [`tolerance`].
+//! exact. Tolerances live in [`tolerance`]; [`output`] writes files atomically.
 
 pub mod check;
 pub mod model;
