@@ -50,25 +50,22 @@ pub fn check(scenario: &Scenario, plan: &Plan, sim: Option<&SimSummary>) -> Verd
             .iter()
             .map(|v| v.value / v.limit - 1.0)
             .fold(0.0, f64::max);
+        let passed = plan.passed();
         let message = match violations.first() {
-            None => format!("plan {}: every limit holds", plan.status.name()),
             Some(v) => v.message.clone(),
+            None if passed => format!("plan {}: every limit holds", plan.status.name()),
+            None => format!(
+                "plan {}: {}",
+                plan.status.name(),
+                plan.diagnosis.as_deref().unwrap_or("")
+            ),
         };
-        let ok_status = plan.passed();
         checks.push(Check {
             name: "plan limits".into(),
             value: worst,
             limit: 0.0,
-            passed: ok_status,
-            message: if ok_status || !violations.is_empty() {
-                message
-            } else {
-                format!(
-                    "plan {}: {}",
-                    plan.status.name(),
-                    plan.diagnosis.as_deref().unwrap_or("")
-                )
-            },
+            passed,
+            message,
         });
     }
     if let Some(s) = sim {

@@ -35,6 +35,9 @@ pub struct Scenario {
     pub sim: SimSettings,
     /// Checks of a run.
     pub checks: CheckSettings,
+    /// The file's text, as read (recorded with the run).
+    #[serde(skip)]
+    pub source: String,
 }
 
 impl Scenario {
@@ -576,6 +579,7 @@ impl Validator<'_> {
             plan,
             sim,
             checks,
+            source: self.text.to_string(),
         })
     }
 

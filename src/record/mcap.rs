@@ -22,7 +22,7 @@ use mcap::{Compression, WriteOptions};
 use serde::Serialize;
 use serde_json::json;
 
-use crate::record::{Recording, arm_points};
+use crate::record::Recording;
 use crate::simulate::simulation::JointSeries;
 
 /// zstd level of the chunks: 1 is the fastest and, on these digit-heavy JSON messages, also
@@ -460,7 +460,7 @@ fn scene_update(rec: &Recording, t: f64, q_plan: &[f64], q_sim: &[f64]) -> Scene
     let arm = &rec.scenario.arm;
     let radius = 0.03 * rec.reach;
     let arm_entity = |id: &'static str, q: &[f64], color: Rgba| {
-        let joints = arm_points(arm, q);
+        let joints = arm.joint_positions(q);
         let spheres = joints
             .iter()
             .map(|&p| Sphere {

@@ -8,7 +8,6 @@ pub mod rerun;
 
 use std::path::{Path, PathBuf};
 
-use crate::model::Arm;
 use crate::plan::Trajectory;
 use crate::run::Run;
 use crate::scenario::Scenario;
@@ -47,7 +46,7 @@ pub struct Recording<'a> {
 }
 
 impl<'a> Recording<'a> {
-    /// The recording of `run` (which must have been simulated), read from `source`.
+    /// The recording of `run` (which must have been simulated) of the scenario file `source`.
     pub fn new(run: &'a Run, source: &Path, summary_json: String) -> Option<Self> {
         let sim = &run.sim.as_ref()?.record;
         let traj = &run.plan.trajectory;
@@ -55,7 +54,7 @@ impl<'a> Recording<'a> {
         Some(Self {
             scenario: &run.scenario,
             source_path: source.display().to_string(),
-            source_text: std::fs::read_to_string(source).unwrap_or_default(),
+            source_text: run.scenario.source.clone(),
             joint_names: (1..=n).map(|j| format!("j{j}")).collect(),
             knot_times: traj.knot_times(),
             knot_positions: (0..n)
@@ -85,11 +84,6 @@ impl<'a> Recording<'a> {
     pub fn is_virtual(&self, k: usize) -> bool {
         k == 1 || k + 2 == self.knot_times.len()
     }
-}
-
-/// Joint and tip positions of `arm` at `q` (m).
-pub fn arm_points(arm: &Arm, q: &[f64]) -> Vec<[f64; 2]> {
-    arm.joint_positions(q)
 }
 
 /// The files written for one run.

@@ -25,8 +25,8 @@ use rerun::{
     Color, LineStrips3D, Points3D, Scalars, SeriesLines, SeriesPoints, TextDocument, TimeColumn,
 };
 
+use crate::record::Recording;
 use crate::record::mcap::GEOMETRY_RATE;
-use crate::record::{Recording, arm_points};
 
 /// Rate of the time series in the `.rrd` (Hz): smooth plots at a fraction of the size; the
 /// MCAP file has every control step.
@@ -197,7 +197,8 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
         let mut tips = Vec::with_capacity(frames.len());
         for &k in &frames {
             let q: Vec<f64> = data.iter().map(|s| s.position[k]).collect();
-            let points: Vec<[f32; 3]> = arm_points(arm, &q)
+            let points: Vec<[f32; 3]> = arm
+                .joint_positions(&q)
                 .iter()
                 .map(|p| [p[0] as f32, p[1] as f32, 0.0])
                 .collect();
