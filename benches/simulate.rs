@@ -37,30 +37,76 @@ fn main() {
             duration / wall
         );
     }
-    // Recordings of P3: the cost of writing both files (and the plot) on top of the run.
+    // Recordings of P3: what writing them adds to the run, as `armcheck run` does it (the
+    // MCAP file streams from the simulation on its own thread; the Rerun file and the plot
+    // follow it), against the same run without recordings, interleaved in this process.
     let path = format!("{}/scenarios/p3-3r-circle.toml", env!("CARGO_MANIFEST_DIR"));
     let sc = scenario::load(Path::new(&path)).expect("shipped scenario loads");
-    let run = armcheck::run::run(sc);
     let dir = std::env::temp_dir().join(format!("armcheck-bench-{}", std::process::id()));
-    let mut times = Vec::new();
-    for _ in 0..5 {
+    let (mut bare, mut recorded, mut after) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..RUNS {
         let clock = Instant::now();
+        let run = armcheck::run::run(sc.clone());
+        bare.push(clock.elapsed().as_secs_f64());
+        std::hint::black_box(&run);
+
+        let clock = Instant::now();
+        let (run, recorder) = armcheck::run::run_observed(sc.clone(), |sc, plan| {
+            armcheck::record::Recorder::start(&dir, "p3-3r-circle", sc, &plan.trajectory)
+        });
         let json = armcheck::report::run_report(&run).to_string();
         let rec =
             armcheck::record::Recording::new(&run, Path::new(&path), json).expect("simulated");
-        armcheck::record::write_all(&rec, &dir, "p3-3r-circle").expect("recordings written");
-        times.push(clock.elapsed().as_secs_f64());
+        recorder
+            .expect("simulated")
+            .finish(&rec)
+            .expect("recordings written");
+        recorded.push(clock.elapsed().as_secs_f64());
+
+        // The same files written from the finished run, nothing overlapped with the simulation.
+        let clock = Instant::now();
+        armcheck::record::write_all(&rec, &dir, "p3-3r-circle-after").expect("recordings written");
+        after.push(clock.elapsed().as_secs_f64());
     }
+    let (bare, recorded, after) = (median(bare), median(recorded), median(after));
     let size = |ext: &str| {
         std::fs::metadata(dir.join(format!("p3-3r-circle.{ext}"))).map_or(0, |m| m.len())
     };
     println!(
-        "recordings of p3-3r-circle ({} steps): median {:.1} ms on top of the run; mcap {:.2} MB, rrd {:.2} MB, svg {:.2} MB",
-        run.sim.as_ref().map_or(0, |s| s.summary.steps),
-        median(times) * 1e3,
+        "recordings of p3-3r-circle: run {:.1} ms, run with recordings {:.1} ms: {:.1} ms on top of the run \
+         (written after the run instead: {:.1} ms); mcap {:.2} MB, rrd {:.2} MB, svg {:.2} MB",
+        bare * 1e3,
+        recorded * 1e3,
+        (recorded - bare) * 1e3,
+        after * 1e3,
         size("mcap") as f64 / 1e6,
         size("rrd") as f64 / 1e6,
         size("svg") as f64 / 1e6
+    );
+    // Where the time goes: each writer alone, the MCAP file to memory (no file system).
+    let run = armcheck::run::run(sc);
+    let json = armcheck::report::run_report(&run).to_string();
+    let rec = armcheck::record::Recording::new(&run, Path::new(&path), json).expect("simulated");
+    let mut parts = [Vec::new(), Vec::new(), Vec::new()];
+    for _ in 0..5 {
+        let clock = Instant::now();
+        let bytes = armcheck::record::mcap::write(&rec, std::io::Cursor::new(Vec::new()))
+            .expect("mcap written");
+        parts[0].push(clock.elapsed().as_secs_f64());
+        std::hint::black_box(bytes);
+        let clock = Instant::now();
+        armcheck::record::rerun::write(&rec, &dir.join("part.rrd")).expect("rrd written");
+        parts[1].push(clock.elapsed().as_secs_f64());
+        let clock = Instant::now();
+        armcheck::record::plot::write(&rec, &dir.join("part.svg")).expect("svg written");
+        parts[2].push(clock.elapsed().as_secs_f64());
+    }
+    let [m, r, p] = parts.map(median);
+    println!(
+        "  each writer alone, one thread: mcap (to memory) {:.1} ms, rrd {:.1} ms, svg {:.1} ms",
+        m * 1e3,
+        r * 1e3,
+        p * 1e3
     );
     let _ = std::fs::remove_dir_all(&dir);
 

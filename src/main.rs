@@ -330,15 +330,21 @@ fn run_one(
     out: &std::path::Path,
 ) -> anyhow::Result<(armcheck::run::Run, serde_json::Value)> {
     let sc = scenario::load(path)?;
-    let run = armcheck::run::run(sc);
-    let value = report::run_report(&run);
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "scenario".into());
+    // The MCAP recording streams from the simulation; the rest is written after it.
+    let (run, recorder) = armcheck::run::run_observed(sc, |sc, plan| {
+        armcheck::record::Recorder::start(out, &stem, sc, &plan.trajectory)
+    });
+    let value = report::run_report(&run);
     let json = serde_json::to_string_pretty(&value)?;
-    if let Some(rec) = armcheck::record::Recording::new(&run, path, json.clone()) {
-        armcheck::record::write_all(&rec, out, &stem)?;
+    if let (Some(recorder), Some(rec)) = (
+        recorder,
+        armcheck::record::Recording::new(&run, path, json.clone()),
+    ) {
+        recorder.finish(&rec)?;
     }
     armcheck::output::write_atomic(&out.join(format!("{stem}.json")), json.as_bytes())?;
     Ok((run, value))

@@ -2,37 +2,82 @@
 //! so an interrupted run never leaves a truncated file under the final name.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// A file being written under a temporary name beside its final one (hidden, named after it
+/// and this process). [`commit`](Self::commit) syncs it and renames it to the final name;
+/// dropped uncommitted, it is removed.
+#[derive(Debug)]
+pub struct PendingFile {
+    tmp: PathBuf,
+    path: PathBuf,
+    committed: bool,
+}
+
+impl PendingFile {
+    /// Reserves `path`: creates its directory and the temporary file.
+    pub fn create(path: &Path) -> anyhow::Result<(Self, std::fs::File)> {
+        let pending = Self::reserve(path)?;
+        let file = std::fs::File::create(&pending.tmp)?;
+        Ok((pending, file))
+    }
+
+    /// Reserves `path` without opening the temporary file (for writers that open it by path).
+    pub fn reserve(path: &Path) -> anyhow::Result<Self> {
+        let dir = path
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        std::fs::create_dir_all(dir)?;
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        Ok(Self {
+            tmp: dir.join(format!(".{name}.{}.tmp", std::process::id())),
+            path: path.to_path_buf(),
+            committed: false,
+        })
+    }
+
+    /// The temporary file's path.
+    pub fn tmp(&self) -> &Path {
+        &self.tmp
+    }
+
+    /// Syncs the temporary file to disk and renames it to the final name.
+    pub fn commit(mut self) -> anyhow::Result<PathBuf> {
+        std::fs::File::open(&self.tmp)?.sync_all()?;
+        std::fs::rename(&self.tmp, &self.path)?;
+        self.committed = true;
+        Ok(std::mem::take(&mut self.path))
+    }
+}
+
+impl Drop for PendingFile {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
 
 /// Writes `bytes` to `path`, creating its directory; the file appears whole or not at all.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     write_atomic_with(path, |tmp| {
-        let mut f = std::fs::File::create(tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
+        std::fs::File::create(tmp)?.write_all(bytes)?;
         Ok(())
     })
 }
 
-/// Lets `write` fill a temporary file beside `path` (hidden, named after it and this process),
-/// then renames it to `path`; on error the temporary file is removed and `path` is untouched.
+/// Lets `write` fill a temporary file beside `path`, then renames it to `path`; on error the
+/// temporary file is removed and `path` is untouched.
 pub fn write_atomic_with(
     path: &Path,
     write: impl FnOnce(&Path) -> anyhow::Result<()>,
 ) -> anyhow::Result<()> {
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir)?;
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let result = write(&tmp).and_then(|()| Ok(std::fs::rename(&tmp, path)?));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    let pending = PendingFile::reserve(path)?;
+    write(pending.tmp())?;
+    pending.commit()?;
+    Ok(())
 }

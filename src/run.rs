@@ -3,7 +3,7 @@
 use crate::check::{self, Verdict};
 use crate::plan::{self, Plan, PlanStatus};
 use crate::scenario::Scenario;
-use crate::simulate::{self, SimReport};
+use crate::simulate::{self, Observer, SimReport};
 
 /// Everything one scenario produced.
 pub struct Run {
@@ -19,15 +19,34 @@ pub struct Run {
 
 /// Plans, simulates and checks `scenario`.
 pub fn run(scenario: Scenario) -> Run {
+    run_observed(scenario, |_, _| ()).0
+}
+
+/// Plans, simulates and checks `scenario`; if the plan is simulated, `observer` makes, from the
+/// scenario and the plan, what sees the simulation's steps as they are made (the recordings),
+/// and it is given back.
+pub fn run_observed<O: Observer>(
+    scenario: Scenario,
+    observer: impl FnOnce(&Scenario, &Plan) -> O,
+) -> (Run, Option<O>) {
     let plan = plan::plan(&scenario);
     // An infeasible or unfinished plan is still simulated: it shows what executing it does.
     let simulate = scenario.sim.enabled && plan.status != PlanStatus::Infeasible;
-    let sim = simulate.then(|| simulate::simulate(&scenario, &plan.trajectory));
+    let (sim, observer) = if simulate {
+        let mut observer = observer(&scenario, &plan);
+        let sim = simulate::simulate_observed(&scenario, &plan.trajectory, &mut observer);
+        (Some(sim), Some(observer))
+    } else {
+        (None, None)
+    };
     let verdict = check::check(&scenario, &plan, sim.as_ref().map(|s| &s.summary));
-    Run {
-        scenario,
-        plan,
-        sim,
-        verdict,
-    }
+    (
+        Run {
+            scenario,
+            plan,
+            sim,
+            verdict,
+        },
+        observer,
+    )
 }

@@ -253,3 +253,53 @@ fn killing_a_run_mid_write_leaves_no_file_under_the_final_name() {
         "no run was interrupted: the test did not test anything"
     );
 }
+
+#[test]
+fn the_streamed_mcap_file_is_the_one_written_at_once() {
+    // `armcheck run` streams the MCAP file from the simulation on a thread of its own; the
+    // same run written from its finished record must give the same bytes.
+    let dir = temp_dir("stream");
+    let path = Path::new("scenarios/p1-2r-three-points-point-mass.toml");
+    let sc = armcheck::scenario::load(path).unwrap();
+    let (run, recorder) = armcheck::run::run_observed(sc, |sc, plan| {
+        armcheck::record::Recorder::start(&dir, "streamed", sc, &plan.trajectory)
+    });
+    let json = armcheck::report::run_report(&run).to_string();
+    let rec = armcheck::record::Recording::new(&run, path, json).unwrap();
+    let files = recorder.unwrap().finish(&rec).unwrap();
+    let streamed = std::fs::read(&files.mcap).unwrap();
+    let at_once = armcheck::record::mcap::write(&rec, std::io::Cursor::new(Vec::new()))
+        .unwrap()
+        .into_inner();
+    assert!(streamed.len() > 100_000, "{} bytes", streamed.len());
+    assert!(streamed == at_once, "the streamed file differs");
+    // Nothing but the three recordings is left in the directory (no temporary file).
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["streamed.mcap", "streamed.rrd", "streamed.svg"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_failing_recording_is_an_error_and_leaves_nothing() {
+    // The output "directory" is a file: the recorder cannot start, the run still completes,
+    // and finishing reports the error instead of panicking.
+    let dir = temp_dir("fail");
+    let blocker = dir.join("not-a-dir");
+    std::fs::write(&blocker, "x").unwrap();
+    let path = Path::new("scenarios/p1-2r-three-points.toml");
+    let sc = armcheck::scenario::load(path).unwrap();
+    let (run, recorder) = armcheck::run::run_observed(sc, |sc, plan| {
+        armcheck::record::Recorder::start(&blocker, "p1", sc, &plan.trajectory)
+    });
+    assert!(run.verdict.passed);
+    let json = armcheck::report::run_report(&run).to_string();
+    let rec = armcheck::record::Recording::new(&run, path, json).unwrap();
+    assert!(recorder.unwrap().finish(&rec).is_err());
+    let names: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
+    assert_eq!(names.len(), 1, "only the blocking file: {names:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -197,3 +197,59 @@ fn runs_are_deterministic() {
         b.sim.as_ref().unwrap().record
     );
 }
+
+/// Records what an observer is shown: each step's index and its entries at that moment.
+#[derive(Default)]
+struct Seen {
+    steps: Vec<usize>,
+    rows: Vec<Vec<f64>>,
+}
+
+fn row(r: &armcheck::simulate::SimRecord, k: usize) -> Vec<f64> {
+    let mut v = vec![r.time[k], f64::from(u8::from(r.saturated[k]))];
+    for s in r.planned.iter().chain(&r.simulated) {
+        v.extend([s.position[k], s.velocity[k], s.acceleration[k]]);
+    }
+    for series in [&r.feedforward, &r.commanded, &r.applied, &r.error] {
+        v.extend(series.iter().map(|j| j[k]));
+    }
+    v
+}
+
+impl armcheck::simulate::Observer for Seen {
+    fn step(&mut self, record: &armcheck::simulate::SimRecord, k: usize) {
+        self.steps.push(k);
+        self.rows.push(row(record, k));
+    }
+}
+
+#[test]
+fn observers_see_every_step_once_in_order_and_final() {
+    // What streams out during the run (the MCAP recording) must be what the record ends with,
+    // simulated accelerations included (they are known one step late).
+    let (r, seen) = run::run_observed(
+        scenario::load(Path::new("scenarios/p1-mismatch-fails.toml")).unwrap(),
+        |_, _| Seen::default(),
+    );
+    let seen = seen.expect("simulated");
+    let rec = &r.sim.as_ref().unwrap().record;
+    assert_eq!(seen.steps, (0..rec.time.len()).collect::<Vec<_>>());
+    for (k, shown) in seen.rows.iter().enumerate() {
+        assert_eq!(shown, &row(rec, k), "step {k}");
+    }
+    // Simulated accelerations are the velocity differences over each step, the last repeated.
+    let dt = 1.0 / r.scenario.sim.control_rate;
+    for s in &rec.simulated {
+        let (v, a) = (&s.velocity, &s.acceleration);
+        assert_eq!(a.len(), v.len());
+        for k in 0..v.len() - 1 {
+            assert_eq!(a[k], (v[k + 1] - v[k]) / dt, "step {k}");
+        }
+        assert_eq!(a[v.len() - 1], a[v.len() - 2]);
+    }
+    // An unsimulated run makes no observer.
+    let mut sc = scenario::load(Path::new("scenarios/p1-2r-three-points.toml")).unwrap();
+    sc.sim.enabled = false;
+    let (r, seen) = run::run_observed(sc, |_, _| Seen::default());
+    assert!(r.sim.is_none() && seen.is_none());
+}

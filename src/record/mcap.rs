@@ -13,17 +13,28 @@
 //! | `/scene` | `foxglove.SceneUpdate` (planned ghost, simulated arm, tip paths) | [`GEOMETRY_RATE`] |
 //!
 //! The scenario file and the run summary are MCAP metadata records `scenario` and `summary`.
+//!
+//! A run's file is streamed ([`Stream`]): the simulation hands each control step to a writer
+//! thread while it runs, so writing overlaps simulating; what is known only at the end (the
+//! simulated tip path, the summary) is written last. Messages are in log-time order but for
+//! the tip paths (log time 0, written at the end). [`write`] gives the same bytes from a
+//! finished record.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::io::{Seek, Write};
+use std::path::{Path, PathBuf};
 
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions};
 use serde::Serialize;
 use serde_json::json;
 
+use crate::model::Arm;
+use crate::output::PendingFile;
+use crate::plan::Trajectory;
 use crate::record::Recording;
-use crate::simulate::simulation::JointSeries;
+use crate::scenario::Scenario;
+use crate::simulate::{Observer, SimRecord};
 
 /// zstd level of the chunks: 1 is the fastest and, on these digit-heavy JSON messages, also
 /// smaller than the default 3 (P3: 4.27 MB against 4.45 MB).
@@ -64,10 +75,10 @@ impl<'b> JsonObject<'b> {
         Self { buf }
     }
 
-    fn array(&mut self, key: &str, values: impl Iterator<Item = f64>, decimals: u32) {
+    fn array(&mut self, key: &str, values: &[f64], decimals: u32) {
         self.key(key);
         self.buf.push(b'[');
-        for (i, v) in values.enumerate() {
+        for (i, &v) in values.iter().enumerate() {
             if i > 0 {
                 self.buf.push(b',');
             }
@@ -93,206 +104,421 @@ impl<'b> JsonObject<'b> {
     }
 }
 
-/// Writes `x` rounded to `decimals` places as a JSON number (null if not finite), without
-/// going through `core::fmt` (this is the hot loop of a recording).
+/// Powers of ten up to the most decimals recorded.
+const POW10: [f64; 12] = [1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11];
+
+/// Writes `x` rounded to `decimals` places as a JSON number (null if not finite), shortest
+/// form (no trailing zeros), without going through `core::fmt`: this is the hot loop of a
+/// recording (P3: over a million numbers).
 fn number(buf: &mut Vec<u8>, x: f64, decimals: u32) {
     if !x.is_finite() {
         buf.extend_from_slice(b"null");
         return;
     }
-    let scaled = (x * 10f64.powi(decimals as i32)).round();
+    let scaled = (x * POW10[decimals as usize]).round();
     if scaled.abs() >= 9.0e15 {
-        buf.extend_from_slice(format!("{x}").as_bytes());
+        buf.extend_from_slice(format!("{x:e}").as_bytes());
         return;
     }
     let scaled = scaled as i64;
     if scaled < 0 {
         buf.push(b'-');
     }
-    let pow = 10u64.pow(decimals);
-    let (int, mut frac) = (scaled.unsigned_abs() / pow, scaled.unsigned_abs() % pow);
-    push_digits(buf, int, 0);
-    if frac > 0 {
-        let mut width = decimals;
-        while frac % 10 == 0 {
-            frac /= 10;
-            width -= 1;
-        }
-        buf.push(b'.');
-        push_digits(buf, frac, width);
-    }
-}
-
-/// Decimal digits of `v`, left-padded with zeros to `width`.
-fn push_digits(buf: &mut Vec<u8>, mut v: u64, width: u32) {
-    let mut digits = [0u8; 20];
-    let mut n = 0;
-    while v > 0 || n == 0 {
-        digits[n] = b'0' + (v % 10) as u8;
-        v /= 10;
-        n += 1;
-    }
-    for _ in n..width as usize {
+    let mut itoa = itoa::Buffer::new();
+    let digits = itoa.format(scaled.unsigned_abs()).as_bytes();
+    let d = decimals as usize;
+    // Integer part, then the fraction left-padded with zeros to `d` digits, trailing zeros cut.
+    let (int, frac) = digits.split_at(digits.len().saturating_sub(d));
+    if int.is_empty() {
         buf.push(b'0');
+    } else {
+        buf.extend_from_slice(int);
     }
-    buf.extend(digits[..n].iter().rev());
+    let frac_len = frac.iter().rposition(|&c| c != b'0').map_or(0, |i| i + 1);
+    if frac_len > 0 {
+        buf.push(b'.');
+        buf.extend(std::iter::repeat_n(b'0', d - frac.len()));
+        buf.extend_from_slice(&frac[..frac_len]);
+    }
 }
 
 fn nanos(t: f64) -> u64 {
     (t * 1e9).round() as u64
 }
 
-/// Writes the MCAP recording of `rec` to `w` and gives `w` back.
-pub fn write<W: Write + Seek>(rec: &Recording, w: W) -> anyhow::Result<W> {
-    let mut out = WriteOptions::new()
-        .compression(Some(Compression::Zstd))
-        .compression_level(ZSTD_LEVEL)
-        .compression_threads(0)
-        .chunk_size(Some(4 << 20))
-        .profile("")
-        .library(concat!("armcheck ", env!("CARGO_PKG_VERSION")))
-        .create(w)?;
-    let none = BTreeMap::new();
-    let channel = |out: &mut mcap::Writer<W>,
-                   topic: &str,
-                   name: &str,
-                   schema: &str|
-     -> mcap::McapResult<u16> {
-        let id = out.add_schema(name, "jsonschema", schema.as_bytes())?;
-        out.add_channel(id, topic, "json", &none)
-    };
-    let planned = channel(
-        &mut out,
-        "/planned/state",
-        "armcheck.JointStates",
-        JOINT_STATES,
-    )?;
-    let simulated = channel(
-        &mut out,
-        "/simulated/state",
-        "armcheck.JointStates",
-        JOINT_STATES,
-    )?;
-    let torque = channel(&mut out, "/torque", "armcheck.JointTorques", JOINT_TORQUES)?;
-    let error = channel(
-        &mut out,
-        "/tracking_error",
-        "armcheck.TrackingError",
-        TRACKING_ERROR,
-    )?;
-    let limits = channel(&mut out, "/limits", "armcheck.Limits", LIMITS)?;
-    let knots = channel(&mut out, "/knots", "armcheck.Knot", KNOT)?;
-    let tf = channel(
-        &mut out,
-        "/tf",
-        "foxglove.FrameTransforms",
-        FRAME_TRANSFORMS,
-    )?;
-    let scene = channel(&mut out, "/scene", "foxglove.SceneUpdate", SCENE_UPDATE)?;
+/// Control steps sent to the writer thread at a time.
+const BATCH: usize = 512;
 
-    let mut sequence = 0u32;
-    let mut buf = Vec::with_capacity(512);
-    let mut emit =
-        |out: &mut mcap::Writer<W>, channel_id: u16, t: f64, buf: &[u8]| -> mcap::McapResult<()> {
-            sequence += 1;
-            let header = MessageHeader {
-                channel_id,
-                sequence,
-                log_time: nanos(t),
-                publish_time: nanos(t),
-            };
-            out.write_to_known_channel(&header, buf)
+/// The values of the control steps `k`, `k + 1`, ... of a run, copied out of its record for
+/// the writer: per step the time, the saturation flag and `FIELDS` per-joint arrays, in the
+/// order planned q, q̇, q̈; simulated q, q̇, q̈; feedforward, commanded, applied torque; error.
+#[derive(Debug, Default)]
+struct Steps {
+    n: usize,
+    time: Vec<f64>,
+    saturated: Vec<bool>,
+    values: Vec<f64>,
+}
+
+const FIELDS: usize = 10;
+
+impl Steps {
+    fn with_capacity(n: usize, steps: usize) -> Self {
+        Self {
+            n,
+            time: Vec::with_capacity(steps),
+            saturated: Vec::with_capacity(steps),
+            values: Vec::with_capacity(steps * FIELDS * n),
+        }
+    }
+
+    fn push(&mut self, sim: &SimRecord, k: usize) {
+        self.time.push(sim.time[k]);
+        self.saturated.push(sim.saturated[k]);
+        for s in [&sim.planned, &sim.simulated] {
+            self.values.extend(s.iter().map(|j| j.position[k]));
+            self.values.extend(s.iter().map(|j| j.velocity[k]));
+            self.values.extend(s.iter().map(|j| j.acceleration[k]));
+        }
+        for series in [&sim.feedforward, &sim.commanded, &sim.applied, &sim.error] {
+            self.values.extend(series.iter().map(|j| j[k]));
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.time.len()
+    }
+
+    /// Field `f` (see the type) of the `i`-th step, per joint.
+    fn field(&self, i: usize, f: usize) -> &[f64] {
+        let at = (i * FIELDS + f) * self.n;
+        &self.values[at..at + self.n]
+    }
+}
+
+/// An MCAP recording being written step by step: [`new`](Self::new) writes the schemas,
+/// channels, limits and knots, [`steps`](Self::steps) the messages of each control step in
+/// order, [`finish`](Self::finish) the tip paths, the metadata and the summary section.
+struct McapWriter<W: Write + Seek> {
+    out: mcap::Writer<W>,
+    channels: Channels,
+    sequence: u32,
+    buf: Vec<u8>,
+    arm: Arm,
+    reach: f64,
+    /// Every how many control steps the geometry topics get a message.
+    decimate: usize,
+    /// The steps written so far.
+    written: usize,
+    /// The last step written (time, planned and simulated angles), if it had no geometry yet.
+    pending_geometry: Option<(f64, Vec<f64>, Vec<f64>)>,
+    /// The tip paths, planned and simulated, at the geometry rate.
+    tip_paths: [Vec<[f64; 2]>; 2],
+    /// The knots not yet written (time, message), each written before the first step at or
+    /// after its time.
+    knots: VecDeque<(f64, Vec<u8>)>,
+    knot_channel: u16,
+}
+
+struct Channels {
+    planned: u16,
+    simulated: u16,
+    torque: u16,
+    error: u16,
+    tf: u16,
+    scene: u16,
+}
+
+impl<W: Write + Seek> McapWriter<W> {
+    fn new(w: W, scenario: &Scenario, traj: &Trajectory<f64>) -> anyhow::Result<Self> {
+        let mut out = WriteOptions::new()
+            .compression(Some(Compression::Zstd))
+            .compression_level(ZSTD_LEVEL)
+            .compression_threads(0)
+            .chunk_size(Some(4 << 20))
+            .profile("")
+            .library(concat!("armcheck ", env!("CARGO_PKG_VERSION")))
+            .create(w)?;
+        let none = BTreeMap::new();
+        let mut channel = |topic: &str, name: &str, schema: &str| -> mcap::McapResult<u16> {
+            let id = out.add_schema(name, "jsonschema", schema.as_bytes())?;
+            out.add_channel(id, topic, "json", &none)
         };
-    let l = &rec.scenario.limits;
-    serde_json::to_writer(
-        &mut buf,
-        &json!({"velocity": l.velocity, "acceleration": l.acceleration, "jerk": l.jerk, "torque": l.torque}),
-    )?;
-    emit(&mut out, limits, 0.0, &buf)?;
-    for (k, &t) in rec.knot_times.iter().enumerate() {
-        buf.clear();
-        let position: Vec<f64> = rec.knot_positions.iter().map(|j| j[k]).collect();
+        let channels = Channels {
+            planned: channel("/planned/state", "armcheck.JointStates", JOINT_STATES)?,
+            simulated: channel("/simulated/state", "armcheck.JointStates", JOINT_STATES)?,
+            torque: channel("/torque", "armcheck.JointTorques", JOINT_TORQUES)?,
+            error: channel("/tracking_error", "armcheck.TrackingError", TRACKING_ERROR)?,
+            tf: channel("/tf", "foxglove.FrameTransforms", FRAME_TRANSFORMS)?,
+            scene: channel("/scene", "foxglove.SceneUpdate", SCENE_UPDATE)?,
+        };
+        let limits = channel("/limits", "armcheck.Limits", LIMITS)?;
+        let knots = channel("/knots", "armcheck.Knot", KNOT)?;
+        let arm = scenario.arm.clone();
+        let reach = arm.links.iter().map(|l| l.length).sum();
+        let mut w = Self {
+            out,
+            channels,
+            sequence: 0,
+            buf: Vec::with_capacity(512),
+            arm,
+            reach,
+            decimate: ((1.0 / GEOMETRY_RATE) * scenario.sim.control_rate)
+                .round()
+                .max(1.0) as usize,
+            written: 0,
+            pending_geometry: None,
+            tip_paths: [Vec::new(), Vec::new()],
+            knots: VecDeque::new(),
+            knot_channel: 0,
+        };
+        let l = &scenario.limits;
         serde_json::to_writer(
-            &mut buf,
-            &json!({"index": k, "t": t, "virtual": rec.is_virtual(k), "position": position}),
+            &mut w.buf,
+            &json!({"velocity": l.velocity, "acceleration": l.acceleration, "jerk": l.jerk, "torque": l.torque}),
         )?;
-        emit(&mut out, knots, t, &buf)?;
+        w.emit(limits, 0.0)?;
+        let knot_times = traj.knot_times();
+        for (k, &t) in knot_times.iter().enumerate() {
+            let position: Vec<f64> = (0..traj.num_joints())
+                .map(|j| traj.joint(j).knot_positions()[k])
+                .collect();
+            let is_virtual = k == 1 || k + 2 == knot_times.len();
+            let message = serde_json::to_vec(
+                &json!({"index": k, "t": t, "virtual": is_virtual, "position": position}),
+            )?;
+            w.knots.push_back((t, message));
+        }
+        w.knot_channel = knots;
+        Ok(w)
     }
 
-    let sim = &rec.sim;
-    let decimate = ((1.0 / GEOMETRY_RATE) * rec.control_rate).round().max(1.0) as usize;
-    buf.clear();
-    serde_json::to_writer(&mut buf, &tip_paths(rec, decimate))?;
-    emit(&mut out, scene, 0.0, &buf)?;
-    for (k, &t) in sim.time.iter().enumerate() {
-        for (channel, s) in [(planned, &sim.planned), (simulated, &sim.simulated)] {
-            buf.clear();
-            let mut m = JsonObject::new(&mut buf, t);
-            m.array(
-                "position",
-                s.iter().map(|j| j.position[k]),
-                POSITION_DECIMALS,
-            );
-            m.array(
-                "velocity",
-                s.iter().map(|j| j.velocity[k]),
-                VELOCITY_DECIMALS,
-            );
-            m.array(
-                "acceleration",
-                s.iter().map(|j| j.acceleration[k]),
-                ACCELERATION_DECIMALS,
-            );
+    /// Writes the knots due by time `t` (all of them if `None`), in log-time order.
+    fn knots_until(&mut self, t: Option<f64>) -> mcap::McapResult<()> {
+        while let Some((tk, _)) = self.knots.front() {
+            if t.is_some_and(|t| *tk > t) {
+                break;
+            }
+            let (tk, message) = self.knots.pop_front().expect("a knot is due");
+            self.buf = message;
+            self.emit(self.knot_channel, tk)?;
+        }
+        Ok(())
+    }
+
+    /// Writes `self.buf` as the next message on `channel` at time `t`.
+    fn emit(&mut self, channel_id: u16, t: f64) -> mcap::McapResult<()> {
+        self.sequence += 1;
+        let header = MessageHeader {
+            channel_id,
+            sequence: self.sequence,
+            log_time: nanos(t),
+            publish_time: nanos(t),
+        };
+        self.out.write_to_known_channel(&header, &self.buf)
+    }
+
+    /// Writes the messages of the next control steps.
+    fn steps(&mut self, steps: &Steps) -> anyhow::Result<()> {
+        for i in 0..steps.len() {
+            let t = steps.time[i];
+            self.knots_until(Some(t))?;
+            for (channel, first) in [(self.channels.planned, 0), (self.channels.simulated, 3)] {
+                self.buf.clear();
+                let mut m = JsonObject::new(&mut self.buf, t);
+                m.array("position", steps.field(i, first), POSITION_DECIMALS);
+                m.array("velocity", steps.field(i, first + 1), VELOCITY_DECIMALS);
+                m.array(
+                    "acceleration",
+                    steps.field(i, first + 2),
+                    ACCELERATION_DECIMALS,
+                );
+                m.finish();
+                self.emit(channel, t)?;
+            }
+            self.buf.clear();
+            let mut m = JsonObject::new(&mut self.buf, t);
+            for (f, key) in [(6, "feedforward"), (7, "commanded"), (8, "applied")] {
+                m.array(key, steps.field(i, f), TORQUE_DECIMALS);
+            }
+            m.boolean("saturated", steps.saturated[i]);
             m.finish();
-            emit(&mut out, channel, t, &buf)?;
+            self.emit(self.channels.torque, t)?;
+            self.buf.clear();
+            let mut m = JsonObject::new(&mut self.buf, t);
+            m.array("error", steps.field(i, 9), ERROR_DECIMALS);
+            m.finish();
+            self.emit(self.channels.error, t)?;
+            let (q_plan, q_sim) = (steps.field(i, 0), steps.field(i, 3));
+            if self.written.is_multiple_of(self.decimate) {
+                self.tip_paths[0].push(self.arm.tip_position(q_plan));
+                self.tip_paths[1].push(self.arm.tip_position(q_sim));
+                self.geometry(t, q_plan, q_sim)?;
+                self.pending_geometry = None;
+            } else {
+                self.pending_geometry = Some((t, q_plan.to_vec(), q_sim.to_vec()));
+            }
+            self.written += 1;
         }
-        buf.clear();
-        let mut m = JsonObject::new(&mut buf, t);
-        for (key, series) in [
-            ("feedforward", &sim.feedforward),
-            ("commanded", &sim.commanded),
-            ("applied", &sim.applied),
+        Ok(())
+    }
+
+    /// The `/tf` and `/scene` messages of one instant.
+    fn geometry(&mut self, t: f64, q_plan: &[f64], q_sim: &[f64]) -> anyhow::Result<()> {
+        self.buf.clear();
+        serde_json::to_writer(
+            &mut self.buf,
+            &frame_transforms(&self.arm, t, q_plan, q_sim),
+        )?;
+        self.emit(self.channels.tf, t)?;
+        self.buf.clear();
+        serde_json::to_writer(
+            &mut self.buf,
+            &scene_update(&self.arm, self.reach, t, q_plan, q_sim),
+        )?;
+        self.emit(self.channels.scene, t)?;
+        Ok(())
+    }
+
+    /// Writes the last geometry, the tip paths (at t = 0, shown for the whole run), the
+    /// scenario and summary metadata and the summary section, and gives the writer back.
+    fn finish(mut self, rec: &Recording) -> anyhow::Result<W> {
+        // The run's last instant always has its geometry.
+        if let Some((t, q_plan, q_sim)) = self.pending_geometry.take() {
+            self.geometry(t, &q_plan, &q_sim)?;
+        }
+        self.knots_until(None)?;
+        self.buf.clear();
+        let paths = tip_paths(self.reach, &self.tip_paths[0], &self.tip_paths[1]);
+        serde_json::to_writer(&mut self.buf, &paths)?;
+        self.emit(self.channels.scene, 0.0)?;
+        for (name, entries) in [
+            (
+                "scenario",
+                [
+                    ("name", rec.scenario.name.clone()),
+                    ("file", rec.source_path.clone()),
+                    ("toml", rec.source_text.clone()),
+                ]
+                .to_vec(),
+            ),
+            (
+                "summary",
+                [
+                    ("json", rec.summary_json.clone()),
+                    ("total_time", format!("{}", rec.total_time)),
+                    ("status", rec.status.to_string()),
+                    ("passed", rec.passed.to_string()),
+                ]
+                .to_vec(),
+            ),
         ] {
-            m.array(key, series.iter().map(|j| j[k]), TORQUE_DECIMALS);
+            self.out.write_metadata(&Metadata {
+                name: name.into(),
+                metadata: entries
+                    .into_iter()
+                    .map(|(k, v)| (k.to_string(), v))
+                    .collect(),
+            })?;
         }
-        m.boolean("saturated", sim.saturated[k]);
-        m.finish();
-        emit(&mut out, torque, t, &buf)?;
-        buf.clear();
-        let mut m = JsonObject::new(&mut buf, t);
-        m.array("error", sim.error.iter().map(|j| j[k]), ERROR_DECIMALS);
-        m.finish();
-        emit(&mut out, error, t, &buf)?;
-        if k % decimate == 0 || k + 1 == sim.time.len() {
-            let q_plan: Vec<f64> = sim.planned.iter().map(|j| j.position[k]).collect();
-            let q_sim: Vec<f64> = sim.simulated.iter().map(|j| j.position[k]).collect();
-            buf.clear();
-            serde_json::to_writer(&mut buf, &frame_transforms(rec, t, &q_plan, &q_sim))?;
-            emit(&mut out, tf, t, &buf)?;
-            buf.clear();
-            serde_json::to_writer(&mut buf, &scene_update(rec, t, &q_plan, &q_sim))?;
-            emit(&mut out, scene, t, &buf)?;
+        self.out.finish()?;
+        Ok(self.out.into_inner())
+    }
+}
+
+/// Writes the MCAP recording of `rec` to `w` at once and gives `w` back (a run's recording is
+/// normally streamed by [`Stream`] while it is simulated; the bytes are the same).
+pub fn write<W: Write + Seek>(rec: &Recording, w: W) -> anyhow::Result<W> {
+    let mut out = McapWriter::new(w, rec.scenario, rec.trajectory)?;
+    let n = rec.scenario.num_joints();
+    for first in (0..rec.sim.time.len()).step_by(BATCH) {
+        let mut steps = Steps::with_capacity(n, BATCH);
+        for k in first..(first + BATCH).min(rec.sim.time.len()) {
+            steps.push(rec.sim, k);
+        }
+        out.steps(&steps)?;
+    }
+    out.finish(rec)
+}
+
+/// The MCAP file of a run, written on a thread of its own while the run is simulated: the
+/// simulation (an [`Observer`]) hands it each step, in batches; [`finish`](Self::finish) adds
+/// what is known only at the end and puts the file under its final name.
+pub struct Stream {
+    worker: Result<Worker, anyhow::Error>,
+    batch: Steps,
+}
+
+type Written = std::io::BufWriter<std::fs::File>;
+
+struct Worker {
+    file: PendingFile,
+    send: std::sync::mpsc::SyncSender<Steps>,
+    thread: std::thread::JoinHandle<anyhow::Result<McapWriter<Written>>>,
+}
+
+impl Stream {
+    /// Starts the MCAP file `path` of `scenario`'s run along `traj` (errors are reported by
+    /// [`finish`](Self::finish)).
+    pub fn start(path: &Path, scenario: &Scenario, traj: &Trajectory<f64>) -> Self {
+        let worker = (|| {
+            let (file, f) = PendingFile::create(path)?;
+            let mut out = McapWriter::new(std::io::BufWriter::new(f), scenario, traj)?;
+            let (send, receive) = std::sync::mpsc::sync_channel::<Steps>(4);
+            let thread = std::thread::Builder::new()
+                .name("mcap".into())
+                .spawn(move || {
+                    for steps in receive {
+                        out.steps(&steps)?;
+                    }
+                    Ok(out)
+                })?;
+            Ok(Worker { file, send, thread })
+        })();
+        Self {
+            worker,
+            batch: Steps::with_capacity(scenario.num_joints(), BATCH),
         }
     }
-    let mut scenario = BTreeMap::new();
-    scenario.insert("name".to_string(), rec.scenario.name.clone());
-    scenario.insert("file".to_string(), rec.source_path.clone());
-    scenario.insert("toml".to_string(), rec.source_text.clone());
-    out.write_metadata(&Metadata {
-        name: "scenario".into(),
-        metadata: scenario,
-    })?;
-    let mut summary = BTreeMap::new();
-    summary.insert("json".to_string(), rec.summary_json.clone());
-    summary.insert("total_time".to_string(), format!("{}", rec.total_time));
-    summary.insert("status".to_string(), rec.status.to_string());
-    summary.insert("passed".to_string(), rec.passed.to_string());
-    out.write_metadata(&Metadata {
-        name: "summary".into(),
-        metadata: summary,
-    })?;
-    out.finish()?;
-    Ok(out.into_inner())
+
+    fn send(&mut self) {
+        let n = self.batch.n;
+        let batch = std::mem::replace(&mut self.batch, Steps::with_capacity(n, BATCH));
+        if let Ok(w) = &self.worker {
+            // A closed channel means the writer failed; `finish` reports why.
+            let _ = w.send.send(batch);
+        }
+    }
+
+    /// Writes the rest of the run `rec` (the one this stream observed), syncs the file and
+    /// renames it to its final name.
+    pub fn finish(mut self, rec: &Recording) -> anyhow::Result<PathBuf> {
+        self.send();
+        let Worker { file, send, thread } = self.worker?;
+        drop(send);
+        let out = thread
+            .join()
+            .map_err(|_| anyhow::anyhow!("the MCAP writer panicked"))??;
+        anyhow::ensure!(
+            out.written == rec.sim.time.len(),
+            "the MCAP stream saw {} of the run's {} steps",
+            out.written,
+            rec.sim.time.len()
+        );
+        let mut w = out.finish(rec)?;
+        w.flush()?;
+        drop(w);
+        file.commit()
+    }
+}
+
+impl Observer for Stream {
+    fn step(&mut self, record: &SimRecord, k: usize) {
+        self.batch.push(record, k);
+        if self.batch.len() == BATCH {
+            self.send();
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -423,7 +649,7 @@ fn pose(p: [f64; 2]) -> Pose {
 
 /// Each link's frame relative to its parent, for the planned ("plan/") and simulated ("sim/")
 /// arms; the arm's base is the frame "base".
-fn frame_transforms(rec: &Recording, t: f64, q_plan: &[f64], q_sim: &[f64]) -> FrameTransforms {
+fn frame_transforms(arm: &Arm, t: f64, q_plan: &[f64], q_sim: &[f64]) -> FrameTransforms {
     let mut transforms = Vec::new();
     for (prefix, q) in [("plan", q_plan), ("sim", q_sim)] {
         for (i, qi) in q.iter().enumerate() {
@@ -432,11 +658,7 @@ fn frame_transforms(rec: &Recording, t: f64, q_plan: &[f64], q_sim: &[f64]) -> F
             } else {
                 format!("{prefix}/link{i}")
             };
-            let x = if i == 0 {
-                0.0
-            } else {
-                rec.scenario.arm.links[i - 1].length
-            };
+            let x = if i == 0 { 0.0 } else { arm.links[i - 1].length };
             let half = qi / 2.0;
             transforms.push(FrameTransform {
                 timestamp: time(t),
@@ -456,9 +678,8 @@ fn frame_transforms(rec: &Recording, t: f64, q_plan: &[f64], q_sim: &[f64]) -> F
 }
 
 /// Line strips and joint spheres of the planned ghost and simulated arm, in the base frame.
-fn scene_update(rec: &Recording, t: f64, q_plan: &[f64], q_sim: &[f64]) -> SceneUpdate {
-    let arm = &rec.scenario.arm;
-    let radius = 0.03 * rec.reach;
+fn scene_update(arm: &Arm, reach: f64, t: f64, q_plan: &[f64], q_sim: &[f64]) -> SceneUpdate {
+    let radius = 0.03 * reach;
     let arm_entity = |id: &'static str, q: &[f64], color: Rgba| {
         let joints = arm.joint_positions(q);
         let spheres = joints
@@ -473,7 +694,7 @@ fn scene_update(rec: &Recording, t: f64, q_plan: &[f64], q_sim: &[f64]) -> Scene
                 color,
             })
             .collect();
-        entity(t, id, spheres, vec![line(&joints, 0.01 * rec.reach, color)])
+        entity(t, id, spheres, vec![line(&joints, 0.01 * reach, color)])
     };
     SceneUpdate {
         deletions: [],
@@ -485,37 +706,14 @@ fn scene_update(rec: &Recording, t: f64, q_plan: &[f64], q_sim: &[f64]) -> Scene
 }
 
 /// The tip paths of the planned and simulated arm over the whole run, once (lifetime forever).
-fn tip_paths(rec: &Recording, decimate: usize) -> SceneUpdate {
-    let arm = &rec.scenario.arm;
-    let path = |series: &[JointSeries]| -> Vec<[f64; 2]> {
-        (0..rec.sim.time.len())
-            .step_by(decimate)
-            .map(|k| arm.tip_position(&series.iter().map(|j| j.position[k]).collect::<Vec<_>>()))
-            .collect()
-    };
+fn tip_paths(reach: f64, planned: &[[f64; 2]], simulated: &[[f64; 2]]) -> SceneUpdate {
+    let path =
+        |id, points, color| entity(0.0, id, vec![], vec![line(points, 0.004 * reach, color)]);
     SceneUpdate {
         deletions: [],
         entities: vec![
-            entity(
-                0.0,
-                "planned_tip_path",
-                vec![],
-                vec![line(
-                    &path(&rec.sim.planned),
-                    0.004 * rec.reach,
-                    PLANNED_COLOR,
-                )],
-            ),
-            entity(
-                0.0,
-                "simulated_tip_path",
-                vec![],
-                vec![line(
-                    &path(&rec.sim.simulated),
-                    0.004 * rec.reach,
-                    SIMULATED_COLOR,
-                )],
-            ),
+            path("planned_tip_path", planned, PLANNED_COLOR),
+            path("simulated_tip_path", simulated, SIMULATED_COLOR),
         ],
     }
 }
@@ -563,5 +761,52 @@ fn entity(t: f64, id: &'static str, spheres: Vec<Sphere>, lines: Vec<Line>) -> E
         triangles: [],
         texts: [],
         models: [],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn text(x: f64, decimals: u32) -> String {
+        let mut buf = Vec::new();
+        number(&mut buf, x, decimals);
+        String::from_utf8(buf).expect("ASCII")
+    }
+
+    #[test]
+    fn numbers_are_shortest_json() {
+        assert_eq!(text(0.0, 10), "0");
+        assert_eq!(text(-1e-12, 10), "0");
+        assert_eq!(text(1.5, 3), "1.5");
+        assert_eq!(text(-0.000_123, 6), "-0.000123");
+        assert_eq!(text(12.0, 9), "12");
+        assert_eq!(text(0.1 + 0.2, 10), "0.3");
+        assert_eq!(text(f64::NAN, 3), "null");
+        assert_eq!(text(1e300, 3), "1e300");
+    }
+
+    proptest! {
+        /// The text is a JSON number in shortest form that rounds back to the same multiple of
+        /// 10^-decimals.
+        #[test]
+        fn numbers_round_trip(x in -1e4f64..1e4, decimals in 0u32..=11) {
+            let s = text(x, decimals);
+            let re_ok = {
+                let body = s.strip_prefix('-').unwrap_or(&s);
+                let (int, frac) = body.split_once('.').unwrap_or((body, ""));
+                !int.is_empty()
+                    && int.bytes().all(|c| c.is_ascii_digit())
+                    && (int == "0" || !int.starts_with('0'))
+                    && frac.bytes().all(|c| c.is_ascii_digit())
+                    && !frac.ends_with('0')
+                    && (frac.is_empty() != body.contains('.'))
+            };
+            prop_assert!(re_ok, "{s}");
+            let parsed: f64 = serde_json::from_str(&s).expect("JSON number");
+            let scale = POW10[decimals as usize];
+            prop_assert_eq!((parsed * scale).round(), (x * scale).round() + 0.0);
+        }
     }
 }

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use crate::plan::Trajectory;
 use crate::run::Run;
 use crate::scenario::Scenario;
-use crate::simulate::SimRecord;
+use crate::simulate::{Observer, SimRecord};
 
 /// What a recording is made of: the run's data, borrowed.
 pub struct Recording<'a> {
@@ -97,29 +97,58 @@ pub struct Files {
     pub svg: PathBuf,
 }
 
-/// Writes `DIR/STEM.mcap`, `DIR/STEM.rrd` and `DIR/STEM.svg`, each atomically.
+/// The recordings of one run in the making, `DIR/STEM.{mcap,rrd,svg}`: the MCAP file streams
+/// from the simulation on a thread of its own (an [`Observer`] of the run); the Rerun file and
+/// the plot are written from the finished record. Each file is written atomically.
+pub struct Recorder {
+    files: Files,
+    mcap: mcap::Stream,
+}
+
+impl Recorder {
+    /// Starts the recordings of `scenario`'s run along `traj` in `dir` (errors are reported by
+    /// [`finish`](Self::finish)).
+    pub fn start(dir: &Path, stem: &str, scenario: &Scenario, traj: &Trajectory<f64>) -> Self {
+        let files = Files {
+            mcap: dir.join(format!("{stem}.mcap")),
+            rrd: dir.join(format!("{stem}.rrd")),
+            svg: dir.join(format!("{stem}.svg")),
+        };
+        let mcap = mcap::Stream::start(&files.mcap, scenario, traj);
+        Self { files, mcap }
+    }
+
+    /// Finishes the recordings of the run `rec` (the one this recorder observed).
+    pub fn finish(self, rec: &Recording) -> anyhow::Result<Files> {
+        let Self { files, mcap } = self;
+        // The end of the MCAP file and the plot on another thread, the Rerun file here.
+        std::thread::scope(|scope| {
+            let other = scope.spawn(|| -> anyhow::Result<()> {
+                mcap.finish(rec)?;
+                crate::output::write_atomic_with(&files.svg, |tmp| plot::write(rec, tmp))
+            });
+            let rrd = crate::output::write_atomic_with(&files.rrd, |tmp| rerun::write(rec, tmp));
+            let other = other
+                .join()
+                .map_err(|_| anyhow::anyhow!("a recording writer panicked"))?;
+            rrd.and(other)
+        })?;
+        Ok(files)
+    }
+}
+
+impl Observer for Recorder {
+    fn step(&mut self, record: &SimRecord, k: usize) {
+        self.mcap.step(record, k);
+    }
+}
+
+/// Writes `DIR/STEM.mcap`, `DIR/STEM.rrd` and `DIR/STEM.svg` of a finished run, each atomically
+/// (the same files a [`Recorder`] observing the run writes).
 pub fn write_all(rec: &Recording, dir: &Path, stem: &str) -> anyhow::Result<Files> {
-    std::fs::create_dir_all(dir)?;
-    let files = Files {
-        mcap: dir.join(format!("{stem}.mcap")),
-        rrd: dir.join(format!("{stem}.rrd")),
-        svg: dir.join(format!("{stem}.svg")),
-    };
-    // The MCAP file on another thread while the Rerun file and the plot are written here.
-    std::thread::scope(|scope| {
-        let mcap = scope.spawn(|| {
-            crate::output::write_atomic_with(&files.mcap, |tmp| {
-                use std::io::Write;
-                let file = std::io::BufWriter::new(std::fs::File::create(tmp)?);
-                let mut file = mcap::write(rec, file)?;
-                file.flush()?;
-                file.get_ref().sync_all()?;
-                Ok(())
-            })
-        });
-        crate::output::write_atomic_with(&files.rrd, |tmp| rerun::write(rec, tmp))?;
-        crate::output::write_atomic_with(&files.svg, |tmp| plot::write(rec, tmp))?;
-        mcap.join().expect("the MCAP writer does not panic")
-    })?;
-    Ok(files)
+    let mut recorder = Recorder::start(dir, stem, rec.scenario, rec.trajectory);
+    for k in 0..rec.sim.time.len() {
+        recorder.step(rec.sim, k);
+    }
+    recorder.finish(rec)
 }

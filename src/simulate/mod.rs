@@ -9,4 +9,4 @@ pub mod simulation;
 pub use controller::ComputedTorque;
 pub use plant::Plant;
 pub use settings::{CheckSettings, Expectation, SimSettings};
-pub use simulation::{SimRecord, SimReport, SimSummary, simulate};
+pub use simulation::{Observer, SimRecord, SimReport, SimSummary, simulate, simulate_observed};

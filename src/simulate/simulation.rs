@@ -132,8 +132,30 @@ pub fn plant_arm(model: &Arm, sim: &SimSettings) -> Arm {
     }
 }
 
+/// Sees each control step of a run as soon as it is complete, in order: the step's entries of
+/// the record are final (its simulated acceleration is known one step later).
+pub trait Observer {
+    /// Step `k` of `record` is complete.
+    fn step(&mut self, record: &SimRecord, k: usize);
+}
+
+/// No observer.
+impl Observer for () {
+    fn step(&mut self, _: &SimRecord, _: usize) {}
+}
+
 /// Runs the closed loop of `scenario` along `traj`.
 pub fn simulate(scenario: &Scenario, traj: &Trajectory<f64>) -> SimReport {
+    simulate_observed(scenario, traj, &mut ())
+}
+
+/// Runs the closed loop of `scenario` along `traj`, showing `observer` every step as it is made
+/// (recordings stream from there while the simulation runs).
+pub fn simulate_observed(
+    scenario: &Scenario,
+    traj: &Trajectory<f64>,
+    observer: &mut dyn Observer,
+) -> SimReport {
     let clock = Instant::now();
     let sim = &scenario.sim;
     let model = &scenario.arm;
@@ -204,33 +226,30 @@ pub fn simulate(scenario: &Scenario, traj: &Trajectory<f64>) -> SimReport {
             rec.planned[j].position.push(desired.q[j]);
             rec.planned[j].velocity.push(desired.qd[j]);
             rec.planned[j].acceleration.push(desired.qdd[j]);
-            rec.simulated[j].position.push(q[j]);
-            rec.simulated[j].velocity.push(qd[j]);
+            let s = &mut rec.simulated[j];
+            s.position.push(q[j]);
+            // The previous step's acceleration: the velocity difference over it.
+            if let Some(&v) = s.velocity.last() {
+                s.acceleration.push((qd[j] - v) / dt);
+            }
+            s.velocity.push(qd[j]);
             rec.feedforward[j].push(ff[j]);
             rec.commanded[j].push(cmd.commanded[j]);
             rec.applied[j].push(cmd.applied[j]);
             rec.error[j].push(desired.q[j] - q[j]);
         }
         rec.saturated.push(cmd.saturated);
+        if k > 0 {
+            observer.step(&rec, k - 1);
+        }
         plant.step(&torque);
     }
-    // Accelerations: velocity differences over each control step (the last one repeated).
+    // The last step has no next velocity: its acceleration repeats the one before.
     for s in &mut rec.simulated {
-        let v = &s.velocity;
-        s.acceleration = (0..v.len())
-            .map(|k| {
-                if k + 1 < v.len() {
-                    (v[k + 1] - v[k]) / dt
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        if v.len() > 1 {
-            let last = s.acceleration[v.len() - 2];
-            s.acceleration[v.len() - 1] = last;
-        }
+        let last = s.acceleration.last().copied().unwrap_or(0.0);
+        s.acceleration.push(last);
     }
+    observer.step(&rec, steps - 1);
     let wall = clock.elapsed();
     SimReport {
         summary: summarise(&rec, sim, plan_time, duration, wall),

@@ -52,11 +52,14 @@ def check_mcap(path: pathlib.Path) -> list[str]:
             problems.append(f"{path.name}: no or wrong summary metadata")
         planned, simulated = {}, {}
         scene_ok = True
+        tip_points = {}
         for schema, channel, message in reader.iter_messages(topics=["/planned/state", "/simulated/state", "/scene"]):
             data = json.loads(message.data)
             if channel.topic == "/scene":
                 for e in data["entities"]:
                     scene_ok &= all(isinstance(e.get(k), list) for k in SCENE_ARRAYS)
+                    if e["id"].endswith("_tip_path") and message.log_time == 0:
+                        tip_points[e["id"]] = len(e["lines"][0]["points"])
                 continue
             if message.log_time != round(data["t"] * 1e9):
                 problems.append(f"{path.name}: log time {message.log_time} is not the simulation time {data['t']}")
@@ -64,6 +67,20 @@ def check_mcap(path: pathlib.Path) -> list[str]:
             (planned if channel.topic == "/planned/state" else simulated)[message.log_time] = data
         if not scene_ok:
             problems.append(f"{path.name}: a SceneUpdate entity lacks a required array field")
+        # The tip paths, at t = 0 for the whole run: one point per geometry frame.
+        for arm in ["planned", "simulated"]:
+            got = tip_points.get(f"{arm}_tip_path")
+            if got != len(range(0, steps, decimate)):
+                problems.append(f"{path.name}: {arm} tip path has {got} points, expected {len(range(0, steps, decimate))}")
+        # File order is log-time order, but for the tip paths (log time 0, written last).
+        last = 0
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            if channel.topic == "/scene" and message.log_time == 0 and b"_tip_path" in message.data:
+                continue
+            if message.log_time < last:
+                problems.append(f"{path.name}: {channel.topic} at {message.log_time} ns after {last} ns")
+                break
+            last = message.log_time
     n = len(summary["sim"]["max_tracking_error"])
     worst = [0.0] * n
     for t, p in planned.items():
