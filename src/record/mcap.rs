@@ -17,7 +17,7 @@
 //! A run's file is streamed ([`Stream`]): the simulation hands each control step to a writer
 //! thread while it runs, so writing overlaps simulating; what is known only at the end (the
 //! simulated tip path, the summary) is written last. Messages are in log-time order but for
-//! the tip paths (log time 0, written at the end). [`write`] gives the same bytes from a
+//! the tip paths (log time 0, written at the end). [`write()`] gives the same bytes from a
 //! finished record.
 
 use std::collections::{BTreeMap, VecDeque};
