@@ -62,8 +62,22 @@ enum Command {
     },
 }
 
+/// Exit code of an interrupted run (SIGINT or SIGTERM), as shells report a SIGINT.
+const INTERRUPTED: i32 = 130;
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // Interrupted, give up what is being written: no file appears under a final name, and no
+    // temporary file is left behind.
+    if let Err(e) = ctrlc::set_handler(|| {
+        let removed = armcheck::output::remove_pending();
+        eprintln!("armcheck: interrupted; removed {removed} unfinished file(s)");
+        std::process::exit(INTERRUPTED);
+    }) {
+        eprintln!(
+            "warning: no interrupt handler ({e}): an interrupted run may leave hidden temporary files"
+        );
+    }
     match cli.command {
         Command::Plan { scenarios, json } => {
             let mut code = 0u8;

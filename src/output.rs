@@ -1,8 +1,32 @@
 //! Writing result files: atomically (a temporary file in the same directory, then a rename),
-//! so an interrupted run never leaves a truncated file under the final name.
+//! so an interrupted run never leaves a truncated file under the final name. The temporary
+//! files of this process are known ([`remove_pending`]), so an interrupt handler can remove
+//! them too (a killed process leaves them, under hidden names).
 
+use std::collections::BTreeSet;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// The temporary files of this process not yet committed or removed.
+static PENDING: Mutex<BTreeSet<PathBuf>> = Mutex::new(BTreeSet::new());
+
+fn pending() -> std::sync::MutexGuard<'static, BTreeSet<PathBuf>> {
+    // The set stays consistent even if a holder panicked: every operation is one call.
+    PENDING.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Removes every temporary file this process is writing (for an interrupt handler: what is
+/// being written is then given up) and returns how many there were.
+pub fn remove_pending() -> usize {
+    let mut files = pending();
+    for tmp in files.iter() {
+        let _ = std::fs::remove_file(tmp);
+    }
+    let n = files.len();
+    files.clear();
+    n
+}
 
 /// A file being written under a temporary name beside its final one (hidden, named after it
 /// and this process). [`commit`](Self::commit) syncs it and renames it to the final name;
@@ -33,8 +57,10 @@ impl PendingFile {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
+        let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+        pending().insert(tmp.clone());
         Ok(Self {
-            tmp: dir.join(format!(".{name}.{}.tmp", std::process::id())),
+            tmp,
             path: path.to_path_buf(),
             committed: false,
         })
@@ -50,6 +76,7 @@ impl PendingFile {
         std::fs::File::open(&self.tmp)?.sync_all()?;
         std::fs::rename(&self.tmp, &self.path)?;
         self.committed = true;
+        pending().remove(&self.tmp);
         Ok(std::mem::take(&mut self.path))
     }
 }
@@ -58,6 +85,7 @@ impl Drop for PendingFile {
     fn drop(&mut self) {
         if !self.committed {
             let _ = std::fs::remove_file(&self.tmp);
+            pending().remove(&self.tmp);
         }
     }
 }

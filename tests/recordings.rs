@@ -303,3 +303,52 @@ fn a_failing_recording_is_an_error_and_leaves_nothing() {
     assert_eq!(names.len(), 1, "only the blocking file: {names:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn an_interrupted_run_leaves_no_file_at_all() {
+    // SIGINT while P3 is simulated (its MCAP file is being streamed): exit 130, and neither a
+    // recording under its final name nor a temporary file is left.
+    let mut interrupted = 0;
+    for delay_ms in [100u64, 200, 300] {
+        let dir = temp_dir(&format!("int{delay_ms}"));
+        let child = Command::new(env!("CARGO_BIN_EXE_armcheck"))
+            .args([
+                "run",
+                "scenarios/p3-3r-circle.toml",
+                "--out",
+                dir.to_str().unwrap(),
+            ])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        let sent = Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(sent.success());
+        let out = child.wait_with_output().unwrap();
+        let left: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        if out.status.code() == Some(130) {
+            interrupted += 1;
+            assert!(left.is_empty(), "after {delay_ms} ms: {left:?}");
+            assert!(String::from_utf8_lossy(&out.stderr).contains("interrupted"));
+        } else if out.status.code().is_none() {
+            // Signalled before the handler was installed (a very slow start): nothing begun.
+            assert!(left.is_empty(), "after {delay_ms} ms: {left:?}");
+        } else {
+            // Finished before the signal: then everything is there and complete.
+            assert_eq!(out.status.code(), Some(0), "{out:?}");
+            assert_eq!(left.len(), 4, "{left:?}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+    assert!(
+        interrupted > 0,
+        "no run was interrupted: the test did not test anything"
+    );
+}
