@@ -31,6 +31,21 @@ fn venv() -> PathBuf {
         })
 }
 
+/// `armcheck run` of P3 (the longest run) into `dir`, in the background.
+fn start_p3(dir: &Path) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_armcheck"))
+        .args([
+            "run",
+            "scenarios/p3-3r-circle.toml",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 fn summary(dir: &Path, stem: &str) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join(format!("{stem}.json"))).unwrap())
         .unwrap()
@@ -196,16 +211,7 @@ fn killing_a_run_mid_write_leaves_no_file_under_the_final_name() {
     let mut interrupted = 0;
     for delay_ms in [150u64, 250, 300, 350, 400, 450, 600] {
         let dir = temp_dir(&format!("kill{delay_ms}"));
-        let mut child = Command::new(env!("CARGO_BIN_EXE_armcheck"))
-            .args([
-                "run",
-                "scenarios/p3-3r-circle.toml",
-                "--out",
-                dir.to_str().unwrap(),
-            ])
-            .stdout(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
+        let mut child = start_p3(&dir);
         std::thread::sleep(std::time::Duration::from_millis(delay_ms));
         let _ = child.kill();
         let _ = child.wait();
@@ -311,17 +317,7 @@ fn an_interrupted_run_leaves_no_file_at_all() {
     let mut interrupted = 0;
     for delay_ms in [100u64, 200, 300] {
         let dir = temp_dir(&format!("int{delay_ms}"));
-        let child = Command::new(env!("CARGO_BIN_EXE_armcheck"))
-            .args([
-                "run",
-                "scenarios/p3-3r-circle.toml",
-                "--out",
-                dir.to_str().unwrap(),
-            ])
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
+        let child = start_p3(&dir);
         std::thread::sleep(std::time::Duration::from_millis(delay_ms));
         let sent = Command::new("kill")
             .args(["-INT", &child.id().to_string()])
