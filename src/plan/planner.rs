@@ -316,6 +316,8 @@ fn explore_settings(scenario: &Scenario) -> SqpSettings {
         feasibility_tol: EXPLORE_TOL,
         kkt_tol: EXPLORE_TOL,
         qp_tol: EXPLORE_QP_TOL,
+        // Loose subproblems need no refined linear solves; polishing refines them.
+        qp_refinement: false,
         step_floor: scenario.plan.min_interval,
         trace: scenario.plan.trace,
         ..SqpSettings::default()

@@ -66,6 +66,9 @@ pub struct SqpSettings {
     pub min_step_length: f64,
     /// Clarabel's gap and feasibility tolerances for the subproblems (1e-12).
     pub qp_tol: f64,
+    /// Whether Clarabel refines each of its linear solves iteratively (true): costs about a
+    /// fifth of the solve time, and matters only for tight `qp_tol`.
+    pub qp_refinement: bool,
     /// Print one line per iteration to stderr (false).
     pub trace: bool,
 }
@@ -83,6 +86,7 @@ impl Default for SqpSettings {
             armijo: 1e-4,
             min_step_length: 1e-12,
             qp_tol: 1e-12,
+            qp_refinement: true,
             trace: false,
         }
     }
@@ -198,7 +202,7 @@ pub fn solve(
             &rhs,
             &step_bounds,
             penalty,
-            settings.qp_tol,
+            QpOptions::of(settings),
         ) else {
             out.status = SqpStatus::Stalled;
             out.iterations = iteration;
@@ -466,6 +470,22 @@ fn step_bounds(x: &[f64], lower: &[f64], settings: &SqpSettings) -> StepBounds {
     b
 }
 
+/// How Clarabel solves the subproblems.
+#[derive(Clone, Copy)]
+struct QpOptions {
+    tol: f64,
+    refinement: bool,
+}
+
+impl QpOptions {
+    fn of(settings: &SqpSettings) -> Self {
+        Self {
+            tol: settings.qp_tol,
+            refinement: settings.qp_refinement,
+        }
+    }
+}
+
 /// Solves the subproblem `min g'd + d'Bd/2 s.t. J d <= rhs, bounds`; if that is infeasible, the
 /// elastic form `J d - v <= rhs, v >= 0` with `ELASTIC_WEIGHT * max(1, penalty) * v` added to
 /// the objective (which minimises the linearised violation first).
@@ -476,9 +496,9 @@ fn solve_subproblem(
     rhs: &[f64],
     bounds: &StepBounds,
     penalty: f64,
-    qp_tol: f64,
+    qp: QpOptions,
 ) -> Option<QpStep> {
-    solve_qp(hessian, g, jac, rhs, bounds, None, qp_tol).or_else(|| {
+    solve_qp(hessian, g, jac, rhs, bounds, None, qp).or_else(|| {
         solve_qp(
             hessian,
             g,
@@ -486,7 +506,7 @@ fn solve_subproblem(
             rhs,
             bounds,
             Some(ELASTIC_WEIGHT * penalty.max(1.0)),
-            qp_tol,
+            qp,
         )
     })
 }
@@ -498,7 +518,7 @@ fn solve_qp(
     rhs: &[f64],
     bounds: &StepBounds,
     elastic: Option<f64>,
-    qp_tol: f64,
+    qp: QpOptions,
 ) -> Option<QpStep> {
     let n = g.len();
     let m = jac.nrows();
@@ -549,9 +569,10 @@ fn solve_qp(
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .max_threads(1)
-        .tol_gap_abs(qp_tol)
-        .tol_gap_rel(qp_tol)
-        .tol_feas(qp_tol)
+        .tol_gap_abs(qp.tol)
+        .tol_gap_rel(qp.tol)
+        .tol_feas(qp.tol)
+        .iterative_refinement_enable(qp.refinement)
         .tol_ktratio(1e-6)
         .presolve_enable(false)
         .build()
