@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use anyhow::Context;
 use clap::{Parser, Subcommand};
 
 use armcheck::{plan, report, scenario};
@@ -127,7 +128,7 @@ fn main() -> ExitCode {
                         if run.verdict.passed { 0 } else { 1 }
                     }
                     Err(e) => {
-                        eprintln!("error: {e}");
+                        eprintln!("error: {e:#}");
                         2
                     }
                 });
@@ -215,7 +216,7 @@ fn check(paths: Vec<PathBuf>, out: Option<PathBuf>, jobs: Option<usize>) -> Exit
                             .map(|sc| Row::of(&armcheck::run::run(sc)))
                             .map_err(anyhow::Error::from),
                     }
-                    .map_err(|e| e.to_string());
+                    .map_err(|e| format!("{e:#}"));
                     let line = match &result {
                         Ok(r) => format!(
                             "{} {}",
@@ -344,6 +345,9 @@ fn run_one(
     out: &std::path::Path,
 ) -> anyhow::Result<(armcheck::run::Run, serde_json::Value)> {
     let sc = scenario::load(path)?;
+    // An unusable output directory is an error before the run, not after it.
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create the output directory {}", out.display()))?;
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -358,7 +362,9 @@ fn run_one(
         recorder,
         armcheck::record::Recording::new(&run, path, json.clone()),
     ) {
-        recorder.finish(&rec)?;
+        recorder
+            .finish(&rec)
+            .with_context(|| format!("{}: recordings not written", path.display()))?;
     }
     armcheck::output::write_atomic(&out.join(format!("{stem}.json")), json.as_bytes())?;
     Ok((run, value))

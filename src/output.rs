@@ -5,6 +5,8 @@
 
 use std::collections::BTreeSet;
 use std::io::Write;
+
+use anyhow::Context;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
@@ -42,7 +44,8 @@ impl PendingFile {
     /// Reserves `path`: creates its directory and the temporary file.
     pub fn create(path: &Path) -> anyhow::Result<(Self, std::fs::File)> {
         let pending = Self::reserve(path)?;
-        let file = std::fs::File::create(&pending.tmp)?;
+        let file = std::fs::File::create(&pending.tmp)
+            .with_context(|| format!("cannot create {}", pending.tmp.display()))?;
         Ok((pending, file))
     }
 
@@ -52,7 +55,8 @@ impl PendingFile {
             .parent()
             .filter(|d| !d.as_os_str().is_empty())
             .unwrap_or(Path::new("."));
-        std::fs::create_dir_all(dir)?;
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create the directory {}", dir.display()))?;
         let name = path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
@@ -73,8 +77,16 @@ impl PendingFile {
 
     /// Syncs the temporary file to disk and renames it to the final name.
     pub fn commit(mut self) -> anyhow::Result<PathBuf> {
-        std::fs::File::open(&self.tmp)?.sync_all()?;
-        std::fs::rename(&self.tmp, &self.path)?;
+        std::fs::File::open(&self.tmp)
+            .and_then(|f| f.sync_all())
+            .with_context(|| format!("cannot write {}", self.tmp.display()))?;
+        std::fs::rename(&self.tmp, &self.path).with_context(|| {
+            format!(
+                "cannot rename {} to {}",
+                self.tmp.display(),
+                self.path.display()
+            )
+        })?;
         self.committed = true;
         pending().remove(&self.tmp);
         Ok(std::mem::take(&mut self.path))
@@ -93,8 +105,9 @@ impl Drop for PendingFile {
 /// Writes `bytes` to `path`, creating its directory; the file appears whole or not at all.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     write_atomic_with(path, |tmp| {
-        std::fs::File::create(tmp)?.write_all(bytes)?;
-        Ok(())
+        std::fs::File::create(tmp)
+            .and_then(|mut f| f.write_all(bytes))
+            .with_context(|| format!("cannot write {}", tmp.display()))
     })
 }
 
@@ -105,7 +118,7 @@ pub fn write_atomic_with(
     write: impl FnOnce(&Path) -> anyhow::Result<()>,
 ) -> anyhow::Result<()> {
     let pending = PendingFile::reserve(path)?;
-    write(pending.tmp())?;
+    write(pending.tmp()).with_context(|| format!("cannot write {}", path.display()))?;
     pending.commit()?;
     Ok(())
 }

@@ -227,3 +227,29 @@ fn view_without_a_viewer_says_how_to_install_one() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn an_unusable_output_directory_exits_2_naming_it() {
+    // `--out` names a file: the run stops before simulating, with the path and the reason.
+    let dir = temp_dir("out-is-a-file");
+    let file = dir.join("taken");
+    std::fs::write(&file, "x").unwrap();
+    let out = file.to_str().unwrap();
+    let (code, stdout, stderr) =
+        armcheck(&["run", "scenarios/p1-2r-three-points.toml", "--out", out]);
+    assert_eq!(code, 2, "{stdout}{stderr}");
+    assert!(
+        stderr.contains(&format!("cannot create the output directory {out}"))
+            && stderr.contains("os error"),
+        "{stderr}"
+    );
+    let sub = file.join("sub");
+    let sub = sub.to_str().unwrap();
+    let (code, stdout, _) = armcheck(&["check", "scenarios/p1-2r-three-points.toml", "--out", sub]);
+    assert_eq!(code, 2, "{stdout}");
+    assert!(
+        stdout.contains(&format!("cannot create the output directory {sub}")),
+        "{stdout}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
