@@ -7,7 +7,7 @@
 //! | `/simulated/state` | `armcheck.JointStates` | every control step |
 //! | `/torque` | `armcheck.JointTorques` (feedforward, commanded, applied) | every control step |
 //! | `/tracking_error` | `armcheck.TrackingError` | every control step |
-//! | `/limits` | `armcheck.Limits` | once, at t = 0 |
+//! | `/limits` | `armcheck.Limits` | at t = 0 and at the end (a line over the run in a plot) |
 //! | `/knots` | `armcheck.Knot` | once per knot, at its time |
 //! | `/tf` | `foxglove.FrameTransforms` | [`GEOMETRY_RATE`] |
 //! | `/scene` | `foxglove.SceneUpdate` (planned ghost, simulated arm, tip paths) | [`GEOMETRY_RATE`] |
@@ -217,7 +217,10 @@ struct McapWriter<W: Write + Seek> {
     /// The knots not yet written (time, message), each written before the first step at or
     /// after its time.
     knots: VecDeque<(f64, Vec<u8>)>,
-    knot_channel: u16,
+    /// The `/limits` message, written at the start and again at the end: a line over the run.
+    limits: Vec<u8>,
+    /// The latest log time written (s).
+    last_time: f64,
 }
 
 struct Channels {
@@ -225,6 +228,8 @@ struct Channels {
     simulated: u16,
     torque: u16,
     error: u16,
+    limits: u16,
+    knots: u16,
     tf: u16,
     scene: u16,
 }
@@ -249,11 +254,15 @@ impl<W: Write + Seek> McapWriter<W> {
             simulated: channel("/simulated/state", "armcheck.JointStates", JOINT_STATES)?,
             torque: channel("/torque", "armcheck.JointTorques", JOINT_TORQUES)?,
             error: channel("/tracking_error", "armcheck.TrackingError", TRACKING_ERROR)?,
+            limits: channel("/limits", "armcheck.Limits", LIMITS)?,
+            knots: channel("/knots", "armcheck.Knot", KNOT)?,
             tf: channel("/tf", "foxglove.FrameTransforms", FRAME_TRANSFORMS)?,
             scene: channel("/scene", "foxglove.SceneUpdate", SCENE_UPDATE)?,
         };
-        let limits = channel("/limits", "armcheck.Limits", LIMITS)?;
-        let knots = channel("/knots", "armcheck.Knot", KNOT)?;
+        let l = &scenario.limits;
+        let limits = serde_json::to_vec(
+            &json!({"velocity": l.velocity, "acceleration": l.acceleration, "jerk": l.jerk, "torque": l.torque}),
+        )?;
         let arm = scenario.arm.clone();
         let reach = arm.links.iter().map(|l| l.length).sum();
         let mut w = Self {
@@ -270,14 +279,11 @@ impl<W: Write + Seek> McapWriter<W> {
             pending_geometry: None,
             tip_paths: [Vec::new(), Vec::new()],
             knots: VecDeque::new(),
-            knot_channel: 0,
+            limits,
+            last_time: 0.0,
         };
-        let l = &scenario.limits;
-        serde_json::to_writer(
-            &mut w.buf,
-            &json!({"velocity": l.velocity, "acceleration": l.acceleration, "jerk": l.jerk, "torque": l.torque}),
-        )?;
-        w.emit(limits, 0.0)?;
+        w.buf.clone_from(&w.limits);
+        w.emit(w.channels.limits, 0.0)?;
         let knot_times = traj.knot_times();
         for (k, &t) in knot_times.iter().enumerate() {
             let position: Vec<f64> = (0..traj.num_joints())
@@ -289,7 +295,6 @@ impl<W: Write + Seek> McapWriter<W> {
             )?;
             w.knots.push_back((t, message));
         }
-        w.knot_channel = knots;
         Ok(w)
     }
 
@@ -301,7 +306,7 @@ impl<W: Write + Seek> McapWriter<W> {
             }
             let (tk, message) = self.knots.pop_front().expect("a knot is due");
             self.buf = message;
-            self.emit(self.knot_channel, tk)?;
+            self.emit(self.channels.knots, tk)?;
         }
         Ok(())
     }
@@ -309,6 +314,7 @@ impl<W: Write + Seek> McapWriter<W> {
     /// Writes `self.buf` as the next message on `channel` at time `t`.
     fn emit(&mut self, channel_id: u16, t: f64) -> mcap::McapResult<()> {
         self.sequence += 1;
+        self.last_time = self.last_time.max(t);
         let header = MessageHeader {
             channel_id,
             sequence: self.sequence,
@@ -388,6 +394,8 @@ impl<W: Write + Seek> McapWriter<W> {
             self.geometry(t, &q_plan, &q_sim)?;
         }
         self.knots_until(None)?;
+        self.buf.clone_from(&self.limits);
+        self.emit(self.channels.limits, self.last_time)?;
         self.buf.clear();
         let paths = tip_paths(self.reach, &self.tip_paths[0], &self.tip_paths[1]);
         serde_json::to_writer(&mut self.buf, &paths)?;

@@ -45,6 +45,9 @@ def check_mcap(path: pathlib.Path) -> list[str]:
         n_tf = counts.get(channels["/tf"].id, 0) if "/tf" in channels else 0
         if n_tf != expected_geometry:
             problems.append(f"{path.name}: /tf has {n_tf} messages, expected {expected_geometry} at {GEOMETRY_RATE} Hz")
+        n_limits = counts.get(channels["/limits"].id, 0) if "/limits" in channels else 0
+        if n_limits != 2:
+            problems.append(f"{path.name}: /limits has {n_limits} messages, expected 2 (start and end)")
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
         if "scenario" not in meta or "toml" not in meta["scenario"]:
             problems.append(f"{path.name}: no scenario metadata")
