@@ -174,14 +174,22 @@ fn rrd_reads_back_in_rust() {
     let file = std::io::BufReader::new(std::fs::File::open(dir.join("p3-3r-circle.rrd")).unwrap());
     let mut entities = std::collections::BTreeSet::new();
     let mut stores = std::collections::BTreeSet::new();
+    let mut views = std::collections::BTreeSet::new();
     for msg in re_log_encoding::DecoderApp::decode_lazy(file) {
         match msg.unwrap() {
             LogMsg::SetStoreInfo(info) => {
                 stores.insert(format!("{:?}", info.info.store_id.kind()));
             }
-            LogMsg::ArrowMsg(_, arrow) => {
+            LogMsg::ArrowMsg(store, arrow) => {
                 let chunk = re_chunk::Chunk::from_arrow_msg(&arrow).unwrap();
-                entities.insert(chunk.entity_path().to_string());
+                let path = chunk.entity_path().to_string();
+                if format!("{:?}", store.kind()).contains("Blueprint") {
+                    if let Some(view) = path.strip_prefix("/view/") {
+                        views.insert(view.split('/').next().unwrap_or("").to_string());
+                    }
+                } else {
+                    entities.insert(path);
+                }
             }
             LogMsg::BlueprintActivationCommand(_) => {}
         }
@@ -190,6 +198,8 @@ fn rrd_reads_back_in_rust() {
         stores.len() == 2,
         "a recording and its blueprint: {stores:?}"
     );
+    // The blueprint: the 3D arm and six time-series panels.
+    assert_eq!(views.len(), 7, "blueprint views: {views:?}");
     for e in [
         "/arm/simulated/links",
         "/arm/planned/joints",

@@ -229,15 +229,12 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
 
     let panel =
         |origin: &str| TimeSeriesView::new(origin.trim_start_matches('/')).with_origin(origin);
+    // The arm beside two columns of time series: the kinematics, then jerk, torque and error.
+    let column = |origins: [&str; 3]| Vertical::new(origins.map(|o| panel(o).into())).into();
     let blueprint = Blueprint::new(Horizontal::new([
         Spatial3DView::new("arm").with_origin("/arm").into(),
-        Vertical::new([
-            panel("/position").into(),
-            panel("/velocity").into(),
-            panel("/torque").into(),
-            panel("/tracking_error").into(),
-        ])
-        .into(),
+        column(["/position", "/velocity", "/acceleration"]),
+        column(["/jerk", "/torque", "/tracking_error"]),
     ]));
     blueprint.send(
         &stream,
