@@ -150,8 +150,9 @@ fn nanos(t: f64) -> u64 {
 const BATCH: usize = 512;
 
 /// The values of the control steps `k`, `k + 1`, ... of a run, copied out of its record for
-/// the writer: per step the time, the saturation flag and `FIELDS` per-joint arrays, in the
-/// order planned q, q̇, q̈; simulated q, q̇, q̈; feedforward, commanded, applied torque; error.
+/// the writer: per step the time, the saturation flag and [`field::COUNT`] per-joint arrays, in
+/// the order planned q, q̇, q̈; simulated q, q̇, q̈; feedforward, commanded, applied torque;
+/// tracking error.
 #[derive(Debug, Default)]
 struct Steps {
     n: usize,
@@ -160,7 +161,16 @@ struct Steps {
     values: Vec<f64>,
 }
 
-const FIELDS: usize = 10;
+/// Where each per-joint array of a step is in [`Steps`] (q̇ and q̈ follow q).
+mod field {
+    pub const PLANNED: usize = 0;
+    pub const SIMULATED: usize = 3;
+    pub const FEEDFORWARD: usize = 6;
+    pub const COMMANDED: usize = 7;
+    pub const APPLIED: usize = 8;
+    pub const ERROR: usize = 9;
+    pub const COUNT: usize = 10;
+}
 
 impl Steps {
     fn with_capacity(n: usize, steps: usize) -> Self {
@@ -168,7 +178,7 @@ impl Steps {
             n,
             time: Vec::with_capacity(steps),
             saturated: Vec::with_capacity(steps),
-            values: Vec::with_capacity(steps * FIELDS * n),
+            values: Vec::with_capacity(steps * field::COUNT * n),
         }
     }
 
@@ -189,9 +199,9 @@ impl Steps {
         self.time.len()
     }
 
-    /// Field `f` (see the type) of the `i`-th step, per joint.
+    /// Field `f` (a [`field`] offset) of the `i`-th step, per joint.
     fn field(&self, i: usize, f: usize) -> &[f64] {
-        let at = (i * FIELDS + f) * self.n;
+        let at = (i * field::COUNT + f) * self.n;
         &self.values[at..at + self.n]
     }
 }
@@ -329,7 +339,10 @@ impl<W: Write + Seek> McapWriter<W> {
         for i in 0..steps.len() {
             let t = steps.time[i];
             self.knots_until(Some(t))?;
-            for (channel, first) in [(self.channels.planned, 0), (self.channels.simulated, 3)] {
+            for (channel, first) in [
+                (self.channels.planned, field::PLANNED),
+                (self.channels.simulated, field::SIMULATED),
+            ] {
                 self.buf.clear();
                 let mut m = JsonObject::new(&mut self.buf, t);
                 m.array("position", steps.field(i, first), POSITION_DECIMALS);
@@ -344,7 +357,11 @@ impl<W: Write + Seek> McapWriter<W> {
             }
             self.buf.clear();
             let mut m = JsonObject::new(&mut self.buf, t);
-            for (f, key) in [(6, "feedforward"), (7, "commanded"), (8, "applied")] {
+            for (f, key) in [
+                (field::FEEDFORWARD, "feedforward"),
+                (field::COMMANDED, "commanded"),
+                (field::APPLIED, "applied"),
+            ] {
                 m.array(key, steps.field(i, f), TORQUE_DECIMALS);
             }
             m.boolean("saturated", steps.saturated[i]);
@@ -352,10 +369,11 @@ impl<W: Write + Seek> McapWriter<W> {
             self.emit(self.channels.torque, t)?;
             self.buf.clear();
             let mut m = JsonObject::new(&mut self.buf, t);
-            m.array("error", steps.field(i, 9), ERROR_DECIMALS);
+            m.array("error", steps.field(i, field::ERROR), ERROR_DECIMALS);
             m.finish();
             self.emit(self.channels.error, t)?;
-            let (q_plan, q_sim) = (steps.field(i, 0), steps.field(i, 3));
+            let q_plan = steps.field(i, field::PLANNED);
+            let q_sim = steps.field(i, field::SIMULATED);
             if self.written.is_multiple_of(self.decimate) {
                 self.tip_paths[0].push(self.arm.tip_position(q_plan));
                 self.tip_paths[1].push(self.arm.tip_position(q_sim));
