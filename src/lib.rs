@@ -4,7 +4,8 @@
 //! The data flow: [`scenario`] (the file) -> [`model`] (the arm's dynamics) -> [`plan`]
 //! (splines, SQP, independent re-check) -> [`simulate`] (Rapier plant under computed-torque
 //! control) -> [`record`] (MCAP, Rerun, SVG) -> [`check`] (verdicts); [`run`] chains them for
-//! one scenario and [`report`] renders the results for people and CI.
+//! one scenario (the MCAP recording streams from the simulation through a
+//! [`simulate::Observer`]) and [`report`] renders the results for people and CI.
 //! The core numerics are generic over [`scalar::Real`] so that the planner's derivatives are
 //! exact. Tolerances live in [`tolerance`]; [`output`] writes files atomically.
 
