@@ -358,3 +358,67 @@ fn an_interrupted_run_leaves_no_file_at_all() {
         "no run was interrupted: the test did not test anything"
     );
 }
+
+/// The summary JSON without its measured wall times (the README names them).
+fn without_wall_times(json: &str) -> serde_json::Value {
+    let mut v: serde_json::Value = serde_json::from_str(json).unwrap();
+    fn strip(v: &mut serde_json::Value) {
+        match v {
+            serde_json::Value::Object(m) => {
+                for key in ["solve_time_s", "wall_time_s", "real_time_factor"] {
+                    m.remove(key);
+                }
+                m.values_mut().for_each(strip);
+            }
+            serde_json::Value::Array(a) => a.iter_mut().for_each(strip),
+            _ => {}
+        }
+    }
+    strip(&mut v);
+    v
+}
+
+#[test]
+fn mcap_files_are_deterministic_but_for_the_named_wall_times() {
+    // Two runs of the same scenario: every message identical (channel, sequence, log time,
+    // bytes) and the metadata identical once the summary's wall times are removed.
+    let dirs = [temp_dir("det-a"), temp_dir("det-b")];
+    for dir in &dirs {
+        let out = armcheck(&[
+            "run",
+            "scenarios/p2-2r-ten-points.toml",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert_eq!(out.status.code(), Some(0));
+    }
+    let read = |dir: &Path| {
+        let bytes = std::fs::read(dir.join("p2-2r-ten-points.mcap")).unwrap();
+        let messages: Vec<_> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(|m| {
+                let m = m.unwrap();
+                (m.channel.id, m.sequence, m.log_time, m.data.into_owned())
+            })
+            .collect();
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        let mut metadata = std::collections::BTreeMap::new();
+        for index in &summary.metadata_indexes {
+            let mut m = mcap::read::metadata(&bytes, index).unwrap();
+            if let Some(json) = m.metadata.remove("json") {
+                m.metadata
+                    .insert("json".into(), without_wall_times(&json).to_string());
+            }
+            metadata.insert(m.name, m.metadata);
+        }
+        (messages, metadata)
+    };
+    let (a, b) = (read(&dirs[0]), read(&dirs[1]));
+    assert!(a.0.len() > 10_000, "{} messages", a.0.len());
+    assert!(a.0 == b.0, "messages differ between two runs");
+    assert_eq!(a.1.len(), 2);
+    assert_eq!(a.1, b.1);
+    for dir in dirs {
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}
