@@ -376,6 +376,22 @@ fn view(file: &std::path::Path) -> ExitCode {
         eprintln!("error: {}: no such recording", file.display());
         return ExitCode::from(2);
     }
+    if file.extension().is_some_and(|e| e == "mcap") {
+        let rrd = file.with_extension("rrd");
+        eprintln!(
+            "error: {} is the Foxglove recording: open it in Foxglove (Open local file).{}",
+            file.display(),
+            if rrd.is_file() {
+                format!(
+                    " `armcheck view {}` opens the same run in Rerun.",
+                    rrd.display()
+                )
+            } else {
+                String::new()
+            }
+        );
+        return ExitCode::from(2);
+    }
     match std::process::Command::new("rerun").arg(file).status() {
         Ok(status) => ExitCode::from(if status.success() { 0 } else { 2 }),
         Err(_) => {

@@ -219,6 +219,16 @@ fn view_without_a_viewer_says_how_to_install_one() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("pip install rerun-sdk==0.36.3"));
+    // An MCAP file is for Foxglove; the run's .rrd beside it is named.
+    let mcap = dir.join("x.mcap");
+    std::fs::write(&mcap, b"").unwrap();
+    let (code, _, stderr) = armcheck(&["view", mcap.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(
+        stderr.contains("Foxglove")
+            && stderr.contains(&format!("armcheck view {}", file.display())),
+        "{stderr}"
+    );
     let (code, _, stderr) = armcheck(&["view", "no-such.rrd"]);
     assert_eq!(code, 2);
     assert!(
