@@ -55,12 +55,12 @@ impl PendingFile {
             .parent()
             .filter(|d| !d.as_os_str().is_empty())
             .unwrap_or(Path::new("."));
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("cannot create the directory {}", dir.display()))?;
         let name = path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create the directory {} for {name}", dir.display()))?;
         let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
         pending().insert(tmp.clone());
         Ok(Self {

@@ -314,7 +314,10 @@ fn a_failing_recording_is_an_error_and_leaves_nothing() {
     assert!(run.verdict.passed);
     let json = armcheck::report::run_report(&run).to_string();
     let rec = armcheck::record::Recording::new(&run, path, json).unwrap();
-    assert!(recorder.unwrap().finish(&rec).is_err());
+    let err = format!("{:#}", recorder.unwrap().finish(&rec).unwrap_err());
+    // The first failure is reported, naming the directory and the file.
+    let want = format!("cannot create the directory {} for p1.", blocker.display());
+    assert!(err.contains(&want), "{err}");
     let names: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
     assert_eq!(names.len(), 1, "only the blocking file: {names:?}");
     std::fs::remove_dir_all(&dir).unwrap();

@@ -8,6 +8,8 @@ pub mod rerun;
 
 use std::path::{Path, PathBuf};
 
+use anyhow::Context;
+
 use crate::plan::Trajectory;
 use crate::run::Run;
 use crate::scenario::Scenario;
@@ -124,7 +126,8 @@ impl Recorder {
         // The end of the MCAP file and the plot on another thread, the Rerun file here.
         std::thread::scope(|scope| {
             let other = scope.spawn(|| -> anyhow::Result<()> {
-                mcap.finish(rec)?;
+                mcap.finish(rec)
+                    .with_context(|| format!("cannot write {}", files.mcap.display()))?;
                 crate::output::write_atomic_with(&files.svg, |tmp| plot::write(rec, tmp))
             });
             let rrd = crate::output::write_atomic_with(&files.rrd, |tmp| rerun::write(rec, tmp));
