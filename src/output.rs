@@ -5,10 +5,10 @@
 
 use std::collections::BTreeSet;
 use std::io::Write;
-
-use anyhow::Context;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
+
+use anyhow::Context;
 
 /// The temporary files of this process not yet committed or removed.
 static PENDING: Mutex<BTreeSet<PathBuf>> = Mutex::new(BTreeSet::new());
@@ -104,10 +104,9 @@ impl Drop for PendingFile {
 
 /// Writes `bytes` to `path`, creating its directory; the file appears whole or not at all.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    // `write_atomic_with` names the file in the error.
     write_atomic_with(path, |tmp| {
-        std::fs::File::create(tmp)
-            .and_then(|mut f| f.write_all(bytes))
-            .with_context(|| format!("cannot write {}", tmp.display()))
+        Ok(std::fs::File::create(tmp).and_then(|mut f| f.write_all(bytes))?)
     })
 }
 

@@ -195,15 +195,9 @@ pub fn solve(
         let step_bounds = step_bounds(&x, &lower, settings);
         let rhs: Vec<f64> = working.iter().map(|&i| -c[i]).collect();
         out.qp_solves += 1;
-        let Some(step) = solve_subproblem(
-            &hessian,
-            &g,
-            &jac,
-            &rhs,
-            &step_bounds,
-            penalty,
-            QpOptions::of(settings),
-        ) else {
+        let Some(step) =
+            solve_subproblem(&hessian, &g, &jac, &rhs, &step_bounds, penalty, settings)
+        else {
             out.status = SqpStatus::Stalled;
             out.iterations = iteration;
             break;
@@ -470,22 +464,6 @@ fn step_bounds(x: &[f64], lower: &[f64], settings: &SqpSettings) -> StepBounds {
     b
 }
 
-/// How Clarabel solves the subproblems.
-#[derive(Clone, Copy)]
-struct QpOptions {
-    tol: f64,
-    refinement: bool,
-}
-
-impl QpOptions {
-    fn of(settings: &SqpSettings) -> Self {
-        Self {
-            tol: settings.qp_tol,
-            refinement: settings.qp_refinement,
-        }
-    }
-}
-
 /// Solves the subproblem `min g'd + d'Bd/2 s.t. J d <= rhs, bounds`; if that is infeasible, the
 /// elastic form `J d - v <= rhs, v >= 0` with `ELASTIC_WEIGHT * max(1, penalty) * v` added to
 /// the objective (which minimises the linearised violation first).
@@ -496,9 +474,9 @@ fn solve_subproblem(
     rhs: &[f64],
     bounds: &StepBounds,
     penalty: f64,
-    qp: QpOptions,
+    settings: &SqpSettings,
 ) -> Option<QpStep> {
-    solve_qp(hessian, g, jac, rhs, bounds, None, qp).or_else(|| {
+    solve_qp(hessian, g, jac, rhs, bounds, None, settings).or_else(|| {
         solve_qp(
             hessian,
             g,
@@ -506,7 +484,7 @@ fn solve_subproblem(
             rhs,
             bounds,
             Some(ELASTIC_WEIGHT * penalty.max(1.0)),
-            qp,
+            settings,
         )
     })
 }
@@ -518,7 +496,7 @@ fn solve_qp(
     rhs: &[f64],
     bounds: &StepBounds,
     elastic: Option<f64>,
-    qp: QpOptions,
+    sqp: &SqpSettings,
 ) -> Option<QpStep> {
     let n = g.len();
     let m = jac.nrows();
@@ -569,10 +547,10 @@ fn solve_qp(
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .max_threads(1)
-        .tol_gap_abs(qp.tol)
-        .tol_gap_rel(qp.tol)
-        .tol_feas(qp.tol)
-        .iterative_refinement_enable(qp.refinement)
+        .tol_gap_abs(sqp.qp_tol)
+        .tol_gap_rel(sqp.qp_tol)
+        .tol_feas(sqp.qp_tol)
+        .iterative_refinement_enable(sqp.qp_refinement)
         .tol_ktratio(1e-6)
         .presolve_enable(false)
         .build()
