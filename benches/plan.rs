@@ -23,17 +23,20 @@ fn planning(c: &mut Criterion) {
     for name in PROBLEMS {
         let path = format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
         let sc = scenario::load(Path::new(&path)).expect("shipped scenario loads");
-        group.bench_function(name, |b| b.iter(|| black_box(plan::plan(black_box(&sc)))));
+        group.bench_function(name, |b| {
+            b.iter(|| black_box(plan::plan(black_box(&sc)).expect("plans")))
+        });
     }
     group.finish();
     let mut group = c.benchmark_group("verify");
     for name in PROBLEMS {
         let path = format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
         let sc = scenario::load(Path::new(&path)).expect("shipped scenario loads");
-        let h = plan::plan(&sc).intervals;
+        let h = plan::plan(&sc).expect("plans").intervals;
+        let problem = plan::Problem::new(&sc);
         let traj = Trajectory::new(&sc.points, &h).expect("planned intervals are positive");
         group.bench_function(name, |b| {
-            b.iter(|| black_box(plan::verify(&sc, black_box(&traj))))
+            b.iter(|| black_box(plan::verify(&problem, black_box(&traj))))
         });
     }
     group.finish();

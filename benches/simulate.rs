@@ -10,7 +10,7 @@ use armcheck::{plan, scenario, simulate};
 const RUNS: usize = 9;
 
 fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.partial_cmp(b).expect("finite times"));
+    v.sort_by(f64::total_cmp);
     v[v.len() / 2]
 }
 
@@ -19,20 +19,21 @@ fn main() {
     for name in ["p1-2r-three-points", "p2-2r-ten-points", "p3-3r-circle"] {
         let path = format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
         let sc = scenario::load(Path::new(&path)).expect("shipped scenario loads");
-        let traj = plan::plan(&sc).trajectory;
+        let traj = plan::plan(&sc).expect("shipped scenario plans").trajectory;
         let mut times = Vec::new();
         let mut duration = 0.0;
         for _ in 0..RUNS {
             let clock = Instant::now();
-            let report = simulate::simulate(&sc, &traj);
+            let report = simulate::simulate(&sc, &traj).expect("affordable run");
             times.push(clock.elapsed().as_secs_f64());
             duration = report.summary.duration;
         }
         let wall = median(times);
         println!(
-            "  {name:<22} simulated {duration:7.3} s ({} control steps x {} substeps) in {:8.2} ms: {:6.1}x real time",
+            "  {name:<22} simulated {duration:7.3} s ({} control steps x ({} + {}) substeps, extrapolated) in {:8.2} ms: {:6.1}x real time",
             report_steps(duration, sc.sim.control_rate),
             sc.sim.substeps,
+            2 * sc.sim.substeps,
             wall * 1e3,
             duration / wall
         );
@@ -46,14 +47,15 @@ fn main() {
     let (mut bare, mut recorded, mut after) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..RUNS {
         let clock = Instant::now();
-        let run = armcheck::run::run(sc.clone());
+        let run = armcheck::run::run(sc.clone()).expect("plans");
         bare.push(clock.elapsed().as_secs_f64());
         std::hint::black_box(&run);
 
         let clock = Instant::now();
         let (run, recorder) = armcheck::run::run_observed(sc.clone(), |sc, plan| {
             armcheck::record::Recorder::start(&dir, "p3-3r-circle", sc, &plan.trajectory)
-        });
+        })
+        .expect("plans");
         let json = armcheck::report::run_report(&run).to_string();
         let rec =
             armcheck::record::Recording::new(&run, Path::new(&path), json).expect("simulated");
@@ -84,7 +86,7 @@ fn main() {
         size("svg") as f64 / 1e6
     );
     // Where the time goes: each writer alone, the MCAP file to memory (no file system).
-    let run = armcheck::run::run(sc);
+    let run = armcheck::run::run(sc).expect("plans");
     let json = armcheck::report::run_report(&run).to_string();
     let rec = armcheck::record::Recording::new(&run, Path::new(&path), json).expect("simulated");
     let mut parts = [Vec::new(), Vec::new(), Vec::new()];

@@ -1,30 +1,296 @@
-//! Checks of a run and its verdict: every check is data with its value, limit and a sentence
-//! naming the joint, quantity and time ("joint 1: tracking error 3.1e-2 rad > 1e-3 rad at
-//! t = 1.42 s").
+//! Checks of a run and its verdict.
+//!
+//! Every check is typed data: its [`CheckKind`], joint, value, limit and unit, whether it
+//! passed and a sentence naming the joint, quantity and time ("joint 1: tracking error 3.1e-2
+//! rad > 1e-3 rad at t = 1.42 s"). One tolerance policy holds for all of them: a value passes
+//! only when it is finite and within its limit (plan limits with [`LIMIT_REL_TOL`], measured
+//! figures exactly), so nothing that could not be computed ever passes. Every plan limit of
+//! every joint is its own check.
 //!
 //! A run passes when every check passes; a scenario passes `armcheck check` when that verdict
-//! is the one it declares (`[checks] expect`, and the failures it lists in `expect_failures`).
+//! is the one it declares (`[checks] expect`, and the failures it lists in `expect_failures`,
+//! parsed at load into [`CheckSelector`]s).
+
+use std::fmt;
 
 use serde::Serialize;
 
-use crate::plan::Plan;
-use crate::plan::verify::significant;
-use crate::scenario::Scenario;
-use crate::simulate::{Expectation, SimSummary};
+use crate::format;
+use crate::limits::Quantity;
+use crate::plan::{Plan, PlanStatus};
+use crate::simulate::SimSummary;
+use crate::tolerance::LIMIT_REL_TOL;
+
+/// What a check is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum CheckKind {
+    /// The planner ended with a usable plan (converged or fixed).
+    PlanStatus,
+    /// A joint's maximum of a quantity against its planned limit.
+    PlanLimit(Quantity),
+    /// The shortest interval against `min_interval`.
+    PlanInterval,
+    /// The closed loop ran, and its state stayed finite.
+    Simulation,
+    /// A joint's largest |tracking error| while the plan runs.
+    MaxTrackingError,
+    /// A joint's RMS tracking error while the plan runs.
+    RmsTrackingError,
+    /// A joint's |error| at the end of the settle time.
+    FinalError,
+    /// Actuator saturation.
+    Saturation,
+}
+
+impl CheckKind {
+    /// Every kind, in report order.
+    pub const ALL: [CheckKind; 11] = [
+        CheckKind::PlanStatus,
+        CheckKind::PlanLimit(Quantity::Velocity),
+        CheckKind::PlanLimit(Quantity::Acceleration),
+        CheckKind::PlanLimit(Quantity::Jerk),
+        CheckKind::PlanLimit(Quantity::Torque),
+        CheckKind::PlanInterval,
+        CheckKind::Simulation,
+        CheckKind::MaxTrackingError,
+        CheckKind::RmsTrackingError,
+        CheckKind::FinalError,
+        CheckKind::Saturation,
+    ];
+
+    /// The name used in reports and in `expect_failures`.
+    pub fn name(self) -> &'static str {
+        match self {
+            CheckKind::PlanStatus => "plan status",
+            CheckKind::PlanLimit(Quantity::Velocity) => "plan velocity",
+            CheckKind::PlanLimit(Quantity::Acceleration) => "plan acceleration",
+            CheckKind::PlanLimit(Quantity::Jerk) => "plan jerk",
+            CheckKind::PlanLimit(Quantity::Torque) => "plan torque",
+            CheckKind::PlanInterval => "plan interval",
+            CheckKind::Simulation => "simulation",
+            CheckKind::MaxTrackingError => "max tracking error",
+            CheckKind::RmsTrackingError => "rms tracking error",
+            CheckKind::FinalError => "final error",
+            CheckKind::Saturation => "saturation",
+        }
+    }
+
+    /// Whether checks of this kind are per joint.
+    pub fn per_joint(self) -> bool {
+        matches!(
+            self,
+            CheckKind::PlanLimit(_)
+                | CheckKind::MaxTrackingError
+                | CheckKind::RmsTrackingError
+                | CheckKind::FinalError
+        )
+    }
+}
+
+impl fmt::Display for CheckKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl Serialize for CheckKind {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
 
 /// One check.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Check {
-    /// Name, with the joint where there is one (`joint 1 max tracking error`).
+    /// Kind and joint as one name: `plan torque joint 1`, `saturation`.
     pub name: String,
-    /// Measured value (SI).
-    pub value: f64,
-    /// Limit (SI).
-    pub limit: f64,
+    /// What it is about.
+    pub kind: CheckKind,
+    /// Joint (1-based), for per-joint checks.
+    pub joint: Option<usize>,
+    /// Measured value (SI); `null` in JSON where there is no number, or NaN where the value
+    /// could not be computed (then the check fails).
+    pub value: Option<f64>,
+    /// Limit (SI), where there is one.
+    pub limit: Option<f64>,
+    /// Unit of `value` and `limit`.
+    pub unit: &'static str,
     /// Whether it holds.
     pub passed: bool,
     /// A sentence for people.
     pub message: String,
+}
+
+impl Check {
+    fn new(kind: CheckKind, joint: Option<usize>, unit: &'static str) -> Self {
+        let name = match joint {
+            Some(j) => format!("{kind} joint {j}"),
+            None => kind.name().to_string(),
+        };
+        Self {
+            name,
+            kind,
+            joint,
+            value: None,
+            limit: None,
+            unit,
+            passed: false,
+            message: String::new(),
+        }
+    }
+}
+
+/// A name in `expect_failures`: a check kind (every joint), a kind and a joint
+/// (`plan torque joint 1`), or the group `plan limits` (every plan velocity, acceleration,
+/// jerk, torque and interval check).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CheckSelector {
+    /// The kind, or `None` for the group `plan limits`.
+    pub kind: Option<CheckKind>,
+    /// Joint (1-based), or every joint.
+    pub joint: Option<usize>,
+}
+
+/// The group name of every plan-limit check.
+pub const PLAN_LIMITS: &str = "plan limits";
+
+impl CheckSelector {
+    /// Parses a name; the error lists the valid ones.
+    pub fn parse(text: &str, num_joints: usize) -> Result<Self, String> {
+        let words: Vec<&str> = text.split_whitespace().collect();
+        let normal = words.join(" ").to_lowercase();
+        let (base, joint) = match normal.rsplit_once(" joint ") {
+            Some((base, j)) => match j.parse::<usize>() {
+                Ok(j) if (1..=num_joints).contains(&j) => (base.to_string(), Some(j)),
+                _ => {
+                    return Err(format!(
+                        "`{text}`: the joint must be a number from 1 to {num_joints}"
+                    ));
+                }
+            },
+            None => (normal.clone(), None),
+        };
+        let kind = if base == PLAN_LIMITS {
+            None
+        } else {
+            match CheckKind::ALL.iter().find(|k| k.name() == base) {
+                Some(&k) => Some(k),
+                None => return Err(format!("`{text}` names no check; {}", Self::valid_names())),
+            }
+        };
+        if joint.is_some() && kind.is_some_and(|k| !k.per_joint()) {
+            return Err(format!(
+                "`{text}`: `{base}` is not a per-joint check; name it without a joint"
+            ));
+        }
+        Ok(Self { kind, joint })
+    }
+
+    /// The sentence listing the valid names.
+    pub fn valid_names() -> String {
+        let names: Vec<String> = std::iter::once(PLAN_LIMITS)
+            .chain(CheckKind::ALL.iter().map(|k| k.name()))
+            .map(|n| format!("`{n}`"))
+            .collect();
+        format!(
+            "valid names are {}, each per-joint one optionally followed by `joint N`",
+            names.join(", ")
+        )
+    }
+
+    /// Whether `check` is one this selector names.
+    pub fn matches(&self, check: &Check) -> bool {
+        let kind = match self.kind {
+            Some(k) => k == check.kind,
+            None => matches!(
+                check.kind,
+                CheckKind::PlanLimit(_) | CheckKind::PlanInterval
+            ),
+        };
+        kind && self.joint.is_none_or(|j| check.joint == Some(j))
+    }
+}
+
+impl fmt::Display for CheckSelector {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.kind.map_or(PLAN_LIMITS, |k| k.name()))?;
+        if let Some(j) = self.joint {
+            write!(f, " joint {j}")?;
+        }
+        Ok(())
+    }
+}
+
+impl Serialize for CheckSelector {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+/// What a run must satisfy: the `[checks]` table, in SI units. Defaults in
+/// [`CheckSettings::default`].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CheckSettings {
+    /// Bound on the max |tracking error| of every joint over the plan (rad, default 1e-3).
+    pub max_tracking_error: f64,
+    /// Bound on the RMS tracking error of every joint over the plan (rad, default none).
+    pub rms_tracking_error: Option<f64>,
+    /// Bound on |error| of every joint at the end of the settle time (rad, default 1e-4).
+    pub final_error: Option<f64>,
+    /// Whether actuator saturation is acceptable (it is always reported; default false).
+    pub allow_saturation: bool,
+    /// Whether the plan must hold its limits (default true).
+    pub plan_limits: bool,
+    /// The verdict the scenario expects (default pass).
+    pub expect: Expectation,
+    /// Checks that must be among the failed ones when `expect = "fail"`.
+    pub expect_failures: Vec<CheckSelector>,
+}
+
+impl Default for CheckSettings {
+    fn default() -> Self {
+        Self {
+            max_tracking_error: 1e-3,
+            rms_tracking_error: None,
+            final_error: Some(1e-4),
+            allow_saturation: false,
+            plan_limits: true,
+            expect: Expectation::Pass,
+            expect_failures: Vec::new(),
+        }
+    }
+}
+
+/// The verdict a scenario declares it expects.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Expectation {
+    /// Every check passes.
+    #[default]
+    Pass,
+    /// At least one check fails (a published plan, a mismatch built to fail).
+    Fail,
+}
+
+impl Expectation {
+    /// `pass` or `fail`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Expectation::Pass => "pass",
+            Expectation::Fail => "fail",
+        }
+    }
+}
+
+/// Whether the simulation ran, and if not, why.
+#[derive(Clone, Copy, Debug)]
+pub enum Simulated<'a> {
+    /// Simulation is off in the scenario.
+    Disabled,
+    /// It should have run but did not: the reason.
+    NotRun(&'a str),
+    /// It ran.
+    Ran(&'a SimSummary),
 }
 
 /// All checks of a run and the verdict.
@@ -36,140 +302,241 @@ pub struct Verdict {
     pub passed: bool,
     /// What the scenario expects.
     pub expected: Expectation,
+    /// Expected failures that matched no failed check.
+    pub unmatched_expectations: Vec<String>,
     /// Whether the outcome is the expected one.
     pub as_expected: bool,
 }
 
-/// Checks a plan and, if it was simulated, its run.
-pub fn check(scenario: &Scenario, plan: &Plan, sim: Option<&SimSummary>) -> Verdict {
-    let cfg = &scenario.checks;
+/// Checks a plan and its simulation against `cfg`.
+pub fn check(cfg: &CheckSettings, plan: &Plan, sim: Simulated) -> Verdict {
     let mut checks = Vec::new();
     if cfg.plan_limits {
-        let violations = &plan.verification.violations;
-        let worst = violations
-            .iter()
-            .map(|v| v.value / v.limit - 1.0)
-            .fold(0.0, f64::max);
-        let passed = plan.passed();
-        let message = match violations.first() {
-            Some(v) => v.message.clone(),
-            None if passed => format!("plan {}: every limit holds", plan.status.name()),
-            None => format!(
-                "plan {}: {}",
-                plan.status.name(),
-                plan.diagnosis.as_deref().unwrap_or("")
-            ),
-        };
-        checks.push(Check {
-            name: "plan limits".into(),
-            value: worst,
-            limit: 0.0,
-            passed,
-            message,
-        });
+        plan_checks(plan, &mut checks);
     }
-    if let Some(s) = sim {
-        for j in 0..s.max_tracking_error.len() {
-            let e = s.max_tracking_error_at[j];
-            let limit = cfg.max_tracking_error;
-            checks.push(bound_check(
-                format!("joint {} max tracking error", j + 1),
-                e.value,
-                limit,
-                format!(
-                    "joint {}: tracking error {} rad {} {} rad at t = {:.3} s",
-                    j + 1,
-                    sci(e.value),
-                    rel(e.value, limit),
-                    sci(limit),
-                    e.time
-                ),
-            ));
-            if let Some(limit) = cfg.rms_tracking_error {
-                let v = s.rms_tracking_error[j];
-                checks.push(bound_check(
-                    format!("joint {} rms tracking error", j + 1),
-                    v,
-                    limit,
-                    format!(
-                        "joint {}: RMS tracking error {} rad {} {} rad",
-                        j + 1,
-                        sci(v),
-                        rel(v, limit),
-                        sci(limit)
-                    ),
-                ));
-            }
-            if let Some(limit) = cfg.final_error {
-                let v = s.final_error[j];
-                checks.push(bound_check(
-                    format!("joint {} final error", j + 1),
-                    v,
-                    limit,
-                    format!("joint {}: error {} rad {} {} rad at the end of the settle time (t = {:.3} s)", j + 1, sci(v), rel(v, limit), sci(limit), s.duration),
-                ));
-            }
+    match sim {
+        Simulated::Disabled => {}
+        Simulated::NotRun(why) => {
+            let mut c = Check::new(CheckKind::Simulation, None, "");
+            c.message = format!("not simulated: {why}");
+            checks.push(c);
         }
-        let message = match s.first_saturation {
-            Some(t) => format!(
-                "actuators saturated on {} of {} control steps, first at t = {:.3} s{}",
-                s.saturated_steps,
-                s.steps,
-                t,
-                if cfg.allow_saturation {
-                    " (allowed by the scenario)"
-                } else {
-                    ""
-                }
-            ),
-            None => "no actuator saturation".into(),
-        };
-        checks.push(Check {
-            name: "saturation".into(),
-            value: s.saturated_steps as f64,
-            limit: 0.0,
-            passed: cfg.allow_saturation || !s.saturated,
-            message,
-        });
+        Simulated::Ran(s) => sim_checks(cfg, s, &mut checks),
     }
     let passed = checks.iter().all(|c| c.passed);
+    let unmatched_expectations: Vec<String> = match cfg.expect {
+        Expectation::Pass => Vec::new(),
+        Expectation::Fail => cfg
+            .expect_failures
+            .iter()
+            .filter(|sel| !checks.iter().any(|c| !c.passed && sel.matches(c)))
+            .map(|sel| sel.to_string())
+            .collect(),
+    };
     let as_expected = match cfg.expect {
         Expectation::Pass => passed,
-        Expectation::Fail => {
-            !passed
-                && cfg.expect_failures.iter().all(|name| {
-                    checks
-                        .iter()
-                        .any(|c| !c.passed && c.name.starts_with(name.as_str()))
-                })
-        }
+        Expectation::Fail => !passed && unmatched_expectations.is_empty(),
     };
     Verdict {
         checks,
         passed,
         expected: cfg.expect,
+        unmatched_expectations,
         as_expected,
     }
 }
 
-fn bound_check(name: String, value: f64, limit: f64, message: String) -> Check {
-    Check {
-        name,
-        value,
-        limit,
-        passed: value <= limit,
-        message,
+/// The plan's status, every limit of every joint, the shortest interval.
+fn plan_checks(plan: &Plan, checks: &mut Vec<Check>) {
+    let mut status = Check::new(CheckKind::PlanStatus, None, "");
+    status.passed = matches!(plan.status, PlanStatus::Converged | PlanStatus::Fixed);
+    status.message = match (&plan.diagnosis, status.passed) {
+        (_, true) => format!("plan {}", plan.status.name()),
+        (Some(d), false) => format!("plan {}: {d}", plan.status.name()),
+        (None, false) => format!("plan {}", plan.status.name()),
+    };
+    checks.push(status);
+    let problem = &plan.problem;
+    let v = &plan.verification;
+    for quantity in Quantity::ALL {
+        let Some(limits) = &problem.limits[quantity] else {
+            continue;
+        };
+        for (j, &limit) in limits.iter().enumerate() {
+            let peak = v.max[quantity][j];
+            let unit = quantity.unit();
+            let mut c = Check::new(CheckKind::PlanLimit(quantity), Some(j + 1), unit);
+            c.value = Some(peak.value);
+            c.limit = Some(limit);
+            c.passed = !crate::plan::verify::exceeds(peak.value, limit);
+            let user = problem
+                .user_limit_if_different(quantity, j)
+                .map_or(String::new(), |u| {
+                    format!(
+                        " (the limit {} {unit} less {} % headroom)",
+                        format::num(u),
+                        format::num(100.0 * problem.torque_headroom)
+                    )
+                });
+            c.message =
+                match v.violations.iter().find(|x| {
+                    x.joint == j + 1 && x.quantity == crate::plan::Bounded::Limit(quantity)
+                }) {
+                    Some(x) => format!("{}{user}", x.message),
+                    None => format!(
+                        "joint {}: {} {} {unit} <= {} {unit}{user}, at t = {} s",
+                        j + 1,
+                        quantity.name(),
+                        format::num(peak.value),
+                        format::num(limit),
+                        format::time(peak.time)
+                    ),
+                };
+            checks.push(c);
+        }
     }
+    let (shortest, i) = v.shortest_interval;
+    let mut c = Check::new(CheckKind::PlanInterval, None, "s");
+    c.value = Some(shortest);
+    c.limit = Some(problem.min_interval);
+    c.passed = shortest.is_finite() && shortest >= problem.min_interval * (1.0 - LIMIT_REL_TOL);
+    c.message = match v
+        .violations
+        .iter()
+        .find(|x| x.quantity == crate::plan::Bounded::Interval)
+    {
+        Some(x) => x.message.clone(),
+        None => format!(
+            "shortest interval {} s (interval {}) >= min_interval {} s",
+            format::num(shortest),
+            i + 1,
+            format::num(problem.min_interval)
+        ),
+    };
+    checks.push(c);
 }
 
-fn rel(value: f64, limit: f64) -> &'static str {
-    if value <= limit { "<=" } else { ">" }
+/// The simulation's own checks: it ran finite, tracking per joint, saturation.
+fn sim_checks(cfg: &CheckSettings, s: &SimSummary, checks: &mut Vec<Check>) {
+    let mut c = Check::new(CheckKind::Simulation, None, "s");
+    c.value = Some(s.duration);
+    match s.diverged_at {
+        Some(t) => {
+            c.message = format!(
+                "the simulation diverged: the plant's state is not finite from t = {} s on (of {} s)",
+                format::time(t),
+                format::time(s.duration)
+            );
+        }
+        None => {
+            c.passed = true;
+            c.message = format!(
+                "simulated {} s at {} Hz; the plant's state stayed finite",
+                format::time(s.duration),
+                format::num(s.control_rate)
+            );
+        }
+    }
+    checks.push(c);
+    let uncertainty = |j: usize| {
+        s.integration_error.get(j).map_or(String::new(), |u| {
+            format!(" (integration error {} rad)", format::short(*u))
+        })
+    };
+    for j in 0..s.max_tracking_error.len() {
+        let e = s.max_tracking_error_at[j];
+        checks.push(bound(
+            CheckKind::MaxTrackingError,
+            j,
+            e.value,
+            cfg.max_tracking_error,
+            |value, rel, limit| {
+                format!(
+                    "joint {}: tracking error {value} rad {rel} {limit} rad at t = {} s{}",
+                    j + 1,
+                    format::time(e.time),
+                    uncertainty(j)
+                )
+            },
+        ));
+        if let Some(limit) = cfg.rms_tracking_error {
+            checks.push(bound(
+                CheckKind::RmsTrackingError,
+                j,
+                s.rms_tracking_error[j],
+                limit,
+                |value, rel, limit| {
+                    format!(
+                        "joint {}: RMS tracking error {value} rad {rel} {limit} rad",
+                        j + 1
+                    )
+                },
+            ));
+        }
+        if let Some(limit) = cfg.final_error {
+            checks.push(bound(
+                CheckKind::FinalError,
+                j,
+                s.final_error[j],
+                limit,
+                |value, rel, limit| {
+                    format!(
+                        "joint {}: error {value} rad {rel} {limit} rad at the end of the settle time (t = {} s)",
+                        j + 1,
+                        format::time(s.duration)
+                    )
+                },
+            ));
+        }
+    }
+    let mut c = Check::new(CheckKind::Saturation, None, "steps");
+    c.value = Some(s.saturated_steps as f64);
+    c.limit = Some(0.0);
+    c.passed = cfg.allow_saturation || !s.saturated;
+    c.message = match s.first_saturation {
+        Some(t) => format!(
+            "actuators saturated on {} of {} control steps, first at t = {} s{}",
+            s.saturated_steps,
+            s.steps,
+            format::time(t),
+            if cfg.allow_saturation {
+                " (allowed by the scenario)"
+            } else {
+                ""
+            }
+        ),
+        None => "no actuator saturation".into(),
+    };
+    checks.push(c);
 }
 
-fn sci(x: f64) -> String {
-    if x != 0.0 && (x.abs() < 1e-3 || x.abs() >= 1e4) {
-        format!("{x:.2e}")
+/// A measured figure (rad) against its bound: passes only when finite and within it.
+fn bound(
+    kind: CheckKind,
+    j: usize,
+    value: f64,
+    limit: f64,
+    message: impl Fn(String, &str, String) -> String,
+) -> Check {
+    let mut c = Check::new(kind, Some(j + 1), "rad");
+    c.value = Some(value);
+    c.limit = Some(limit);
+    c.passed = value.is_finite() && value <= limit;
+    c.message = if value.is_finite() {
+        let rel = if c.passed { "<=" } else { ">" };
+        message(format::short(value), rel, format::short(limit))
     } else {
-        significant(x)
-    }
+        format!(
+            "joint {}: {} is not finite ({}), so it cannot be shown within {} rad",
+            j + 1,
+            match kind {
+                CheckKind::RmsTrackingError => "the RMS tracking error",
+                CheckKind::FinalError => "the final error",
+                _ => "the tracking error",
+            },
+            format::num(value),
+            format::short(limit)
+        )
+    };
+    c
 }

@@ -1,30 +1,21 @@
-//! What people and CI read about a plan: a table for the terminal and one JSON object.
+//! What people and CI read about a plan and a run: a table for the terminal and one JSON
+//! object.
 //!
-//! JSON is SI throughout (rad, s, N m). Every field is deterministic for a given scenario except
-//! `solve_time_s`, the measured wall time.
+//! JSON is SI throughout (rad, s, N m), full precision, `null` for a figure that is not finite
+//! (its check then fails and says so). Text uses the one number formatter ([`crate::format`](mod@crate::format)).
+//! Every field is deterministic for a given scenario except `solve_time_s` and the
+//! simulation's `wall_time_s` and `real_time_factor`, the measured wall times.
 
 use std::fmt::Write as _;
 
 use serde::Serialize;
 
+use crate::format;
+use crate::limits::{Limits, PerQuantity, Quantity};
 use crate::plan::sqp::KktResiduals;
-use crate::plan::verify::significant;
-use crate::plan::{Peak, Plan, PlanStatus, Quantity, StartReport, Violation};
-use crate::scenario::{Limits, Scenario};
+use crate::plan::{Peak, Plan, PlanStatus, StartReport, Violation};
+use crate::run::Run;
 use crate::tolerance::ACTIVE_REL_TOL;
-
-/// Per-joint maxima in the JSON report (`null` where not computed).
-#[derive(Serialize)]
-pub struct Maxima {
-    /// max |velocity| per joint (rad/s).
-    pub velocity: Option<Vec<f64>>,
-    /// max |acceleration| per joint (rad/s²).
-    pub acceleration: Option<Vec<f64>>,
-    /// max |jerk| per joint (rad/s³).
-    pub jerk: Option<Vec<f64>>,
-    /// max |torque| per joint (N m).
-    pub torque: Option<Vec<f64>>,
-}
 
 /// The JSON report of one plan.
 #[derive(Serialize)]
@@ -47,15 +38,20 @@ pub struct PlanReport<'a> {
     pub knot_accelerations: Vec<Vec<f64>>,
     /// Indices of the virtual knots.
     pub virtual_knots: [usize; 2],
-    /// Per-joint maxima.
-    pub max: Maxima,
+    /// Per-joint maxima (`null` where not finite).
+    pub max: PerQuantity<Vec<f64>>,
     /// Where each maximum is (segment, time).
-    pub max_at: MaximaAt<'a>,
-    /// The limits (SI), `null` where unlimited.
+    pub max_at: &'a PerQuantity<Vec<Peak>>,
+    /// The limits planned and verified against (SI; torque less the headroom), `null` where
+    /// unlimited.
     pub limits: &'a Limits,
-    /// Per quantity, the joints (1-based) whose maximum is at its limit.
+    /// The limits as the user gave them (differ from `limits` by the torque headroom).
+    pub user_limits: &'a Limits,
+    /// Fraction of every torque limit kept for the feedback.
+    pub torque_headroom: f64,
+    /// Per quantity, the joints (1-based) whose maximum is at its planned limit.
     pub active: Active,
-    /// Limits broken beyond tolerance.
+    /// Limits broken beyond tolerance (or not finite).
     pub violations: &'a [Violation],
     /// Why a plan is infeasible or unfinished.
     pub diagnosis: Option<&'a str>,
@@ -73,30 +69,12 @@ pub struct PlanReport<'a> {
     pub solve_time_s: f64,
 }
 
-/// Where the maxima are.
-#[derive(Serialize)]
-pub struct MaximaAt<'a> {
-    /// Velocity peaks.
-    pub velocity: &'a [Peak],
-    /// Acceleration peaks.
-    pub acceleration: &'a [Peak],
-    /// Jerk peaks.
-    pub jerk: &'a [Peak],
-    /// Torque peaks.
-    pub torque: &'a [Peak],
-}
-
-/// Joints (1-based) at their limit, per quantity.
+/// Joints (1-based) at their limit, per quantity, and intervals at `min_interval`.
 #[derive(Serialize, Default)]
 pub struct Active {
-    /// Velocity.
-    pub velocity: Vec<usize>,
-    /// Acceleration.
-    pub acceleration: Vec<usize>,
-    /// Jerk.
-    pub jerk: Vec<usize>,
-    /// Torque.
-    pub torque: Vec<usize>,
+    /// Per quantity.
+    #[serde(flatten)]
+    pub joints: PerQuantity<Vec<usize>>,
     /// Intervals (1-based) at `min_interval`.
     pub min_interval: Vec<usize>,
 }
@@ -106,55 +84,27 @@ pub fn is_active(peak: f64, limit: f64) -> bool {
     peak >= limit * (1.0 - ACTIVE_REL_TOL)
 }
 
-/// A quantity, its per-joint peaks and its per-joint limits.
-type QuantityRow<'a> = (Quantity, &'a [Peak], Option<&'a Vec<f64>>);
-
-fn values(peaks: &[Peak]) -> Vec<f64> {
-    peaks.iter().map(|p| p.value).collect()
-}
-
-fn rows<'a>(scenario: &'a Scenario, plan: &'a Plan) -> [QuantityRow<'a>; 4] {
-    let v = &plan.verification;
-    let l = &scenario.limits;
-    [
-        (Quantity::Velocity, &v.velocity, l.velocity.as_ref()),
-        (
-            Quantity::Acceleration,
-            &v.acceleration,
-            l.acceleration.as_ref(),
-        ),
-        (Quantity::Jerk, &v.jerk, l.jerk.as_ref()),
-        (Quantity::Torque, &v.torque, l.torque.as_ref()),
-    ]
-}
-
 /// Builds the JSON report.
-pub fn plan_report<'a>(scenario: &'a Scenario, plan: &'a Plan) -> PlanReport<'a> {
+pub fn plan_report<'a>(name: &'a str, plan: &'a Plan) -> PlanReport<'a> {
     let traj = &plan.trajectory;
-    let nj = scenario.num_joints();
+    let problem = &plan.problem;
+    let nj = problem.num_joints();
     let n = traj.knot_times().len();
-    let mut active = Active::default();
-    for (quantity, peaks, limit) in rows(scenario, plan) {
-        let Some(limit) = limit else { continue };
-        let joints = (0..nj)
-            .filter(|&j| is_active(peaks[j].value, limit[j]))
+    let v = &plan.verification;
+    let joints = PerQuantity::from_fn(|q| match &problem.limits[q] {
+        Some(limit) => (0..nj)
+            .filter(|&j| is_active(v.max[q][j].value, limit[j]))
             .map(|j| j + 1)
-            .collect();
-        match quantity {
-            Quantity::Velocity => active.velocity = joints,
-            Quantity::Acceleration => active.acceleration = joints,
-            Quantity::Jerk => active.jerk = joints,
-            _ => active.torque = joints,
-        }
-    }
-    let h_min = scenario.plan.min_interval;
-    active.min_interval = (0..plan.intervals.len())
+            .collect(),
+        None => Vec::new(),
+    });
+    let h_min = problem.min_interval;
+    let min_interval = (0..plan.intervals.len())
         .filter(|&i| plan.intervals[i] <= h_min * (1.0 + ACTIVE_REL_TOL))
         .map(|i| i + 1)
         .collect();
-    let v = &plan.verification;
     PlanReport {
-        scenario: &scenario.name,
+        scenario: name,
         status: plan.status.name(),
         passed: plan.passed(),
         total_time: plan.total_time(),
@@ -167,20 +117,17 @@ pub fn plan_report<'a>(scenario: &'a Scenario, plan: &'a Plan) -> PlanReport<'a>
             .map(|j| traj.joint(j).knot_accelerations().to_vec())
             .collect(),
         virtual_knots: [1, n - 2],
-        max: Maxima {
-            velocity: Some(values(&v.velocity)),
-            acceleration: Some(values(&v.acceleration)),
-            jerk: Some(values(&v.jerk)),
-            torque: Some(values(&v.torque)),
+        max: v
+            .max
+            .map(|_, peaks| peaks.iter().map(|p| p.value).collect()),
+        max_at: &v.max,
+        limits: &problem.limits,
+        user_limits: &problem.user_limits,
+        torque_headroom: problem.torque_headroom,
+        active: Active {
+            joints,
+            min_interval,
         },
-        max_at: MaximaAt {
-            velocity: &v.velocity,
-            acceleration: &v.acceleration,
-            jerk: &v.jerk,
-            torque: &v.torque,
-        },
-        limits: &scenario.limits,
-        active,
         violations: &v.violations,
         diagnosis: plan.diagnosis.as_deref(),
         iterations: plan.iterations,
@@ -192,19 +139,20 @@ pub fn plan_report<'a>(scenario: &'a Scenario, plan: &'a Plan) -> PlanReport<'a>
     }
 }
 
-/// The human-readable report: summary line, intervals, a table of maxima against limits with
-/// the active ones marked `*`, violations, diagnosis.
-pub fn plan_text(scenario: &Scenario, plan: &Plan) -> String {
+/// The human-readable report: summary line, intervals, a table of maxima against the planned
+/// limits with the active ones marked `*` (and the user's limit where the headroom lowers
+/// it), violations, diagnosis.
+pub fn plan_text(name: &str, plan: &Plan) -> String {
     let mut out = String::new();
     let ms = plan.solve_time.as_secs_f64() * 1e3;
     let verdict = if plan.passed() { "ok" } else { "FAILED" };
     let _ = write!(
         out,
-        "{}: {} ({}), T = {:.6} s",
-        scenario.name,
+        "{}: {} ({}), T = {} s",
+        name,
         plan.status.name(),
         verdict,
-        plan.total_time()
+        format::num(plan.total_time())
     );
     match plan.status {
         PlanStatus::Fixed => {
@@ -225,37 +173,53 @@ pub fn plan_text(scenario: &Scenario, plan: &Plan) -> String {
             );
         }
     }
-    let h: Vec<String> = plan.intervals.iter().map(|h| format!("{h:.6}")).collect();
+    let h: Vec<String> = plan.intervals.iter().map(|h| format::num(*h)).collect();
     let _ = writeln!(out, "  intervals [s]: {}", h.join(" "));
     if let Some(k) = plan.kkt {
         let _ = writeln!(
             out,
-            "  KKT residuals: stationarity {:.1e}, feasibility {:.1e}, complementarity {:.1e}",
-            k.stationarity, k.feasibility, k.complementarity
+            "  KKT residuals: stationarity {}, feasibility {}, complementarity {}",
+            format::short(k.stationarity),
+            format::short(k.feasibility),
+            format::short(k.complementarity)
+        );
+    }
+    let problem = &plan.problem;
+    let headroom = problem.torque_headroom > 0.0;
+    if headroom {
+        let _ = writeln!(
+            out,
+            "  torque planned against its limit less {} % headroom (user's limit in brackets)",
+            format::num(100.0 * problem.torque_headroom)
         );
     }
     let _ = writeln!(
         out,
-        "  {:<6}{:<14}{:>16}  {:>12}  {:<8}where",
+        "  {:<6}{:<14}{:>16}  {:>22}  {:<8}where",
         "joint", "quantity", "max |value|", "limit", "unit"
     );
-    for (quantity, peaks, limit) in rows(scenario, plan) {
-        for (j, p) in peaks.iter().enumerate() {
-            let (lim, mark) = match limit {
-                Some(l) if is_active(p.value, l[j]) => (significant(l[j]), "*"),
-                Some(l) => (significant(l[j]), " "),
+    for quantity in Quantity::ALL {
+        for (j, p) in plan.verification.max[quantity].iter().enumerate() {
+            let (lim, mark) = match problem.limit(quantity, j) {
+                Some(l) => {
+                    let shown = match problem.user_limit_if_different(quantity, j) {
+                        Some(u) => format!("{} [{}]", format::num(l), format::num(u)),
+                        None => format::num(l),
+                    };
+                    (shown, if is_active(p.value, l) { "*" } else { " " })
+                }
                 None => ("-".to_string(), " "),
             };
             let _ = writeln!(
                 out,
-                "  {:<6}{:<14}{:>15}{mark}  {:>12}  {:<8}segment {}, t = {:.4} s",
+                "  {:<6}{:<14}{:>15}{mark}  {:>22}  {:<8}segment {}, t = {} s",
                 j + 1,
                 quantity.name(),
-                significant(p.value),
+                format::num(p.value),
                 lim,
                 quantity.unit(),
                 p.segment + 1,
-                p.time
+                format::time(p.time)
             );
         }
     }
@@ -274,55 +238,64 @@ pub fn plan_text(scenario: &Scenario, plan: &Plan) -> String {
     out
 }
 
-/// The JSON report of a run: the plan report extended with `sim`, `checks`, `passed` (every
-/// check), `expected` and `as_expected`. Deterministic except `solve_time_s`,
-/// `sim.wall_time_s` and `sim.real_time_factor`.
-pub fn run_report(run: &crate::run::Run) -> serde_json::Value {
-    let mut v =
-        serde_json::to_value(plan_report(&run.scenario, &run.plan)).expect("a report serialises");
-    let obj = v.as_object_mut().expect("an object");
-    obj.insert(
-        "plan_passed".into(),
-        serde_json::Value::Bool(run.plan.passed()),
+/// The JSON report of a run: the plan report extended with `sim`, `checks`, `plan_passed`,
+/// `passed` (every check), `expected`, `unmatched_expectations` and `as_expected`.
+/// Deterministic except `solve_time_s`, `sim.wall_time_s` and `sim.real_time_factor`.
+pub fn run_report(run: &Run) -> serde_json::Value {
+    let report = plan_report(&run.scenario.name, &run.plan);
+    let mut v = serde_json::to_value(report).unwrap_or(serde_json::Value::Null);
+    let Some(obj) = v.as_object_mut() else {
+        return v;
+    };
+    let mut put = |key: &str, value: serde_json::Result<serde_json::Value>| {
+        obj.insert(key.into(), value.unwrap_or(serde_json::Value::Null));
+    };
+    put(
+        "plan_passed",
+        Ok(serde_json::Value::Bool(run.plan.passed())),
     );
-    obj.insert(
-        "sim".into(),
-        serde_json::to_value(run.sim.as_ref().map(|s| &s.summary)).expect("serialises"),
+    put(
+        "sim",
+        serde_json::to_value(run.sim.as_ref().map(|s| &s.summary)),
     );
-    obj.insert(
-        "checks".into(),
-        serde_json::to_value(&run.verdict.checks).expect("serialises"),
+    put("not_simulated", serde_json::to_value(&run.not_simulated));
+    put("checks", serde_json::to_value(&run.verdict.checks));
+    put("passed", Ok(serde_json::Value::Bool(run.verdict.passed)));
+    put("expected", serde_json::to_value(run.verdict.expected));
+    put(
+        "unmatched_expectations",
+        serde_json::to_value(&run.verdict.unmatched_expectations),
     );
-    obj.insert("passed".into(), serde_json::Value::Bool(run.verdict.passed));
-    obj.insert(
-        "expected".into(),
-        serde_json::to_value(run.verdict.expected).expect("serialises"),
-    );
-    obj.insert(
-        "as_expected".into(),
-        serde_json::Value::Bool(run.verdict.as_expected),
+    put(
+        "as_expected",
+        Ok(serde_json::Value::Bool(run.verdict.as_expected)),
     );
     v
 }
 
 /// The human-readable report of a run: the plan's, then the simulation and every check.
-pub fn run_text(run: &crate::run::Run) -> String {
-    let mut out = plan_text(&run.scenario, &run.plan);
+pub fn run_text(run: &Run) -> String {
+    let mut out = plan_text(&run.scenario.name, &run.plan);
     if let Some(s) = &run.sim {
         let s = &s.summary;
         let _ = writeln!(
             out,
-            "  simulation: {:.3} s at {} Hz x {} substeps, {:.0}x real time",
-            s.duration, s.control_rate, s.substeps, s.real_time_factor
+            "  simulation: {} s at {} Hz, {} and {} substeps extrapolated, {:.0}x real time",
+            format::num(s.duration),
+            format::num(s.control_rate),
+            s.substeps,
+            2 * s.substeps,
+            s.real_time_factor
         );
         let fmt = |v: &[f64]| {
             v.iter()
-                .map(|x| format!("{x:.3e}"))
+                .map(|x| format::short(*x))
                 .collect::<Vec<_>>()
                 .join(" ")
         };
         let rows = [
             ("max |tracking error| [rad]", &s.max_tracking_error),
+            ("integration error    [rad]", &s.integration_error),
             ("rms tracking error   [rad]", &s.rms_tracking_error),
             ("final error          [rad]", &s.final_error),
             ("max |applied torque| [N m]", &s.max_abs_torque),
@@ -341,14 +314,14 @@ pub fn run_text(run: &crate::run::Run) -> String {
         );
     }
     let v = &run.verdict;
+    for name in &v.unmatched_expectations {
+        let _ = writeln!(out, "  expected failure `{name}` matched no failed check");
+    }
     let _ = writeln!(
         out,
         "  verdict: {} (expected {}){}",
         if v.passed { "pass" } else { "fail" },
-        match v.expected {
-            crate::simulate::Expectation::Pass => "pass",
-            crate::simulate::Expectation::Fail => "fail",
-        },
+        v.expected.name(),
         if v.as_expected {
             ""
         } else {

@@ -13,8 +13,14 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+use crate::bounds;
+use crate::check::{CheckSelector, CheckSettings, Expectation};
+use crate::format;
+use crate::limits::{Limits, Quantity};
 use crate::model::{Arm, Link};
-use crate::simulate::settings::{CheckSettings, Expectation, SimSettings};
+pub use crate::plan::settings::{Objective, PlanSettings};
+use crate::settings::FieldError;
+use crate::simulate::settings::SimSettings;
 
 /// A validated scenario, in SI units.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -27,7 +33,7 @@ pub struct Scenario {
     pub arm: Arm,
     /// Joint-space via points (rad), at least two, each with one angle per joint.
     pub points: Vec<Vec<f64>>,
-    /// Per-joint limits.
+    /// Per-joint limits, as the user gave them (SI).
     pub limits: Limits,
     /// Planner settings.
     pub plan: PlanSettings,
@@ -35,6 +41,8 @@ pub struct Scenario {
     pub sim: SimSettings,
     /// Checks of a run.
     pub checks: CheckSettings,
+    /// The file's angle unit (`rad` or `deg`): what its angles were given in.
+    pub angle_unit: &'static str,
     /// The file's text, as read (recorded with the run).
     #[serde(skip)]
     pub source: String,
@@ -44,72 +52,6 @@ impl Scenario {
     /// Number of joints.
     pub fn num_joints(&self) -> usize {
         self.arm.num_joints()
-    }
-}
-
-/// Per-joint limits on |velocity| (rad/s), |acceleration| (rad/s²), |jerk| (rad/s³) and
-/// |torque| (N m); `None` where a quantity is unlimited.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
-pub struct Limits {
-    /// |velocity| (rad/s).
-    pub velocity: Option<Vec<f64>>,
-    /// |acceleration| (rad/s²).
-    pub acceleration: Option<Vec<f64>>,
-    /// |jerk| (rad/s³).
-    pub jerk: Option<Vec<f64>>,
-    /// |torque| (N m).
-    pub torque: Option<Vec<f64>>,
-}
-
-/// What the planner minimises.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Objective {
-    /// Total time T = Σ h_i.
-    #[default]
-    Time,
-}
-
-/// Planner settings: the `[plan]` table. Defaults in [`PlanSettings::default`].
-#[derive(Clone, Debug, PartialEq, Deserialize, serde::Serialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct PlanSettings {
-    /// What to minimise (default `"time"`).
-    pub objective: Objective,
-    /// Smallest allowed interval between knots, s (default 0.01).
-    pub min_interval: f64,
-    /// Number of starting points of the optimisation; the best converged plan wins (default 4).
-    pub starts: usize,
-    /// Seed of the random starts (default 0).
-    pub seed: u64,
-    /// SQP iteration limit per start and refinement round (default 200).
-    pub max_iterations: usize,
-    /// Torque sample points per segment in the optimisation, before adaptive refinement
-    /// (default 4).
-    pub torque_samples: usize,
-    /// Fixed intervals (s): validate this plan instead of optimising (default: optimise).
-    pub intervals: Option<Vec<f64>>,
-    /// Fraction of every torque limit the plan leaves unused, as authority for the feedback
-    /// (default 0): the plan keeps |τ| <= (1 - headroom) TAU while the actuators still
-    /// saturate at TAU.
-    pub torque_headroom: f64,
-    /// Print the SQP's iterations to stderr (default false).
-    pub trace: bool,
-}
-
-impl Default for PlanSettings {
-    fn default() -> Self {
-        Self {
-            objective: Objective::Time,
-            min_interval: 0.01,
-            starts: 4,
-            seed: 0,
-            max_iterations: 200,
-            torque_samples: 4,
-            intervals: None,
-            torque_headroom: 0.0,
-            trace: false,
-        }
     }
 }
 
@@ -162,7 +104,7 @@ impl AngleUnit {
 }
 
 #[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a scenario table")]
 struct RawScenario {
     name: Option<String>,
     #[serde(default)]
@@ -182,7 +124,7 @@ struct RawScenario {
 }
 
 #[derive(Default, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a table of simulation settings")]
 struct RawSim {
     enabled: Option<bool>,
     control_rate: Option<f64>,
@@ -202,7 +144,7 @@ struct RawSim {
 }
 
 #[derive(Default, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a table of checks")]
 struct RawChecks {
     max_tracking_error: Option<f64>,
     rms_tracking_error: Option<f64>,
@@ -214,7 +156,10 @@ struct RawChecks {
 }
 
 #[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a table with `links` (and optionally `gravity`)"
+)]
 struct RawArm {
     #[serde(default)]
     gravity: f64,
@@ -222,7 +167,10 @@ struct RawArm {
 }
 
 #[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a link: a table with `length`, `mass`, `com` and `inertia`"
+)]
 struct RawLink {
     length: f64,
     mass: f64,
@@ -231,13 +179,13 @@ struct RawLink {
 }
 
 #[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a table with `points`")]
 struct RawPath {
     points: Vec<Vec<f64>>,
 }
 
 #[derive(Default, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a table of limits")]
 struct RawLimits {
     velocity: Option<PerJoint>,
     acceleration: Option<PerJoint>,
@@ -285,12 +233,29 @@ impl<'de> Deserialize<'de> for PerJoint {
 
 /// Reads and validates the scenario file at `path`.
 pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
-    let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
+    let whole_file = |message: String| ScenarioError {
         file: path.to_path_buf(),
         line: 0,
         column: 0,
         field: String::new(),
-        message: format!("cannot read the file: {e}"),
+        message,
+    };
+    let size = std::fs::metadata(path)
+        .map_err(|e| whole_file(format!("cannot read the file: {e}")))?
+        .len();
+    if size > bounds::MAX_FILE_BYTES {
+        return Err(whole_file(format!(
+            "the file is {size} bytes, more than the {} a scenario may have",
+            bounds::MAX_FILE_BYTES
+        )));
+    }
+    let bytes =
+        std::fs::read(path).map_err(|e| whole_file(format!("cannot read the file: {e}")))?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        whole_file(format!(
+            "the file is not UTF-8 text (invalid byte at offset {})",
+            e.utf8_error().valid_up_to()
+        ))
     })?;
     parse(&text, path)
 }
@@ -307,19 +272,182 @@ pub fn parse(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
             message,
         }
     };
-    let deserializer = toml::Deserializer::parse(text)
-        .map_err(|e| located(String::new(), e.span(), e.message().to_string()))?;
+    let deserializer = toml::Deserializer::parse(text).map_err(|e| {
+        let span = e.span();
+        let (field, message) = syntax_message(text, span.clone(), e.message());
+        located(field, span, message)
+    })?;
     let raw: RawScenario = serde_path_to_error::deserialize(deserializer).map_err(|e| {
         let field = e.path().to_string();
         let field = if field == "." { String::new() } else { field };
         let inner = e.into_inner();
-        located(field, inner.span(), inner.message().to_string())
+        located(field, inner.span(), plain_words(inner.message()))
     })?;
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
     Validator { text, path }.scenario(raw, stem)
+}
+
+/// A TOML syntax error in the product's words, with the field it is in where that can be
+/// told from the text: duplicate keys and tables are named, with where they were first set; a
+/// value that is not a TOML value says what values look like.
+fn syntax_message(
+    text: &str,
+    span: Option<std::ops::Range<usize>>,
+    message: &str,
+) -> (String, String) {
+    let Some(span) = span else {
+        return (String::new(), format!("not valid TOML: {}", message.trim()));
+    };
+    let start = floor_boundary(text, span.start);
+    let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
+    let line_end = text[start..].find('\n').map_or(text.len(), |i| start + i);
+    let line = &text[line_start..line_end];
+    let line_no = text[..line_start].matches('\n').count() + 1;
+    // The table the line is in: the last `[header]` above it.
+    let table = text[..line_start]
+        .lines()
+        .rev()
+        .find(|l| is_header(l))
+        .map(|l| header_name(l.trim()).to_string())
+        .unwrap_or_default();
+    let header = is_header(line);
+    let key_of = |l: &str| {
+        l.split_once('=')
+            .map(|(k, _)| k.trim().trim_matches('"').to_string())
+            .filter(|k| !k.is_empty() && !k.contains(['[', '{', ',']))
+    };
+    let own_key = (!header).then(|| key_of(line)).flatten();
+    // A line inside a multi-line array belongs to the key that opened it.
+    let key = own_key.clone().or_else(|| {
+        (!header)
+            .then(|| {
+                text[..line_start]
+                    .lines()
+                    .rev()
+                    .take_while(|l| !is_header(l))
+                    .find_map(key_of)
+            })
+            .flatten()
+    });
+    let field = match (&key, table.is_empty()) {
+        (Some(k), false) => format!("{table}.{k}"),
+        (Some(k), true) => k.clone(),
+        (None, _) if header => header_name(line.trim()).to_string(),
+        (None, _) => String::new(),
+    };
+    let lower = message.to_lowercase();
+    let message = if lower.contains("duplicate") {
+        if header {
+            let name = header_name(line.trim());
+            let first = text
+                .lines()
+                .enumerate()
+                .find(|(_, l)| is_header(l) && header_name(l.trim()) == name)
+                .map(|(i, _)| i + 1)
+                .filter(|&i| i != line_no);
+            format!(
+                "the table `{name}` is defined twice{}; merge the two",
+                first.map_or(String::new(), |i| format!(" (first on line {i})"))
+            )
+        } else {
+            let name = key.clone().unwrap_or_else(|| "?".into());
+            let first = text[..line_start]
+                .lines()
+                .enumerate()
+                .filter(|(_, l)| {
+                    l.split_once('=')
+                        .is_some_and(|(k, _)| k.trim().trim_matches('"') == name)
+                })
+                .map(|(i, _)| i + 1)
+                .last();
+            format!(
+                "duplicate key `{name}`{}{}: each key may be set once",
+                if table.is_empty() {
+                    String::new()
+                } else {
+                    format!(" in table `{table}`")
+                },
+                first.map_or(String::new(), |i| format!(" (first set on line {i})"))
+            )
+        }
+    } else if own_key.is_some() {
+        let value = line.split_once('=').map_or("", |(_, v)| v).trim();
+        if value.is_empty() || value.starts_with('#') {
+            "no value after `=`: give a number, a quoted string, true or false, an array `[...]` or a table `{...}`".to_string()
+        } else {
+            format!(
+                "`{}` is not a valid value ({}): give a number, a quoted string, true or false, an array `[...]` or a table `{{...}}`",
+                value.chars().take(40).collect::<String>(),
+                message.trim()
+            )
+        }
+    } else {
+        format!("not valid TOML: {}", message.trim())
+    };
+    (field, message)
+}
+
+/// Whether `line` is a table header, `[name]` or `[[name]]` (not a line of an array).
+fn is_header(line: &str) -> bool {
+    let t = line.trim_start();
+    t.starts_with('[')
+        && header_name(t)
+            .chars()
+            .next()
+            .is_some_and(|c| c.is_alphabetic() || c == '_' || c == '"')
+}
+
+/// `name` of a `[name]` or `[[name]]` header line (comments dropped).
+fn header_name(line: &str) -> &str {
+    let line = line.split('#').next().unwrap_or("").trim();
+    line.trim_matches(|c| c == '[' || c == ']').trim()
+}
+
+/// The largest char boundary of `text` at or before `i`.
+fn floor_boundary(text: &str, i: usize) -> usize {
+    let mut i = i.min(text.len());
+    while !text.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
+}
+
+/// A deserialisation message without Rust's type names: `invalid type: string "x", expected
+/// f64` becomes `expected a number, found the string "x"`.
+fn plain_words(message: &str) -> String {
+    let replace = [
+        ("expected f64", "expected a number"),
+        ("expected usize", "expected a whole number >= 0"),
+        ("expected u64", "expected a whole number >= 0"),
+        ("expected i64", "expected a whole number"),
+        ("expected a boolean", "expected true or false"),
+        ("expected a string", "expected a quoted string"),
+        ("expected a sequence", "expected an array `[...]`"),
+        ("expected a map", "expected a table"),
+        ("invalid type: floating point", "found the number"),
+        ("invalid type: integer", "found the whole number"),
+        ("invalid type: string", "found the string"),
+        ("invalid type: boolean", "found"),
+        ("invalid type: sequence", "found an array"),
+        ("invalid type: map", "found a table"),
+        ("invalid value: integer", "found"),
+        ("invalid length", "found a length of"),
+        ("unknown variant", "unknown value"),
+    ];
+    let mut out = message.trim().to_string();
+    for (from, to) in replace {
+        out = out.replace(from, to);
+    }
+    // `found X, expected Y` reads better as `expected Y, found X`.
+    if let Some((found, expected)) = out.split_once(", expected ")
+        && found.starts_with("found")
+    {
+        out = format!("expected {expected}, {found}");
+    }
+    out
 }
 
 /// Line and column (1-based, in characters) of byte `offset` in `text`.
@@ -390,56 +518,33 @@ impl Validator<'_> {
         best
     }
 
+    /// The error of a settings table's field, located in the file.
+    fn field_error(&self, table: &str, e: FieldError) -> ScenarioError {
+        let mut steps = vec![Step::Key(table), Step::Key(e.field)];
+        if let Some(i) = e.index {
+            steps.push(Step::Index(i));
+        }
+        self.error(&steps, e.message)
+    }
+
     fn scenario(&self, raw: RawScenario, stem: String) -> Result<Scenario, ScenarioError> {
         use Step::{Index, Key};
         let unit = raw.angle_unit.to_rad();
-        let gravity = raw.arm.gravity;
-        if !(gravity.is_finite() && gravity >= 0.0) {
-            return Err(self.error(
-                &[Key("arm"), Key("gravity")],
-                format!(
-                    "gravity must be a finite magnitude >= 0 m/s^2 (acting along -y), got {gravity}"
-                ),
-            ));
-        }
-        if raw.arm.links.is_empty() {
-            return Err(self.error(
-                &[Key("arm"), Key("links")],
-                "the arm needs at least one link".into(),
-            ));
-        }
-        let mut links = Vec::new();
-        for (i, l) in raw.arm.links.iter().enumerate() {
-            let at = |f| [Key("arm"), Key("links"), Index(i), Key(f)];
-            let checks = [
-                ("length", l.length, l.length > 0.0, "a length > 0 m"),
-                ("mass", l.mass, l.mass >= 0.0, "a mass >= 0 kg"),
-                ("com", l.com, true, "a finite distance in m"),
-                (
-                    "inertia",
-                    l.inertia,
-                    l.inertia >= 0.0,
-                    "an inertia >= 0 kg m^2",
-                ),
-            ];
-            for (field, value, ok, what) in checks {
-                if !(ok && value.is_finite()) {
-                    return Err(self.error(&at(field), format!("expected {what}, got {value}")));
-                }
-            }
-            links.push(Link {
-                length: l.length,
-                mass: l.mass,
-                com: l.com,
-                inertia: l.inertia,
-            });
-        }
-        let n = links.len();
+        let angle = match raw.angle_unit {
+            AngleUnit::Rad => "rad",
+            AngleUnit::Deg => "deg",
+        };
+        let arm = self.arm(&raw.arm)?;
+        let n = arm.num_joints();
         let points = &raw.path.points;
-        if points.len() < 2 {
+        if !(2..=bounds::MAX_POINTS).contains(&points.len()) {
             return Err(self.error(
                 &[Key("path"), Key("points")],
-                format!("a path needs at least 2 points, got {}", points.len()),
+                format!(
+                    "a path needs from 2 to {} points, got {}",
+                    bounds::MAX_POINTS,
+                    points.len()
+                ),
             ));
         }
         for (k, p) in points.iter().enumerate() {
@@ -454,137 +559,229 @@ impl Validator<'_> {
                     ),
                 ));
             }
-            if let Some(j) = p.iter().position(|v| !v.is_finite()) {
+            let max = bounds::MAX_ANGLE / unit;
+            if let Some(j) = p.iter().position(|v| !(v.is_finite() && v.abs() <= max)) {
                 let mut at = at.to_vec();
                 at.push(Index(j));
-                return Err(self.error(&at, "angles must be finite".into()));
+                return Err(self.error(
+                    &at,
+                    format!(
+                        "joint {}: expected a finite angle of at most {} {angle} in size, got {}",
+                        j + 1,
+                        format::num(max),
+                        format::num(p[j])
+                    ),
+                ));
             }
         }
         let points = points
             .iter()
             .map(|p| p.iter().map(|v| v * unit).collect())
             .collect();
-        let limit = |name: &'static str, value: &Option<PerJoint>, scale: f64, unit_name: &str| {
-            let Some(value) = value else { return Ok(None) };
-            let at = [Key("limits"), Key(name)];
-            let values = match value {
-                PerJoint::All(v) => vec![*v; n],
-                PerJoint::Each(v) if v.len() == n => v.clone(),
-                PerJoint::Each(v) => {
-                    return Err(self.error(
-                        &at,
-                        format!(
-                            "{} values given for {n} joints; give one per joint or a single number",
-                            v.len()
-                        ),
-                    ));
-                }
+        let mut limits = Limits::default();
+        for quantity in Quantity::ALL {
+            let raw_value = match quantity {
+                Quantity::Velocity => &raw.limits.velocity,
+                Quantity::Acceleration => &raw.limits.acceleration,
+                Quantity::Jerk => &raw.limits.jerk,
+                Quantity::Torque => &raw.limits.torque,
             };
-            if let Some(j) = values.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
-                return Err(self.error(
-                    &at,
-                    format!(
-                        "joint {} limit must be > 0 {unit_name} and finite, got {}",
-                        j + 1,
-                        values[j]
-                    ),
-                ));
-            }
-            Ok(Some(values.iter().map(|v| v * scale).collect()))
-        };
-        let angle = match raw.angle_unit {
-            AngleUnit::Rad => "rad",
-            AngleUnit::Deg => "deg",
-        };
-        let limits = Limits {
-            velocity: limit(
-                "velocity",
-                &raw.limits.velocity,
-                unit,
-                &format!("{angle}/s"),
-            )?,
-            acceleration: limit(
-                "acceleration",
-                &raw.limits.acceleration,
-                unit,
-                &format!("{angle}/s^2"),
-            )?,
-            jerk: limit("jerk", &raw.limits.jerk, unit, &format!("{angle}/s^3"))?,
-            torque: limit("torque", &raw.limits.torque, 1.0, "N m")?,
-        };
+            limits[quantity] = self.limit(quantity, raw_value, n, unit, angle)?;
+        }
         let plan = raw.plan;
-        if !(plan.min_interval.is_finite() && plan.min_interval > 0.0) {
-            return Err(self.error(
-                &[Key("plan"), Key("min_interval")],
-                format!(
-                    "must be a positive number of seconds, got {}",
-                    plan.min_interval
-                ),
-            ));
-        }
-        if plan.starts == 0 {
-            return Err(self.error(
-                &[Key("plan"), Key("starts")],
-                "at least one start is needed".into(),
-            ));
-        }
-        if plan.max_iterations == 0 {
-            return Err(self.error(
-                &[Key("plan"), Key("max_iterations")],
-                "must be at least 1".into(),
-            ));
-        }
-        if !(0.0..1.0).contains(&plan.torque_headroom) {
-            return Err(self.error(
-                &[Key("plan"), Key("torque_headroom")],
-                format!("must be a fraction in [0, 1), got {}", plan.torque_headroom),
-            ));
-        }
-        if plan.torque_samples == 0 {
-            return Err(self.error(
-                &[Key("plan"), Key("torque_samples")],
-                "must be at least 1".into(),
-            ));
-        }
-        if let Some(h) = &plan.intervals {
-            let needed = raw.path.points.len() + 1;
-            if h.len() != needed {
-                return Err(self.error(
-                    &[Key("plan"), Key("intervals")],
-                    format!(
-                        "{} points need {needed} intervals (two of them to the virtual knots), got {}",
-                        raw.path.points.len(),
-                        h.len()
-                    ),
-                ));
-            }
-            if let Some(i) = h.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
-                return Err(self.error(
-                    &[Key("plan"), Key("intervals"), Index(i)],
-                    format!(
-                        "intervals must be positive numbers of seconds, got {}",
-                        h[i]
-                    ),
-                ));
-            }
-        }
+        plan.validate(raw.path.points.len())
+            .map_err(|e| self.field_error("plan", e))?;
         let sim = self.sim(&raw.sim, n, unit)?;
-        let checks = self.checks(&raw.checks, unit)?;
+        sim.validate((angle, unit))
+            .map_err(|e| self.field_error("sim", e))?;
+        // A run that cannot be afforded is refused now where its length is known already.
+        if sim.enabled {
+            let settle_steps = sim.settle_time * sim.control_rate;
+            if settle_steps > bounds::MAX_CONTROL_STEPS as f64 {
+                return Err(self.error(
+                    &[Key("sim"), Key("settle_time")],
+                    format!(
+                        "{} s at {} Hz is more than the {} control steps a run may take",
+                        format::num(sim.settle_time),
+                        format::num(sim.control_rate),
+                        bounds::MAX_CONTROL_STEPS
+                    ),
+                ));
+            }
+            if let Some(h) = &plan.intervals {
+                let total: f64 = h.iter().sum();
+                if let Err(why) = crate::simulate::control_steps(&sim, total) {
+                    return Err(self.error(&[Key("sim"), Key("control_rate")], why));
+                }
+            }
+        }
+        let checks = self.checks(&raw.checks, unit, angle, n)?;
         Ok(Scenario {
             name: raw.name.unwrap_or(stem),
             description: raw.description,
-            arm: Arm { links, gravity },
+            arm,
             points,
             limits,
             plan,
             sim,
             checks,
+            angle_unit: angle,
             source: self.text.to_string(),
         })
     }
 
-    /// A per-joint value at `at`: one number for all joints or one per joint, each satisfying
-    /// `ok` (described by `what`), times `scale`.
+    /// The arm: every link within [`crate::bounds`], its centre of mass on the link.
+    fn arm(&self, raw: &RawArm) -> Result<Arm, ScenarioError> {
+        use Step::{Index, Key};
+        let gravity = raw.gravity;
+        if !(gravity.is_finite() && (0.0..=bounds::MAX_GRAVITY).contains(&gravity)) {
+            return Err(self.error(
+                &[Key("arm"), Key("gravity")],
+                format!(
+                    "gravity must be a magnitude from 0 to {} m/s^2 (acting along -y), got {}",
+                    format::num(bounds::MAX_GRAVITY),
+                    format::num(gravity)
+                ),
+            ));
+        }
+        if !(1..=bounds::MAX_JOINTS).contains(&raw.links.len()) {
+            return Err(self.error(
+                &[Key("arm"), Key("links")],
+                format!(
+                    "the arm needs from 1 to {} links, got {}",
+                    bounds::MAX_JOINTS,
+                    raw.links.len()
+                ),
+            ));
+        }
+        let mut links = Vec::new();
+        for (i, l) in raw.links.iter().enumerate() {
+            let at = |f| [Key("arm"), Key("links"), Index(i), Key(f)];
+            let [lmin, lmax] = bounds::LINK_LENGTH;
+            let checks = [
+                (
+                    "length",
+                    l.length,
+                    (lmin..=lmax).contains(&l.length),
+                    format!(
+                        "a length from {} to {} m",
+                        format::num(lmin),
+                        format::num(lmax)
+                    ),
+                ),
+                (
+                    "mass",
+                    l.mass,
+                    (0.0..=bounds::MAX_MASS).contains(&l.mass),
+                    format!(
+                        "a mass >= 0 kg (at most {} kg)",
+                        format::num(bounds::MAX_MASS)
+                    ),
+                ),
+                (
+                    "com",
+                    l.com,
+                    l.com.abs() <= l.length,
+                    format!(
+                        "a distance along the link of at most its length {} m (negative: behind the joint)",
+                        format::num(l.length)
+                    ),
+                ),
+                (
+                    "inertia",
+                    l.inertia,
+                    (0.0..=bounds::MAX_INERTIA).contains(&l.inertia),
+                    format!(
+                        "an inertia >= 0 kg m^2 (at most {} kg m^2)",
+                        format::num(bounds::MAX_INERTIA)
+                    ),
+                ),
+            ];
+            for (field, value, ok, what) in checks {
+                if !(ok && value.is_finite()) {
+                    return Err(self.error(
+                        &at(field),
+                        format!("expected {what}, got {}", format::num(value)),
+                    ));
+                }
+            }
+            links.push(Link {
+                length: l.length,
+                mass: l.mass,
+                com: l.com,
+                inertia: l.inertia,
+            });
+        }
+        // The chain must have some inertia to move (a massless chain has no dynamics).
+        let arm = Arm { links, gravity };
+        let probe = vec![0.0; arm.num_joints()];
+        if arm.mass_matrix(&probe).cholesky().is_none() {
+            return Err(self.error(
+                &[Key("arm"), Key("links")],
+                "the arm has no inertia about some joint (every mass and inertia beyond it is 0): its motion is undefined".into(),
+            ));
+        }
+        Ok(arm)
+    }
+
+    /// One quantity's limits: a number or one per joint, each in [`bounds::LIMIT_RANGE`] (SI).
+    fn limit(
+        &self,
+        quantity: Quantity,
+        value: &Option<PerJoint>,
+        n: usize,
+        unit: f64,
+        angle: &str,
+    ) -> Result<Option<Vec<f64>>, ScenarioError> {
+        use Step::{Index, Key};
+        let Some(value) = value else { return Ok(None) };
+        let name = quantity.name();
+        let at = [Key("limits"), Key(name)];
+        let values = match value {
+            PerJoint::All(v) => vec![*v; n],
+            PerJoint::Each(v) if v.len() == n => v.clone(),
+            PerJoint::Each(v) => {
+                return Err(self.error(
+                    &at,
+                    format!(
+                        "{} values given for {n} joints; give one per joint or a single number",
+                        v.len()
+                    ),
+                ));
+            }
+        };
+        let (scale, unit_name) = match quantity {
+            Quantity::Velocity => (unit, format!("{angle}/s")),
+            Quantity::Acceleration => (unit, format!("{angle}/s^2")),
+            Quantity::Jerk => (unit, format!("{angle}/s^3")),
+            Quantity::Torque => (1.0, "N m".to_string()),
+        };
+        let [lo, hi] = bounds::LIMIT_RANGE;
+        let (lo, hi) = (lo / scale, hi / scale);
+        if let Some(j) = values
+            .iter()
+            .position(|v| !(v.is_finite() && (lo..=hi).contains(v)))
+        {
+            let mut at = at.to_vec();
+            if matches!(value, PerJoint::Each(_)) {
+                at.push(Index(j));
+            }
+            return Err(self.error(
+                &at,
+                format!(
+                    "joint {} limit must be > 0 {unit_name} and finite (from {} to {} {unit_name}), got {}",
+                    j + 1,
+                    format::num(lo),
+                    format::num(hi),
+                    format::num(values[j])
+                ),
+            ));
+        }
+        Ok(Some(values.iter().map(|v| v * scale).collect()))
+    }
+
+    /// A per-joint value at `at`: one number for all joints or one per joint, times `scale`
+    /// (ranges are checked by the settings' `validate`).
     fn per_joint(
         &self,
         at: &[Step],
@@ -592,8 +789,6 @@ impl Validator<'_> {
         n: usize,
         default: f64,
         scale: f64,
-        ok: fn(f64) -> bool,
-        what: &str,
     ) -> Result<Vec<f64>, ScenarioError> {
         let values = match value {
             None => return Ok(vec![default; n]),
@@ -609,105 +804,29 @@ impl Validator<'_> {
                 ));
             }
         };
-        if let Some(j) = values.iter().position(|v| !(v.is_finite() && ok(*v))) {
-            return Err(self.error(
-                at,
-                format!("joint {}: expected {what}, got {}", j + 1, values[j]),
-            ));
-        }
         Ok(values.iter().map(|v| v * scale).collect())
-    }
-
-    /// A scalar at `at` satisfying `ok`, or `default`.
-    fn scalar(
-        &self,
-        at: &[Step],
-        value: Option<f64>,
-        default: f64,
-        ok: fn(f64) -> bool,
-        what: &str,
-    ) -> Result<f64, ScenarioError> {
-        match value {
-            None => Ok(default),
-            Some(v) if v.is_finite() && ok(v) => Ok(v),
-            Some(v) => Err(self.error(at, format!("expected {what}, got {v}"))),
-        }
     }
 
     fn sim(&self, raw: &RawSim, n: usize, unit: f64) -> Result<SimSettings, ScenarioError> {
         use Step::Key;
         let d = SimSettings::new(n);
         let at = |f| [Key("sim"), Key(f)];
-        let positive = |v: f64| v > 0.0;
-        let non_negative = |v: f64| v >= 0.0;
-        let substeps = raw.substeps.unwrap_or(d.substeps);
-        if substeps == 0 {
-            return Err(self.error(&at("substeps"), "at least one substep is needed".into()));
-        }
         Ok(SimSettings {
             enabled: raw.enabled.unwrap_or(d.enabled),
-            control_rate: self.scalar(
-                &at("control_rate"),
-                raw.control_rate,
-                d.control_rate,
-                positive,
-                "a rate > 0 Hz",
-            )?,
-            substeps,
-            natural_frequency: self.scalar(
-                &at("natural_frequency"),
-                raw.natural_frequency,
-                d.natural_frequency,
-                positive,
-                "a frequency > 0 rad/s",
-            )?,
-            damping_ratio: self.scalar(
-                &at("damping_ratio"),
-                raw.damping_ratio,
-                d.damping_ratio,
-                positive,
-                "a damping ratio > 0",
-            )?,
-            settle_time: self.scalar(
-                &at("settle_time"),
-                raw.settle_time,
-                d.settle_time,
-                non_negative,
-                "a time >= 0 s",
-            )?,
-            mass_scale: self.per_joint(
-                &at("mass_scale"),
-                &raw.mass_scale,
-                n,
-                1.0,
-                1.0,
-                positive,
-                "a scale factor > 0",
-            )?,
-            inertia_scale: self.per_joint(
-                &at("inertia_scale"),
-                &raw.inertia_scale,
-                n,
-                1.0,
-                1.0,
-                non_negative,
-                "a scale factor >= 0",
-            )?,
-            payload: self.scalar(
-                &at("payload"),
-                raw.payload,
-                d.payload,
-                non_negative,
-                "a mass >= 0 kg",
-            )?,
+            control_rate: raw.control_rate.unwrap_or(d.control_rate),
+            substeps: raw.substeps.unwrap_or(d.substeps),
+            natural_frequency: raw.natural_frequency.unwrap_or(d.natural_frequency),
+            damping_ratio: raw.damping_ratio.unwrap_or(d.damping_ratio),
+            settle_time: raw.settle_time.unwrap_or(d.settle_time),
+            mass_scale: self.per_joint(&at("mass_scale"), &raw.mass_scale, n, 1.0, 1.0)?,
+            inertia_scale: self.per_joint(&at("inertia_scale"), &raw.inertia_scale, n, 1.0, 1.0)?,
+            payload: raw.payload.unwrap_or(d.payload),
             viscous_friction: self.per_joint(
                 &at("viscous_friction"),
                 &raw.viscous_friction,
                 n,
                 0.0,
                 1.0,
-                non_negative,
-                "a coefficient >= 0 N m s/rad",
             )?,
             coulomb_friction: self.per_joint(
                 &at("coulomb_friction"),
@@ -715,55 +834,59 @@ impl Validator<'_> {
                 n,
                 0.0,
                 1.0,
-                non_negative,
-                "a torque >= 0 N m",
             )?,
-            position_noise: self.scalar(
-                &at("position_noise"),
-                raw.position_noise,
-                0.0,
-                non_negative,
-                "a standard deviation >= 0",
-            )? * unit,
-            velocity_noise: self.scalar(
-                &at("velocity_noise"),
-                raw.velocity_noise,
-                0.0,
-                non_negative,
-                "a standard deviation >= 0",
-            )? * unit,
+            position_noise: raw.position_noise.unwrap_or(0.0) * unit,
+            velocity_noise: raw.velocity_noise.unwrap_or(0.0) * unit,
             initial_offset: self.per_joint(
                 &at("initial_offset"),
                 &raw.initial_offset,
                 n,
                 0.0,
                 unit,
-                |_| true,
-                "a finite angle",
             )?,
             seed: raw.seed.unwrap_or(d.seed),
         })
     }
 
-    fn checks(&self, raw: &RawChecks, unit: f64) -> Result<CheckSettings, ScenarioError> {
-        use Step::Key;
+    fn checks(
+        &self,
+        raw: &RawChecks,
+        unit: f64,
+        angle: &str,
+        n: usize,
+    ) -> Result<CheckSettings, ScenarioError> {
+        use Step::{Index, Key};
         let d = CheckSettings::default();
         let at = |f| [Key("checks"), Key(f)];
-        let positive = |v: f64| v > 0.0;
         let bound = |f: &'static str, v: Option<f64>| -> Result<Option<f64>, ScenarioError> {
-            v.map(|v| {
-                self.scalar(&at(f), Some(v), 0.0, positive, "an angle > 0")
-                    .map(|v| v * unit)
-            })
-            .transpose()
+            let Some(v) = v else { return Ok(None) };
+            let max = bounds::MAX_TRACKING_BOUND / unit;
+            if v.is_finite() && v > 0.0 && v <= max {
+                Ok(Some(v * unit))
+            } else {
+                Err(self.error(
+                    &at(f),
+                    format!(
+                        "expected an angle > 0 {angle} (at most {} {angle}), got {}",
+                        format::num(max),
+                        format::num(v)
+                    ),
+                ))
+            }
         };
-        let expect_failures = raw.expect_failures.clone().unwrap_or_default();
         let expect = raw.expect.unwrap_or(d.expect);
-        if !expect_failures.is_empty() && expect == Expectation::Pass {
+        let names = raw.expect_failures.clone().unwrap_or_default();
+        if !names.is_empty() && expect == Expectation::Pass {
             return Err(self.error(
                 &at("expect_failures"),
                 "expected failures need `expect = \"fail\"`".into(),
             ));
+        }
+        let mut expect_failures = Vec::new();
+        for (i, name) in names.iter().enumerate() {
+            let selector = CheckSelector::parse(name, n)
+                .map_err(|m| self.error(&[Key("checks"), Key("expect_failures"), Index(i)], m))?;
+            expect_failures.push(selector);
         }
         Ok(CheckSettings {
             max_tracking_error: bound("max_tracking_error", raw.max_tracking_error)?

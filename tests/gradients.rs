@@ -20,7 +20,8 @@ fn check_jacobian(file: &str, h: &[f64]) {
     let samples: Vec<Sample> = (0..ns)
         .flat_map(|segment| [0.13, 0.5, 0.91].map(|s| Sample { segment, s }))
         .collect();
-    let problem = TimingProblem::new(&sc, samples, vec![]);
+    let planning = armcheck::plan::Problem::new(&sc);
+    let problem = TimingProblem::new(&planning, samples, vec![]);
     let rows: Vec<usize> = (0..problem.rows.len()).collect();
     let jac = problem.jacobian(h, &rows);
     for col in 0..h.len() {

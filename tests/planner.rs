@@ -4,8 +4,9 @@
 
 use std::path::Path;
 
+use armcheck::limits::Quantity;
 use armcheck::plan::sqp::SqpStatus;
-use armcheck::plan::{self, Plan, PlanStatus, Quantity, Trajectory};
+use armcheck::plan::{self, Plan, PlanStatus, Trajectory};
 use armcheck::report;
 use armcheck::scenario::{self, Scenario};
 
@@ -63,12 +64,12 @@ fn limits(sc: &Scenario) -> [Option<Vec<f64>>; 4] {
 /// Plans `name` and checks everything a converged minimum-time plan must satisfy.
 fn check_optimum(name: &str, active: &[(usize, usize)]) -> Plan {
     let sc = load(name);
-    let p = plan::plan(&sc);
+    let p = plan::plan(&sc).unwrap();
     assert_eq!(
         p.status,
         PlanStatus::Converged,
         "{}",
-        report::plan_text(&sc, &p)
+        report::plan_text(&sc.name, &p)
     );
     let kkt = p.kkt.expect("converged plans report KKT residuals");
     assert!(
@@ -112,7 +113,9 @@ fn check_optimum(name: &str, active: &[(usize, usize)]) -> Plan {
     let shrunk: Vec<f64> = p.intervals.iter().map(|h| h * SHRINK).collect();
     let traj = Trajectory::new(&sc.points, &shrunk).unwrap();
     assert!(
-        !plan::verify(&sc, &traj).violations.is_empty(),
+        !plan::verify(&plan::Problem::new(&sc), &traj)
+            .violations
+            .is_empty(),
         "{name}: {SHRINK} x T is still feasible"
     );
 
@@ -186,7 +189,7 @@ fn p3_plans_to_a_verified_minimum() {
 
 fn published(name: &str) -> (Scenario, Plan) {
     let sc = scenario::load(Path::new(&format!("scenarios/published/{name}.toml"))).unwrap();
-    let p = plan::plan(&sc);
+    let p = plan::plan(&sc).unwrap();
     assert_eq!(p.status, PlanStatus::Fixed);
     (sc, p)
 }
@@ -195,7 +198,7 @@ fn violation(p: &Plan, joint: usize, quantity: Quantity) -> f64 {
     p.verification
         .violations
         .iter()
-        .find(|v| v.joint == joint && v.quantity == quantity)
+        .find(|v| v.joint == joint && v.quantity == plan::Bounded::Limit(quantity))
         .unwrap_or_else(|| {
             panic!(
                 "no {quantity:?} violation on joint {joint}: {:?}",
@@ -243,7 +246,7 @@ fn p3_published_plans_overshoot_slightly() {
 fn gravity_above_the_torque_limit_at_the_start_is_diagnosed() {
     let mut sc = load("p2-2r-ten-points");
     sc.limits.torque = Some(vec![50.0, 200.0]);
-    let p = plan::plan(&sc);
+    let p = plan::plan(&sc).unwrap();
     assert_eq!(p.status, PlanStatus::Infeasible);
     let d = p.diagnosis.expect("an infeasible plan is diagnosed");
     assert!(
@@ -256,12 +259,12 @@ fn gravity_above_the_torque_limit_at_the_start_is_diagnosed() {
 fn fixed_interval_below_min_interval_is_a_violation() {
     let mut sc = load("p1-2r-three-points");
     sc.plan.intervals = Some(vec![0.4, 0.8, 0.7, 0.005]);
-    let p = plan::plan(&sc);
+    let p = plan::plan(&sc).unwrap();
     assert!(
         p.verification
             .violations
             .iter()
-            .any(|v| v.quantity == Quantity::Interval),
+            .any(|v| v.quantity == plan::Bounded::Interval),
         "{:?}",
         p.verification.violations
     );
@@ -271,9 +274,12 @@ fn fixed_interval_below_min_interval_is_a_violation() {
 fn planning_is_deterministic() {
     let sc = load("p1-2r-three-points-point-mass");
     let strip = |p: &Plan| {
-        let mut v = serde_json::to_value(report::plan_report(&sc, p)).unwrap();
+        let mut v = serde_json::to_value(report::plan_report(&sc.name, p)).unwrap();
         v.as_object_mut().unwrap().remove("solve_time_s");
         serde_json::to_string(&v).unwrap()
     };
-    assert_eq!(strip(&plan::plan(&sc)), strip(&plan::plan(&sc)));
+    assert_eq!(
+        strip(&plan::plan(&sc).unwrap()),
+        strip(&plan::plan(&sc).unwrap())
+    );
 }

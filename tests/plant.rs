@@ -94,7 +94,7 @@ fn gravity_compensation_holds_2r_and_3r_still() {
 fn open_loop_divergence(name: &str, substeps: usize, horizon: f64) -> f64 {
     use armcheck::plan;
     let sc = scenario::load(Path::new(&format!("scenarios/{name}.toml"))).unwrap();
-    let traj = plan::plan(&sc).trajectory;
+    let traj = plan::plan(&sc).unwrap().trajectory;
     let n = sc.num_joints();
     let dt = 1e-3;
     let start = traj.at_time(0.0);

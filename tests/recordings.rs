@@ -279,7 +279,8 @@ fn the_streamed_mcap_file_is_the_one_written_at_once() {
     let sc = armcheck::scenario::load(path).unwrap();
     let (run, recorder) = armcheck::run::run_observed(sc, |sc, plan| {
         armcheck::record::Recorder::start(&dir, "streamed", sc, &plan.trajectory)
-    });
+    })
+    .unwrap();
     let json = armcheck::report::run_report(&run).to_string();
     let rec = armcheck::record::Recording::new(&run, path, json).unwrap();
     let files = recorder.unwrap().finish(&rec).unwrap();
@@ -310,7 +311,8 @@ fn a_failing_recording_is_an_error_and_leaves_nothing() {
     let sc = armcheck::scenario::load(path).unwrap();
     let (run, recorder) = armcheck::run::run_observed(sc, |sc, plan| {
         armcheck::record::Recorder::start(&blocker, "p1", sc, &plan.trajectory)
-    });
+    })
+    .unwrap();
     assert!(run.verdict.passed);
     let json = armcheck::report::run_report(&run).to_string();
     let rec = armcheck::record::Recording::new(&run, path, json).unwrap();

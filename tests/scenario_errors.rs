@@ -74,7 +74,7 @@ fn negative_mass() {
         &edit("mass = 19.2", "mass = -19.2"),
         8,
         "arm.links[1].mass",
-        "mass >= 0 kg, got -19.2",
+        "a mass >= 0 kg (at most 1000000 kg), got -19.2",
     );
 }
 
@@ -84,7 +84,7 @@ fn zero_link_length() {
         &edit("length = 0.30", "length = 0.0"),
         7,
         "arm.links[0].length",
-        "length > 0 m",
+        "a length from 1e-6 to 1000 m, got 0",
     );
 }
 
@@ -104,7 +104,7 @@ fn one_point_only() {
         "  [-0.1, 2.8],\n  [0.2, 0.65],\n  [0.9, 1.25],\n",
         "  [-0.1, 2.8],\n",
     );
-    expect_error(&text, 12, "path.points", "at least 2 points, got 1");
+    expect_error(&text, 12, "path.points", "from 2 to 200 points, got 1");
 }
 
 #[test]
@@ -123,7 +123,7 @@ fn limit_of_the_wrong_type() {
         &edit("velocity = 5.0", "velocity = \"fast\""),
         19,
         "limits.velocity",
-        "invalid type: string \"fast\"",
+        "found the string \"fast\"",
     );
 }
 
@@ -132,7 +132,7 @@ fn non_positive_limit() {
     expect_error(
         &edit("velocity = 5.0", "velocity = [5.0, 0.0]"),
         19,
-        "limits.velocity",
+        "limits.velocity[1]",
         "joint 2 limit must be > 0 rad/s",
     );
 }
@@ -143,7 +143,7 @@ fn unknown_angle_unit() {
         &edit("angle_unit = \"rad\"", "angle_unit = \"grad\""),
         2,
         "angle_unit",
-        "unknown variant `grad`",
+        "unknown value `grad`",
     );
 }
 
@@ -173,7 +173,7 @@ fn zero_min_interval() {
         &edit("min_interval = 0.01", "min_interval = 0.0"),
         23,
         "plan.min_interval",
-        "positive number of seconds",
+        "expected a number from 1e-6 to 100000 s, got 0",
     );
 }
 
@@ -196,7 +196,7 @@ fn negative_fixed_interval() {
         &text,
         24,
         "plan.intervals[1]",
-        "positive numbers of seconds, got -0.6",
+        "expected a number from 1e-6 to 100000 s, got -0.6",
     );
 }
 
@@ -206,13 +206,13 @@ fn negative_gravity() {
         &edit("gravity = 9.81", "gravity = -9.81"),
         5,
         "arm.gravity",
-        "finite magnitude >= 0",
+        "magnitude from 0 to 1000 m/s^2",
     );
 }
 
 #[test]
 fn unclosed_table_header() {
-    expect_error(&edit("[path]", "[path"), 11, "", "unclosed table");
+    expect_error(&edit("[path]", "[path"), 11, "path", "unclosed table");
 }
 
 #[test]
@@ -220,7 +220,7 @@ fn missing_comma_in_an_array() {
     expect_error(
         &edit("[0.2, 0.65],", "[0.2, 0.65]"),
         15,
-        "",
+        "path.points",
         "missing comma",
     );
 }
@@ -231,7 +231,12 @@ fn empty_link_list() {
         "links = [\n  { length = 0.30, mass = 30.0, com = 0.15, inertia = 0.225 },\n  { length = 0.32, mass = 19.2, com = 0.16, inertia = 0.16 },\n]",
         "links = []",
     );
-    expect_error(&text, 6, "arm.links", "at least one link");
+    expect_error(
+        &text,
+        6,
+        "arm.links",
+        "the arm needs from 1 to 16 links, got 0",
+    );
 }
 
 #[test]
@@ -240,7 +245,7 @@ fn zero_starts() {
         &edit("min_interval = 0.01", "min_interval = 0.01\nstarts = 0"),
         24,
         "plan.starts",
-        "at least one start",
+        "expected a whole number from 1 to 64, got 0",
     );
 }
 
@@ -267,7 +272,12 @@ fn arbitrary_bytes_never_panic() {
 #[test]
 fn zero_substeps() {
     let text = format!("{BASE}\n[sim]\nsubsteps = 0\n");
-    expect_error(&text, 26, "sim.substeps", "at least one substep");
+    expect_error(
+        &text,
+        26,
+        "sim.substeps",
+        "expected a whole number from 1 to 64, got 0",
+    );
 }
 
 #[test]
@@ -302,6 +312,6 @@ fn headroom_out_of_range() {
         ),
         24,
         "plan.torque_headroom",
-        "fraction in [0, 1)",
+        "expected a fraction from 0 to 0.9 of the torque limit, got 1.5",
     );
 }

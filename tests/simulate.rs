@@ -15,7 +15,7 @@ const TRACKING_BOUND: f64 = 1e-3;
 const DYNAMICS_REL_TOL: f64 = 1e-12;
 
 fn run(path: &str) -> Run {
-    run::run(scenario::load(Path::new(path)).unwrap())
+    run::run(scenario::load(Path::new(path)).unwrap()).unwrap()
 }
 
 fn assert_tracks(r: &Run, saturation_expected: bool) {
@@ -81,13 +81,14 @@ fn published_plans_fail_naming_the_violated_limit() {
     for (name, fragment) in cases {
         let r = run(&format!("scenarios/published/{name}.toml"));
         assert!(!r.verdict.passed && r.verdict.as_expected, "{name}");
+        // Every limit of every joint is its own check; the broken one fails with the violation.
         let plan = r
             .verdict
             .checks
             .iter()
-            .find(|c| c.name == "plan limits")
+            .find(|c| !c.passed && c.name.starts_with("plan ") && c.message.contains(fragment))
             .unwrap();
-        assert!(!plan.passed);
+        assert!(plan.joint.is_some() && plan.value.unwrap() > plan.limit.unwrap());
         assert!(
             r.plan
                 .verification
@@ -230,7 +231,8 @@ fn observers_see_every_step_once_in_order_and_final() {
     let (r, seen) = run::run_observed(
         scenario::load(Path::new("scenarios/p1-mismatch-fails.toml")).unwrap(),
         |_, _| Seen::default(),
-    );
+    )
+    .unwrap();
     let seen = seen.expect("simulated");
     let rec = &r.sim.as_ref().unwrap().record;
     assert_eq!(seen.steps, (0..rec.time.len()).collect::<Vec<_>>());
@@ -250,6 +252,6 @@ fn observers_see_every_step_once_in_order_and_final() {
     // An unsimulated run makes no observer.
     let mut sc = scenario::load(Path::new("scenarios/p1-2r-three-points.toml")).unwrap();
     sc.sim.enabled = false;
-    let (r, seen) = run::run_observed(sc, |_, _| Seen::default());
+    let (r, seen) = run::run_observed(sc, |_, _| Seen::default()).unwrap();
     assert!(r.sim.is_none() && seen.is_none());
 }

@@ -158,12 +158,12 @@ fn formulation_check_p3_thesis_table_3_10() {
     // problems.md: P3 with the thesis's Table 3.9 intervals gives these maxima (deg units).
     let sc = scenario::load(std::path::Path::new("scenarios/published/p3-thesis.toml")).unwrap();
     let traj = Trajectory::new(&sc.points, sc.plan.intervals.as_ref().unwrap()).unwrap();
-    let v = verify(&sc, &traj);
+    let v = verify(&armcheck::plan::Problem::new(&sc), &traj);
     let deg = |x: f64| x.to_degrees();
     let expected = [
-        (&v.velocity, [3.0004, 3.0006, 1.5480]),
-        (&v.acceleration, [1.5572, 1.6119, 0.8302]),
-        (&v.jerk, [5.0006, 5.0009, 2.8549]),
+        (&v.max.velocity, [3.0004, 3.0006, 1.5480]),
+        (&v.max.acceleration, [1.5572, 1.6119, 0.8302]),
+        (&v.max.jerk, [5.0006, 5.0009, 2.8549]),
     ];
     for (peaks, published) in expected {
         for j in 0..3 {
@@ -186,12 +186,12 @@ fn dense_torque_maxima_are_bounded_by_the_refined_maxima() {
     // The verifier's refined maximum is at least every sample of a denser grid.
     let sc = scenario::load(std::path::Path::new("scenarios/published/p2-thesis.toml")).unwrap();
     let traj = Trajectory::new(&sc.points, sc.plan.intervals.as_ref().unwrap()).unwrap();
-    let v = verify(&sc, &traj);
+    let v = verify(&armcheck::plan::Problem::new(&sc), &traj);
     for i in 0..traj.num_segments() {
         for k in 0..=5000 {
             let tau = verify::torque_at(&sc.arm, &traj, i, k as f64 / 5000.0);
             for j in 0..2 {
-                assert!(tau[j].abs() <= v.torque[j].value * (1.0 + IDENTITY_REL_TOL));
+                assert!(tau[j].abs() <= v.max.torque[j].value * (1.0 + IDENTITY_REL_TOL));
             }
         }
     }

@@ -2,10 +2,14 @@
 //! adaptive torque sampling, re-checked independently.
 //!
 //! 1. Endpoint check: the arm is at rest at both ends, so the torque there is the gravity
-//!    torque whatever the timing; above its limit the problem is infeasible (diagnosed).
+//!    torque whatever the timing; above its limit the problem is infeasible, and that is the
+//!    only proof of infeasibility the planner claims (`infeasible` is never a guess).
 //! 2. Starts: interval shapes (chord-proportional, uniform, seeded random perturbations), each
 //!    slowed down by uniform time scaling until feasible: v ~ 1/c, a ~ 1/c², jerk ~ 1/c³ exactly,
 //!    and τ = (τ - G)/c² + G at every sample point, so the factor is computed, not searched.
+//!    Where gravity alone breaks a torque limit along a start's path, no scaling fixes that
+//!    start; it is optimised from its slowest useful scaling anyway (the path moves with the
+//!    timing, and the SQP handles infeasible starts).
 //! 3. Explore: SQP ([`crate::plan::sqp`]) on [`TimingProblem`] from every start, with torque
 //!    rows at a base grid of sample points, to a loose tolerance (1e-6): enough to tell the
 //!    starts' optima apart.
@@ -23,11 +27,14 @@ use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::plan::problem::{Sample, TimingProblem, TrackedPeak};
+use crate::format;
+use crate::plan::problem::Problem;
+use crate::plan::spline::SplineError;
 use crate::plan::sqp::{self, KktResiduals, SqpSettings, SqpStatus};
+use crate::plan::timing::{Sample, TimingProblem, TrackedPeak};
 use crate::plan::trajectory::Trajectory;
 use crate::plan::verify::{self, Verification, torque_peaks};
-use crate::scenario::Scenario;
+use crate::scenario::{PlanSettings, Scenario};
 use crate::tolerance::{
     KKT_TOL, LIMIT_REL_TOL, PLAN_FEASIBILITY_TOL, START_SAMPLES_PER_SEGMENT, START_TORQUE_MARGIN,
 };
@@ -41,9 +48,11 @@ const MAX_REFINEMENT_ROUNDS: usize = 10;
 pub enum PlanStatus {
     /// A verified local minimum of T (KKT residuals reported).
     Converged,
-    /// No feasible plan was found; the diagnosis says why and where.
+    /// No plan can hold the limits, proven: the diagnosis gives the proof (joint, point,
+    /// limit).
     Infeasible,
-    /// The SQP hit its iteration limit (or stalled) on every start.
+    /// No verified plan was found (iteration or time limit, stall, or no feasible point found
+    /// from any start); the diagnosis says which. Not a proof of infeasibility.
     MaxIterations,
     /// The scenario fixes the intervals: the plan was validated, not optimised.
     Fixed,
@@ -94,6 +103,8 @@ pub struct StartReport {
 /// A plan and everything known about it.
 #[derive(Clone, Debug)]
 pub struct Plan {
+    /// The problem it solves (the limits as planned, headroom applied).
+    pub problem: Problem,
     /// How planning ended.
     pub status: PlanStatus,
     /// The intervals (s).
@@ -129,98 +140,88 @@ impl Plan {
     }
 }
 
+/// Why no plan could even be evaluated: the data are beyond floating point (checked bounds
+/// make this rare; it is reported as an error, never a panic).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("the spline through the via points cannot be evaluated: {0}")]
+pub struct PlanError(#[from] pub SplineError);
+
 /// Plans (or, with fixed intervals, validates) `scenario`. With a torque headroom, the plan is
-/// made and verified against the reduced torque limits.
-pub fn plan(scenario: &Scenario) -> Plan {
+/// made and verified against the reduced torque limits (see [`Problem`]).
+pub fn plan(scenario: &Scenario) -> Result<Plan, PlanError> {
     let clock = Instant::now();
-    let reduced;
-    let scenario = if scenario.plan.torque_headroom > 0.0 {
-        let mut s = scenario.clone();
-        let keep = 1.0 - scenario.plan.torque_headroom;
-        if let Some(t) = &mut s.limits.torque {
-            t.iter_mut().for_each(|v| *v *= keep);
-        }
-        reduced = s;
-        &reduced
-    } else {
-        scenario
-    };
-    let mut plan = match &scenario.plan.intervals {
-        Some(h) => finished(
-            scenario,
-            PlanStatus::Fixed,
-            h.clone(),
-            None,
-            0,
-            None,
-            vec![],
-            None,
-        ),
-        None => optimise(scenario),
+    let problem = Problem::new(scenario);
+    let settings = &scenario.plan;
+    let mut plan = match &settings.intervals {
+        Some(h) => finished(problem, PlanStatus::Fixed, h.clone(), Outcome::default())?,
+        None => optimise(problem, settings, clock)?,
     };
     plan.solve_time = clock.elapsed();
-    plan
+    Ok(plan)
 }
 
-#[allow(clippy::too_many_arguments)]
-fn finished(
-    scenario: &Scenario,
-    status: PlanStatus,
-    intervals: Vec<f64>,
+/// What the optimisation adds to a plan's intervals.
+#[derive(Default)]
+struct Outcome {
     kkt: Option<KktResiduals>,
     iterations: usize,
     chosen_start: Option<usize>,
     starts: Vec<StartReport>,
     diagnosis: Option<String>,
-) -> Plan {
-    let trajectory =
-        Trajectory::new(&scenario.points, &intervals).expect("validated intervals are positive");
-    let verification = verify::verify(scenario, &trajectory);
-    Plan {
+}
+
+fn finished(
+    problem: Problem,
+    status: PlanStatus,
+    intervals: Vec<f64>,
+    outcome: Outcome,
+) -> Result<Plan, PlanError> {
+    let trajectory = Trajectory::new(&problem.points, &intervals)?;
+    let verification = verify::verify(&problem, &trajectory);
+    Ok(Plan {
+        problem,
         status,
         intervals,
         trajectory,
         verification,
-        kkt,
-        iterations,
-        chosen_start,
-        starts,
-        diagnosis,
+        kkt: outcome.kkt,
+        iterations: outcome.iterations,
+        chosen_start: outcome.chosen_start,
+        starts: outcome.starts,
+        diagnosis: outcome.diagnosis,
         solve_time: Duration::ZERO,
-    }
+    })
 }
 
-fn optimise(scenario: &Scenario) -> Plan {
-    let shapes = start_shapes(scenario);
-    let infeasible = |starts, reason| {
-        let h: Vec<f64> = shapes[0].1.clone();
-        finished(
-            scenario,
-            PlanStatus::Infeasible,
-            h,
-            None,
-            0,
-            None,
-            starts,
-            Some(reason),
-        )
-    };
-    if let Some(reason) = endpoint_gravity_check(scenario) {
-        return infeasible(vec![], reason);
+fn optimise(problem: Problem, settings: &PlanSettings, clock: Instant) -> Result<Plan, PlanError> {
+    let shapes = start_shapes(&problem, settings);
+    if let Some(proof) = endpoint_gravity_check(&problem) {
+        let h = fallback_intervals(&problem, &shapes);
+        let outcome = Outcome {
+            diagnosis: Some(proof),
+            ..Outcome::default()
+        };
+        return finished(problem, PlanStatus::Infeasible, h, outcome);
     }
+    let deadline = clock + Duration::from_secs_f64(settings.time_limit);
+    let ctx = Context {
+        problem: &problem,
+        settings,
+        deadline,
+    };
     // Explore every start at a loose tolerance.
     let mut runs = Vec::new();
-    let mut blocked = None;
+    let mut notes: Vec<String> = via_point_gravity(&problem);
     for (name, shape) in &shapes {
-        let mut run = Run::new(scenario, name);
-        match scale_to_feasible(scenario, shape) {
-            Ok(h0) => {
-                run.report.initial_total_time = Some(h0.iter().sum());
-                run.x = Some(h0);
-                run.solve(scenario, &explore_settings(scenario));
-                run.report.explored_total_time = run.report.total_time;
+        let mut run = Run::new(&ctx, name);
+        if let Some(start) = scale_to_feasible(&problem, shape) {
+            if let Some(note) = start.note.filter(|n| !notes.contains(n)) {
+                notes.push(note);
             }
-            Err(reason) => blocked = Some(reason),
+            run.report.initial_total_time = Some(start.h.iter().sum());
+            run.x = Some(start.h);
+            run.solve(&ctx, &explore_settings(&ctx));
+            run.report.explored_total_time = run.report.total_time;
         }
         runs.push(run);
     }
@@ -234,9 +235,8 @@ fn optimise(scenario: &Scenario) -> Plan {
         )
     };
     order.sort_by(|&a, &b| {
-        key(&runs[a])
-            .partial_cmp(&key(&runs[b]))
-            .expect("finite times")
+        let (ka, kb) = (key(&runs[a]), key(&runs[b]));
+        ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
     });
     // Starts that explored to the same T (within the exploration tolerance) keep their order.
     if let Some(&first) = order.first() {
@@ -260,7 +260,10 @@ fn optimise(scenario: &Scenario) -> Plan {
                 continue;
             }
         }
-        runs[i].polish(scenario);
+        if Instant::now() >= deadline {
+            break;
+        }
+        runs[i].polish(&ctx);
         let time = |k: usize| runs[k].report.total_time.unwrap_or(f64::INFINITY);
         if runs[i].report.status == Some(SqpStatus::Converged)
             && chosen.is_none_or(|c| time(i) < time(c))
@@ -271,20 +274,39 @@ fn optimise(scenario: &Scenario) -> Plan {
     let tried = chosen.or(order.first().copied());
     let starts: Vec<StartReport> = runs.iter().map(|r| r.report.clone()).collect();
     let Some(i) = tried else {
-        return infeasible(
+        let h = fallback_intervals(&problem, &shapes);
+        let mut reasons = vec![
+            "no start could be evaluated (the spline or the dynamics are not finite at any start)"
+                .to_string(),
+        ];
+        reasons.extend(notes);
+        let outcome = Outcome {
             starts,
-            blocked.unwrap_or_else(|| "no start could be built".into()),
-        );
+            diagnosis: Some(reasons.join("; ")),
+            ..Outcome::default()
+        };
+        return finished(problem, PlanStatus::MaxIterations, h, outcome);
     };
     let s = &starts[i];
-    let status = match s.status {
+    let sqp_status = s.status;
+    let status = match sqp_status {
         Some(SqpStatus::Converged) => PlanStatus::Converged,
-        Some(SqpStatus::Infeasible) => PlanStatus::Infeasible,
+        // A locally infeasible SQP is no proof: the problem may be feasible elsewhere.
         _ => PlanStatus::MaxIterations,
     };
-    let h = s.intervals.clone().expect("a polished start has intervals");
-    let (kkt, it) = (s.kkt, s.iterations);
-    let mut plan = finished(scenario, status, h, kkt, it, Some(i), starts, None);
+    let h = s
+        .intervals
+        .clone()
+        .unwrap_or_else(|| fallback_intervals(&problem, &shapes));
+    let outcome = Outcome {
+        kkt: s.kkt,
+        iterations: s.iterations,
+        chosen_start: Some(i),
+        starts,
+        diagnosis: None,
+    };
+    let time_limit = settings.time_limit;
+    let mut plan = finished(problem, status, h, outcome)?;
     let worst = plan
         .verification
         .violations
@@ -295,31 +317,52 @@ fn optimise(scenario: &Scenario) -> Plan {
         (PlanStatus::Converged, Some(w)) => Some(format!(
             "the optimiser converged but the independent re-check finds a violation ({w}): please report this"
         )),
-        (status, worst) => {
-            let what = match status {
-                PlanStatus::Infeasible => "the optimiser found no feasible timing",
-                _ => "the optimiser stopped before converging (iteration limit or no progress)",
+        (_, worst) => {
+            let what = match sqp_status {
+                Some(SqpStatus::Infeasible) => "the optimiser found no timing that holds every limit from any start (locally infeasible: not a proof that none exists)".to_string(),
+                Some(SqpStatus::TimeLimit) => format!("the optimiser stopped at the planning time limit of {} s ([plan] time_limit)", format::num(time_limit)),
+                Some(SqpStatus::MaxIterations) => "the optimiser reached its iteration limit ([plan] max_iterations) before converging".to_string(),
+                _ => "the optimiser stopped before converging (no further progress possible)".to_string(),
             };
-            Some(match worst {
-                Some(w) => format!("{what}; at its last point: {w}"),
-                None => what.to_string(),
-            })
+            let mut parts = vec![what];
+            parts.extend(notes);
+            if let Some(w) = worst {
+                parts.push(format!("at its last point: {w}"));
+            }
+            Some(parts.join("; "))
         }
     };
-    plan
+    Ok(plan)
+}
+
+/// Intervals to report when no start produced any: the first shape, lifted to `min_interval`.
+fn fallback_intervals(problem: &Problem, shapes: &[(String, Vec<f64>)]) -> Vec<f64> {
+    shapes[0]
+        .1
+        .iter()
+        .map(|h| h.max(problem.min_interval))
+        .collect()
+}
+
+/// What every start shares: the problem, the settings and the deadline.
+struct Context<'a> {
+    problem: &'a Problem,
+    settings: &'a PlanSettings,
+    deadline: Instant,
 }
 
 /// SQP settings of the exploration of a start: loose, to tell the starts apart cheaply.
-fn explore_settings(scenario: &Scenario) -> SqpSettings {
+fn explore_settings(ctx: &Context) -> SqpSettings {
     SqpSettings {
-        max_iterations: scenario.plan.max_iterations,
+        max_iterations: ctx.settings.max_iterations,
         feasibility_tol: EXPLORE_TOL,
         kkt_tol: EXPLORE_TOL,
         qp_tol: EXPLORE_QP_TOL,
         // Loose subproblems need no refined linear solves; polishing refines them.
         qp_refinement: false,
-        step_floor: scenario.plan.min_interval,
-        trace: scenario.plan.trace,
+        step_floor: ctx.problem.min_interval,
+        trace: ctx.settings.trace,
+        deadline: Some(ctx.deadline),
         ..SqpSettings::default()
     }
 }
@@ -342,11 +385,11 @@ struct Run {
 }
 
 impl Run {
-    fn new(scenario: &Scenario, shape: &str) -> Self {
-        let k = scenario.plan.torque_samples;
+    fn new(ctx: &Context, shape: &str) -> Self {
+        let k = ctx.settings.torque_samples;
         let mut samples = Vec::new();
-        if scenario.limits.torque.is_some() {
-            for segment in 0..=scenario.points.len() {
+        if ctx.problem.limits.torque.is_some() {
+            for segment in 0..ctx.problem.num_intervals() {
                 // The start of the first segment is at rest: its torque does not depend on h.
                 let first = usize::from(segment == 0);
                 samples.extend((first..k).map(|j| Sample {
@@ -377,14 +420,14 @@ impl Run {
     }
 
     /// One SQP solve with the current torque points, from the current point.
-    fn solve(&mut self, scenario: &Scenario, settings: &SqpSettings) {
+    fn solve(&mut self, ctx: &Context, settings: &SqpSettings) {
         let Some(x) = self.x.take() else { return };
         // Initial Lagrangian Hessian: the limited quantities scale like h^-p (p = 1..3), so at
         // a minimum-time point the Lagrangian's curvature in h_i is of order 1/h_i.
         let hessian = self.hessian.take().unwrap_or_else(|| {
             DMatrix::from_diagonal(&DVector::from_iterator(x.len(), x.iter().map(|h| 1.0 / h)))
         });
-        let problem = TimingProblem::new(scenario, self.samples.clone(), self.peaks.clone());
+        let problem = TimingProblem::new(ctx.problem, self.samples.clone(), self.peaks.clone());
         let result = sqp::solve(&problem, &x, Some(hessian), settings);
         let r = &mut self.report;
         r.rounds += 1;
@@ -400,20 +443,22 @@ impl Run {
 
     /// Starts tracking every local torque maximum at the current point above `fraction` of its
     /// limit that is not tracked yet; returns whether there was any.
-    fn track_peaks(&mut self, scenario: &Scenario, fraction: f64) -> bool {
-        let (Some(limits), Some(x)) = (&scenario.limits.torque, &self.x) else {
+    fn track_peaks(&mut self, problem: &Problem, fraction: f64) -> bool {
+        let (Some(limits), Some(x)) = (&problem.limits.torque, &self.x) else {
             return false;
         };
-        let traj = Trajectory::new(&scenario.points, x).expect("positive intervals");
+        let Ok(traj) = Trajectory::new(&problem.points, x) else {
+            return false;
+        };
         let w = PEAK_HALF_WIDTH;
         let mut added = false;
         for segment in 0..traj.num_segments() {
-            for peak in torque_peaks(&scenario.arm, &traj, segment, REFINE_SAMPLES_PER_SEGMENT) {
-                if peak.value <= limits[peak.joint] * fraction {
+            for peak in torque_peaks(&problem.arm, &traj, segment, REFINE_SAMPLES_PER_SEGMENT) {
+                if peak.value <= limits[peak.joint] * fraction || !peak.value.is_finite() {
                     continue;
                 }
                 let sign =
-                    verify::torque_at(&scenario.arm, &traj, segment, peak.s)[peak.joint].signum();
+                    verify::torque_at(&problem.arm, &traj, segment, peak.s)[peak.joint].signum();
                 let tracked = self.peaks.iter().any(|p| {
                     p.segment == segment
                         && p.joint == peak.joint
@@ -437,22 +482,23 @@ impl Run {
 
     /// Full-tolerance SQP rounds; after each, local torque maxima over the limit become tracked
     /// peaks, until there are none.
-    fn polish(&mut self, scenario: &Scenario) {
+    fn polish(&mut self, ctx: &Context) {
         self.report.polished = true;
         let settings = SqpSettings {
-            max_iterations: scenario.plan.max_iterations,
+            max_iterations: ctx.settings.max_iterations,
             feasibility_tol: PLAN_FEASIBILITY_TOL,
             kkt_tol: KKT_TOL,
-            step_floor: scenario.plan.min_interval,
-            trace: scenario.plan.trace,
+            step_floor: ctx.problem.min_interval,
+            trace: ctx.settings.trace,
+            deadline: Some(ctx.deadline),
             ..SqpSettings::default()
         };
         for _ in 0..MAX_REFINEMENT_ROUNDS {
-            self.solve(scenario, &settings);
+            self.solve(ctx, &settings);
             if self.report.status != Some(SqpStatus::Converged) {
                 return;
             }
-            let added = self.track_peaks(scenario, 1.0 + PLAN_FEASIBILITY_TOL);
+            let added = self.track_peaks(ctx.problem, 1.0 + PLAN_FEASIBILITY_TOL);
             if !added {
                 return;
             }
@@ -471,21 +517,28 @@ const REFINE_SAMPLES_PER_SEGMENT: usize = 128;
 /// round's dense scan.
 const PEAK_HALF_WIDTH: f64 = 0.05;
 
-/// The torque at the ends of the motion is the gravity torque (the arm is at rest there).
-fn endpoint_gravity_check(scenario: &Scenario) -> Option<String> {
-    let limits = scenario.limits.torque.as_ref()?;
-    let ends = [
-        (1, &scenario.points[0]),
-        (scenario.points.len(), scenario.points.last()?),
-    ];
-    for (index, point) in ends {
-        let g = scenario.arm.gravity_torque(point);
+/// The proof of infeasibility the planner can give: the arm is at rest at both ends of the
+/// motion, so the torque there is the gravity torque whatever the timing. Checked exactly
+/// (against the planned limit, within [`LIMIT_REL_TOL`]), with no margin.
+fn endpoint_gravity_check(problem: &Problem) -> Option<String> {
+    let limits = problem.limits.torque.as_ref()?;
+    let m = problem.points.len();
+    for (index, point) in [(1, &problem.points[0]), (m, &problem.points[m - 1])] {
+        let g = problem.arm.gravity_torque(point);
         for (j, (gj, lim)) in g.iter().zip(limits).enumerate() {
             if verify::exceeds(gj.abs(), *lim) {
                 return Some(format!(
-                    "joint {}: holding point {index} still takes a gravity torque of {:.4} N m, above its limit {lim} N m; no timing can start or end there",
+                    "joint {}: holding point {index} (where the motion {} at rest) takes a gravity torque of {} N m, above its {}limit {} N m; no timing can {} there",
                     j + 1,
-                    gj.abs()
+                    if index == 1 { "starts" } else { "ends" },
+                    format::num(gj.abs()),
+                    if problem.torque_headroom > 0.0 {
+                        "planned "
+                    } else {
+                        ""
+                    },
+                    format::num(*lim),
+                    if index == 1 { "start" } else { "end" },
                 ));
             }
         }
@@ -493,11 +546,37 @@ fn endpoint_gravity_check(scenario: &Scenario) -> Option<String> {
     None
 }
 
-/// Interval shapes to start from: (name, shape), `scenario.plan.starts` of them.
-fn start_shapes(scenario: &Scenario) -> Vec<(String, Vec<f64>)> {
-    let points = &scenario.points;
+/// Interior via points where holding still takes more than a torque limit: not a proof of
+/// infeasibility (the arm passes there moving, and acceleration can carry part of gravity),
+/// but the reason a slow plan through them cannot exist. Exact, no margin.
+fn via_point_gravity(problem: &Problem) -> Vec<String> {
+    let Some(limits) = problem.limits.torque.as_ref() else {
+        return Vec::new();
+    };
+    let m = problem.points.len();
+    let mut notes = Vec::new();
+    for (k, point) in problem.points.iter().enumerate().take(m - 1).skip(1) {
+        let g = problem.arm.gravity_torque(point);
+        for (j, (gj, lim)) in g.iter().zip(limits).enumerate() {
+            if verify::exceeds(gj.abs(), *lim) {
+                notes.push(format!(
+                    "joint {}: holding via point {} takes a gravity torque of {} N m, above the limit {} N m, so the arm can only pass there while accelerating (no slow timing exists)",
+                    j + 1,
+                    k + 1,
+                    format::num(gj.abs()),
+                    format::num(*lim)
+                ));
+            }
+        }
+    }
+    notes
+}
+
+/// Interval shapes to start from: (name, shape), `settings.starts` of them.
+fn start_shapes(problem: &Problem, settings: &PlanSettings) -> Vec<(String, Vec<f64>)> {
+    let points = &problem.points;
     let m = points.len();
-    let nj = scenario.num_joints();
+    let nj = problem.num_joints();
     // Time per pair of consecutive points, from the largest joint displacement (normalised by
     // the velocity limit where there is one).
     let mut pair: Vec<f64> = (0..m - 1)
@@ -505,7 +584,7 @@ fn start_shapes(scenario: &Scenario) -> Vec<(String, Vec<f64>)> {
             (0..nj)
                 .map(|j| {
                     let d = (points[k + 1][j] - points[k][j]).abs();
-                    scenario.limits.velocity.as_ref().map_or(d, |v| d / v[j])
+                    problem.limits.velocity.as_ref().map_or(d, |v| d / v[j])
                 })
                 .fold(0.0, f64::max)
         })
@@ -524,11 +603,11 @@ fn start_shapes(scenario: &Scenario) -> Vec<(String, Vec<f64>)> {
         chord.extend([2.0 * pair[m - 2] / 3.0, pair[m - 2] / 3.0]);
     }
     let mut shapes = vec![("chord".to_string(), chord.clone())];
-    if scenario.plan.starts > 1 {
+    if settings.starts > 1 {
         shapes.push(("uniform".to_string(), vec![1.0; m + 1]));
     }
-    let mut rng = ChaCha8Rng::seed_from_u64(scenario.plan.seed);
-    for k in 2..scenario.plan.starts {
+    let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
+    for k in 2..settings.starts {
         let shape = chord
             .iter()
             .map(|h| h * rng.random_range(-1.0f64..1.0).exp())
@@ -538,31 +617,44 @@ fn start_shapes(scenario: &Scenario) -> Vec<(String, Vec<f64>)> {
     shapes
 }
 
+/// A start scaled to feasibility, and what could not be made feasible by scaling.
+struct Start {
+    h: Vec<f64>,
+    note: Option<String>,
+}
+
 /// Slows the interval shape down uniformly (and lifts intervals to `min_interval`) until every
-/// limit holds, with [`START_TORQUE_MARGIN`] on the torque. Errors name the joint and place
-/// where gravity alone breaks the torque limit along this shape's path.
-fn scale_to_feasible(scenario: &Scenario, shape: &[f64]) -> Result<Vec<f64>, String> {
-    let mut h = shape.to_vec();
-    let h_min = scenario.plan.min_interval;
+/// limit holds, with [`START_TORQUE_MARGIN`] on the part of the torque that scaling changes.
+/// Where gravity alone breaks a torque limit along this shape's path, no scaling helps: the
+/// start is returned as the other limits scale it, with a note. `None` when the shape cannot
+/// be evaluated at all.
+fn scale_to_feasible(problem: &Problem, shape: &[f64]) -> Option<Start> {
+    let h_min = problem.min_interval;
+    let mut h: Vec<f64> = shape.iter().map(|v| v.max(h_min)).collect();
     for _ in 0..50 {
-        let c = required_scale(scenario, &h)?;
+        let (c, note) = required_scale(problem, &h)?;
         let lifted = h.iter().any(|&v| v < h_min);
         if c <= 1.0 && !lifted {
-            return Ok(h);
+            return Some(Start { h, note });
         }
         let factor = c.max(1.0);
         for v in &mut h {
             *v = (*v * factor).max(h_min);
         }
+        if !h.iter().all(|v| v.is_finite()) {
+            return None;
+        }
     }
-    Err("could not scale a start to feasibility".into())
+    let note = required_scale(problem, &h).and_then(|(_, note)| note);
+    Some(Start { h, note })
 }
 
-/// The smallest uniform time-scale factor that makes intervals `h` feasible (may be below 1).
-fn required_scale(scenario: &Scenario, h: &[f64]) -> Result<f64, String> {
-    let traj = Trajectory::new(&scenario.points, h).map_err(|e| e.to_string())?;
-    let lim = &scenario.limits;
-    let nj = scenario.num_joints();
+/// The smallest uniform time-scale factor that makes intervals `h` feasible (may be below 1),
+/// ignoring the torque samples where gravity alone breaks the limit (named in the note).
+fn required_scale(problem: &Problem, h: &[f64]) -> Option<(f64, Option<String>)> {
+    let traj = Trajectory::new(&problem.points, h).ok()?;
+    let lim = &problem.limits;
+    let nj = problem.num_joints();
     let mut c = 0.0_f64;
     for i in 0..traj.num_segments() {
         for j in 0..nj {
@@ -578,13 +670,15 @@ fn required_scale(scenario: &Scenario, h: &[f64]) -> Result<f64, String> {
             }
         }
     }
+    let mut note = None;
     if let Some(tl) = &lim.torque {
         // τ(c) = D/c² + G at a fixed fraction, with D = τ(1) - G: need |D x + G| <= τ' (x = 1/c²).
         let mut x_max = f64::INFINITY;
-        let arm = &scenario.arm;
+        let arm = &problem.arm;
         let zero = vec![0.0; nj];
         let mut tau = vec![0.0; nj];
         let mut grav = vec![0.0; nj];
+        let mut worst: Option<(f64, usize, usize, f64)> = None;
         for i in 0..traj.num_segments() {
             for k in 0..=START_SAMPLES_PER_SEGMENT {
                 let s = k as f64 / START_SAMPLES_PER_SEGMENT as f64;
@@ -592,20 +686,20 @@ fn required_scale(scenario: &Scenario, h: &[f64]) -> Result<f64, String> {
                 arm.inverse_dynamics(&st.q, &st.qd, &st.qdd, &mut tau);
                 arm.inverse_dynamics(&st.q, &zero, &zero, &mut grav);
                 for j in 0..nj {
-                    let limit = tl[j] * (1.0 - START_TORQUE_MARGIN);
                     let (d, g) = (tau[j] - grav[j], grav[j]);
-                    if g.abs() > limit {
-                        return Err(format!(
-                            "joint {}: along this path the gravity torque alone reaches {:.4} N m, above {:.4} N m ({} % below its limit {} N m), on segment {} at t = {:.4} s of the unscaled start; slowing down cannot fix that",
-                            j + 1,
-                            g.abs(),
-                            limit,
-                            100.0 * START_TORQUE_MARGIN,
-                            tl[j],
-                            i + 1,
-                            traj.time_of(i, s)
-                        ));
+                    if !(d.is_finite() && g.is_finite()) {
+                        return None;
                     }
+                    if g.abs() >= tl[j] {
+                        // Slowing down leaves gravity: this sample cannot be fixed by scaling.
+                        if worst.is_none_or(|w| g.abs() / tl[j] > w.0) {
+                            worst = Some((g.abs() / tl[j], j, i, traj.time_of(i, s)));
+                        }
+                        continue;
+                    }
+                    // The margin, where gravity leaves room for it; else halfway from gravity
+                    // to the limit (a margin that blames a feasible path is no margin).
+                    let limit = (tl[j] * (1.0 - START_TORQUE_MARGIN)).max(0.5 * (g.abs() + tl[j]));
                     if d > 0.0 {
                         x_max = x_max.min((limit - g) / d);
                     } else if d < 0.0 {
@@ -614,14 +708,25 @@ fn required_scale(scenario: &Scenario, h: &[f64]) -> Result<f64, String> {
                 }
             }
         }
-        if x_max.is_finite() {
+        if x_max.is_finite() && x_max > 0.0 {
             c = c.max(1.0 / x_max.sqrt());
+        }
+        if let Some((ratio, j, i, t)) = worst {
+            note = Some(format!(
+                "joint {}: along a start's path the gravity torque alone reaches {} % of the limit {} N m (segment {}, t = {} s of that start): no slower timing of that path holds it, so the start began infeasible",
+                j + 1,
+                format::digits(100.0 * ratio, 5),
+                format::num(tl[j]),
+                i + 1,
+                format::time(t)
+            ));
         }
     }
     // Guard against a shape already at rest everywhere (all points equal).
-    Ok(if c > 0.0 {
+    let c = if c > 0.0 && c.is_finite() {
         c * (1.0 + LIMIT_REL_TOL)
     } else {
         1.0
-    })
+    };
+    Some((c, note))
 }

@@ -1,345 +1,70 @@
-//! The minimum-time timing problem as a nonlinear program over the intervals `h`.
+//! The planning problem: what the planner, the verifier and every report work on, built once
+//! from a scenario.
 //!
-//! ```text
-//! minimise  T = Σ h_i   subject to, for every joint j with a limit:
-//!   ±v_j(knot k) / V_j - 1 <= 0                     interior knots (ends are at rest)
-//!   ±v_j(peak of segment i) / V_j - 1 <= 0          where the acceleration crosses zero
-//!   ±M_j,k / A_j - 1 <= 0                           interior knots (|a| peaks at knots)
-//!   ±(M_j,i+1 - M_j,i) / (h_i J_j) - 1 <= 0         every segment (jerk is constant)
-//!   ±τ_j(segment i, fraction s) / TAU_j - 1 <= 0    at the torque sample points
-//!   h_i >= h_min
-//! ```
-//!
-//! All constraints are scaled to be dimensionless. Their Jacobian is exact: every row is
-//! evaluated on [`Dual`] numbers, once per interval (forward-mode differentiation of the spline
-//! system and of the inverse dynamics). The velocity-peak rows sit at the fraction where
-//! the velocity is stationary, so holding it fixed gives the peak's derivative.
-//! The torque sample points are chosen by the planner (a base grid plus refined maximisers);
-//! the torque at the very start and end is the gravity torque, independent of `h`, and is not a
-//! row (the planner checks it before optimising).
+//! It holds the arm, the via points, the limits *as planned* (the torque limits less the
+//! scenario's headroom) beside the user's own, and the smallest interval. A [`Plan`](super::Plan)
+//! carries the problem it solves, so a report never has to guess which limits a plan was
+//! made and checked against.
 
-use nalgebra::{DMatrix, DVector};
-
+use crate::limits::{Limits, Quantity};
 use crate::model::Arm;
-use crate::plan::sqp::Nlp;
-use crate::plan::trajectory::{JointValues, Trajectory};
-use crate::scalar::{Dual, Real};
 use crate::scenario::Scenario;
 
-/// What one constraint row bounds.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum RowKind {
-    /// Velocity at the start of segment `segment` (an interior knot).
-    KnotVelocity,
-    /// Velocity at the stationary point inside segment `segment`.
-    PeakVelocity,
-    /// Acceleration at the start of segment `segment` (an interior knot).
-    KnotAcceleration,
-    /// Jerk on segment `segment`.
-    Jerk,
-    /// Torque at sample point `sample` (index into [`TimingProblem::samples`]).
-    Torque {
-        /// Sample index.
-        sample: usize,
-    },
-    /// A tracked local torque maximum (index into [`TimingProblem::peaks`]).
-    TorquePeak {
-        /// Peak index.
-        peak: usize,
-    },
+/// One minimum-time planning problem (SI units).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Problem {
+    /// The arm (the scenario's model).
+    pub arm: Arm,
+    /// Joint-space via points (rad).
+    pub points: Vec<Vec<f64>>,
+    /// The limits planned and verified against: the user's, with the torque limits reduced by
+    /// the headroom.
+    pub limits: Limits,
+    /// The limits as the user gave them (the actuators saturate at these torques).
+    pub user_limits: Limits,
+    /// Fraction of every torque limit kept for the feedback.
+    pub torque_headroom: f64,
+    /// Smallest interval between knots (s).
+    pub min_interval: f64,
 }
 
-/// One constraint row: `sign * quantity / limit - 1 <= 0`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Row {
-    /// What it bounds.
-    pub kind: RowKind,
-    /// Joint (0-based).
-    pub joint: usize,
-    /// Segment (0-based).
-    pub segment: usize,
-    /// +1 or -1.
-    pub sign: f64,
-    /// The limit (SI).
-    pub limit: f64,
-}
-
-/// A torque sample point: segment and fraction.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Sample {
-    /// Segment (0-based).
-    pub segment: usize,
-    /// Fraction of the segment in [0, 1].
-    pub s: f64,
-}
-
-/// A local maximum of `sign * τ_joint` on a segment, tracked within a bracket of fractions:
-/// its row is the torque at the maximiser (located exactly, as a root of dτ/ds, every time the
-/// constraints are evaluated), so the row is the smooth peak value and, the torque being
-/// stationary there, its derivative is the partial derivative at the maximiser held fixed.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TrackedPeak {
-    /// Segment (0-based).
-    pub segment: usize,
-    /// Joint (0-based).
-    pub joint: usize,
-    /// +1 for a maximum of τ, -1 for a minimum.
-    pub sign: f64,
-    /// The bracket of fractions searched.
-    pub bracket: [f64; 2],
-}
-
-/// The timing NLP of one scenario with a given set of torque sample points.
-pub struct TimingProblem<'a> {
-    scenario: &'a Scenario,
-    /// Torque sample points.
-    pub samples: Vec<Sample>,
-    /// Tracked torque maxima.
-    pub peaks: Vec<TrackedPeak>,
-    /// Constraint rows, torque rows of one sample consecutive.
-    pub rows: Vec<Row>,
-}
-
-impl<'a> TimingProblem<'a> {
-    /// Builds the rows for `scenario` with torque sample points `samples` and tracked maxima
-    /// `peaks`.
-    pub fn new(scenario: &'a Scenario, samples: Vec<Sample>, peaks: Vec<TrackedPeak>) -> Self {
-        let nj = scenario.num_joints();
-        let ns = scenario.points.len() + 1;
-        let lim = &scenario.limits;
-        let mut rows = Vec::new();
-        let mut push = |kind, joint, segment, limit: f64| {
-            for sign in [1.0, -1.0] {
-                rows.push(Row {
-                    kind,
-                    joint,
-                    segment,
-                    sign,
-                    limit,
-                });
-            }
-        };
-        for j in 0..nj {
-            if let Some(v) = &lim.velocity {
-                for i in 0..ns {
-                    if i > 0 {
-                        push(RowKind::KnotVelocity, j, i, v[j]);
-                    }
-                    push(RowKind::PeakVelocity, j, i, v[j]);
-                }
-            }
-            if let Some(a) = &lim.acceleration {
-                for i in 1..ns {
-                    push(RowKind::KnotAcceleration, j, i, a[j]);
-                }
-            }
-            if let Some(jl) = &lim.jerk {
-                for i in 0..ns {
-                    push(RowKind::Jerk, j, i, jl[j]);
-                }
-            }
-        }
-        if let Some(t) = &lim.torque {
-            for (k, sm) in samples.iter().enumerate() {
-                for j in 0..nj {
-                    for sign in [1.0, -1.0] {
-                        // A tracked peak whose bracket holds this sample bounds it already.
-                        let covered = peaks.iter().any(|p| {
-                            p.segment == sm.segment
-                                && p.joint == j
-                                && p.sign == sign
-                                && (p.bracket[0]..=p.bracket[1]).contains(&sm.s)
-                        });
-                        if !covered {
-                            let kind = RowKind::Torque { sample: k };
-                            rows.push(Row {
-                                kind,
-                                joint: j,
-                                segment: sm.segment,
-                                sign,
-                                limit: t[j],
-                            });
-                        }
-                    }
-                }
-            }
-            for (k, p) in peaks.iter().enumerate() {
-                let kind = RowKind::TorquePeak { peak: k };
-                rows.push(Row {
-                    kind,
-                    joint: p.joint,
-                    segment: p.segment,
-                    sign: p.sign,
-                    limit: t[p.joint],
-                });
-            }
+impl Problem {
+    /// The problem of `scenario`.
+    pub fn new(scenario: &Scenario) -> Self {
+        let user_limits = scenario.limits.clone();
+        let keep = 1.0 - scenario.plan.torque_headroom;
+        let mut limits = user_limits.clone();
+        if let Some(t) = &mut limits.torque {
+            t.iter_mut().for_each(|v| *v *= keep);
         }
         Self {
-            scenario,
-            samples,
-            peaks,
-            rows,
+            arm: scenario.arm.clone(),
+            points: scenario.points.clone(),
+            limits,
+            user_limits,
+            torque_headroom: scenario.plan.torque_headroom,
+            min_interval: scenario.plan.min_interval,
         }
     }
 
-    /// The scenario.
-    pub fn scenario(&self) -> &Scenario {
-        self.scenario
+    /// Number of joints.
+    pub fn num_joints(&self) -> usize {
+        self.arm.num_joints()
     }
 
-    /// Fractions at which the tracked peaks currently are, on the trajectory of intervals `h`.
-    pub fn peak_fractions(&self, traj: &Trajectory<f64>) -> Vec<f64> {
-        self.peaks
-            .iter()
-            .map(|p| locate_torque_max(&self.scenario.arm, traj, p))
-            .collect()
+    /// Number of knot intervals (via points + 1).
+    pub fn num_intervals(&self) -> usize {
+        self.points.len() + 1
     }
 
-    /// Values of `rows` (indices into [`Self::rows`]) on trajectory `traj`, with the tracked
-    /// peaks at `peak_at` (from [`Self::peak_fractions`]).
-    pub fn evaluate<T: Real>(
-        &self,
-        traj: &Trajectory<T>,
-        rows: &[usize],
-        peak_at: &[f64],
-    ) -> Vec<T> {
-        let arm = &self.scenario.arm;
-        let nj = arm.num_joints();
-        let one = T::cst(1.0);
-        let mut tau: JointValues<T> = smallvec::smallvec![T::cst(0.0); nj];
-        let mut tau_sample = usize::MAX;
-        rows.iter()
-            .map(|&r| {
-                let row = self.rows[r];
-                let spline = traj.joint(row.joint);
-                let i = row.segment;
-                let quantity = match row.kind {
-                    RowKind::KnotVelocity => spline.state(i, T::cst(0.0)).v,
-                    RowKind::PeakVelocity => {
-                        let s = spline.velocity_peak_fraction(i);
-                        spline.state(i, T::cst(s)).v
-                    }
-                    RowKind::KnotAcceleration => spline.knot_accelerations()[i],
-                    RowKind::Jerk => spline.state(i, T::cst(0.0)).j,
-                    RowKind::Torque { sample } => {
-                        if sample != tau_sample {
-                            let sm = self.samples[sample];
-                            let st = traj.state(sm.segment, T::cst(sm.s));
-                            arm.inverse_dynamics(&st.q, &st.qd, &st.qdd, &mut tau);
-                            tau_sample = sample;
-                        }
-                        tau[row.joint]
-                    }
-                    RowKind::TorquePeak { peak } => {
-                        let st = traj.state(i, T::cst(peak_at[peak]));
-                        arm.inverse_dynamics(&st.q, &st.qd, &st.qdd, &mut tau);
-                        tau_sample = usize::MAX;
-                        tau[row.joint]
-                    }
-                };
-                T::cst(row.sign) * quantity / T::cst(row.limit) - one
-            })
-            .collect()
+    /// The planned limit of `quantity` for joint `j` (0-based), if limited.
+    pub fn limit(&self, quantity: Quantity, j: usize) -> Option<f64> {
+        self.limits[quantity].as_ref().map(|l| l[j])
     }
 
-    fn trajectory<T: Real>(&self, h: &[T]) -> Trajectory<T> {
-        Trajectory::new(&self.scenario.points, h).expect("intervals kept positive by the bounds")
+    /// The user's limit of `quantity` for joint `j`, if it differs from the planned one.
+    pub fn user_limit_if_different(&self, quantity: Quantity, j: usize) -> Option<f64> {
+        let user = self.user_limits[quantity].as_ref()?[j];
+        (Some(user) != self.limit(quantity, j)).then_some(user)
     }
 }
-
-impl Nlp for TimingProblem<'_> {
-    fn num_vars(&self) -> usize {
-        self.scenario.points.len() + 1
-    }
-
-    fn lower_bounds(&self) -> Vec<f64> {
-        vec![self.scenario.plan.min_interval; self.num_vars()]
-    }
-
-    fn objective(&self, x: &[f64]) -> f64 {
-        x.iter().sum()
-    }
-
-    fn gradient(&self, x: &[f64]) -> DVector<f64> {
-        DVector::from_element(x.len(), 1.0)
-    }
-
-    fn constraints(&self, x: &[f64]) -> Vec<f64> {
-        let all: Vec<usize> = (0..self.rows.len()).collect();
-        let traj = self.trajectory(x);
-        let peak_at = self.peak_fractions(&traj);
-        self.evaluate(&traj, &all, &peak_at)
-    }
-
-    fn jacobian(&self, x: &[f64], rows: &[usize]) -> DMatrix<f64> {
-        let n = x.len();
-        let mut jac = DMatrix::zeros(rows.len(), n);
-        let peak_at = self.peak_fractions(&self.trajectory(x));
-        let mut h: Vec<Dual> = x.iter().map(|&v| Dual::cst(v)).collect();
-        for col in 0..n {
-            h[col].d = 1.0;
-            let values = self.evaluate(&self.trajectory(&h), rows, &peak_at);
-            for (r, v) in values.iter().enumerate() {
-                jac[(r, col)] = v.d;
-            }
-            h[col].d = 0.0;
-        }
-        jac
-    }
-}
-
-/// The fraction in `peak.bracket` where `peak.sign * τ_joint` is largest: a root of dτ/ds
-/// (derivative by dual numbers) bracketed by the Illinois variant of regula falsi, or the better
-/// end of the bracket when dτ/ds does not change sign there.
-pub fn locate_torque_max(arm: &Arm, traj: &Trajectory<f64>, peak: &TrackedPeak) -> f64 {
-    let nj = arm.num_joints();
-    let mut tau: JointValues<Dual> = smallvec::smallvec![Dual::cst(0.0); nj];
-    // (sign τ, sign dτ/ds) at s.
-    let mut eval = |s: f64| {
-        let st = traj.state_ds(peak.segment, Dual::new(s, 1.0));
-        arm.inverse_dynamics(&st.q, &st.qd, &st.qdd, &mut tau);
-        let t = tau[peak.joint];
-        (peak.sign * t.v, peak.sign * t.d)
-    };
-    let [mut a, mut b] = peak.bracket;
-    let (fa_val, mut ga) = eval(a);
-    let (fb_val, mut gb) = eval(b);
-    if !(ga > 0.0 && gb < 0.0) {
-        // No interior maximum in the bracket: the larger end.
-        return if fa_val >= fb_val { a } else { b };
-    }
-    let mut side = 0;
-    let mut previous = f64::NAN;
-    for _ in 0..MAX_ROOT_ITERATIONS {
-        let s = (a * gb - b * ga) / (gb - ga);
-        let (_, gs) = eval(s);
-        if gs == 0.0 || (s - previous).abs() <= ROOT_TOL {
-            return s;
-        }
-        previous = s;
-        if gs > 0.0 {
-            a = s;
-            ga = gs;
-            if side == 1 {
-                gb *= 0.5;
-            }
-            side = 1;
-        } else {
-            b = s;
-            gb = gs;
-            if side == -1 {
-                ga *= 0.5;
-            }
-            side = -1;
-        }
-        if (b - a) <= ROOT_TOL {
-            break;
-        }
-    }
-    (a * gb - b * ga) / (gb - ga)
-}
-
-/// Iteration cap of [`locate_torque_max`] (it converges superlinearly, in about 10).
-const MAX_ROOT_ITERATIONS: usize = 60;
-/// Bracket width (fraction of a segment) at which [`locate_torque_max`] stops.
-const ROOT_TOL: f64 = 1e-14;

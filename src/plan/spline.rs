@@ -92,6 +92,9 @@ pub enum SplineError {
     /// The linear system is singular (never for positive intervals; kept for robustness).
     #[error("the spline system is singular")]
     Singular,
+    /// The solution overflowed or lost all precision (intervals or angles far out of scale).
+    #[error("the spline through these points and intervals is not finite in floating point")]
+    NotFinite,
 }
 
 impl<T: Real> JointSpline<T> {
@@ -165,6 +168,13 @@ impl<T: Real> JointSpline<T> {
         mk[1..n - 1].copy_from_slice(&x);
         q[1] = q[0] + a_start * mk[1];
         q[n - 2] = q[n - 1] + b_end * mk[n - 2];
+        // Jerk (M_{i+1} - M_i) / h and the h² M terms must be representable too.
+        let finite = |v: &T| v.value().is_finite();
+        let jerk_finite = (0..n - 1).all(|i| ((mk[i + 1] - mk[i]) / h[i]).value().is_finite());
+        let curvature_finite = (0..n - 1).all(|i| (h[i] * h[i] * mk[i]).value().is_finite());
+        if !(q.iter().all(finite) && mk.iter().all(finite) && jerk_finite && curvature_finite) {
+            return Err(SplineError::NotFinite);
+        }
         Ok(Self {
             h: h.to_vec(),
             q,
@@ -230,9 +240,13 @@ impl<T: Real> JointSpline<T> {
         let mut velocity_at = 0.0;
         for s in [0.0, 1.0, self.velocity_peak_fraction(i)] {
             let v = self.state(i, T::cst(s)).v.value().abs();
-            if v > velocity {
-                velocity = v;
+            // Not finite: the peak is unknown, and stays so (NaN, never 0).
+            if v.is_nan() || v > velocity {
+                velocity = if v.is_nan() { f64::NAN } else { v };
                 velocity_at = s;
+                if v.is_nan() {
+                    break;
+                }
             }
         }
         let (a0, a1) = (self.m[i].value().abs(), self.m[i + 1].value().abs());

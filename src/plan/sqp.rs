@@ -71,6 +71,8 @@ pub struct SqpSettings {
     pub qp_refinement: bool,
     /// Print one line per iteration to stderr (false).
     pub trace: bool,
+    /// Wall-clock time after which the solver stops with [`SqpStatus::TimeLimit`] (none).
+    pub deadline: Option<std::time::Instant>,
 }
 
 impl Default for SqpSettings {
@@ -88,6 +90,7 @@ impl Default for SqpSettings {
             qp_tol: 1e-12,
             qp_refinement: true,
             trace: false,
+            deadline: None,
         }
     }
 }
@@ -103,9 +106,11 @@ pub enum SqpStatus {
     Infeasible,
     /// The iteration limit was reached.
     MaxIterations,
-    /// No progress was possible (line search or subproblem failure) before the KKT tolerances
-    /// were met.
+    /// No progress was possible (line search or subproblem failure, or a point where the
+    /// problem cannot be evaluated) before the KKT tolerances were met.
     Stalled,
+    /// The wall-clock deadline passed.
+    TimeLimit,
 }
 
 /// First-order optimality residuals of a point with its multiplier estimates.
@@ -172,6 +177,10 @@ pub fn solve(
     let mut margin = settings.working_margin;
     let mut working = working_set(&c, margin);
     let mut jac = problem.jacobian(&x, &working);
+    let evaluable = f.is_finite()
+        && g.iter().all(|v| v.is_finite())
+        && c.iter().all(|v| v.is_finite())
+        && jac.iter().all(|v| v.is_finite());
 
     let g_scale = g.amax().max(1.0);
     let x_scale = x.iter().fold(settings.step_floor, |m, v| m.max(v.abs()));
@@ -191,7 +200,23 @@ pub fn solve(
         hessian: DMatrix::zeros(0, 0),
     };
 
+    if !evaluable {
+        // Nothing can be linearised at the start: report it, do not iterate on NaN.
+        out.status = SqpStatus::Stalled;
+        out.iterations = 0;
+        out.x = x;
+        out.hessian = hessian;
+        return out;
+    }
     for iteration in 0..settings.max_iterations {
+        if settings
+            .deadline
+            .is_some_and(|d| std::time::Instant::now() >= d)
+        {
+            out.status = SqpStatus::TimeLimit;
+            out.iterations = iteration;
+            break;
+        }
         let step_bounds = step_bounds(&x, &lower, settings);
         let rhs: Vec<f64> = working.iter().map(|&i| -c[i]).collect();
         out.qp_solves += 1;
@@ -283,14 +308,19 @@ pub fn solve(
         let mut alpha = 1.0;
         let mut accepted = None;
         while alpha >= settings.min_step_length {
+            // The subproblem's bounds hold to its tolerance only: clip onto the variables'
+            // own bounds, so no trial point is ever outside them.
             let xt: Vec<f64> = x
                 .iter()
                 .zip(step.d.iter())
-                .map(|(xi, di)| xi + alpha * di)
+                .zip(&lower)
+                .map(|((xi, di), lo)| (xi + alpha * di).max(*lo))
                 .collect();
             let ft = problem.objective(&xt);
             let ct = problem.constraints(&xt);
-            if merit(ft, &ct) <= phi0 + settings.armijo * alpha * slope + noise {
+            let mt = merit(ft, &ct);
+            // A point where the problem is not finite is a failed trial, never an acceptance.
+            if mt.is_finite() && mt <= phi0 + settings.armijo * alpha * slope + noise {
                 accepted = Some((xt, ft, ct));
                 break;
             }
@@ -312,10 +342,15 @@ pub fn solve(
                         .zip(step.d.iter().zip(p.iter()))
                         .map(|(a, (b, c))| a + b + c)
                         .collect();
-                    if xs.iter().zip(&lower).all(|(v, lo)| *v >= *lo) {
+                    if xs
+                        .iter()
+                        .zip(&lower)
+                        .all(|(v, lo)| v.is_finite() && *v >= *lo)
+                    {
                         let fs = problem.objective(&xs);
                         let cs = problem.constraints(&xs);
-                        if merit(fs, &cs) <= phi0 + settings.armijo * slope + noise {
+                        let ms = merit(fs, &cs);
+                        if ms.is_finite() && ms <= phi0 + settings.armijo * slope + noise {
                             accepted = Some((xs, fs, cs));
                             break;
                         }
@@ -352,6 +387,12 @@ pub fn solve(
         let mut rows = working.clone();
         rows.extend(working_new.iter().filter(|i| !position.contains_key(i)));
         let jac_all = problem.jacobian(&x_new, &rows);
+        if !jac_all.iter().all(|v| v.is_finite()) || !g_new.iter().all(|v| v.is_finite()) {
+            // Accepted, but not differentiable there: stop at the last good point.
+            out.status = SqpStatus::Stalled;
+            out.iterations = iteration + 1;
+            break;
+        }
         let lambda = DVector::from_iterator(old, working.iter().map(|&i| out.multipliers[i]));
         let s = DVector::from_iterator(n, x_new.iter().zip(&x).map(|(a, b)| a - b));
         let y = (&g_new + jac_all.rows(0, old).transpose() * &lambda)
@@ -498,6 +539,15 @@ fn solve_qp(
     elastic: Option<f64>,
     sqp: &SqpSettings,
 ) -> Option<QpStep> {
+    let finite = |v: &f64| v.is_finite();
+    if !(hessian.iter().all(finite)
+        && g.iter().all(finite)
+        && jac.iter().all(finite)
+        && rhs.iter().all(finite)
+        && bounds.lower.iter().chain(&bounds.upper).all(finite))
+    {
+        return None;
+    }
     let n = g.len();
     let m = jac.nrows();
     let nv = n + usize::from(elastic.is_some());
@@ -563,6 +613,9 @@ fn solve_qp(
         _ => return None,
     }
     let sol = &solver.solution;
+    if !sol.x.iter().chain(&sol.z).all(|v| v.is_finite()) {
+        return None;
+    }
     Some(QpStep {
         d: DVector::from_column_slice(&sol.x[..n]),
         lambda: sol.z[..m].to_vec(),

@@ -5,52 +5,15 @@
 //! and every local maximum of |τ_j| among them is refined by golden-section search to
 //! [`MAXIMISER_TOL`] of the segment. This module does not optimise; it measures.
 
+use crate::format;
+use crate::limits::{PerQuantity, Quantity};
 use crate::model::Arm;
+use crate::plan::problem::Problem;
 use crate::plan::trajectory::{JointValues, Trajectory};
-use crate::scenario::Scenario;
 use crate::tolerance::{DENSE_SAMPLES_PER_SEGMENT, LIMIT_REL_TOL, MAXIMISER_TOL};
 
-/// A limited quantity.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Quantity {
-    /// Joint velocity.
-    Velocity,
-    /// Joint acceleration.
-    Acceleration,
-    /// Joint jerk.
-    Jerk,
-    /// Joint torque.
-    Torque,
-    /// A knot interval (against `min_interval`).
-    Interval,
-}
-
-impl Quantity {
-    /// Name for messages.
-    pub fn name(self) -> &'static str {
-        match self {
-            Quantity::Velocity => "velocity",
-            Quantity::Acceleration => "acceleration",
-            Quantity::Jerk => "jerk",
-            Quantity::Torque => "torque",
-            Quantity::Interval => "interval",
-        }
-    }
-
-    /// SI unit.
-    pub fn unit(self) -> &'static str {
-        match self {
-            Quantity::Velocity => "rad/s",
-            Quantity::Acceleration => "rad/s^2",
-            Quantity::Jerk => "rad/s^3",
-            Quantity::Torque => "N m",
-            Quantity::Interval => "s",
-        }
-    }
-}
-
-/// The largest |value| of one quantity of one joint over the whole plan, and where.
+/// The largest |value| of one quantity of one joint over the whole plan, and where. A value
+/// that could not be computed (not finite) is NaN here and `null` in JSON, never 0.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Peak {
     /// The maximum of |value| (SI).
@@ -61,14 +24,47 @@ pub struct Peak {
     pub time: f64,
 }
 
-/// A quantity over its limit.
+/// What a violation is of (in JSON: the quantity's name, or `interval`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Bounded {
+    /// A joint quantity against its limit.
+    Limit(Quantity),
+    /// A knot interval against `min_interval`.
+    Interval,
+}
+
+impl Bounded {
+    /// Name for messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            Bounded::Limit(q) => q.name(),
+            Bounded::Interval => "interval",
+        }
+    }
+
+    /// SI unit.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Bounded::Limit(q) => q.unit(),
+            Bounded::Interval => "s",
+        }
+    }
+}
+
+impl serde::Serialize for Bounded {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+/// A quantity over its limit (or not finite).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Violation {
     /// Joint (1-based); 0 for an interval.
     pub joint: usize,
     /// What.
-    pub quantity: Quantity,
-    /// Its value (SI).
+    pub quantity: Bounded,
+    /// Its value (SI); NaN (`null`) when it is not finite.
     pub value: f64,
     /// The limit (SI).
     pub limit: f64,
@@ -85,15 +81,11 @@ pub struct Violation {
 /// Per-joint maxima and the violations of a plan.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Verification {
-    /// max |velocity| per joint.
-    pub velocity: Vec<Peak>,
-    /// max |acceleration| per joint.
-    pub acceleration: Vec<Peak>,
-    /// max |jerk| per joint.
-    pub jerk: Vec<Peak>,
-    /// max |torque| per joint (dense, refined).
-    pub torque: Vec<Peak>,
-    /// Everything over its limit by more than [`LIMIT_REL_TOL`].
+    /// Per quantity, max |value| per joint (torque: dense, refined).
+    pub max: PerQuantity<Vec<Peak>>,
+    /// The shortest interval (s) and its index (0-based).
+    pub shortest_interval: (f64, usize),
+    /// Everything over its limit by more than [`LIMIT_REL_TOL`], or not finite.
     pub violations: Vec<Violation>,
 }
 
@@ -133,6 +125,16 @@ pub fn torque_peaks(
     let mut peaks = Vec::new();
     for j in 0..nj {
         let v = |k: usize| grid[k][j].abs();
+        // A torque that is not finite somewhere is the segment's maximum: NaN, never skipped.
+        if let Some(k) = (0..=samples).find(|&k| !v(k).is_finite()) {
+            peaks.push(TorquePeak {
+                joint: j,
+                segment: i,
+                s: k as f64 / samples as f64,
+                value: f64::NAN,
+            });
+            continue;
+        }
         for k in 0..=samples {
             let left = if k == 0 { f64::NEG_INFINITY } else { v(k - 1) };
             let right = if k == samples {
@@ -188,9 +190,10 @@ fn golden_max(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, x0: f64, f0: f64
     best
 }
 
-/// Re-checks the plan `traj` of `scenario`: maxima of every quantity and every violation.
-pub fn verify(scenario: &Scenario, traj: &Trajectory<f64>) -> Verification {
-    let nj = scenario.num_joints();
+/// Re-checks the plan `traj` of `problem`: maxima of every quantity and every violation. A
+/// maximum that is not finite anywhere stays NaN (a violation), whatever the other samples say.
+pub fn verify(problem: &Problem, traj: &Trajectory<f64>) -> Verification {
+    let nj = problem.num_joints();
     let ns = traj.num_segments();
     let knots = traj.knot_times();
     let zero = Peak {
@@ -198,101 +201,125 @@ pub fn verify(scenario: &Scenario, traj: &Trajectory<f64>) -> Verification {
         segment: 0,
         time: 0.0,
     };
-    let mut velocity = vec![zero; nj];
-    let mut acceleration = vec![zero; nj];
-    let mut jerk = vec![zero; nj];
-    let mut torque = vec![zero; nj];
-    let mut violations = Vec::new();
+    let mut max = PerQuantity::from_fn(|_| vec![zero; nj]);
     let update = |peak: &mut Peak, value: f64, segment: usize, time: f64| {
-        if value > peak.value {
+        if peak.value.is_nan() {
+            return;
+        }
+        if value.is_nan() || value > peak.value {
             *peak = Peak {
-                value,
+                value: if value.is_nan() { f64::NAN } else { value },
                 segment,
                 time,
             };
         }
     };
     for i in 0..ns {
+        let h = traj.intervals()[i];
         for j in 0..nj {
             let p = traj.joint(j).segment_peaks(i);
-            let h = traj.intervals()[i];
             update(
-                &mut velocity[j],
+                &mut max.velocity[j],
                 p.velocity,
                 i,
                 knots[i] + p.velocity_at * h,
             );
             update(
-                &mut acceleration[j],
+                &mut max.acceleration[j],
                 p.acceleration,
                 i,
                 knots[i] + p.acceleration_at * h,
             );
-            update(&mut jerk[j], p.jerk, i, knots[i]);
+            update(&mut max.jerk[j], p.jerk, i, knots[i]);
         }
-        for peak in torque_peaks(&scenario.arm, traj, i, DENSE_SAMPLES_PER_SEGMENT) {
+        for peak in torque_peaks(&problem.arm, traj, i, DENSE_SAMPLES_PER_SEGMENT) {
             update(
-                &mut torque[peak.joint],
+                &mut max.torque[peak.joint],
                 peak.value,
                 i,
                 traj.time_of(i, peak.s),
             );
         }
     }
-    let limits = &scenario.limits;
-    let checks = [
-        (Quantity::Velocity, &velocity, &limits.velocity),
-        (Quantity::Acceleration, &acceleration, &limits.acceleration),
-        (Quantity::Jerk, &jerk, &limits.jerk),
-        (Quantity::Torque, &torque, &limits.torque),
-    ];
-    for (quantity, peaks, limit) in checks {
+    let mut violations = Vec::new();
+    for (quantity, limit) in problem.limits.iter() {
         let Some(limit) = limit else { continue };
         for j in 0..nj {
-            let p = peaks[j];
+            let p = max[quantity][j];
             if exceeds(p.value, limit[j]) {
-                violations.push(violation(j + 1, quantity, p, limit[j], &knots));
+                violations.push(violation(
+                    j + 1,
+                    Bounded::Limit(quantity),
+                    p,
+                    limit[j],
+                    &knots,
+                ));
             }
         }
     }
-    let h_min = scenario.plan.min_interval;
+    let h_min = problem.min_interval;
+    let mut shortest = (f64::INFINITY, 0);
     for (i, &h) in traj.intervals().iter().enumerate() {
+        if h < shortest.0 {
+            shortest = (h, i);
+        }
         if h < h_min * (1.0 - LIMIT_REL_TOL) {
             let p = Peak {
                 value: h,
                 segment: i,
                 time: knots[i],
             };
-            let mut v = violation(0, Quantity::Interval, p, h_min, &knots);
+            let mut v = violation(0, Bounded::Interval, p, h_min, &knots);
             v.message = format!(
-                "interval {}: {:.6} s is below min_interval {} s (t = {:.4}-{:.4} s)",
+                "interval {}: {} s is below min_interval {} s (t = {}-{} s)",
                 i + 1,
-                h,
-                h_min,
-                knots[i],
-                knots[i + 1]
+                format::num(h),
+                format::num(h_min),
+                format::time(knots[i]),
+                format::time(knots[i + 1])
             );
             violations.push(v);
         }
     }
     Verification {
-        velocity,
-        acceleration,
-        jerk,
-        torque,
+        max,
+        shortest_interval: shortest,
         violations,
     }
 }
 
-/// Whether `value` exceeds `limit` beyond [`LIMIT_REL_TOL`].
+/// Whether `value` exceeds `limit` beyond [`LIMIT_REL_TOL`]; a value that is not finite always
+/// does (it cannot be shown to hold).
 pub fn exceeds(value: f64, limit: f64) -> bool {
-    value > limit * (1.0 + LIMIT_REL_TOL)
+    !(value.is_finite() && value <= limit * (1.0 + LIMIT_REL_TOL))
 }
 
-fn violation(joint: usize, quantity: Quantity, p: Peak, limit: f64, knots: &[f64]) -> Violation {
+fn violation(joint: usize, quantity: Bounded, p: Peak, limit: f64, knots: &[f64]) -> Violation {
     let seg = [knots[p.segment], knots[p.segment + 1]];
     let unit = quantity.unit();
-    let over = 100.0 * (p.value / limit - 1.0);
+    let message = if p.value.is_finite() {
+        let over = 100.0 * (p.value / limit - 1.0);
+        format!(
+            "joint {joint}: {} {} {unit} exceeds limit {} {unit} by {} % on segment {} (t = {}-{} s, worst at t = {} s)",
+            quantity.name(),
+            format::num(p.value),
+            format::num(limit),
+            format::digits(over, 5),
+            p.segment + 1,
+            format::time(seg[0]),
+            format::time(seg[1]),
+            format::time(p.time)
+        )
+    } else {
+        format!(
+            "joint {joint}: {} is not finite on segment {} (t = {}-{} s): it cannot be checked against its limit {} {unit}",
+            quantity.name(),
+            p.segment + 1,
+            format::time(seg[0]),
+            format::time(seg[1]),
+            format::num(limit)
+        )
+    };
     Violation {
         joint,
         quantity,
@@ -301,29 +328,6 @@ fn violation(joint: usize, quantity: Quantity, p: Peak, limit: f64, knots: &[f64
         segment: p.segment,
         segment_time: seg,
         time: p.time,
-        message: format!(
-            "joint {joint}: {} {} {unit} exceeds limit {} {unit} by {over:.3} % on segment {} (t = {:.4}-{:.4} s, worst at t = {:.4} s)",
-            quantity.name(),
-            significant(p.value),
-            significant(limit),
-            p.segment + 1,
-            seg[0],
-            seg[1],
-            p.time
-        ),
-    }
-}
-
-/// `x` with 7 significant digits, trailing zeros trimmed (for messages and tables).
-pub fn significant(x: f64) -> String {
-    if x == 0.0 || !x.is_finite() {
-        return format!("{x}");
-    }
-    let decimals = (6 - x.abs().log10().floor() as i32).max(0) as usize;
-    let s = format!("{x:.decimals$}");
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
+        message,
     }
 }

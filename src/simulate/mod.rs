@@ -8,5 +8,7 @@ pub mod simulation;
 
 pub use controller::ComputedTorque;
 pub use plant::Plant;
-pub use settings::{CheckSettings, Expectation, SimSettings};
-pub use simulation::{Observer, SimRecord, SimReport, SimSummary, simulate, simulate_observed};
+pub use settings::SimSettings;
+pub use simulation::{
+    Observer, SimRecord, SimReport, SimSummary, control_steps, simulate, simulate_observed,
+};

@@ -1,7 +1,10 @@
-//! Settings of the simulation (`[sim]`) and of the checks (`[checks]`), in SI units.
+//! Settings of the simulation (`[sim]`), in SI units, with their defaults and validation.
 //!
 //! Every realism knob is off by default: the plant is then the scenario's arm exactly.
-//! Defaults are in one place, [`SimSettings::new`] and [`CheckSettings::default`].
+//! Defaults are in one place, [`SimSettings::new`]; ranges in [`SimSettings::validate`].
+
+use crate::bounds;
+use crate::settings::{FieldError, in_range};
 
 /// The simulation of one scenario.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -10,7 +13,8 @@ pub struct SimSettings {
     pub enabled: bool,
     /// Control rate (Hz), zero-order hold between updates (default 1000).
     pub control_rate: f64,
-    /// Rapier substeps per control step (default [`DEFAULT_SUBSTEPS`]).
+    /// Rapier substeps per control step of the coarser of the two runs that are extrapolated
+    /// (the finer one takes twice as many; default [`DEFAULT_SUBSTEPS`]).
     pub substeps: usize,
     /// Natural frequency of the error dynamics (rad/s): Kp = ω², Kd = 2ζω (default 40).
     pub natural_frequency: f64,
@@ -40,11 +44,11 @@ pub struct SimSettings {
     pub seed: u64,
 }
 
-/// Rapier substeps per control step by default (0.25 ms at 1 kHz). Rapier's multibody
-/// integrator is first order, so the plant's own error halves with every doubling of the
-/// substeps; at 4 it is below 7e-5 rad on P1 and P2 (7 % of the default 1e-3 rad tracking
-/// bound), measured against the substep-converged run (README, "Simulation accuracy").
-pub const DEFAULT_SUBSTEPS: usize = 4;
+/// Rapier substeps per control step of the coarser run by default (the finer run takes 4:
+/// 0.25 ms at 1 kHz). Rapier's multibody integrator is first order; the two runs are
+/// extrapolated, which puts the reported tracking error within a few per cent of the
+/// substep-converged one (README, "Simulation accuracy").
+pub const DEFAULT_SUBSTEPS: usize = 2;
 
 impl SimSettings {
     /// Defaults for an arm of `n` joints.
@@ -67,48 +71,110 @@ impl SimSettings {
             seed: 0,
         }
     }
-}
 
-/// What a run must satisfy.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
-pub struct CheckSettings {
-    /// Bound on the max |tracking error| of every joint over the plan (rad, default 1e-3).
-    pub max_tracking_error: f64,
-    /// Bound on the RMS tracking error of every joint over the plan (rad, default none).
-    pub rms_tracking_error: Option<f64>,
-    /// Bound on |error| of every joint at the end of the settle time (rad, default 1e-4).
-    pub final_error: Option<f64>,
-    /// Whether actuator saturation is acceptable (it is always reported; default false).
-    pub allow_saturation: bool,
-    /// Whether the plan must hold its limits (default true).
-    pub plan_limits: bool,
-    /// The verdict the scenario expects (default pass).
-    pub expect: Expectation,
-    /// Checks (by name prefix) that must be among the failed ones when `expect = "fail"`.
-    pub expect_failures: Vec<String>,
-}
-
-impl Default for CheckSettings {
-    fn default() -> Self {
-        Self {
-            max_tracking_error: 1e-3,
-            rms_tracking_error: None,
-            final_error: Some(1e-4),
-            allow_saturation: false,
-            plan_limits: true,
-            expect: Expectation::Pass,
-            expect_failures: Vec::new(),
+    /// Checks every field against its range ([`crate::bounds`]). Angles are shown in the
+    /// file's unit: `angle` is its name and how many radians one of it is.
+    pub fn validate(&self, angle: (&str, f64)) -> Result<(), FieldError> {
+        let [lo, hi] = bounds::CONTROL_RATE;
+        in_range("control_rate", self.control_rate, lo, hi, "Hz")?;
+        if !(1..=bounds::MAX_SUBSTEPS).contains(&self.substeps) {
+            return Err(FieldError::new(
+                "substeps",
+                format!(
+                    "expected a whole number from 1 to {}, got {}",
+                    bounds::MAX_SUBSTEPS,
+                    self.substeps
+                ),
+            ));
         }
+        let omega_max = bounds::MAX_OMEGA_DT * self.control_rate;
+        in_range(
+            "natural_frequency",
+            self.natural_frequency,
+            1e-6,
+            omega_max,
+            "rad/s",
+        )
+        .map_err(|mut e| {
+            e.message.push_str(&format!(
+                " (at most {} x the control rate: the sampled loop must stay far from instability)",
+                bounds::MAX_OMEGA_DT
+            ));
+            e
+        })?;
+        in_range(
+            "damping_ratio",
+            self.damping_ratio,
+            1e-6,
+            bounds::MAX_DAMPING_RATIO,
+            "",
+        )?;
+        in_range(
+            "settle_time",
+            self.settle_time,
+            0.0,
+            bounds::MAX_SETTLE_TIME,
+            "s",
+        )?;
+        per_joint("mass_scale", &self.mass_scale, 1e-6, bounds::MAX_SCALE, "")?;
+        per_joint(
+            "inertia_scale",
+            &self.inertia_scale,
+            0.0,
+            bounds::MAX_SCALE,
+            "",
+        )?;
+        in_range("payload", self.payload, 0.0, bounds::MAX_MASS, "kg")?;
+        per_joint(
+            "viscous_friction",
+            &self.viscous_friction,
+            0.0,
+            bounds::MAX_FRICTION,
+            "N m s/rad",
+        )?;
+        per_joint(
+            "coulomb_friction",
+            &self.coulomb_friction,
+            0.0,
+            bounds::MAX_FRICTION,
+            "N m",
+        )?;
+        let (unit, scale) = angle;
+        let [q_noise, v_noise] = bounds::MAX_NOISE;
+        in_range(
+            "position_noise",
+            self.position_noise / scale,
+            0.0,
+            q_noise / scale,
+            unit,
+        )?;
+        in_range(
+            "velocity_noise",
+            self.velocity_noise / scale,
+            0.0,
+            v_noise / scale,
+            &format!("{unit}/s"),
+        )?;
+        let offsets: Vec<f64> = self.initial_offset.iter().map(|v| v / scale).collect();
+        let max = bounds::MAX_ANGLE / scale;
+        per_joint("initial_offset", &offsets, -max, max, unit)?;
+        Ok(())
     }
 }
 
-/// The verdict a scenario declares it expects.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Expectation {
-    /// Every check passes.
-    #[default]
-    Pass,
-    /// At least one check fails (a published plan, a mismatch built to fail).
-    Fail,
+/// Every entry of a per-joint field in `[lo, hi]`.
+fn per_joint(
+    field: &'static str,
+    values: &[f64],
+    lo: f64,
+    hi: f64,
+    unit: &str,
+) -> Result<(), FieldError> {
+    for (j, &v) in values.iter().enumerate() {
+        in_range(field, v, lo, hi, unit).map_err(|mut e| {
+            e.message = format!("joint {}: {}", j + 1, e.message);
+            e.at(j)
+        })?;
+    }
+    Ok(())
 }

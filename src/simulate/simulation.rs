@@ -7,6 +7,16 @@
 //! joint states, feedforward (inverse dynamics of the plan), commanded and applied torques,
 //! tracking error. Simulated accelerations are differences of the simulated velocities over
 //! each control step (Rapier reports no q̈).
+//!
+//! **The arm, not the integrator.** Rapier's multibody integrator is first order in its
+//! substep, so one run's tracking error is mostly the integrator's own. Every run is therefore
+//! made twice in lockstep, at `k` and `2k` substeps per control step (same controller, same
+//! noise), and the simulated state reported is the Richardson extrapolation
+//! `q = 2 q(2k) - q(k)`, which cancels the first-order error. The size of that correction,
+//! `|q(2k) - q(k)|`, is the estimated integration error of the finer run and is reported per
+//! joint (`integration_error`); the extrapolated figure is far closer than that (README,
+//! "Simulation accuracy"). Torques are the finer run's. A state that stops being finite ends
+//! the run there (`diverged_at`); nothing non-finite is fed to the plant.
 
 use std::time::{Duration, Instant};
 
@@ -14,6 +24,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
+use crate::bounds;
+use crate::format;
 use crate::model::{Arm, Link};
 use crate::plan::Trajectory;
 use crate::scenario::Scenario;
@@ -68,7 +80,7 @@ pub struct Extreme {
 pub struct SimSummary {
     /// Control rate (Hz).
     pub control_rate: f64,
-    /// Rapier substeps per control step.
+    /// Rapier substeps per control step of the coarser run (the finer has twice as many).
     pub substeps: usize,
     /// Simulated time (s): the plan's T plus the settle time.
     pub duration: f64,
@@ -84,6 +96,13 @@ pub struct SimSummary {
     pub final_error: Vec<f64>,
     /// Per joint, max |applied torque| (N m).
     pub max_abs_torque: Vec<f64>,
+    /// Per joint, the estimated integration error of the finer run while the plan runs (rad):
+    /// max |q(2k) - q(k)|, the first-order correction the extrapolation applies. The tracking
+    /// figures are extrapolated, and their own integration error is well below this.
+    pub integration_error: Vec<f64>,
+    /// Time (s) from which the plant's state was not finite, if it diverged; the run stops
+    /// there and every figure it could not compute is NaN (`null`).
+    pub diverged_at: Option<f64>,
     /// Whether the actuators ever saturated.
     pub saturated: bool,
     /// Control steps with saturation.
@@ -144,18 +163,66 @@ impl Observer for () {
     fn step(&mut self, _: &SimRecord, _: usize) {}
 }
 
+/// Control steps a run of `duration` s takes at `sim`'s rate, or why it cannot be afforded
+/// (too many steps or substeps, or a control period longer than the plan).
+pub fn control_steps(sim: &SimSettings, plan_time: f64) -> Result<usize, String> {
+    let dt = 1.0 / sim.control_rate;
+    if !(plan_time.is_finite() && plan_time >= dt) {
+        return Err(format!(
+            "the plan lasts {} s, less than one control period ({} s at {} Hz): the controller would never act on it",
+            format::num(plan_time),
+            format::num(dt),
+            format::num(sim.control_rate)
+        ));
+    }
+    let duration = plan_time + sim.settle_time;
+    let steps = (duration / dt).round() + 1.0;
+    if steps.is_nan() || steps > bounds::MAX_CONTROL_STEPS as f64 {
+        return Err(format!(
+            "{} s at {} Hz is {} control steps, more than the {} a run may take; lower [sim] control_rate or settle_time",
+            format::num(duration),
+            format::num(sim.control_rate),
+            format::num(steps),
+            bounds::MAX_CONTROL_STEPS
+        ));
+    }
+    let substeps = steps * (3 * sim.substeps) as f64;
+    if substeps.is_nan() || substeps > bounds::MAX_PLANT_SUBSTEPS as f64 {
+        return Err(format!(
+            "{} control steps at {} + {} substeps are {} plant substeps, more than the {} a run may take; lower [sim] substeps",
+            format::num(steps),
+            sim.substeps,
+            2 * sim.substeps,
+            format::num(substeps),
+            bounds::MAX_PLANT_SUBSTEPS
+        ));
+    }
+    Ok(steps as usize)
+}
+
 /// Runs the closed loop of `scenario` along `traj`.
-pub fn simulate(scenario: &Scenario, traj: &Trajectory<f64>) -> SimReport {
+pub fn simulate(scenario: &Scenario, traj: &Trajectory<f64>) -> Result<SimReport, String> {
     simulate_observed(scenario, traj, &mut ())
 }
 
+/// One plant and its controller's buffers.
+struct Loop {
+    plant: Plant,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    qm: Vec<f64>,
+    qdm: Vec<f64>,
+    torque: Vec<f64>,
+}
+
 /// Runs the closed loop of `scenario` along `traj`, showing `observer` every step as it is made
-/// (recordings stream from there while the simulation runs).
+/// (recordings stream from there while the simulation runs). Fails, before anything runs, when
+/// the run cannot be afforded ([`control_steps`]).
 pub fn simulate_observed(
     scenario: &Scenario,
     traj: &Trajectory<f64>,
     observer: &mut dyn Observer,
-) -> SimReport {
+) -> Result<SimReport, String> {
     let clock = Instant::now();
     let sim = &scenario.sim;
     let model = &scenario.arm;
@@ -163,10 +230,20 @@ pub fn simulate_observed(
     let dt = 1.0 / sim.control_rate;
     let plan_time = traj.duration();
     let duration = plan_time + sim.settle_time;
-    let steps = (duration / dt).round() as usize + 1;
+    let steps = control_steps(sim, plan_time)?;
     let start = traj.at_time(0.0);
     let q0: Vec<f64> = (0..n).map(|j| start.q[j] + sim.initial_offset[j]).collect();
-    let mut plant = Plant::new(&plant_arm(model, sim), &q0, &vec![0.0; n], dt, sim.substeps);
+    let plant_model = plant_arm(model, sim);
+    let new_loop = |substeps: usize| Loop {
+        plant: Plant::new(&plant_model, &q0, &vec![0.0; n], dt, substeps),
+        q: vec![0.0; n],
+        qd: vec![0.0; n],
+        qm: vec![0.0; n],
+        qdm: vec![0.0; n],
+        torque: vec![0.0; n],
+    };
+    // Coarse and fine: the same run at k and 2k substeps.
+    let mut loops = [new_loop(sim.substeps), new_loop(2 * sim.substeps)];
     let controller = ComputedTorque::new(
         model,
         sim.natural_frequency,
@@ -174,8 +251,8 @@ pub fn simulate_observed(
         scenario.limits.torque.as_deref(),
     );
     let mut rng = ChaCha8Rng::seed_from_u64(sim.seed);
-    let noise_q = Normal::new(0.0, sim.position_noise).expect("validated standard deviation");
-    let noise_v = Normal::new(0.0, sim.velocity_noise).expect("validated standard deviation");
+    let noise_q = Normal::new(0.0, sim.position_noise).map_err(|e| e.to_string())?;
+    let noise_v = Normal::new(0.0, sim.velocity_noise).map_err(|e| e.to_string())?;
 
     let series = || JointSeries {
         position: Vec::with_capacity(steps),
@@ -194,33 +271,61 @@ pub fn simulate_observed(
         saturated: Vec::with_capacity(steps),
     };
     let mut ff = vec![0.0; n];
-    let (mut q, mut qd, mut qm, mut qdm, mut torque) = (
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-    );
+    let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
+    let mut noise = vec![[0.0; 2]; n];
+    let mut integration_error = vec![0.0_f64; n];
+    let mut diverged_at = None;
     for k in 0..steps {
         let t = k as f64 * dt;
         // After the plan, hold its last point at rest.
         let desired = traj.at_time(t.min(plan_time));
-        plant.state_into(&mut q, &mut qd);
-        for j in 0..n {
-            qm[j] = q[j] + sample(&noise_q, &mut rng);
-            qdm[j] = qd[j] + sample(&noise_v, &mut rng);
+        for l in &mut loops {
+            l.plant.state_into(&mut l.q, &mut l.qd);
         }
-        let cmd = controller.command(&qm, &qdm, &desired.q, &desired.qd, &desired.qdd);
+        let [coarse, fine] = &loops;
+        for j in 0..n {
+            q[j] = 2.0 * fine.q[j] - coarse.q[j];
+            qd[j] = 2.0 * fine.qd[j] - coarse.qd[j];
+        }
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite() && x.abs() <= DIVERGED);
+        if !(finite(&coarse.q) && finite(&coarse.qd) && finite(&fine.q) && finite(&fine.qd)) {
+            diverged_at = Some(t);
+            break;
+        }
+        if t <= plan_time + 1e-12 {
+            for j in 0..n {
+                integration_error[j] = integration_error[j].max((fine.q[j] - coarse.q[j]).abs());
+            }
+        }
+        // One noise sample per joint and step, the same for both runs.
+        for nz in &mut noise {
+            *nz = [sample(&noise_q, &mut rng), sample(&noise_v, &mut rng)];
+        }
+        let mut command = None;
+        for l in &mut loops {
+            for j in 0..n {
+                l.qm[j] = l.q[j] + noise[j][0];
+                l.qdm[j] = l.qd[j] + noise[j][1];
+            }
+            let cmd = controller.command(&l.qm, &l.qdm, &desired.q, &desired.qd, &desired.qdd);
+            // Friction in the plant opposes its true velocity.
+            for j in 0..n {
+                let coulomb = if l.qd[j] == 0.0 {
+                    0.0
+                } else {
+                    sim.coulomb_friction[j] * l.qd[j].signum()
+                };
+                l.torque[j] = cmd.applied[j] - sim.viscous_friction[j] * l.qd[j] - coulomb;
+            }
+            command = Some(cmd);
+        }
+        // The finer run's command is the one recorded.
+        let Some(cmd) = command else { break };
+        if !loops.iter().all(|l| l.torque.iter().all(|x| x.is_finite())) {
+            diverged_at = Some(t);
+            break;
+        }
         model.inverse_dynamics(&desired.q, &desired.qd, &desired.qdd, &mut ff);
-        // Friction in the plant opposes its true velocity.
-        for j in 0..n {
-            let coulomb = if qd[j] == 0.0 {
-                0.0
-            } else {
-                sim.coulomb_friction[j] * qd[j].signum()
-            };
-            torque[j] = cmd.applied[j] - sim.viscous_friction[j] * qd[j] - coulomb;
-        }
         rec.time.push(t);
         for j in 0..n {
             rec.planned[j].position.push(desired.q[j]);
@@ -242,20 +347,47 @@ pub fn simulate_observed(
         if k > 0 {
             observer.step(&rec, k - 1);
         }
-        plant.step(&torque);
+        for l in &mut loops {
+            l.plant.step(&l.torque);
+        }
     }
     // The last step has no next velocity: its acceleration repeats the one before.
     for s in &mut rec.simulated {
         let last = s.acceleration.last().copied().unwrap_or(0.0);
-        s.acceleration.push(last);
+        if s.acceleration.len() < s.velocity.len() {
+            s.acceleration.push(last);
+        }
     }
-    observer.step(&rec, steps - 1);
+    if !rec.time.is_empty() {
+        observer.step(&rec, rec.time.len() - 1);
+    }
     let wall = clock.elapsed();
-    SimReport {
-        summary: summarise(&rec, sim, plan_time, duration, wall),
-        record: rec,
+    let mut summary = summarise(&rec, sim, plan_time, duration, wall);
+    summary.integration_error = integration_error;
+    summary.diverged_at = diverged_at;
+    if diverged_at.is_some() {
+        // What the run could not reach is unknown, not zero.
+        for v in summary
+            .max_tracking_error
+            .iter_mut()
+            .chain(&mut summary.rms_tracking_error)
+            .chain(&mut summary.final_error)
+            .chain(&mut summary.integration_error)
+        {
+            *v = f64::NAN;
+        }
+        for e in &mut summary.max_tracking_error_at {
+            e.value = f64::NAN;
+        }
     }
+    Ok(SimReport {
+        summary,
+        record: rec,
+    })
 }
+
+/// A joint angle (rad) or velocity (rad/s) beyond this counts as diverged.
+const DIVERGED: f64 = 1e9;
 
 fn sample(d: &Normal<f64>, rng: &mut ChaCha8Rng) -> f64 {
     if d.std_dev() > 0.0 {
@@ -288,7 +420,10 @@ fn summarise(
         let mut sum = 0.0;
         for k in 0..in_plan {
             sum += e[k] * e[k];
-            if e[k].abs() > best.value {
+            if best.value.is_nan() {
+                continue;
+            }
+            if e[k].is_nan() || e[k].abs() > best.value {
                 best = Extreme {
                     value: e[k].abs(),
                     time: rec.time[k],
@@ -296,7 +431,11 @@ fn summarise(
             }
         }
         max_at.push(best);
-        rms.push((sum / in_plan.max(1) as f64).sqrt());
+        rms.push(if in_plan == 0 {
+            f64::NAN
+        } else {
+            (sum / in_plan as f64).sqrt()
+        });
     }
     let saturated_steps = rec.saturated.iter().filter(|&&s| s).count();
     SimSummary {
@@ -310,13 +449,15 @@ fn summarise(
         final_error: rec
             .error
             .iter()
-            .map(|e| e.last().map_or(0.0, |v| v.abs()))
+            .map(|e| e.last().map_or(f64::NAN, |v| v.abs()))
             .collect(),
         max_abs_torque: rec
             .applied
             .iter()
             .map(|t| t.iter().fold(0.0, |m: f64, v| m.max(v.abs())))
             .collect(),
+        integration_error: Vec::new(),
+        diverged_at: None,
         saturated: saturated_steps > 0,
         saturated_steps,
         first_saturation: rec.saturated.iter().position(|&s| s).map(|k| rec.time[k]),

@@ -1,0 +1,86 @@
+//! What armcheck accepts: every count, size and range a scenario may ask for, with its unit.
+//!
+//! The loader checks each of these before anything runs, so no input can make armcheck
+//! allocate without bound, loop without end or overflow its arithmetic (h³ of an interval, the
+//! step count of a run). They are generous for real cells (a 1 kHz run of 10 minutes, 200 via
+//! points, 16 joints) and documented in the README; a scenario beyond one is an error naming
+//! the field and the bound, exit 2.
+
+/// Largest scenario file read (bytes).
+pub const MAX_FILE_BYTES: u64 = 4 << 20;
+
+/// Most joints of an arm.
+pub const MAX_JOINTS: usize = 16;
+
+/// Most via points of a path (the planner's cost grows faster than linearly in them).
+pub const MAX_POINTS: usize = 200;
+
+/// Largest |angle| of a via point or an initial offset (rad): about 160 turns.
+pub const MAX_ANGLE: f64 = 1e3;
+
+/// Range of a link length (m).
+pub const LINK_LENGTH: [f64; 2] = [1e-6, 1e3];
+
+/// Largest link mass and payload (kg).
+pub const MAX_MASS: f64 = 1e6;
+
+/// Largest link inertia about its centre of mass (kg m²).
+pub const MAX_INERTIA: f64 = 1e9;
+
+/// Largest gravitational acceleration (m/s²).
+pub const MAX_GRAVITY: f64 = 1e3;
+
+/// Range of every limit (velocity, acceleration, jerk in rad/s^k, torque in N m), in SI units:
+/// smaller limits are below any physical meaning (and denormal ones break the arithmetic).
+pub const LIMIT_RANGE: [f64; 2] = [1e-9, 1e12];
+
+/// Range of a fixed interval and of `min_interval` (s). Above it, h³ and the spline system lose
+/// all precision; a plan of days is not a robot motion.
+pub const INTERVAL_RANGE: [f64; 2] = [1e-6, 1e5];
+
+/// Most starts of the planner.
+pub const MAX_STARTS: usize = 64;
+
+/// Most torque sample points per segment in the optimisation.
+pub const MAX_TORQUE_SAMPLES: usize = 64;
+
+/// Most SQP iterations per start and refinement round.
+pub const MAX_SQP_ITERATIONS: usize = 10_000;
+
+/// Range of the planner's wall-time budget (s).
+pub const PLAN_TIME_LIMIT: [f64; 2] = [1e-3, 3600.0];
+
+/// Range of the control rate (Hz): at least 10 control steps per second of motion.
+pub const CONTROL_RATE: [f64; 2] = [10.0, 1e5];
+
+/// Most Rapier substeps per control step (of the coarser of the two runs).
+pub const MAX_SUBSTEPS: usize = 64;
+
+/// Most control steps of one run (duration x control rate): ten minutes at 1 kHz. The record
+/// holds about 100 bytes per joint and step; the MCAP file about 160.
+pub const MAX_CONTROL_STEPS: usize = 600_000;
+
+/// Most Rapier substeps of one run, both integrations together (control steps x substeps x 3).
+pub const MAX_PLANT_SUBSTEPS: usize = 20_000_000;
+
+/// Largest settle time (s).
+pub const MAX_SETTLE_TIME: f64 = 600.0;
+
+/// Largest natural frequency of the error dynamics times the control period (rad): beyond it
+/// the sampled control loop is near instability and the figures mean nothing.
+pub const MAX_OMEGA_DT: f64 = 0.25;
+
+/// Largest damping ratio of the error dynamics.
+pub const MAX_DAMPING_RATIO: f64 = 100.0;
+
+/// Largest mass or inertia scale of the plant.
+pub const MAX_SCALE: f64 = 1e3;
+
+/// Largest friction coefficient (N m s/rad) or Coulomb torque (N m).
+pub const MAX_FRICTION: f64 = 1e6;
+
+/// Largest standard deviation of the angle noise (rad) and of the velocity noise (rad/s).
+pub const MAX_NOISE: [f64; 2] = [1.0, 100.0];
+
+/// Largest tracking bound (rad).
+pub const MAX_TRACKING_BOUND: f64 = 1e3;

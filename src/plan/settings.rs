@@ -1,0 +1,123 @@
+//! Planner settings: the `[plan]` table, its defaults and its validation (one place each).
+
+use serde::Deserialize;
+
+use crate::bounds;
+use crate::settings::{FieldError, in_range};
+
+/// What the planner minimises.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Objective {
+    /// Total time T = Σ h_i.
+    #[default]
+    Time,
+}
+
+/// Planner settings: the `[plan]` table. Defaults in [`PlanSettings::default`], checks in
+/// [`PlanSettings::validate`].
+#[derive(Clone, Debug, PartialEq, Deserialize, serde::Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlanSettings {
+    /// What to minimise (default `"time"`).
+    pub objective: Objective,
+    /// Smallest allowed interval between knots, s (default 0.01).
+    pub min_interval: f64,
+    /// Number of starting points of the optimisation; the best converged plan wins (default 4).
+    pub starts: usize,
+    /// Seed of the random starts (default 0).
+    pub seed: u64,
+    /// SQP iteration limit per start and refinement round (default 200).
+    pub max_iterations: usize,
+    /// Torque sample points per segment in the optimisation, before adaptive refinement
+    /// (default 4).
+    pub torque_samples: usize,
+    /// Fixed intervals (s): validate this plan instead of optimising (default: optimise).
+    pub intervals: Option<Vec<f64>>,
+    /// Fraction of every torque limit the plan leaves unused, as authority for the feedback
+    /// (default 0): the plan keeps |τ| <= (1 - headroom) TAU while the actuators still
+    /// saturate at TAU.
+    pub torque_headroom: f64,
+    /// Wall-clock budget of the whole optimisation (s, default 30): past it, planning ends
+    /// `max_iterations` with the diagnosis saying so. Results do not depend on it unless it is
+    /// reached.
+    pub time_limit: f64,
+    /// Print the SQP's iterations to stderr (default false).
+    pub trace: bool,
+}
+
+impl Default for PlanSettings {
+    fn default() -> Self {
+        Self {
+            objective: Objective::Time,
+            min_interval: 0.01,
+            starts: 4,
+            seed: 0,
+            max_iterations: 200,
+            torque_samples: 4,
+            intervals: None,
+            torque_headroom: 0.0,
+            time_limit: 30.0,
+            trace: false,
+        }
+    }
+}
+
+impl PlanSettings {
+    /// Checks every field against its range ([`crate::bounds`]); `num_points` via points need
+    /// `num_points + 1` fixed intervals.
+    pub fn validate(&self, num_points: usize) -> Result<(), FieldError> {
+        let [lo, hi] = bounds::INTERVAL_RANGE;
+        in_range("min_interval", self.min_interval, lo, hi, "s")?;
+        count("starts", self.starts, bounds::MAX_STARTS)?;
+        count(
+            "max_iterations",
+            self.max_iterations,
+            bounds::MAX_SQP_ITERATIONS,
+        )?;
+        count(
+            "torque_samples",
+            self.torque_samples,
+            bounds::MAX_TORQUE_SAMPLES,
+        )?;
+        let [tlo, thi] = bounds::PLAN_TIME_LIMIT;
+        in_range("time_limit", self.time_limit, tlo, thi, "s")?;
+        if !(self.torque_headroom.is_finite() && (0.0..=0.9).contains(&self.torque_headroom)) {
+            return Err(FieldError::new(
+                "torque_headroom",
+                format!(
+                    "expected a fraction from 0 to 0.9 of the torque limit, got {}",
+                    crate::format::num(self.torque_headroom)
+                ),
+            ));
+        }
+        if let Some(h) = &self.intervals {
+            let needed = num_points + 1;
+            if h.len() != needed {
+                return Err(FieldError::new(
+                    "intervals",
+                    format!(
+                        "{num_points} points need {needed} intervals (two of them to the virtual knots), got {}",
+                        h.len()
+                    ),
+                ));
+            }
+            for (i, &v) in h.iter().enumerate() {
+                in_range("intervals", v, lo, hi, "s").map_err(|e| e.at(i))?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A count from 1 to `max`.
+fn count(field: &'static str, value: usize, max: usize) -> Result<(), FieldError> {
+    if (1..=max).contains(&value) {
+        Ok(())
+    } else {
+        Err(FieldError::new(
+            field,
+            format!("expected a whole number from 1 to {max}, got {value}"),
+        ))
+    }
+}
