@@ -30,10 +30,11 @@ fn main() {
         }
         let wall = median(times);
         println!(
-            "  {name:<22} simulated {duration:7.3} s ({} control steps x ({} + {}) substeps, extrapolated) in {:8.2} ms: {:6.1}x real time",
+            "  {name:<22} simulated {duration:7.3} s ({} control steps x ({} + {} + {}) substeps, extrapolated) in {:8.2} ms: {:6.1}x real time",
             report_steps(duration, sc.sim.control_rate),
             sc.sim.substeps,
             2 * sc.sim.substeps,
+            3 * sc.sim.substeps,
             wall * 1e3,
             duration / wall
         );

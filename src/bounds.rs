@@ -53,15 +53,17 @@ pub const PLAN_TIME_LIMIT: [f64; 2] = [1e-3, 3600.0];
 /// Range of the control rate (Hz): at least 10 control steps per second of motion.
 pub const CONTROL_RATE: [f64; 2] = [10.0, 1e5];
 
-/// Most Rapier substeps per control step (of the coarser of the two runs).
-pub const MAX_SUBSTEPS: usize = 64;
+/// Most Rapier substeps per control step (of the coarsest of the three runs; the finest takes
+/// three times as many).
+pub const MAX_SUBSTEPS: usize = 32;
 
 /// Most control steps of one run (duration x control rate): ten minutes at 1 kHz. The record
 /// holds about 100 bytes per joint and step; the MCAP file about 160.
 pub const MAX_CONTROL_STEPS: usize = 600_000;
 
-/// Most Rapier substeps of one run, both integrations together (control steps x substeps x 3).
-pub const MAX_PLANT_SUBSTEPS: usize = 20_000_000;
+/// Most Rapier substeps of one run, the three integrations together (control steps x
+/// substeps x 6): about half a minute for a 3R arm on one core.
+pub const MAX_PLANT_SUBSTEPS: usize = 10_000_000;
 
 /// Largest settle time (s).
 pub const MAX_SETTLE_TIME: f64 = 600.0;

@@ -280,11 +280,12 @@ pub fn run_text(run: &Run) -> String {
         let s = &s.summary;
         let _ = writeln!(
             out,
-            "  simulation: {} s at {} Hz, {} and {} substeps extrapolated, {:.0}x real time",
+            "  simulation: {} s at {} Hz, {}, {} and {} substeps extrapolated, {:.0}x real time",
             format::num(s.duration),
             format::num(s.control_rate),
             s.substeps,
             2 * s.substeps,
+            3 * s.substeps,
             s.real_time_factor
         );
         let fmt = |v: &[f64]| {

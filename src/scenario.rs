@@ -377,11 +377,12 @@ fn syntax_message(
         let value = line.split_once('=').map_or("", |(_, v)| v).trim();
         if value.is_empty() || value.starts_with('#') {
             "no value after `=`: give a number, a quoted string, true or false, an array `[...]` or a table `{...}`".to_string()
+        } else if !value.starts_with(|c: char| c.is_alphabetic()) {
+            format!("not valid TOML: {}", message.trim())
         } else {
             format!(
-                "`{}` is not a valid value ({}): give a number, a quoted string, true or false, an array `[...]` or a table `{{...}}`",
-                value.chars().take(40).collect::<String>(),
-                message.trim()
+                "`{}` is not a value: give a number, a quoted string, true or false, an array `[...]` or a table `{{...}}`",
+                value.chars().take(40).collect::<String>()
             )
         }
     } else {

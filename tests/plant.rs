@@ -88,17 +88,21 @@ fn gravity_compensation_holds_2r_and_3r_still() {
     hold(&a3, &[0.5, -0.9, -0.7]);
 }
 
-/// Open loop: the plan's feedforward torques (zero-order hold at 1 kHz) on the Rapier plant and
-/// on a fine-step RK4 integration of the analytic model; returns the largest joint-angle
-/// difference over `horizon` (rad).
-fn open_loop_divergence(name: &str, substeps: usize, horizon: f64) -> f64 {
+/// Open loop: the plan's feedforward torques (zero-order hold at 1 kHz) on Rapier plants at
+/// `substeps` and on a fine-step RK4 integration of the analytic model; returns the largest
+/// difference over `horizon` (rad) between RK4 and the plants' angles combined with `weights`
+/// (one plant with weight 1: that plant; Richardson: 3 q(3) - 2 q(2)).
+fn open_loop_divergence(name: &str, substeps: &[usize], weights: &[f64], horizon: f64) -> f64 {
     use armcheck::plan;
     let sc = scenario::load(Path::new(&format!("scenarios/{name}.toml"))).unwrap();
     let traj = plan::plan(&sc).unwrap().trajectory;
     let n = sc.num_joints();
     let dt = 1e-3;
     let start = traj.at_time(0.0);
-    let mut plant = Plant::new(&sc.arm, &start.q, &vec![0.0; n], dt, substeps);
+    let mut plants: Vec<Plant> = substeps
+        .iter()
+        .map(|&k| Plant::new(&sc.arm, &start.q, &vec![0.0; n], dt, k))
+        .collect();
     let (mut q, mut qd) = (start.q.to_vec(), vec![0.0; n]);
     let mut tau = vec![0.0; n];
     let mut worst = 0.0f64;
@@ -108,7 +112,9 @@ fn open_loop_divergence(name: &str, substeps: usize, horizon: f64) -> f64 {
     for k in 0..(horizon / dt).round() as usize {
         let d = traj.at_time(k as f64 * dt);
         sc.arm.inverse_dynamics(&d.q, &d.qd, &d.qdd, &mut tau);
-        plant.step(&tau);
+        for plant in &mut plants {
+            plant.step(&tau);
+        }
         for _ in 0..fine {
             let add = |a: &[f64], b: &[f64], s: f64| -> Vec<f64> {
                 a.iter().zip(b).map(|(x, y)| x + s * y).collect()
@@ -126,30 +132,58 @@ fn open_loop_divergence(name: &str, substeps: usize, horizon: f64) -> f64 {
                 qd[j] += h / 6.0 * (k1v[j] + 2.0 * k2v[j] + 2.0 * k3v[j] + k4v[j]);
             }
         }
-        let (qp, _) = plant.state();
+        let states: Vec<Vec<f64>> = plants.iter().map(|p| p.state().0).collect();
         for j in 0..n {
-            worst = worst.max((qp[j] - q[j]).abs());
+            let qp: f64 = states.iter().zip(weights).map(|(s, w)| w * s[j]).sum();
+            worst = worst.max((qp - q[j]).abs());
         }
     }
     worst
 }
 
-/// Open-loop divergence of the plant from RK4 over 0.5 s at the default substeps (rad);
-/// measured 3.6e-4 rad (P1) and 2.7e-4 rad (P2), quoted in the README.
+/// Open-loop divergence of one plant from RK4 over 0.5 s at 4 substeps (rad); measured
+/// 3.6e-4 rad (P1) and 2.7e-4 rad (P2).
 const OPEN_LOOP_TOL: f64 = 1e-3;
+
+/// Substeps of the single-plant open-loop check.
+const SINGLE_SUBSTEPS: usize = 4;
 
 #[test]
 fn rapier_plant_follows_rk4_of_the_model_open_loop() {
-    use armcheck::simulate::settings::DEFAULT_SUBSTEPS;
     for name in ["p1-2r-three-points", "p2-2r-ten-points"] {
-        let d = open_loop_divergence(name, DEFAULT_SUBSTEPS, 0.5);
-        let d2 = open_loop_divergence(name, 2 * DEFAULT_SUBSTEPS, 0.5);
+        let k = SINGLE_SUBSTEPS;
+        let d = open_loop_divergence(name, &[k], &[1.0], 0.5);
+        let d2 = open_loop_divergence(name, &[2 * k], &[1.0], 0.5);
         eprintln!(
-            "{name}: open-loop divergence over 0.5 s: {d:.3e} rad at {DEFAULT_SUBSTEPS} substeps, {d2:.3e} at {}",
-            2 * DEFAULT_SUBSTEPS
+            "{name}: open-loop divergence over 0.5 s: {d:.3e} rad at {k} substeps, {d2:.3e} at {}",
+            2 * k
         );
         assert!(d <= OPEN_LOOP_TOL, "{name}: {d}");
         // First-order integrator: doubling the substeps roughly halves the divergence.
         assert!(d2 < 0.7 * d && d2 > 0.3 * d, "{name}: {d} -> {d2}");
     }
 }
+
+#[test]
+fn extrapolated_plant_is_far_closer_to_rk4_than_any_one_run() {
+    // What the simulation reports: 3 q(3k) - 2 q(2k) at the default k, against RK4; it must
+    // beat a single run at 4x the substeps of the finest run by an order of magnitude.
+    use armcheck::simulate::settings::DEFAULT_SUBSTEPS;
+    let k = DEFAULT_SUBSTEPS;
+    for name in ["p1-2r-three-points", "p2-2r-ten-points"] {
+        let extrapolated = open_loop_divergence(name, &[2 * k, 3 * k], &[-2.0, 3.0], 0.5);
+        let single = open_loop_divergence(name, &[12 * k], &[1.0], 0.5);
+        eprintln!(
+            "{name}: open loop over 0.5 s: extrapolated {extrapolated:.3e} rad, one run at {} substeps {single:.3e} rad",
+            12 * k
+        );
+        assert!(
+            extrapolated < EXTRAPOLATION_GAIN * single,
+            "{name}: {extrapolated} vs {single}"
+        );
+    }
+}
+
+/// How much closer to RK4 the extrapolated plant must be than one run at four times the
+/// finest run's substeps (dimensionless).
+const EXTRAPOLATION_GAIN: f64 = 0.01;

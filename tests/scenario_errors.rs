@@ -276,7 +276,7 @@ fn zero_substeps() {
         &text,
         26,
         "sim.substeps",
-        "expected a whole number from 1 to 64, got 0",
+        "expected a whole number from 1 to 32, got 0",
     );
 }
 

@@ -255,3 +255,57 @@ fn observers_see_every_step_once_in_order_and_final() {
     let (r, seen) = run::run_observed(sc, |_, _| Seen::default()).unwrap();
     assert!(r.sim.is_none() && seen.is_none());
 }
+
+/// How close the default run's max tracking error must be to the substep-converged one
+/// (relative; the acceptance is 10 %, measured below 0.5 %).
+const CONVERGED_REL_TOL: f64 = 0.1;
+
+/// How many times its stated integration error the default figure may be off from the
+/// converged one (the estimate is measured within 10 % of the true error).
+const UNCERTAINTY_COVERAGE: f64 = 2.0;
+
+/// Substeps (of the coarsest run) of the reference: the extrapolated error falls as 1/k², so
+/// it is 64 times closer to converged than the default.
+const REFERENCE_SUBSTEPS: usize = 8;
+
+#[test]
+fn tracking_error_is_the_arms_not_the_integrators() {
+    // Regression: a single first-order Rapier run at 4 substeps reported 4-6.5x the true
+    // tracking error (P1 7.0e-5 rad vs 1.6e-5). Now the default figure is within 10 % of the
+    // substep-converged one, and its stated integration error covers the difference.
+    for name in [
+        "p1-2r-three-points",
+        "p2-2r-ten-points",
+        "p3-3r-circle",
+        "p1-mismatch-tolerated",
+        "p1-mismatch-fails",
+    ] {
+        let path = format!("scenarios/{name}.toml");
+        let sc = scenario::load(Path::new(&path)).unwrap();
+        let mut fine = sc.clone();
+        fine.sim.substeps = REFERENCE_SUBSTEPS;
+        let default = run::run(sc).unwrap();
+        let reference = run::run(fine).unwrap();
+        let (d, r) = (
+            &default.sim.as_ref().unwrap().summary,
+            &reference.sim.as_ref().unwrap().summary,
+        );
+        for j in 0..d.max_tracking_error.len() {
+            let (got, want) = (d.max_tracking_error[j], r.max_tracking_error[j]);
+            let off = (got - want).abs();
+            eprintln!(
+                "{name} joint {}: default {got:.6e}, converged {want:.6e} rad ({:.3} %), stated integration error {:.2e}",
+                j + 1,
+                100.0 * off / want,
+                d.integration_error[j]
+            );
+            assert!(off <= CONVERGED_REL_TOL * want, "{name} joint {}", j + 1);
+            assert!(
+                off <= UNCERTAINTY_COVERAGE * d.integration_error[j] + 1e-3 * want,
+                "{name} joint {}: off by {off:.2e}, stated {:.2e}",
+                j + 1,
+                d.integration_error[j]
+            );
+        }
+    }
+}

@@ -212,11 +212,14 @@ fn optimise(problem: Problem, settings: &PlanSettings, clock: Instant) -> Result
     // Explore every start at a loose tolerance.
     let mut runs = Vec::new();
     let mut notes: Vec<String> = via_point_gravity(&problem);
+    let mut start_note = false;
     for (name, shape) in &shapes {
         let mut run = Run::new(&ctx, name);
         if let Some(start) = scale_to_feasible(&problem, shape) {
-            if let Some(note) = start.note.filter(|n| !notes.contains(n)) {
+            // One such note says it; the first start's path is the one named.
+            if let Some(note) = start.note.filter(|_| !start_note) {
                 notes.push(note);
+                start_note = true;
             }
             run.report.initial_total_time = Some(start.h.iter().sum());
             run.x = Some(start.h);

@@ -13,8 +13,9 @@ pub struct SimSettings {
     pub enabled: bool,
     /// Control rate (Hz), zero-order hold between updates (default 1000).
     pub control_rate: f64,
-    /// Rapier substeps per control step of the coarser of the two runs that are extrapolated
-    /// (the finer one takes twice as many; default [`DEFAULT_SUBSTEPS`]).
+    /// Rapier substeps per control step of the coarsest of the three runs (the others take 2x
+    /// and 3x; the two finer are extrapolated, all three estimate the integration error;
+    /// default [`DEFAULT_SUBSTEPS`]).
     pub substeps: usize,
     /// Natural frequency of the error dynamics (rad/s): Kp = ω², Kd = 2ζω (default 40).
     pub natural_frequency: f64,
@@ -44,11 +45,11 @@ pub struct SimSettings {
     pub seed: u64,
 }
 
-/// Rapier substeps per control step of the coarser run by default (the finer run takes 4:
-/// 0.25 ms at 1 kHz). Rapier's multibody integrator is first order; the two runs are
-/// extrapolated, which puts the reported tracking error within a few per cent of the
-/// substep-converged one (README, "Simulation accuracy").
-pub const DEFAULT_SUBSTEPS: usize = 2;
+/// Rapier substeps per control step of the coarsest run by default (the others take 2 and 3,
+/// down to 0.33 ms at 1 kHz). Rapier's multibody integrator is first order; the two finer runs
+/// are extrapolated, which puts the reported tracking error within 1 % of the
+/// substep-converged one on the shipped scenarios (README, "Simulation accuracy").
+pub const DEFAULT_SUBSTEPS: usize = 1;
 
 impl SimSettings {
     /// Defaults for an arm of `n` joints.

@@ -10,13 +10,14 @@
 //!
 //! **The arm, not the integrator.** Rapier's multibody integrator is first order in its
 //! substep, so one run's tracking error is mostly the integrator's own. Every run is therefore
-//! made twice in lockstep, at `k` and `2k` substeps per control step (same controller, same
-//! noise), and the simulated state reported is the Richardson extrapolation
-//! `q = 2 q(2k) - q(k)`, which cancels the first-order error. The size of that correction,
-//! `|q(2k) - q(k)|`, is the estimated integration error of the finer run and is reported per
-//! joint (`integration_error`); the extrapolated figure is far closer than that (README,
-//! "Simulation accuracy"). Torques are the finer run's. A state that stops being finite ends
-//! the run there (`diverged_at`); nothing non-finite is fed to the plant.
+//! made three times in lockstep, at `k`, `2k` and `3k` substeps per control step (same
+//! controller, same noise). With `q(n) = q* + A/n + B/n² + ...` (first order in the substep
+//! `dt/n`), the simulated state reported is the Richardson extrapolation of the two finer
+//! runs, `R = 3 q(3k) - 2 q(2k) = q* - B/6k²`, which cancels the first-order error; the two
+//! coarser give `R' = 2 q(2k) - q(k) = q* - B/2k²`, so `|R - R'| / 2` estimates what is left. That estimate is reported per joint (`integration_error`, the largest
+//! over the plan): the numerical uncertainty of the tracking figures. Torques are the finest
+//! run's. A state that stops being finite ends the run there (`diverged_at`); nothing
+//! non-finite is fed to the plant.
 
 use std::time::{Duration, Instant};
 
@@ -80,7 +81,7 @@ pub struct Extreme {
 pub struct SimSummary {
     /// Control rate (Hz).
     pub control_rate: f64,
-    /// Rapier substeps per control step of the coarser run (the finer has twice as many).
+    /// Rapier substeps per control step of the coarsest run (the others have 2x and 3x).
     pub substeps: usize,
     /// Simulated time (s): the plan's T plus the settle time.
     pub duration: f64,
@@ -96,9 +97,9 @@ pub struct SimSummary {
     pub final_error: Vec<f64>,
     /// Per joint, max |applied torque| (N m).
     pub max_abs_torque: Vec<f64>,
-    /// Per joint, the estimated integration error of the finer run while the plan runs (rad):
-    /// max |q(2k) - q(k)|, the first-order correction the extrapolation applies. The tracking
-    /// figures are extrapolated, and their own integration error is well below this.
+    /// Per joint, the estimated integration error of the reported (extrapolated) state while
+    /// the plan runs (rad): max |R - R'| / 2 over the control steps (module docs). It bounds
+    /// how far the tracking figures may be from the substep-converged ones.
     pub integration_error: Vec<f64>,
     /// Time (s) from which the plant's state was not finite, if it diverged; the run stops
     /// there and every figure it could not compute is NaN (`null`).
@@ -186,13 +187,14 @@ pub fn control_steps(sim: &SimSettings, plan_time: f64) -> Result<usize, String>
             bounds::MAX_CONTROL_STEPS
         ));
     }
-    let substeps = steps * (3 * sim.substeps) as f64;
+    let substeps = steps * (6 * sim.substeps) as f64;
     if substeps.is_nan() || substeps > bounds::MAX_PLANT_SUBSTEPS as f64 {
         return Err(format!(
-            "{} control steps at {} + {} substeps are {} plant substeps, more than the {} a run may take; lower [sim] substeps",
+            "{} control steps at {} + {} + {} substeps are {} plant substeps, more than the {} a run may take; lower [sim] substeps",
             format::num(steps),
             sim.substeps,
             2 * sim.substeps,
+            3 * sim.substeps,
             format::num(substeps),
             bounds::MAX_PLANT_SUBSTEPS
         ));
@@ -242,8 +244,9 @@ pub fn simulate_observed(
         qdm: vec![0.0; n],
         torque: vec![0.0; n],
     };
-    // Coarse and fine: the same run at k and 2k substeps.
-    let mut loops = [new_loop(sim.substeps), new_loop(2 * sim.substeps)];
+    // The same run at k, 2k and 3k substeps.
+    let k = sim.substeps;
+    let mut loops = [new_loop(k), new_loop(2 * k), new_loop(3 * k)];
     let controller = ComputedTorque::new(
         model,
         sim.natural_frequency,
@@ -282,19 +285,20 @@ pub fn simulate_observed(
         for l in &mut loops {
             l.plant.state_into(&mut l.q, &mut l.qd);
         }
-        let [coarse, fine] = &loops;
+        let [coarse, middle, fine] = &loops;
         for j in 0..n {
-            q[j] = 2.0 * fine.q[j] - coarse.q[j];
-            qd[j] = 2.0 * fine.qd[j] - coarse.qd[j];
+            q[j] = 3.0 * fine.q[j] - 2.0 * middle.q[j];
+            qd[j] = 3.0 * fine.qd[j] - 2.0 * middle.qd[j];
         }
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite() && x.abs() <= DIVERGED);
-        if !(finite(&coarse.q) && finite(&coarse.qd) && finite(&fine.q) && finite(&fine.qd)) {
+        if !loops.iter().all(|l| finite(&l.q) && finite(&l.qd)) {
             diverged_at = Some(t);
             break;
         }
         if t <= plan_time + 1e-12 {
             for j in 0..n {
-                integration_error[j] = integration_error[j].max((fine.q[j] - coarse.q[j]).abs());
+                let coarser = 2.0 * middle.q[j] - coarse.q[j];
+                integration_error[j] = integration_error[j].max((q[j] - coarser).abs() / 2.0);
             }
         }
         // One noise sample per joint and step, the same for both runs.
@@ -319,7 +323,7 @@ pub fn simulate_observed(
             }
             command = Some(cmd);
         }
-        // The finer run's command is the one recorded.
+        // The finest run's command is the one recorded.
         let Some(cmd) = command else { break };
         if !loops.iter().all(|l| l.torque.iter().all(|x| x.is_finite())) {
             diverged_at = Some(t);
