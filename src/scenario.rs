@@ -374,7 +374,8 @@ fn syntax_message(
             )
         }
     } else if own_key.is_some() {
-        let value = line.split_once('=').map_or("", |(_, v)| v).trim();
+        let value = line.split_once('=').map_or("", |(_, v)| v);
+        let value = value.split('#').next().unwrap_or("").trim();
         if value.is_empty() || value.starts_with('#') {
             "no value after `=`: give a number, a quoted string, true or false, an array `[...]` or a table `{...}`".to_string()
         } else if !value.starts_with(|c: char| c.is_alphabetic()) {
