@@ -320,18 +320,13 @@ fn syntax_message(
             .filter(|k| !k.is_empty() && !k.contains(['[', '{', ',']))
     };
     let own_key = (!header).then(|| key_of(line)).flatten();
-    // A line inside a multi-line array belongs to the key that opened it.
-    let key = own_key.clone().or_else(|| {
-        (!header)
-            .then(|| {
-                text[..line_start]
-                    .lines()
-                    .rev()
-                    .take_while(|l| !is_header(l))
-                    .find_map(key_of)
-            })
-            .flatten()
-    });
+    // A value still open at the error (an array or inline table not closed) owns the error,
+    // whatever the parser stumbled on after it; else the line's own key.
+    let open = open_value_key(text, line_start, line_start);
+    let header = header && open.is_none();
+    let table = open.as_ref().map_or(table, |(t, _)| t.clone());
+    let key = open.map(|(_, k)| k).or_else(|| own_key.clone());
+    let own_key = own_key.filter(|k| Some(k) == key.as_ref());
     let field = match (&key, table.is_empty()) {
         (Some(k), false) => format!("{table}.{k}"),
         (Some(k), true) => k.clone(),
@@ -392,6 +387,49 @@ fn syntax_message(
     (field, message)
 }
 
+/// The table and key of the last key before `line_start` if its value is still open (more `[`
+/// or `{` than closed, outside strings and comments) at byte `at`.
+fn open_value_key(text: &str, line_start: usize, at: usize) -> Option<(String, String)> {
+    let mut end = line_start;
+    while end > 0 {
+        // The line before `end` (which starts a line): text[offset..end - 1].
+        let offset = text[..end - 1].rfind('\n').map_or(0, |i| i + 1);
+        let l = &text[offset..end - 1];
+        end = offset;
+        let Some((k, _)) = l.split_once('=') else {
+            continue;
+        };
+        let key = k.trim().trim_matches('"');
+        if key.is_empty() || key.contains(['[', '{', ',']) {
+            continue;
+        }
+        let value_start = offset + k.len() + 1;
+        let mut depth = 0i32;
+        let (mut in_string, mut in_comment) = (false, false);
+        for c in text[value_start..at.max(value_start)].chars() {
+            match c {
+                '\n' => in_comment = false,
+                _ if in_comment => {}
+                '"' => in_string = !in_string,
+                _ if in_string => {}
+                '#' => in_comment = true,
+                '[' | '{' => depth += 1,
+                ']' | '}' => depth -= 1,
+                _ => {}
+            }
+        }
+        // Keyed by the table the key is in (a `[name]` line inside the open value is not one).
+        let table = text[..offset]
+            .lines()
+            .rev()
+            .find(|l| is_header(l))
+            .map(|l| header_name(l.trim()).to_string())
+            .unwrap_or_default();
+        return (depth > 0).then(|| (table, key.to_string()));
+    }
+    None
+}
+
 /// Whether `line` is a table header, `[name]` or `[[name]]` (not a line of an array).
 fn is_header(line: &str) -> bool {
     let t = line.trim_start();
@@ -429,6 +467,7 @@ fn plain_words(message: &str) -> String {
         ("expected a string", "expected a quoted string"),
         ("expected a sequence", "expected an array `[...]`"),
         ("expected a map", "expected a table"),
+        ("wanted string or table", "expected a quoted string"),
         ("invalid type: floating point", "found the number"),
         ("invalid type: integer", "found the whole number"),
         ("invalid type: string", "found the string"),
@@ -520,10 +559,33 @@ impl Validator<'_> {
         best
     }
 
-    /// The error of a settings table's field, located in the file.
+    /// Whether the value at `steps` is an array in the file.
+    fn is_array(&self, steps: &[Step]) -> bool {
+        let Ok(table) = toml::de::DeTable::parse(self.text) else {
+            return false;
+        };
+        let root = toml::de::DeValue::Table(table.into_inner());
+        let mut node = &root;
+        for step in steps {
+            let next = match step {
+                Step::Key(k) => node.get(*k),
+                Step::Index(i) => node.get(*i),
+            };
+            match next {
+                Some(n) => node = n.get_ref(),
+                None => return false,
+            }
+        }
+        matches!(node, toml::de::DeValue::Array(_))
+    }
+
+    /// The error of a settings table's field, located in the file (at the array element when
+    /// the file gives an array, at the one number otherwise).
     fn field_error(&self, table: &str, e: FieldError) -> ScenarioError {
         let mut steps = vec![Step::Key(table), Step::Key(e.field)];
-        if let Some(i) = e.index {
+        if let Some(i) = e.index
+            && self.is_array(&steps)
+        {
             steps.push(Step::Index(i));
         }
         self.error(&steps, e.message)
