@@ -18,6 +18,7 @@ use serde::Serialize;
 use crate::format;
 use crate::limits::Quantity;
 use crate::plan::{Plan, PlanStatus};
+use crate::settings::FieldError;
 use crate::simulate::SimSummary;
 use crate::tolerance::LIMIT_REL_TOL;
 
@@ -258,6 +259,42 @@ impl Default for CheckSettings {
             expect: Expectation::Pass,
             expect_failures: Vec::new(),
         }
+    }
+}
+
+impl CheckSettings {
+    /// Checks every bound (`(0, MAX_TRACKING_BOUND]` rad, shown in the file's angle unit:
+    /// `angle` is its name and how many radians one of it is) and that expected failures come
+    /// with `expect = "fail"`.
+    pub fn validate(&self, angle: (&str, f64)) -> Result<(), FieldError> {
+        let (unit, scale) = angle;
+        let max = crate::bounds::MAX_TRACKING_BOUND / scale;
+        for (field, value) in [
+            ("max_tracking_error", Some(self.max_tracking_error)),
+            ("rms_tracking_error", self.rms_tracking_error),
+            ("final_error", self.final_error),
+        ] {
+            let Some(v) = value.map(|v| v / scale) else {
+                continue;
+            };
+            if !(v.is_finite() && v > 0.0 && v <= max) {
+                return Err(FieldError::new(
+                    field,
+                    format!(
+                        "expected an angle > 0 {unit} (at most {} {unit}), got {}",
+                        format::num(max),
+                        format::num(v)
+                    ),
+                ));
+            }
+        }
+        if !self.expect_failures.is_empty() && self.expect == Expectation::Pass {
+            return Err(FieldError::new(
+                "expect_failures",
+                "expected failures need `expect = \"fail\"`".into(),
+            ));
+        }
+        Ok(())
     }
 }
 

@@ -679,7 +679,10 @@ impl Validator<'_> {
                 }
             }
         }
-        let checks = self.checks(&raw.checks, unit, angle, n)?;
+        let checks = self.checks(&raw.checks, unit, n)?;
+        checks
+            .validate((angle, unit))
+            .map_err(|e| self.field_error("checks", e))?;
         Ok(Scenario {
             name: raw.name.unwrap_or(stem),
             description: raw.description,
@@ -912,54 +915,23 @@ impl Validator<'_> {
         })
     }
 
-    fn checks(
-        &self,
-        raw: &RawChecks,
-        unit: f64,
-        angle: &str,
-        n: usize,
-    ) -> Result<CheckSettings, ScenarioError> {
+    fn checks(&self, raw: &RawChecks, unit: f64, n: usize) -> Result<CheckSettings, ScenarioError> {
         use Step::{Index, Key};
         let d = CheckSettings::default();
-        let at = |f| [Key("checks"), Key(f)];
-        let bound = |f: &'static str, v: Option<f64>| -> Result<Option<f64>, ScenarioError> {
-            let Some(v) = v else { return Ok(None) };
-            let max = bounds::MAX_TRACKING_BOUND / unit;
-            if v.is_finite() && v > 0.0 && v <= max {
-                Ok(Some(v * unit))
-            } else {
-                Err(self.error(
-                    &at(f),
-                    format!(
-                        "expected an angle > 0 {angle} (at most {} {angle}), got {}",
-                        format::num(max),
-                        format::num(v)
-                    ),
-                ))
-            }
-        };
-        let expect = raw.expect.unwrap_or(d.expect);
-        let names = raw.expect_failures.clone().unwrap_or_default();
-        if !names.is_empty() && expect == Expectation::Pass {
-            return Err(self.error(
-                &at("expect_failures"),
-                "expected failures need `expect = \"fail\"`".into(),
-            ));
-        }
         let mut expect_failures = Vec::new();
-        for (i, name) in names.iter().enumerate() {
+        for (i, name) in raw.expect_failures.iter().flatten().enumerate() {
             let selector = CheckSelector::parse(name, n)
                 .map_err(|m| self.error(&[Key("checks"), Key("expect_failures"), Index(i)], m))?;
             expect_failures.push(selector);
         }
+        let angle = |v: Option<f64>| v.map(|v| v * unit);
         Ok(CheckSettings {
-            max_tracking_error: bound("max_tracking_error", raw.max_tracking_error)?
-                .unwrap_or(d.max_tracking_error),
-            rms_tracking_error: bound("rms_tracking_error", raw.rms_tracking_error)?,
-            final_error: bound("final_error", raw.final_error)?.or(d.final_error),
+            max_tracking_error: angle(raw.max_tracking_error).unwrap_or(d.max_tracking_error),
+            rms_tracking_error: angle(raw.rms_tracking_error),
+            final_error: angle(raw.final_error).or(d.final_error),
             allow_saturation: raw.allow_saturation.unwrap_or(d.allow_saturation),
             plan_limits: raw.plan_limits.unwrap_or(d.plan_limits),
-            expect,
+            expect: raw.expect.unwrap_or(d.expect),
             expect_failures,
         })
     }

@@ -1,6 +1,10 @@
 //! The `armcheck` binary: exit codes, the JSON report's fields, error messages on stderr.
 
+mod common;
+
 use std::process::Command;
+
+use common::temp_dir;
 
 /// The sum of a dozen intervals against the reported total (s): rounding only.
 const SUM_TOL: f64 = 1e-12;
@@ -112,13 +116,6 @@ fn a_failing_scenario_does_not_stop_the_batch() {
     ]);
     assert_eq!(code, 2, "the worst outcome wins");
     assert!(stdout.contains("p1-thesis") && stdout.contains("p1-2r-three-points: converged"));
-}
-
-fn temp_dir(tag: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("armcheck-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 #[test]

@@ -6,7 +6,8 @@
 //! as holding its limits (a differential check of the two implementations), and its optimum
 //! must not be slower than the witness.
 
-use std::path::PathBuf;
+mod common;
+
 use std::process::Command;
 
 use armcheck::plan::{self, PlanStatus};
@@ -23,22 +24,10 @@ const MIN_CONVERGED: f64 = 0.9;
 /// to 1e-9).
 const WITNESS_REL_TOL: f64 = 1e-9;
 
-fn venv_python() -> PathBuf {
-    std::env::var_os("ARMCHECK_VENV")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(std::env::var_os("HOME").expect("HOME is set"))
-                .join(".cache/armcheck-venv")
-        })
-        .join("bin/python")
-}
-
 #[test]
 fn tight_feasible_problems_are_never_declared_infeasible() {
-    let dir = std::env::temp_dir().join(format!("armcheck-tight-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let python = venv_python();
+    let dir = common::temp_dir("tight");
+    let python = common::venv().join("bin/python");
     assert!(
         python.exists(),
         "the test virtualenv is missing: run `bash .ci/setup-readers` (looked for {})",

@@ -1,34 +1,21 @@
 //! Recordings: read back in Rust, verified by the real readers (the Rerun CLI and the `mcap`
 //! package from PyPI, installed by `.ci/setup-readers`), written atomically.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::Path;
 use std::process::Command;
+
+use common::{temp_dir, venv};
 
 /// The recorded tracking error is rounded to 1e-11 rad; it must match the summary to this (rad).
 const RECORDED_ERROR_TOL: f64 = 1e-9;
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("armcheck-rec-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 fn armcheck(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_armcheck"))
         .args(args)
         .output()
         .expect("binary runs")
-}
-
-/// The virtualenv with the readers: `$ARMCHECK_VENV`, else `~/.cache/armcheck-venv`.
-fn venv() -> PathBuf {
-    std::env::var_os("ARMCHECK_VENV")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(std::env::var_os("HOME").expect("HOME is set"))
-                .join(".cache/armcheck-venv")
-        })
 }
 
 /// `armcheck run` of P3 (the longest run) into `dir`, in the background.

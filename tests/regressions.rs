@@ -1,30 +1,14 @@
 //! One test per defect found by hostile input and fuzzing, named after what broke, with a line
 //! on what used to happen. Each runs the real binary (exit codes, stderr) or the library.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+use common::{armcheck, temp_dir};
 
 use armcheck::check::{self, CheckSettings, Simulated};
 use armcheck::{plan, run, scenario};
-
-fn armcheck(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_armcheck"))
-        .args(args)
-        .output()
-        .expect("binary runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("armcheck-reg-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// The shipped scenario `name` with `from` replaced by `to` (which must occur), written to a
 /// temporary file.

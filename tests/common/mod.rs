@@ -1,0 +1,39 @@
+//! Helpers shared by the integration tests: the binary, temporary directories, the test
+//! virtualenv.
+
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+use std::process::Command;
+
+/// Runs the `armcheck` binary: (exit code, or -1 for a signal; stdout; stderr).
+pub fn armcheck(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_armcheck"))
+        .args(args)
+        .output()
+        .expect("binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// A fresh, empty temporary directory named after `tag` and this process.
+pub fn temp_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("armcheck-test-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// The virtualenv with the independent references: `$ARMCHECK_VENV`, else
+/// `~/.cache/armcheck-venv` (made by `.ci/setup-readers`).
+pub fn venv() -> PathBuf {
+    std::env::var_os("ARMCHECK_VENV")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            PathBuf::from(std::env::var_os("HOME").expect("HOME is set"))
+                .join(".cache/armcheck-venv")
+        })
+}
