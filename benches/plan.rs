@@ -1,11 +1,10 @@
 //! Planning time of the benchmark problems (release build, one thread):
-//! `cargo bench --bench plan`. Criterion reports the median of each; the target is under 10 ms.
-//! The last group times the independent re-check alone, as a baseline in the same run.
+//! `cargo bench --bench plan`. Prints, per problem, the median (and the spread) of repeated
+//! plans, and the independent re-check alone as a baseline measured in the same process.
 
 use std::hint::black_box;
 use std::path::Path;
-
-use criterion::{Criterion, criterion_group, criterion_main};
+use std::time::Instant;
 
 use armcheck::plan::{self, Trajectory};
 use armcheck::scenario;
@@ -17,35 +16,56 @@ const PROBLEMS: [&str; 4] = [
     "p3-3r-circle",
 ];
 
-fn planning(c: &mut Criterion) {
-    let mut group = c.benchmark_group("plan");
-    group.sample_size(20);
-    for name in PROBLEMS {
-        let path = format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-        let sc = scenario::load(Path::new(&path)).expect("shipped scenario loads");
-        group.bench_function(name, |b| {
-            b.iter(|| black_box(plan::plan(black_box(&sc)).expect("plans")))
-        });
+/// Timed repetitions per figure, after as many untimed ones to warm up.
+const SAMPLES: usize = 30;
+
+/// Median, minimum and maximum wall time of `f` over [`SAMPLES`] runs (s).
+fn time(mut f: impl FnMut()) -> [f64; 3] {
+    for _ in 0..SAMPLES {
+        f();
     }
-    group.finish();
-    let mut group = c.benchmark_group("verify");
-    for name in PROBLEMS {
-        let path = format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-        let sc = scenario::load(Path::new(&path)).expect("shipped scenario loads");
-        let h = plan::plan(&sc).expect("plans").intervals;
-        let problem = plan::Problem::new(&sc);
-        let traj = Trajectory::new(&sc.points, &h).expect("planned intervals are positive");
-        group.bench_function(name, |b| {
-            b.iter(|| black_box(plan::verify(&problem, black_box(&traj))))
-        });
-    }
-    group.finish();
+    let mut t: Vec<f64> = (0..SAMPLES)
+        .map(|_| {
+            let clock = Instant::now();
+            f();
+            clock.elapsed().as_secs_f64()
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    [t[t.len() / 2], t[0], t[t.len() - 1]]
 }
 
-// criterion's macros generate undocumented items.
-#[allow(missing_docs)]
-mod harness {
-    use super::*;
-    criterion_group!(benches, planning);
+fn main() {
+    // `cargo bench` passes `--bench`; a filter, if any, selects problems by name.
+    let filter: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect();
+    println!("planning, 4 starts, one thread: median (min-max) of {SAMPLES} runs");
+    for name in PROBLEMS {
+        if !filter.is_empty() && !filter.iter().any(|f| name.contains(f.as_str())) {
+            continue;
+        }
+        let path = format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        let sc = scenario::load(Path::new(&path)).expect("shipped scenario loads");
+        let p = plan::plan(&sc).expect("plans");
+        let [med, lo, hi] = time(|| {
+            black_box(plan::plan(black_box(&sc)).expect("plans"));
+        });
+        let problem = plan::Problem::new(&sc);
+        let traj = Trajectory::new(&sc.points, &p.intervals).expect("planned intervals");
+        let [vmed, _, _] = time(|| {
+            black_box(plan::verify(&problem, black_box(&traj)));
+        });
+        println!(
+            "  {name:<31} plan {:7.3} ms ({:.3}-{:.3}), T = {:.9} s, {}; re-check alone {:6.3} ms ({:.0} % of the plan)",
+            med * 1e3,
+            lo * 1e3,
+            hi * 1e3,
+            p.total_time(),
+            p.status.name(),
+            vmed * 1e3,
+            100.0 * vmed / med
+        );
+    }
 }
-criterion_main!(harness::benches);

@@ -162,10 +162,12 @@ fn rrd_reads_back_in_rust() {
     let mut entities = std::collections::BTreeSet::new();
     let mut stores = std::collections::BTreeSet::new();
     let mut views = std::collections::BTreeSet::new();
+    let mut ids = std::collections::BTreeSet::new();
     for msg in re_log_encoding::DecoderApp::decode_lazy(file) {
         match msg.unwrap() {
             LogMsg::SetStoreInfo(info) => {
                 stores.insert(format!("{:?}", info.info.store_id.kind()));
+                ids.insert(info.info.store_id.recording_id().to_string());
             }
             LogMsg::ArrowMsg(store, arrow) => {
                 let chunk = re_chunk::Chunk::from_arrow_msg(&arrow).unwrap();
@@ -185,14 +187,32 @@ fn rrd_reads_back_in_rust() {
         stores.len() == 2,
         "a recording and its blueprint: {stores:?}"
     );
-    // The blueprint: the 3D arm and six time-series panels.
-    assert_eq!(views.len(), 7, "blueprint views: {views:?}");
+    // A recording named after the scenario, with its properties (name, start time), and an
+    // id of its own: the scenario's name and a hash of what the results depend on.
+    let recording = ids
+        .iter()
+        .find(|id| id.starts_with("armcheck-p3-3r-circle-"))
+        .unwrap_or_else(|| panic!("recording ids: {ids:?}"));
+    assert_eq!(
+        recording.len(),
+        "armcheck-p3-3r-circle-".len() + 16,
+        "{recording}"
+    );
+    assert!(
+        entities.contains("/__properties"),
+        "no properties chunk: {entities:?}"
+    );
+    // The blueprint: the 3D arm, the verdict and six time-series panels.
+    assert_eq!(views.len(), 8, "blueprint views: {views:?}");
     for e in [
         "/arm/simulated/links",
         "/arm/planned/joints",
         "/position/j3/simulated",
         "/torque/j1/applied",
-        "/tracking_error/j2",
+        "/tracking_error/j2/error",
+        "/tracking_error/upper_bound",
+        "/arm/via_points",
+        "/verdict",
         "/velocity/j1/upper_limit",
         "/position/j1/virtual_knots",
         "/scenario",
@@ -413,4 +433,24 @@ fn mcap_files_are_deterministic_but_for_the_named_wall_times() {
     for dir in dirs {
         std::fs::remove_dir_all(dir).unwrap();
     }
+}
+
+#[test]
+fn two_runs_of_changed_inputs_are_two_recordings() {
+    // Regression: the recording id was `armcheck-<scenario>` for every run, so a baseline and a
+    // changed run opened together merged into one interleaved recording in the viewer.
+    let id_of = |text: &str| {
+        let sc = armcheck::scenario::parse(text, Path::new("p1-2r-three-points.toml")).unwrap();
+        let run = armcheck::run::run(sc).unwrap();
+        let rec =
+            armcheck::record::Recording::new(&run, Path::new("p1.toml"), String::new()).unwrap();
+        armcheck::record::rerun::recording_id(&rec)
+    };
+    let base = std::fs::read_to_string("scenarios/p1-2r-three-points.toml").unwrap();
+    let changed = base.replacen("torque = 40.0", "torque = 39.0", 1);
+    assert_ne!(base, changed);
+    let (a, b) = (id_of(&base), id_of(&changed));
+    assert_ne!(a, b, "two different runs share a recording id");
+    assert_eq!(a, id_of(&base), "a rerun of the same inputs keeps its id");
+    assert!(a.starts_with("armcheck-p1-2r-three-points-"), "{a}");
 }

@@ -41,6 +41,8 @@ pub struct Recording<'a> {
     pub status: &'static str,
     /// Whether every check passed.
     pub passed: bool,
+    /// The verdict for people: a Markdown summary with every failed check.
+    pub verdict: String,
     /// Sum of the link lengths (m), for sizing the drawings.
     pub reach: f64,
     /// The plan.
@@ -68,6 +70,7 @@ impl<'a> Recording<'a> {
             total_time: run.plan.total_time(),
             status: run.plan.status.name(),
             passed: run.verdict.passed,
+            verdict: verdict_markdown(run),
             reach: run.scenario.arm.links.iter().map(|l| l.length).sum(),
             trajectory: traj,
         })
@@ -87,6 +90,54 @@ impl<'a> Recording<'a> {
         k == 1 || k + 2 == self.knot_times.len()
     }
 }
+
+/// The verdict of `run` as Markdown: pass or fail, against what was expected, and every failed
+/// check.
+fn verdict_markdown(run: &Run) -> String {
+    let v = &run.verdict;
+    let mut out = format!(
+        "# {}: {}\n\n**{}** (expected {}{}), plan {}, T = {} s\n\n",
+        run.scenario.name,
+        if v.passed { "pass" } else { "FAIL" },
+        if v.passed {
+            "every check passed"
+        } else {
+            "failed"
+        },
+        v.expected.name(),
+        if v.as_expected {
+            ""
+        } else {
+            ": NOT AS EXPECTED"
+        },
+        run.plan.status.name(),
+        crate::format::num(run.plan.total_time())
+    );
+    let failed: Vec<&crate::check::Check> = v.checks.iter().filter(|c| !c.passed).collect();
+    if failed.is_empty() {
+        out.push_str(&format!("All {} checks passed.\n", v.checks.len()));
+    } else {
+        out.push_str(&format!(
+            "{} of {} checks failed:\n\n",
+            failed.len(),
+            v.checks.len()
+        ));
+        for c in failed {
+            out.push_str(&format!("- `{}`: {}\n", c.name, c.message));
+        }
+    }
+    out
+}
+
+/// Joint colours of every plot and 3D view (RGB): one per joint, the SVG's and the viewer's.
+pub const JOINT_RGB: [[u8; 3]; 6] = [
+    [25, 115, 230],
+    [230, 120, 20],
+    [40, 160, 60],
+    [150, 60, 190],
+    [140, 90, 40],
+    [200, 40, 120],
+];
 
 /// The files written for one run.
 #[derive(Clone, Debug, PartialEq)]

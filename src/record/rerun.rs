@@ -19,7 +19,8 @@
 use std::path::Path;
 
 use rerun::blueprint::{
-    Blueprint, BlueprintActivation, Horizontal, Spatial3DView, TimeSeriesView, Vertical,
+    Blueprint, BlueprintActivation, Horizontal, Spatial3DView, TextDocumentView, TimeSeriesView,
+    Vertical,
 };
 use rerun::{
     Color, LineStrips3D, Points3D, Scalars, SeriesLines, SeriesPoints, TextDocument, TimeColumn,
@@ -32,16 +33,37 @@ use crate::record::mcap::GEOMETRY_RATE;
 /// MCAP file has every control step.
 pub const SERIES_RATE: f64 = 200.0;
 
-const PLANNED: Color = Color(rerun::datatypes::Rgba32(0x969696ff));
+/// The planned arm: a translucent grey ghost around the simulated one.
+const GHOST: Color = Color(rerun::datatypes::Rgba32(0x9696964c));
 const SIMULATED: Color = Color(rerun::datatypes::Rgba32(0x1973e6ff));
 const LIMIT: Color = Color(rerun::datatypes::Rgba32(0xdc3232ff));
 const COMMANDED: Color = Color(rerun::datatypes::Rgba32(0xf09614ff));
 const KNOT: Color = Color(rerun::datatypes::Rgba32(0x28a03cff));
 
+/// The recording id of a run: the scenario's name and a hash of everything its results
+/// depend on (armcheck's version and the scenario file's text). Two different runs never
+/// share one, so a viewer shows them side by side; a rerun of the same inputs, which gives
+/// the same results, has the same id.
+pub fn recording_id(rec: &Recording) -> String {
+    // FNV-1a (64 bit): stable across Rust versions and platforms, unlike std's hasher.
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    for part in [env!("CARGO_PKG_VERSION"), "\0", rec.source_text.as_str()] {
+        for b in part.bytes() {
+            hash ^= u64::from(b);
+            hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    format!("armcheck-{}-{hash:016x}", rec.scenario.name)
+}
+
 /// Writes the `.rrd` of `rec` to `path`.
 pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
     let stream = rerun::RecordingStreamBuilder::new("armcheck")
-        .recording_id(format!("armcheck-{}", rec.scenario.name))
+        .recording_id(recording_id(rec))
+        .recording_name(rec.scenario.name.clone())
+        .recording_started(rerun::components::Timestamp::now())
+        // Setting the id switches the properties (name, start time) off: back on.
+        .send_properties(true)
         // A recording is a product of the run: write it even if RERUN=off is set.
         .enabled(true)
         .save(path)?;
@@ -52,10 +74,18 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
     let times = || TimeColumn::new_duration_secs("sim_time", rows.iter().map(|&k| sim.time[k]));
     let t_end = sim.time.last().copied().unwrap_or(0.0);
 
-    let series = |entity: String, values: &[f64], name: &str, color: Color| -> anyhow::Result<()> {
+    let series = |entity: String,
+                  values: &[f64],
+                  name: String,
+                  color: Color,
+                  width: f32|
+     -> anyhow::Result<()> {
         stream.log_static(
             entity.as_str(),
-            &SeriesLines::new().with_colors([color]).with_names([name]),
+            &SeriesLines::new()
+                .with_colors([color])
+                .with_names([name])
+                .with_widths([width]),
         )?;
         stream.send_columns(
             entity.as_str(),
@@ -64,100 +94,137 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
         )?;
         Ok(())
     };
-    let limit = |base: &str, limit: Option<f64>| -> anyhow::Result<()> {
-        let Some(l) = limit else { return Ok(()) };
-        for (suffix, v) in [("upper_limit", l), ("lower_limit", -l)] {
-            let entity = format!("{base}/{suffix}");
-            stream.log_static(
-                entity.as_str(),
-                &SeriesLines::new().with_colors([LIMIT]).with_names([suffix]),
-            )?;
-            let t = TimeColumn::new_duration_secs("sim_time", [0.0, t_end]);
-            stream.send_columns(
-                entity.as_str(),
-                [t],
-                Scalars::new([v, v]).columns_of_unit_batches()?,
-            )?;
-        }
+    // A constant line over the run, named with its value (limits, tolerance bands).
+    let level = |entity: String, value: f64, name: String, color: Color| -> anyhow::Result<()> {
+        stream.log_static(
+            entity.as_str(),
+            &SeriesLines::new()
+                .with_colors([color])
+                .with_names([name])
+                .with_widths([1.0]),
+        )?;
+        let t = TimeColumn::new_duration_secs("sim_time", [0.0, t_end]);
+        stream.send_columns(
+            entity.as_str(),
+            [t],
+            Scalars::new([value, value]).columns_of_unit_batches()?,
+        )?;
         Ok(())
     };
+    let limit = |base: &str, joint: &str, limit: Option<f64>, unit: &str, color: Color| {
+        let Some(l) = limit else { return Ok(()) };
+        for (suffix, v, word) in [("upper_limit", l, "+"), ("lower_limit", -l, "-")] {
+            level(
+                format!("{base}/{suffix}"),
+                v,
+                format!("{joint} limit {word}{} {unit}", crate::format::num(l)),
+                color,
+            )?;
+        }
+        anyhow::Ok(())
+    };
     let lim = &rec.scenario.limits;
+    let bound = rec.scenario.checks.max_tracking_error;
     for (j, name) in rec.joint_names.iter().enumerate() {
         let (p, s) = (&sim.planned[j], &sim.simulated[j]);
-        series(
-            format!("/position/{name}/planned"),
-            &p.position,
-            "planned",
-            PLANNED,
-        )?;
-        series(
-            format!("/position/{name}/simulated"),
-            &s.position,
-            "simulated",
-            SIMULATED,
-        )?;
-        series(
-            format!("/velocity/{name}/planned"),
-            &p.velocity,
-            "planned",
-            PLANNED,
-        )?;
-        series(
-            format!("/velocity/{name}/simulated"),
-            &s.velocity,
-            "simulated",
-            SIMULATED,
-        )?;
-        limit(
-            &format!("/velocity/{name}"),
-            lim.velocity.as_ref().map(|v| v[j]),
-        )?;
-        series(
-            format!("/acceleration/{name}/planned"),
-            &p.acceleration,
-            "planned",
-            PLANNED,
-        )?;
-        series(
-            format!("/acceleration/{name}/simulated"),
-            &s.acceleration,
-            "simulated",
-            SIMULATED,
-        )?;
-        limit(
-            &format!("/acceleration/{name}"),
-            lim.acceleration.as_ref().map(|v| v[j]),
-        )?;
+        // One colour per joint, in the SVG's order: the simulated series in it, the plan
+        // lighter, limits darker; thin plan, thick simulation.
+        let [r, g, b] = crate::record::JOINT_RGB[j % crate::record::JOINT_RGB.len()];
+        let shade = |f: f32, toward: u8| {
+            let mix = |c: u8| (c as f32 + f * (toward as f32 - c as f32)).round() as u8;
+            Color::from_rgb(mix(r), mix(g), mix(b))
+        };
+        let (full, light, dark) = (shade(0.0, 0), shade(0.55, 255), shade(0.45, 0));
+        for (quantity, planned, simulated, unit, limits) in [
+            ("position", &p.position, Some(&s.position), "rad", None),
+            (
+                "velocity",
+                &p.velocity,
+                Some(&s.velocity),
+                "rad/s",
+                lim.velocity.as_ref(),
+            ),
+            (
+                "acceleration",
+                &p.acceleration,
+                Some(&s.acceleration),
+                "rad/s^2",
+                lim.acceleration.as_ref(),
+            ),
+        ] {
+            series(
+                format!("/{quantity}/{name}/planned"),
+                planned,
+                format!("{name} planned"),
+                light,
+                1.5,
+            )?;
+            if let Some(sv) = simulated {
+                series(
+                    format!("/{quantity}/{name}/simulated"),
+                    sv,
+                    format!("{name} simulated"),
+                    full,
+                    2.5,
+                )?;
+            }
+            limit(
+                &format!("/{quantity}/{name}"),
+                name,
+                limits.map(|v| v[j]),
+                unit,
+                dark,
+            )?;
+        }
         let jerk: Vec<f64> = sim.time.iter().map(|&t| rec.jerk_at(j, t)).collect();
-        series(format!("/jerk/{name}/planned"), &jerk, "planned", PLANNED)?;
-        limit(&format!("/jerk/{name}"), lim.jerk.as_ref().map(|v| v[j]))?;
         series(
-            format!("/torque/{name}/feedforward"),
-            &sim.feedforward[j],
-            "feedforward",
-            PLANNED,
+            format!("/jerk/{name}/planned"),
+            &jerk,
+            format!("{name} planned"),
+            light,
+            1.5,
         )?;
-        series(
-            format!("/torque/{name}/commanded"),
-            &sim.commanded[j],
-            "commanded",
-            COMMANDED,
+        limit(
+            &format!("/jerk/{name}"),
+            name,
+            lim.jerk.as_ref().map(|v| v[j]),
+            "rad/s^3",
+            dark,
         )?;
-        series(
-            format!("/torque/{name}/applied"),
-            &sim.applied[j],
-            "applied",
-            SIMULATED,
-        )?;
+        // Torque: what the plan needs, what the controller asks, what the actuator gives (on
+        // top, thickest).
+        for (entity, values, role, color, width) in [
+            (
+                "feedforward",
+                &sim.feedforward[j],
+                "feedforward",
+                light,
+                1.5,
+            ),
+            ("commanded", &sim.commanded[j], "commanded", COMMANDED, 1.5),
+            ("applied", &sim.applied[j], "applied", full, 3.0),
+        ] {
+            series(
+                format!("/torque/{name}/{entity}"),
+                values,
+                format!("{name} {role}"),
+                color,
+                width,
+            )?;
+        }
         limit(
             &format!("/torque/{name}"),
+            name,
             lim.torque.as_ref().map(|v| v[j]),
+            "N m",
+            dark,
         )?;
         series(
-            format!("/tracking_error/{name}"),
+            format!("/tracking_error/{name}/error"),
             &sim.error[j],
-            "error",
-            SIMULATED,
+            format!("{name} error"),
+            full,
+            2.0,
         )?;
         // Knots on the time axis: real ones as circles, virtual ones as crosses.
         for (entity, keep, marker) in [("knots", false, "circle"), ("virtual_knots", true, "cross")]
@@ -169,8 +236,11 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
             stream.log_static(
                 entity.as_str(),
                 &SeriesPoints::new()
-                    .with_colors([KNOT])
-                    .with_names([entity.rsplit('/').next().unwrap_or("")])
+                    .with_colors([dark])
+                    .with_names([format!(
+                        "{name} {}",
+                        entity.rsplit('/').next().unwrap_or("").replace('_', " ")
+                    )])
                     .with_markers([marker_of(marker)])
                     .with_marker_sizes([4.0]),
             )?;
@@ -184,37 +254,62 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
             )?;
         }
     }
+    // The tolerance band of the tracking error, and where the actuators saturated.
+    for (suffix, v, word) in [("upper_bound", bound, "+"), ("lower_bound", -bound, "-")] {
+        level(
+            format!("/tracking_error/{suffix}"),
+            v,
+            format!("tolerance {word}{} rad", crate::format::short(bound)),
+            LIMIT,
+        )?;
+    }
+    let saturated: Vec<usize> = (0..sim.time.len()).filter(|&k| sim.saturated[k]).collect();
+    if !saturated.is_empty() {
+        stream.log_static(
+            "/tracking_error/saturated",
+            &SeriesPoints::new()
+                .with_colors([LIMIT])
+                .with_names(["actuator saturated"])
+                .with_markers([marker_of("cross")])
+                .with_marker_sizes([3.0]),
+        )?;
+        let t = TimeColumn::new_duration_secs("sim_time", saturated.iter().map(|&k| sim.time[k]));
+        stream.send_columns(
+            "/tracking_error/saturated",
+            [t],
+            Scalars::new(saturated.iter().map(|_| 0.0)).columns_of_unit_batches()?,
+        )?;
+    }
 
-    // The arm, planned (ghost) and simulated, at the geometry rate, and the tip paths.
+    // The arm, planned (a translucent, thinner ghost) and simulated, at the geometry rate, and
+    // the tip paths. The arm's plane is x-y with gravity along -y: y up.
+    stream.log_static("/arm", &rerun::ViewCoordinates::RIGHT_HAND_Y_UP())?;
     let arm = &rec.scenario.arm;
     let decimate = ((1.0 / GEOMETRY_RATE) * rec.control_rate).round().max(1.0) as usize;
     let frames: Vec<usize> = (0..sim.time.len()).step_by(decimate).collect();
     let radius = (0.01 * rec.reach) as f32;
-    for (entity, data, color) in [
-        ("/arm/planned", &sim.planned, PLANNED),
-        ("/arm/simulated", &sim.simulated, SIMULATED),
+    let to3 = |p: &[f64; 2]| [p[0] as f32, p[1] as f32, 0.0];
+    for (entity, data, color, scale) in [
+        ("/arm/planned", &sim.planned, GHOST, 1.6),
+        ("/arm/simulated", &sim.simulated, SIMULATED, 1.0),
     ] {
         let mut tips = Vec::with_capacity(frames.len());
         for &k in &frames {
             let q: Vec<f64> = data.iter().map(|s| s.position[k]).collect();
-            let points: Vec<[f32; 3]> = arm
-                .joint_positions(&q)
-                .iter()
-                .map(|p| [p[0] as f32, p[1] as f32, 0.0])
-                .collect();
+            let points: Vec<[f32; 3]> = arm.joint_positions(&q).iter().map(to3).collect();
             tips.push(*points.last().expect("an arm has a tip"));
             stream.set_duration_secs("sim_time", sim.time[k]);
             stream.log(
                 format!("{entity}/links"),
                 &LineStrips3D::new([points.clone()])
                     .with_colors([color])
-                    .with_radii([radius]),
+                    .with_radii([scale * radius]),
             )?;
             stream.log(
                 format!("{entity}/joints"),
                 &Points3D::new(points)
                     .with_colors([color])
-                    .with_radii([2.0 * radius]),
+                    .with_radii([scale * 2.0 * radius]),
             )?;
         }
         stream.log_static(
@@ -224,17 +319,74 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
                 .with_radii([0.4 * radius]),
         )?;
     }
+    // The via points where the tip passes them, numbered; and the whole workspace (a disc of
+    // the arm's reach) as a faint box, so the default camera frames every pose.
+    let vias: Vec<[f32; 3]> = rec
+        .scenario
+        .points
+        .iter()
+        .map(|q| to3(&arm.tip_position(q)))
+        .collect();
+    stream.log_static(
+        "/arm/via_points",
+        &Points3D::new(vias.clone())
+            .with_colors([KNOT])
+            .with_radii([2.5 * radius])
+            .with_labels((1..=vias.len()).map(|i| format!("P{i}"))),
+    )?;
+    let reach = rec.reach as f32;
+    stream.log_static(
+        "/arm/workspace",
+        &rerun::Boxes3D::from_half_sizes([[reach, reach, 0.05 * reach]])
+            .with_colors([Color::from_rgb(90, 90, 90)])
+            .with_radii([0.1 * radius])
+            .with_fill_mode(rerun::FillMode::MajorWireframe),
+    )?;
+    stream.log_static(
+        "/verdict",
+        &TextDocument::from_markdown(rec.verdict.clone()),
+    )?;
     stream.log_static("/scenario", &TextDocument::new(rec.source_text.clone()))?;
     stream.log_static("/summary", &TextDocument::new(rec.summary_json.clone()))?;
 
-    let panel =
-        |origin: &str| TimeSeriesView::new(origin.trim_start_matches('/')).with_origin(origin);
-    // The arm beside two columns of time series: the kinematics, then jerk, torque and error.
-    let column = |origins: [&str; 3]| Vertical::new(origins.map(|o| panel(o).into())).into();
+    // Panel titles carry the units; everything is SI, whatever the scenario's angle unit.
+    let si = if rec.scenario.angle_unit == "rad" {
+        String::new()
+    } else {
+        format!(", SI (the scenario is in {})", rec.scenario.angle_unit)
+    };
+    let panel = |origin: &str, unit: &str| {
+        TimeSeriesView::new(format!(
+            "{} [{unit}]{si}",
+            origin.trim_start_matches('/').replace('_', " ")
+        ))
+        .with_origin(origin)
+    };
+    // The arm and the verdict beside two columns of time series: the kinematics, then jerk,
+    // torque and error.
+    let column =
+        |panels: [(&str, &str); 3]| Vertical::new(panels.map(|(o, u)| panel(o, u).into())).into();
     let blueprint = Blueprint::new(Horizontal::new([
-        Spatial3DView::new("arm").with_origin("/arm").into(),
-        column(["/position", "/velocity", "/acceleration"]),
-        column(["/jerk", "/torque", "/tracking_error"]),
+        Vertical::new([
+            Spatial3DView::new("arm (planned: translucent ghost)")
+                .with_origin("/arm")
+                .into(),
+            TextDocumentView::new("verdict")
+                .with_origin("/verdict")
+                .into(),
+        ])
+        .with_row_shares([3.0, 1.0])
+        .into(),
+        column([
+            ("/position", "rad"),
+            ("/velocity", "rad/s"),
+            ("/acceleration", "rad/s^2"),
+        ]),
+        column([
+            ("/jerk", "rad/s^3"),
+            ("/torque", "N m"),
+            ("/tracking_error", "rad"),
+        ]),
     ]));
     blueprint.send(
         &stream,
