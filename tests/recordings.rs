@@ -8,8 +8,8 @@ use std::process::Command;
 
 use common::{temp_dir, venv};
 
-/// The recorded tracking error is rounded to 1e-11 rad; it must match the summary to this (rad).
-const RECORDED_ERROR_TOL: f64 = 1e-9;
+/// Recordings are lossless: the recorded tracking error's maximum is the summary's exactly (rad).
+const RECORDED_ERROR_TOL: f64 = 0.0;
 
 fn armcheck(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_armcheck"))
@@ -85,8 +85,32 @@ fn every_shipped_recording_passes_the_real_readers() {
         rrds >= 13 && stdout.contains(&format!("{} passed, 0 failed", 2 * rrds)),
         "{stdout}"
     );
+    // Lossless: every run's planned torques rebuilt from its MCAP file alone, by independent
+    // dynamics, equal the recorded ones (regression: rounding to 1e-3 N m and 1e-3 rad/s^2 put
+    // P3's rebuilt torques 3.8e-2 off).
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let path = e.unwrap().path();
+        if path.extension().is_none_or(|x| x != "mcap") {
+            continue;
+        }
+        let out = Command::new(&python)
+            .args(["tests/readers/rebuild_torques.py", path.to_str().unwrap()])
+            .arg(REBUILT_TORQUE_REL_TOL.to_string())
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Planned torques rebuilt from an MCAP file by independent dynamics against the recorded ones,
+/// relative to each joint's largest torque (measured at most 1.4e-15, on P3).
+const REBUILT_TORQUE_REL_TOL: f64 = 1e-12;
 
 #[test]
 fn mcap_reads_back_in_rust() {

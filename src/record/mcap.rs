@@ -51,17 +51,6 @@ const KNOT: &str = r#"{"title":"armcheck.Knot","type":"object","properties":{"in
 const FRAME_TRANSFORMS: &str = r#"{"title":"foxglove.FrameTransforms","type":"object","properties":{"transforms":{"type":"array","items":{"type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"parent_frame_id":{"type":"string"},"child_frame_id":{"type":"string"},"translation":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}},"rotation":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}}}}}}"#;
 const SCENE_UPDATE: &str = r#"{"title":"foxglove.SceneUpdate","type":"object","properties":{"deletions":{"type":"array"},"entities":{"type":"array","items":{"type":"object","properties":{"timestamp":{"type":"object"},"frame_id":{"type":"string"},"id":{"type":"string"},"lifetime":{"type":"object"},"frame_locked":{"type":"boolean"},"metadata":{"type":"array"},"arrows":{"type":"array"},"cubes":{"type":"array"},"spheres":{"type":"array"},"cylinders":{"type":"array"},"lines":{"type":"array"},"triangles":{"type":"array"},"texts":{"type":"array"},"models":{"type":"array"}}}}}}"#;
 
-/// Decimal places recorded (values are rounded to these): 1e-10 rad, 1e-5 rad/s,
-/// 1e-3 rad/s², 1e-3 N m, 1e-11 rad of tracking error, 1 ns of time. Far below every
-/// tolerance (the tracking error recomputed from the recorded angles is exact to 2e-10 rad),
-/// and what keeps a 27 s run at 1 kHz within a few MB: full-precision digits do not compress.
-const POSITION_DECIMALS: u32 = 10;
-const VELOCITY_DECIMALS: u32 = 5;
-const ACCELERATION_DECIMALS: u32 = 3;
-const TORQUE_DECIMALS: u32 = 3;
-const ERROR_DECIMALS: u32 = 11;
-const TIME_DECIMALS: u32 = 9;
-
 /// A flat JSON object written straight into a buffer (the per-step messages are the bulk of a
 /// recording; building `serde_json::Value`s for them costs more than the simulation).
 struct JsonObject<'b> {
@@ -71,18 +60,18 @@ struct JsonObject<'b> {
 impl<'b> JsonObject<'b> {
     fn new(buf: &'b mut Vec<u8>, t: f64) -> Self {
         buf.extend_from_slice(b"{\"t\":");
-        number(buf, t, TIME_DECIMALS);
+        number(buf, t);
         Self { buf }
     }
 
-    fn array(&mut self, key: &str, values: &[f64], decimals: u32) {
+    fn array(&mut self, key: &str, values: &[f64]) {
         self.key(key);
         self.buf.push(b'[');
         for (i, &v) in values.iter().enumerate() {
             if i > 0 {
                 self.buf.push(b',');
             }
-            number(self.buf, v, decimals);
+            number(self.buf, v);
         }
         self.buf.push(b']');
     }
@@ -104,42 +93,17 @@ impl<'b> JsonObject<'b> {
     }
 }
 
-/// Powers of ten up to the most decimals recorded.
-const POW10: [f64; 12] = [1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11];
-
-/// Writes `x` rounded to `decimals` places as a JSON number (null if not finite), shortest
-/// form (no trailing zeros), without going through `core::fmt`: this is the hot loop of a
-/// recording (P3: over a million numbers).
-fn number(buf: &mut Vec<u8>, x: f64, decimals: u32) {
+/// Writes `x` as a JSON number in the shortest form that parses back to the same f64 (`null`
+/// if not finite): recordings are lossless. Without going through `core::fmt`: this is the hot
+/// loop of a recording (P3: over a million numbers).
+fn number(buf: &mut Vec<u8>, x: f64) {
     if !x.is_finite() {
         buf.extend_from_slice(b"null");
         return;
     }
-    let scaled = (x * POW10[decimals as usize]).round();
-    if scaled.abs() >= 9.0e15 {
-        buf.extend_from_slice(format!("{x:e}").as_bytes());
-        return;
-    }
-    let scaled = scaled as i64;
-    if scaled < 0 {
-        buf.push(b'-');
-    }
-    let mut itoa = itoa::Buffer::new();
-    let digits = itoa.format(scaled.unsigned_abs()).as_bytes();
-    let d = decimals as usize;
-    // Integer part, then the fraction left-padded with zeros to `d` digits, trailing zeros cut.
-    let (int, frac) = digits.split_at(digits.len().saturating_sub(d));
-    if int.is_empty() {
-        buf.push(b'0');
-    } else {
-        buf.extend_from_slice(int);
-    }
-    let frac_len = frac.iter().rposition(|&c| c != b'0').map_or(0, |i| i + 1);
-    if frac_len > 0 {
-        buf.push(b'.');
-        buf.extend(std::iter::repeat_n(b'0', d - frac.len()));
-        buf.extend_from_slice(&frac[..frac_len]);
-    }
+    let mut r = ryu::Buffer::new();
+    let text = r.format_finite(x);
+    buf.extend_from_slice(text.strip_suffix(".0").unwrap_or(text).as_bytes());
 }
 
 fn nanos(t: f64) -> u64 {
@@ -345,13 +309,9 @@ impl<W: Write + Seek> McapWriter<W> {
             ] {
                 self.buf.clear();
                 let mut m = JsonObject::new(&mut self.buf, t);
-                m.array("position", steps.field(i, first), POSITION_DECIMALS);
-                m.array("velocity", steps.field(i, first + 1), VELOCITY_DECIMALS);
-                m.array(
-                    "acceleration",
-                    steps.field(i, first + 2),
-                    ACCELERATION_DECIMALS,
-                );
+                m.array("position", steps.field(i, first));
+                m.array("velocity", steps.field(i, first + 1));
+                m.array("acceleration", steps.field(i, first + 2));
                 m.finish();
                 self.emit(channel, t)?;
             }
@@ -362,14 +322,14 @@ impl<W: Write + Seek> McapWriter<W> {
                 (field::COMMANDED, "commanded"),
                 (field::APPLIED, "applied"),
             ] {
-                m.array(key, steps.field(i, f), TORQUE_DECIMALS);
+                m.array(key, steps.field(i, f));
             }
             m.boolean("saturated", steps.saturated[i]);
             m.finish();
             self.emit(self.channels.torque, t)?;
             self.buf.clear();
             let mut m = JsonObject::new(&mut self.buf, t);
-            m.array("error", steps.field(i, field::ERROR), ERROR_DECIMALS);
+            m.array("error", steps.field(i, field::ERROR));
             m.finish();
             self.emit(self.channels.error, t)?;
             let q_plan = steps.field(i, field::PLANNED);
@@ -795,44 +755,36 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    fn text(x: f64, decimals: u32) -> String {
+    fn text(x: f64) -> String {
         let mut buf = Vec::new();
-        number(&mut buf, x, decimals);
+        number(&mut buf, x);
         String::from_utf8(buf).expect("ASCII")
     }
 
     #[test]
     fn numbers_are_shortest_json() {
-        assert_eq!(text(0.0, 10), "0");
-        assert_eq!(text(-1e-12, 10), "0");
-        assert_eq!(text(1.5, 3), "1.5");
-        assert_eq!(text(-0.000_123, 6), "-0.000123");
-        assert_eq!(text(12.0, 9), "12");
-        assert_eq!(text(0.1 + 0.2, 10), "0.3");
-        assert_eq!(text(f64::NAN, 3), "null");
-        assert_eq!(text(1e300, 3), "1e300");
+        assert_eq!(text(0.0), "0");
+        assert_eq!(text(-1e-12), "-1e-12");
+        assert_eq!(text(1.5), "1.5");
+        assert_eq!(text(-0.000_123), "-0.000123");
+        assert_eq!(text(12.0), "12");
+        assert_eq!(text(0.1 + 0.2), "0.30000000000000004");
+        assert_eq!(text(f64::NAN), "null");
+        assert_eq!(text(1e300), "1e300");
     }
 
     proptest! {
-        /// The text is a JSON number in shortest form that rounds back to the same multiple of
-        /// 10^-decimals.
+        /// The text is a JSON number that parses back to exactly the same f64.
         #[test]
-        fn numbers_round_trip(x in -1e4f64..1e4, decimals in 0u32..=11) {
-            let s = text(x, decimals);
-            let re_ok = {
-                let body = s.strip_prefix('-').unwrap_or(&s);
-                let (int, frac) = body.split_once('.').unwrap_or((body, ""));
-                !int.is_empty()
-                    && int.bytes().all(|c| c.is_ascii_digit())
-                    && (int == "0" || !int.starts_with('0'))
-                    && frac.bytes().all(|c| c.is_ascii_digit())
-                    && !frac.ends_with('0')
-                    && (frac.is_empty() != body.contains('.'))
-            };
-            prop_assert!(re_ok, "{s}");
-            let parsed: f64 = serde_json::from_str(&s).expect("JSON number");
-            let scale = POW10[decimals as usize];
-            prop_assert_eq!((parsed * scale).round(), (x * scale).round() + 0.0);
+        fn numbers_round_trip(bits in any::<u64>()) {
+            let x = f64::from_bits(bits);
+            let s = text(x);
+            if !x.is_finite() {
+                prop_assert_eq!(s, "null");
+            } else {
+                let parsed: f64 = serde_json::from_str(&s).expect("JSON number");
+                prop_assert_eq!(parsed.to_bits(), (x + 0.0).to_bits(), "{}", s);
+            }
         }
     }
 }

@@ -15,7 +15,9 @@ STATE_TOPICS = ["/planned/state", "/simulated/state", "/torque", "/tracking_erro
 TOPICS = STATE_TOPICS + ["/limits", "/knots", "/tf", "/scene"]
 SCHEMAS = {"/tf": "foxglove.FrameTransforms", "/scene": "foxglove.SceneUpdate"}
 GEOMETRY_RATE = 25.0  # Hz, as documented in src/record/mcap.rs
-TRACKING_TOL = 1e-9  # rad: the recomputed maximum must equal the summary's
+# Recordings are lossless: the maximum recomputed from the recorded angles is the summary's,
+# to the last bit (rad).
+TRACKING_TOL = 0.0
 SCENE_ARRAYS = ["metadata", "arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts", "models"]
 
 
