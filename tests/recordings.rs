@@ -478,3 +478,41 @@ fn two_runs_of_changed_inputs_are_two_recordings() {
     assert_eq!(a, id_of(&base), "a rerun of the same inputs keeps its id");
     assert!(a.starts_with("armcheck-p1-2r-three-points-"), "{a}");
 }
+
+#[test]
+fn the_foxglove_layout_names_only_recorded_topics() {
+    // docs/foxglove-layout.json opens the 3D scene and the key plots; every topic it plots or
+    // shows must be one the recordings have.
+    let layout: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string("docs/foxglove-layout.json").unwrap())
+            .unwrap();
+    let recorded = [
+        "/planned/state",
+        "/simulated/state",
+        "/torque",
+        "/tracking_error",
+        "/limits",
+        "/knots",
+        "/tf",
+        "/scene",
+    ];
+    let mut named = Vec::new();
+    for (id, panel) in layout["configById"].as_object().unwrap() {
+        for path in panel["paths"].as_array().into_iter().flatten() {
+            let value = path["value"].as_str().unwrap();
+            named.push((id.clone(), value.split('.').next().unwrap().to_string()));
+        }
+        for topic in panel["topics"]
+            .as_object()
+            .into_iter()
+            .flatten()
+            .map(|(t, _)| t)
+        {
+            named.push((id.clone(), topic.clone()));
+        }
+    }
+    assert!(named.len() >= 10, "{named:?}");
+    for (id, topic) in &named {
+        assert!(recorded.contains(&topic.as_str()), "{id} names {topic}");
+    }
+}

@@ -43,9 +43,9 @@ const ZSTD_LEVEL: u32 = 1;
 /// Rate of the geometry topics (`/tf`, `/scene`), Hz.
 pub const GEOMETRY_RATE: f64 = 25.0;
 
-const JOINT_STATES: &str = r#"{"title":"armcheck.JointStates","type":"object","properties":{"t":{"type":"number","description":"simulation time, s"},"position":{"type":"array","items":{"type":"number"},"description":"rad"},"velocity":{"type":"array","items":{"type":"number"},"description":"rad/s"},"acceleration":{"type":"array","items":{"type":"number"},"description":"rad/s^2"}},"required":["t","position","velocity","acceleration"]}"#;
-const JOINT_TORQUES: &str = r#"{"title":"armcheck.JointTorques","type":"object","properties":{"t":{"type":"number"},"feedforward":{"type":"array","items":{"type":"number"},"description":"N m, inverse dynamics of the plan"},"commanded":{"type":"array","items":{"type":"number"},"description":"N m, controller output"},"applied":{"type":"array","items":{"type":"number"},"description":"N m, after saturation"},"saturated":{"type":"boolean"}},"required":["t","feedforward","commanded","applied","saturated"]}"#;
-const TRACKING_ERROR: &str = r#"{"title":"armcheck.TrackingError","type":"object","properties":{"t":{"type":"number"},"error":{"type":"array","items":{"type":"number"},"description":"planned - simulated position, rad"}},"required":["t","error"]}"#;
+const JOINT_STATES: &str = r#"{"title":"armcheck.JointStates","type":"object","properties":{"joints":{"type":"array","items":{"type":"string"},"description":"joint names, in the order of every array"},"t":{"type":"number","description":"simulation time, s"},"position":{"type":"array","items":{"type":"number"},"description":"rad"},"velocity":{"type":"array","items":{"type":"number"},"description":"rad/s"},"acceleration":{"type":"array","items":{"type":"number"},"description":"rad/s^2"}},"required":["joints","t","position","velocity","acceleration"]}"#;
+const JOINT_TORQUES: &str = r#"{"title":"armcheck.JointTorques","type":"object","properties":{"joints":{"type":"array","items":{"type":"string"},"description":"joint names, in the order of every array"},"t":{"type":"number"},"feedforward":{"type":"array","items":{"type":"number"},"description":"N m, inverse dynamics of the plan"},"commanded":{"type":"array","items":{"type":"number"},"description":"N m, controller output"},"applied":{"type":"array","items":{"type":"number"},"description":"N m, after saturation"},"saturated":{"type":"array","items":{"type":"boolean"},"description":"per joint: the actuator clamped the command"}},"required":["joints","t","feedforward","commanded","applied","saturated"]}"#;
+const TRACKING_ERROR: &str = r#"{"title":"armcheck.TrackingError","type":"object","properties":{"joints":{"type":"array","items":{"type":"string"},"description":"joint names, in the order of every array"},"t":{"type":"number"},"error":{"type":"array","items":{"type":"number"},"description":"planned - simulated position, rad"}},"required":["joints","t","error"]}"#;
 const LIMITS: &str = r#"{"title":"armcheck.Limits","type":"object","properties":{"velocity":{"type":["array","null"]},"acceleration":{"type":["array","null"]},"jerk":{"type":["array","null"]},"torque":{"type":["array","null"]}},"required":["velocity","acceleration","jerk","torque"]}"#;
 const KNOT: &str = r#"{"title":"armcheck.Knot","type":"object","properties":{"index":{"type":"integer"},"t":{"type":"number"},"virtual":{"type":"boolean"},"position":{"type":"array","items":{"type":"number"}}},"required":["index","t","virtual","position"]}"#;
 const FRAME_TRANSFORMS: &str = r#"{"title":"foxglove.FrameTransforms","type":"object","properties":{"transforms":{"type":"array","items":{"type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"parent_frame_id":{"type":"string"},"child_frame_id":{"type":"string"},"translation":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}},"rotation":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}}}}}}"#;
@@ -76,10 +76,23 @@ impl<'b> JsonObject<'b> {
         self.buf.push(b']');
     }
 
-    fn boolean(&mut self, key: &str, value: bool) {
+    fn booleans(&mut self, key: &str, values: &[bool]) {
         self.key(key);
-        self.buf
-            .extend_from_slice(if value { b"true" } else { b"false" });
+        self.buf.push(b'[');
+        for (i, &v) in values.iter().enumerate() {
+            if i > 0 {
+                self.buf.push(b',');
+            }
+            self.buf
+                .extend_from_slice(if v { b"true" } else { b"false" });
+        }
+        self.buf.push(b']');
+    }
+
+    /// A ready-made `"key":value` member.
+    fn member(&mut self, member: &[u8]) {
+        self.buf.push(b',');
+        self.buf.extend_from_slice(member);
     }
 
     fn key(&mut self, key: &str) {
@@ -114,14 +127,13 @@ fn nanos(t: f64) -> u64 {
 const BATCH: usize = 512;
 
 /// The values of the control steps `k`, `k + 1`, ... of a run, copied out of its record for
-/// the writer: per step the time, the saturation flag and [`field::COUNT`] per-joint arrays, in
+/// the writer: per step the time and [`field::COUNT`] per-joint arrays, in
 /// the order planned q, q̇, q̈; simulated q, q̇, q̈; feedforward, commanded, applied torque;
 /// tracking error.
 #[derive(Debug, Default)]
 struct Steps {
     n: usize,
     time: Vec<f64>,
-    saturated: Vec<bool>,
     values: Vec<f64>,
 }
 
@@ -141,14 +153,12 @@ impl Steps {
         Self {
             n,
             time: Vec::with_capacity(steps),
-            saturated: Vec::with_capacity(steps),
             values: Vec::with_capacity(steps * field::COUNT * n),
         }
     }
 
     fn push(&mut self, sim: &SimRecord, k: usize) {
         self.time.push(sim.time[k]);
-        self.saturated.push(sim.saturated[k]);
         for s in [&sim.planned, &sim.simulated] {
             self.values.extend(s.iter().map(|j| j.position[k]));
             self.values.extend(s.iter().map(|j| j.velocity[k]));
@@ -195,6 +205,10 @@ struct McapWriter<W: Write + Seek> {
     limits: Vec<u8>,
     /// The latest log time written (s).
     last_time: f64,
+    /// `"joints":["j1",...]`, in every per-step message.
+    joints: Vec<u8>,
+    /// Per joint, whether its actuator saturated at the step being written.
+    saturated: Vec<bool>,
 }
 
 struct Channels {
@@ -239,7 +253,11 @@ impl<W: Write + Seek> McapWriter<W> {
         )?;
         let arm = scenario.arm.clone();
         let reach = arm.links.iter().map(|l| l.length).sum();
+        let names: Vec<String> = (1..=arm.num_joints()).map(|j| format!("j{j}")).collect();
+        let joints = format!("\"joints\":{}", serde_json::to_string(&names)?).into_bytes();
         let mut w = Self {
+            saturated: vec![false; arm.num_joints()],
+            joints,
             out,
             channels,
             sequence: 0,
@@ -309,14 +327,24 @@ impl<W: Write + Seek> McapWriter<W> {
             ] {
                 self.buf.clear();
                 let mut m = JsonObject::new(&mut self.buf, t);
+                m.member(&self.joints);
                 m.array("position", steps.field(i, first));
                 m.array("velocity", steps.field(i, first + 1));
                 m.array("acceleration", steps.field(i, first + 2));
                 m.finish();
                 self.emit(channel, t)?;
             }
+            // A joint saturated where the actuator's torque is not the commanded one.
+            let (commanded, applied) = (
+                steps.field(i, field::COMMANDED),
+                steps.field(i, field::APPLIED),
+            );
+            for (s, (c, a)) in self.saturated.iter_mut().zip(commanded.iter().zip(applied)) {
+                *s = c != a;
+            }
             self.buf.clear();
             let mut m = JsonObject::new(&mut self.buf, t);
+            m.member(&self.joints);
             for (f, key) in [
                 (field::FEEDFORWARD, "feedforward"),
                 (field::COMMANDED, "commanded"),
@@ -324,11 +352,12 @@ impl<W: Write + Seek> McapWriter<W> {
             ] {
                 m.array(key, steps.field(i, f));
             }
-            m.boolean("saturated", steps.saturated[i]);
+            m.booleans("saturated", &self.saturated);
             m.finish();
             self.emit(self.channels.torque, t)?;
             self.buf.clear();
             let mut m = JsonObject::new(&mut self.buf, t);
+            m.member(&self.joints);
             m.array("error", steps.field(i, field::ERROR));
             m.finish();
             self.emit(self.channels.error, t)?;
