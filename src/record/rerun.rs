@@ -356,8 +356,13 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
         format!(", SI (the scenario is in {})", rec.scenario.angle_unit)
     };
     let panel = |origin: &str, unit: &str| {
+        let note = if unit.starts_with("rad") {
+            si.as_str()
+        } else {
+            ""
+        };
         TimeSeriesView::new(format!(
-            "{} [{unit}]{si}",
+            "{} [{unit}]{note}",
             origin.trim_start_matches('/').replace('_', " ")
         ))
         .with_origin(origin)
