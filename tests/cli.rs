@@ -119,18 +119,6 @@ fn a_failing_scenario_does_not_stop_the_batch() {
 }
 
 #[test]
-fn every_shipped_scenario_meets_its_declared_expectation() {
-    // The scenario files are the data-driven suite: `armcheck check` over scenarios/.
-    let (code, stdout, stderr) = armcheck(&["check", "scenarios", "--jobs", "2"]);
-    assert_eq!(code, 0, "{stdout}\n{stderr}");
-    assert!(stdout.contains("0 not, 0 errors"), "{stdout}");
-    assert!(
-        stdout.lines().filter(|l| l.ends_with("  ok")).count() >= 13,
-        "{stdout}"
-    );
-}
-
-#[test]
 fn run_writes_the_json_summary_named_after_the_scenario() {
     let dir = temp_dir("run");
     let (code, stdout, _) = armcheck(&[

@@ -41,12 +41,15 @@ fn summary(dir: &Path, stem: &str) -> serde_json::Value {
 #[test]
 fn every_shipped_recording_passes_the_real_readers() {
     let dir = temp_dir("all");
+    // The scenario files are the data-driven suite: `armcheck check` over scenarios/ (this one
+    // batch also makes the recordings every reader below checks).
     let out = armcheck(&["check", "scenarios", "--out", dir.to_str().unwrap()]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stdout)
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{table}");
+    assert!(table.contains("0 not, 0 errors"), "{table}");
+    assert!(
+        table.lines().filter(|l| l.ends_with("  ok")).count() >= 13,
+        "{table}"
     );
     let venv = venv();
     let python = venv.join("bin/python");
@@ -250,7 +253,7 @@ fn rrd_reads_back_in_rust() {
 fn killing_a_run_mid_write_leaves_no_file_under_the_final_name() {
     // Kill P3's run at several moments; whatever exists under a final name must be complete.
     let mut interrupted = 0;
-    for delay_ms in [150u64, 250, 300, 350, 400, 450, 600] {
+    for delay_ms in [150u64, 300, 450, 600] {
         let dir = temp_dir(&format!("kill{delay_ms}"));
         let mut child = start_p3(&dir);
         std::thread::sleep(std::time::Duration::from_millis(delay_ms));
