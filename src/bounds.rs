@@ -58,7 +58,8 @@ pub const CONTROL_RATE: [f64; 2] = [10.0, 1e5];
 pub const MAX_SUBSTEPS: usize = 32;
 
 /// Most control steps of one run (duration x control rate): ten minutes at 1 kHz. The record
-/// holds about 100 bytes per joint and step; the MCAP file about 160.
+/// holds about 100 bytes per joint and step; the lossless MCAP file about 110 (P3: 9.1 MB for
+/// 27 091 steps of 3 joints), so a run at every bound writes about 1 GB.
 pub const MAX_CONTROL_STEPS: usize = 600_000;
 
 /// Most Rapier substeps of one run, the three integrations together (control steps x
