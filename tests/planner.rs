@@ -283,3 +283,67 @@ fn planning_is_deterministic() {
         strip(&plan::plan(&sc).unwrap())
     );
 }
+
+/// Relative slack on "a start that converges reaches the optimum" (dimensionless).
+const SAME_OPTIMUM_REL_TOL: f64 = 1e-6;
+
+#[test]
+fn bad_starts_reach_the_optimum_or_say_they_did_not() {
+    // From 20 deliberately bad starting interval vectors for P2 (uniform tiny and huge, random
+    // spreads over four orders of magnitude, the published plans scaled x0.5 and x3), one at a
+    // time: each either converges to the optimum or reports that it did not converge; none
+    // reports `converged` at a worse T. (SLSQP reported success at T = 51 s, 1790 s and
+    // 45958 s from such starts.)
+    use rand::{Rng, SeedableRng};
+    let sc = scenario::load(Path::new("scenarios/p2-2r-ten-points.toml")).unwrap();
+    let best = plan::plan(&sc).unwrap();
+    assert_eq!(best.status, PlanStatus::Converged);
+    let t_star = best.total_time();
+    let n = best.intervals.len();
+    let published = |name: &str| {
+        scenario::load(Path::new(&format!("scenarios/published/{name}.toml")))
+            .unwrap()
+            .plan
+            .intervals
+            .unwrap()
+    };
+    let mut starts: Vec<(String, Vec<f64>)> = vec![
+        ("uniform 1e-3".into(), vec![1e-3; n]),
+        ("uniform 1e-2".into(), vec![1e-2; n]),
+        ("uniform 1e2".into(), vec![1e2; n]),
+        ("uniform 1e3".into(), vec![1e3; n]),
+    ];
+    for name in ["p2-thesis", "p2-bianco-piazzi"] {
+        for scale in [0.5, 3.0] {
+            let h: Vec<f64> = published(name).iter().map(|h| h * scale).collect();
+            starts.push((format!("{name} x{scale}"), h));
+        }
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(20);
+    while starts.len() < 20 {
+        let h: Vec<f64> = (0..n)
+            .map(|_| 10f64.powf(rng.random_range(-2.0..2.0)))
+            .collect();
+        starts.push((format!("random {}", starts.len() - 7), h));
+    }
+    let mut converged = 0;
+    for (name, h) in &starts {
+        let p = plan::plan_from(&sc, std::slice::from_ref(h)).unwrap();
+        let t = p.total_time();
+        match p.status {
+            PlanStatus::Converged => {
+                converged += 1;
+                assert!(
+                    (t - t_star).abs() <= SAME_OPTIMUM_REL_TOL * t_star,
+                    "{name}: converged at T = {t} s, the optimum is {t_star} s"
+                );
+                assert!(p.passed(), "{name}: {:?}", p.verification.violations);
+            }
+            status => eprintln!("{name}: {} (T = {t} s)", status.name()),
+        }
+    }
+    eprintln!(
+        "bad starts: {converged} of {} converged to T* = {t_star} s",
+        starts.len()
+    );
+}

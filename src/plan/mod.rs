@@ -15,7 +15,7 @@ pub mod timing;
 pub mod trajectory;
 pub mod verify;
 
-pub use planner::{Plan, PlanError, PlanStatus, StartReport, plan};
+pub use planner::{Plan, PlanError, PlanStatus, StartReport, plan, plan_from};
 pub use problem::Problem;
 pub use spline::{JointSpline, JointState, SplineError};
 pub use timing::{Row, RowKind, Sample, TimingProblem, TrackedPeak};

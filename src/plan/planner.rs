@@ -154,7 +154,10 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, PlanError> {
     let settings = &scenario.plan;
     let mut plan = match &settings.intervals {
         Some(h) => finished(problem, PlanStatus::Fixed, h.clone(), Outcome::default())?,
-        None => optimise(problem, settings, clock)?,
+        None => {
+            let shapes = start_shapes(&problem, settings);
+            optimise(problem, settings, shapes, clock)?
+        }
     };
     plan.solve_time = clock.elapsed();
     Ok(plan)
@@ -193,8 +196,35 @@ fn finished(
     })
 }
 
-fn optimise(problem: Problem, settings: &PlanSettings, clock: Instant) -> Result<Plan, PlanError> {
-    let shapes = start_shapes(&problem, settings);
+/// Plans `scenario` from the given starting interval vectors instead of its own starts (each
+/// is scaled to feasibility like any start, then explored and, if the best, polished): for
+/// testing the optimiser from bad starts. Every start's outcome is in [`Plan::starts`].
+pub fn plan_from(scenario: &Scenario, starts: &[Vec<f64>]) -> Result<Plan, PlanError> {
+    let clock = Instant::now();
+    let problem = Problem::new(scenario);
+    let n = problem.num_intervals();
+    if starts.is_empty() || starts.iter().any(|h| h.len() != n) {
+        return Err(PlanError(SplineError::IntervalCount {
+            points: problem.points.len(),
+            intervals: starts.first().map_or(0, Vec::len),
+        }));
+    }
+    let shapes = starts
+        .iter()
+        .enumerate()
+        .map(|(i, h)| (format!("given {}", i + 1), h.clone()))
+        .collect();
+    let mut plan = optimise(problem, &scenario.plan, shapes, clock)?;
+    plan.solve_time = clock.elapsed();
+    Ok(plan)
+}
+
+fn optimise(
+    problem: Problem,
+    settings: &PlanSettings,
+    shapes: Vec<(String, Vec<f64>)>,
+    clock: Instant,
+) -> Result<Plan, PlanError> {
     if let Some(proof) = endpoint_gravity_check(&problem) {
         let h = fallback_intervals(&problem, &shapes);
         let outcome = Outcome {
