@@ -62,9 +62,11 @@ pub const MAX_SUBSTEPS: usize = 32;
 /// 27 091 steps of 3 joints), so a run at every bound writes about 1 GB.
 pub const MAX_CONTROL_STEPS: usize = 600_000;
 
-/// Most Rapier substeps of one run, the three integrations together (control steps x
-/// substeps x 6): about half a minute for a 3R arm on one core.
-pub const MAX_PLANT_SUBSTEPS: usize = 10_000_000;
+/// Most plant work of one run: Rapier substeps (the three integrations together, control steps
+/// x substeps x 6) times `1 + joints^2 / 8`, which tracks Rapier's measured cost per substep
+/// (2.2 us for a 2R, 3 us for a 3R, 21 us for a 12R arm here). About 20 s on one core: 6e6
+/// substeps of a 3R arm, 4.7e5 of a 16-joint one.
+pub const MAX_PLANT_WORK: f64 = 1.3e7;
 
 /// Largest settle time (s).
 pub const MAX_SETTLE_TIME: f64 = 600.0;

@@ -38,7 +38,7 @@ pub struct PlanSettings {
     /// (default 0): the plan keeps |τ| <= (1 - headroom) TAU while the actuators still
     /// saturate at TAU.
     pub torque_headroom: f64,
-    /// Wall-clock budget of the whole optimisation (s, default 30): past it, planning ends
+    /// Wall-clock budget of the whole optimisation (s, default 20): past it, planning ends
     /// `max_iterations` with the diagnosis saying so. Results do not depend on it unless it is
     /// reached.
     pub time_limit: f64,
@@ -57,7 +57,7 @@ impl Default for PlanSettings {
             torque_samples: 4,
             intervals: None,
             torque_headroom: 0.0,
-            time_limit: 30.0,
+            time_limit: 20.0,
             trace: false,
         }
     }

@@ -187,16 +187,20 @@ pub fn control_steps(sim: &SimSettings, plan_time: f64) -> Result<usize, String>
             bounds::MAX_CONTROL_STEPS
         ));
     }
+    // Rapier's cost per substep grows with the square of the joints (its mass matrix).
+    let n = sim.mass_scale.len() as f64;
     let substeps = steps * (6 * sim.substeps) as f64;
-    if substeps.is_nan() || substeps > bounds::MAX_PLANT_SUBSTEPS as f64 {
+    let work = substeps * (1.0 + n * n / 8.0);
+    if work.is_nan() || work > bounds::MAX_PLANT_WORK {
         return Err(format!(
-            "{} control steps at {} + {} + {} substeps are {} plant substeps, more than the {} a run may take; lower [sim] substeps",
+            "{} control steps at {} + {} + {} substeps are {} plant substeps of a {}-joint arm, more than a run may take ({} substeps x (1 + joints^2/8) at most); lower [sim] substeps or control_rate",
             format::num(steps),
             sim.substeps,
             2 * sim.substeps,
             3 * sim.substeps,
             format::num(substeps),
-            bounds::MAX_PLANT_SUBSTEPS
+            n,
+            format::num(bounds::MAX_PLANT_WORK)
         ));
     }
     Ok(steps as usize)
