@@ -48,12 +48,6 @@ impl Quantity {
             Quantity::Torque => "N m",
         }
     }
-
-    /// The power of time in the quantity's unit (velocity 1, acceleration 2, jerk 3; torque 0,
-    /// it is not an angle rate): a file in degrees scales the first three by pi/180.
-    pub fn is_angular(self) -> bool {
-        !matches!(self, Quantity::Torque)
-    }
 }
 
 /// One `T` per limited quantity.

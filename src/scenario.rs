@@ -306,23 +306,15 @@ fn syntax_message(
     let line_end = text[start..].find('\n').map_or(text.len(), |i| start + i);
     let line = &text[line_start..line_end];
     let line_no = text[..line_start].matches('\n').count() + 1;
-    // The table the line is in: the last `[header]` above it.
-    let table = text[..line_start]
-        .lines()
-        .rev()
-        .find(|l| is_header(l))
-        .map(|l| header_name(l.trim()).to_string())
-        .unwrap_or_default();
+    let table = table_above(text, line_start);
     let header = is_header(line);
-    let key_of = |l: &str| {
-        l.split_once('=')
-            .map(|(k, _)| k.trim().trim_matches('"').to_string())
-            .filter(|k| !k.is_empty() && !k.contains(['[', '{', ',']))
-    };
-    let own_key = (!header).then(|| key_of(line)).flatten();
+    let own_key = (!header)
+        .then(|| line_key(line))
+        .flatten()
+        .map(str::to_string);
     // A value still open at the error (an array or inline table not closed) owns the error,
     // whatever the parser stumbled on after it; else the line's own key.
-    let open = open_value_key(text, line_start, line_start);
+    let open = open_value_key(text, line_start);
     let header = header && open.is_none();
     let table = open.as_ref().map_or(table, |(t, _)| t.clone());
     let key = open.map(|(_, k)| k).or_else(|| own_key.clone());
@@ -352,10 +344,7 @@ fn syntax_message(
             let first = text[..line_start]
                 .lines()
                 .enumerate()
-                .filter(|(_, l)| {
-                    l.split_once('=')
-                        .is_some_and(|(k, _)| k.trim().trim_matches('"') == name)
-                })
+                .filter(|(_, l)| line_key(l) == Some(name.as_str()))
                 .map(|(i, _)| i + 1)
                 .last();
             format!(
@@ -371,7 +360,7 @@ fn syntax_message(
     } else if own_key.is_some() {
         let value = line.split_once('=').map_or("", |(_, v)| v);
         let value = value.split('#').next().unwrap_or("").trim();
-        if value.is_empty() || value.starts_with('#') {
+        if value.is_empty() {
             "no value after `=`: give a number, a quoted string, true or false, an array `[...]` or a table `{...}`".to_string()
         } else if !value.starts_with(|c: char| c.is_alphabetic()) {
             format!("not valid TOML: {}", message.trim())
@@ -387,26 +376,37 @@ fn syntax_message(
     (field, message)
 }
 
-/// The table and key of the last key before `line_start` if its value is still open (more `[`
-/// or `{` than closed, outside strings and comments) at byte `at`.
-fn open_value_key(text: &str, line_start: usize, at: usize) -> Option<(String, String)> {
+/// The key a `key = value` line sets (unquoted), if it is one.
+fn line_key(line: &str) -> Option<&str> {
+    let (k, _) = line.split_once('=')?;
+    let key = k.trim().trim_matches('"');
+    (!key.is_empty() && !key.contains(['[', '{', ','])).then_some(key)
+}
+
+/// The table byte `at` is in: the last `[header]` before it (empty for the top level).
+fn table_above(text: &str, at: usize) -> String {
+    text[..at]
+        .lines()
+        .rev()
+        .find(|l| is_header(l))
+        .map(|l| header_name(l.trim()).to_string())
+        .unwrap_or_default()
+}
+
+/// The table and key of the last key before `line_start` if its value is still open there
+/// (more `[` or `{` than closed, outside strings and comments).
+fn open_value_key(text: &str, line_start: usize) -> Option<(String, String)> {
     let mut end = line_start;
     while end > 0 {
         // The line before `end` (which starts a line): text[offset..end - 1].
         let offset = text[..end - 1].rfind('\n').map_or(0, |i| i + 1);
         let l = &text[offset..end - 1];
         end = offset;
-        let Some((k, _)) = l.split_once('=') else {
-            continue;
-        };
-        let key = k.trim().trim_matches('"');
-        if key.is_empty() || key.contains(['[', '{', ',']) {
-            continue;
-        }
-        let value_start = offset + k.len() + 1;
+        let Some(key) = line_key(l) else { continue };
+        let value_start = offset + l.find('=').map_or(0, |i| i + 1);
         let mut depth = 0i32;
         let (mut in_string, mut in_comment) = (false, false);
-        for c in text[value_start..at.max(value_start)].chars() {
+        for c in text[value_start..line_start.max(value_start)].chars() {
             match c {
                 '\n' => in_comment = false,
                 _ if in_comment => {}
@@ -419,13 +419,7 @@ fn open_value_key(text: &str, line_start: usize, at: usize) -> Option<(String, S
             }
         }
         // Keyed by the table the key is in (a `[name]` line inside the open value is not one).
-        let table = text[..offset]
-            .lines()
-            .rev()
-            .find(|l| is_header(l))
-            .map(|l| header_name(l.trim()).to_string())
-            .unwrap_or_default();
-        return (depth > 0).then(|| (table, key.to_string()));
+        return (depth > 0).then(|| (table_above(text, offset), key.to_string()));
     }
     None
 }
@@ -527,7 +521,8 @@ impl Validator<'_> {
             }
         }
         let (line, column) = self
-            .span_of(steps)
+            .lookup(steps)
+            .0
             .map_or((1, 1), |s| line_column(self.text, s));
         ScenarioError {
             file: self.path.to_path_buf(),
@@ -538,9 +533,13 @@ impl Validator<'_> {
         }
     }
 
-    /// Byte offset of the deepest part of `steps` present in the document.
-    fn span_of(&self, steps: &[Step]) -> Option<usize> {
-        let root = toml::de::DeValue::Table(toml::de::DeTable::parse(self.text).ok()?.into_inner());
+    /// Where `steps` leads in the document: the byte offset of its deepest part present, and
+    /// whether the whole path is there and is an array.
+    fn lookup(&self, steps: &[Step]) -> (Option<usize>, bool) {
+        let Ok(table) = toml::de::DeTable::parse(self.text) else {
+            return (None, false);
+        };
+        let root = toml::de::DeValue::Table(table.into_inner());
         let mut node = &root;
         let mut best = None;
         for step in steps {
@@ -553,30 +552,10 @@ impl Validator<'_> {
                     node = n.get_ref();
                     best = Some(n.span().start);
                 }
-                None => break,
+                None => return (best, false),
             }
         }
-        best
-    }
-
-    /// Whether the value at `steps` is an array in the file.
-    fn is_array(&self, steps: &[Step]) -> bool {
-        let Ok(table) = toml::de::DeTable::parse(self.text) else {
-            return false;
-        };
-        let root = toml::de::DeValue::Table(table.into_inner());
-        let mut node = &root;
-        for step in steps {
-            let next = match step {
-                Step::Key(k) => node.get(*k),
-                Step::Index(i) => node.get(*i),
-            };
-            match next {
-                Some(n) => node = n.get_ref(),
-                None => return false,
-            }
-        }
-        matches!(node, toml::de::DeValue::Array(_))
+        (best, matches!(node, toml::de::DeValue::Array(_)))
     }
 
     /// The error of a settings table's field, located in the file (at the array element when
@@ -584,7 +563,7 @@ impl Validator<'_> {
     fn field_error(&self, table: &str, e: FieldError) -> ScenarioError {
         let mut steps = vec![Step::Key(table), Step::Key(e.field)];
         if let Some(i) = e.index
-            && self.is_array(&steps)
+            && self.lookup(&steps).1
         {
             steps.push(Step::Index(i));
         }

@@ -554,55 +554,58 @@ const PEAK_HALF_WIDTH: f64 = 0.05;
 /// motion, so the torque there is the gravity torque whatever the timing. Checked exactly
 /// (against the planned limit, within [`LIMIT_REL_TOL`]), with no margin.
 fn endpoint_gravity_check(problem: &Problem) -> Option<String> {
-    let limits = problem.limits.torque.as_ref()?;
     let m = problem.points.len();
-    for (index, point) in [(1, &problem.points[0]), (m, &problem.points[m - 1])] {
-        let g = problem.arm.gravity_torque(point);
-        for (j, (gj, lim)) in g.iter().zip(limits).enumerate() {
-            if verify::exceeds(gj.abs(), *lim) {
-                return Some(format!(
-                    "joint {}: holding point {index} (where the motion {} at rest) takes a gravity torque of {} N m, above its {}limit {} N m; no timing can {} there",
-                    j + 1,
-                    if index == 1 { "starts" } else { "ends" },
-                    format::num(gj.abs()),
-                    if problem.torque_headroom > 0.0 {
-                        "planned "
-                    } else {
-                        ""
-                    },
-                    format::num(*lim),
-                    if index == 1 { "start" } else { "end" },
-                ));
-            }
-        }
-    }
-    None
+    [1, m].into_iter().find_map(|index| {
+        let &(j, g, lim) = held_over_limit(problem, index - 1).first()?;
+        Some(format!(
+            "joint {}: holding point {index} (where the motion {} at rest) takes a gravity torque of {} N m, above its {}limit {} N m; no timing can {} there",
+            j + 1,
+            if index == 1 { "starts" } else { "ends" },
+            format::num(g),
+            if problem.torque_headroom > 0.0 {
+                "planned "
+            } else {
+                ""
+            },
+            format::num(lim),
+            if index == 1 { "start" } else { "end" },
+        ))
+    })
 }
 
 /// Interior via points where holding still takes more than a torque limit: not a proof of
 /// infeasibility (the arm passes there moving, and acceleration can carry part of gravity),
 /// but the reason a slow plan through them cannot exist. Exact, no margin.
 fn via_point_gravity(problem: &Problem) -> Vec<String> {
-    let Some(limits) = problem.limits.torque.as_ref() else {
-        return Vec::new();
-    };
     let m = problem.points.len();
     let mut notes = Vec::new();
-    for (k, point) in problem.points.iter().enumerate().take(m - 1).skip(1) {
-        let g = problem.arm.gravity_torque(point);
-        for (j, (gj, lim)) in g.iter().zip(limits).enumerate() {
-            if verify::exceeds(gj.abs(), *lim) {
-                notes.push(format!(
-                    "joint {}: holding via point {} takes a gravity torque of {} N m, above the limit {} N m, so the arm can only pass there while accelerating (no slow timing exists)",
-                    j + 1,
-                    k + 1,
-                    format::num(gj.abs()),
-                    format::num(*lim)
-                ));
-            }
+    for k in 1..m - 1 {
+        for (j, g, lim) in held_over_limit(problem, k) {
+            notes.push(format!(
+                "joint {}: holding via point {} takes a gravity torque of {} N m, above the limit {} N m, so the arm can only pass there while accelerating (no slow timing exists)",
+                j + 1,
+                k + 1,
+                format::num(g),
+                format::num(lim)
+            ));
         }
     }
     notes
+}
+
+/// The joints whose gravity torque holding via point `k` (0-based) exceeds its planned limit,
+/// exactly (within [`LIMIT_REL_TOL`]): (joint, |gravity torque|, limit).
+fn held_over_limit(problem: &Problem, k: usize) -> Vec<(usize, f64, f64)> {
+    let Some(limits) = problem.limits.torque.as_ref() else {
+        return Vec::new();
+    };
+    let g = problem.arm.gravity_torque(&problem.points[k]);
+    g.iter()
+        .zip(limits)
+        .enumerate()
+        .filter(|(_, (gj, lim))| verify::exceeds(gj.abs(), **lim))
+        .map(|(j, (gj, lim))| (j, gj.abs(), *lim))
+        .collect()
 }
 
 /// Interval shapes to start from: (name, shape), `settings.starts` of them.
