@@ -3,6 +3,8 @@
 
 mod common;
 
+use armcheck::record::mcap::messages::ControlStep;
+use prost::Message;
 use std::path::Path;
 use std::process::Command;
 
@@ -139,27 +141,20 @@ fn mcap_reads_back_in_rust() {
             .unwrap()
             .id
     };
-    for topic in [
-        "/planned/state",
-        "/simulated/state",
-        "/torque",
-        "/tracking_error",
-    ] {
-        assert_eq!(
-            stats.channel_message_counts[&topic_id(topic)],
-            steps,
-            "{topic}"
-        );
-    }
-    // Every message parses as JSON; the error topic's maximum is the summary's.
+    assert_eq!(stats.channel_message_counts[&topic_id("/control")], steps);
+    // Every step decodes; the error's maximum over the motion is the summary's.
     let mut worst = [0.0f64; 2];
-    let total = s["total_time"].as_f64().unwrap();
+    let end = (s["total_time"].as_f64().unwrap() * 1e9).round() as u64;
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.unwrap();
-        let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
-        if m.channel.topic == "/tracking_error" && v["t"].as_f64().unwrap() <= total + 1e-12 {
+        if m.channel.topic != "/control" {
+            continue;
+        }
+        let step = ControlStep::decode(&*m.data).unwrap();
+        assert_eq!(step.joints, ["j1", "j2"]);
+        if m.log_time <= end {
             for j in 0..2 {
-                worst[j] = worst[j].max(v["error"][j].as_f64().unwrap().abs());
+                worst[j] = worst[j].max(step.tracking_error[j].abs());
             }
         }
     }
@@ -453,7 +448,7 @@ fn mcap_files_are_deterministic_but_for_the_named_wall_times() {
         (messages, metadata)
     };
     let (a, b) = (read(&dirs[0]), read(&dirs[1]));
-    assert!(a.0.len() > 10_000, "{} messages", a.0.len());
+    assert!(a.0.len() > 3_000, "{} messages", a.0.len());
     assert!(a.0 == b.0, "messages differ between two runs");
     assert_eq!(a.1.len(), 2);
     assert_eq!(a.1, b.1);
@@ -489,16 +484,7 @@ fn the_foxglove_layout_names_only_recorded_topics() {
     let layout: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string("docs/foxglove-layout.json").unwrap())
             .unwrap();
-    let recorded = [
-        "/planned/state",
-        "/simulated/state",
-        "/torque",
-        "/tracking_error",
-        "/limits",
-        "/knots",
-        "/tf",
-        "/scene",
-    ];
+    let recorded = ["/control", "/limits", "/knots", "/tf", "/scene"];
     let mut named = Vec::new();
     for (id, panel) in layout["configById"].as_object().unwrap() {
         for path in panel["paths"].as_array().into_iter().flatten() {

@@ -1,33 +1,39 @@
-//! The MCAP recording of a run, for Foxglove: JSON messages with JSON Schemas in zstd chunks,
-//! log time = simulation time.
+//! The MCAP recording of a run, for Foxglove: protobuf messages (with their descriptors as
+//! schemas) in zstd chunks, log time = simulation time.
 //!
 //! | topic | schema | rate |
 //! |---|---|---|
-//! | `/planned/state` | `armcheck.JointStates` | every control step |
-//! | `/simulated/state` | `armcheck.JointStates` | every control step |
-//! | `/torque` | `armcheck.JointTorques` (feedforward, commanded, applied) | every control step |
-//! | `/tracking_error` | `armcheck.TrackingError` | every control step |
+//! | `/control` | `armcheck.ControlStep` (planned and simulated state, torques, tracking error) | every control step |
 //! | `/limits` | `armcheck.Limits` | at t = 0 and at the end (a line over the run in a plot) |
 //! | `/knots` | `armcheck.Knot` | once per knot, at its time |
 //! | `/tf` | `foxglove.FrameTransforms` | [`GEOMETRY_RATE`] |
-//! | `/scene` | `foxglove.SceneUpdate` (planned ghost, simulated arm, tip paths) | [`GEOMETRY_RATE`] |
+//! | `/scene` | `foxglove.SceneUpdate` (links locked to their `/tf` frames, via points, tip paths) | once, at t = 0 |
 //!
-//! The scenario file and the run summary are MCAP metadata records `scenario` and `summary`.
+//! Every number is the f64 the run computed (protobuf `double`, NaN and infinities included):
+//! the file is lossless. A step's time is its log time, in integer nanoseconds; knot times,
+//! which fall between steps, are also carried exactly in `Knot.t`. The scenario file and the
+//! run summary are MCAP metadata records `scenario` and `summary`.
+//!
+//! The `foxglove.*` messages and their schemas are the Foxglove SDK's; armcheck's own are
+//! prost messages whose descriptors [`schema`] builds (package `armcheck`).
 //!
 //! A run's file is streamed ([`Stream`]): the simulation hands each control step to a writer
 //! thread while it runs, so writing overlaps simulating; what is known only at the end (the
-//! simulated tip path, the summary) is written last. Messages are in log-time order but for
-//! the tip paths (log time 0, written at the end). [`write()`] gives the same bytes from a
+//! scene with the tip paths, the summary) is written last. Messages are in log-time order but
+//! for the scene (log time 0, written at the end). [`write()`] gives the same bytes from a
 //! finished record.
 
 use std::collections::{BTreeMap, VecDeque};
 use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
 
+use foxglove::schemas::{
+    Color, Duration, FrameTransform, FrameTransforms, LinePrimitive, Point3, Pose, Quaternion,
+    SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3, line_primitive,
+};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions};
-use serde::Serialize;
-use serde_json::json;
+use prost::Message;
 
 use crate::model::Arm;
 use crate::output::PendingFile;
@@ -36,87 +42,238 @@ use crate::record::Recording;
 use crate::scenario::Scenario;
 use crate::simulate::{Observer, SimRecord};
 
-/// zstd level of the chunks: 1 is the fastest and, on these digit-heavy JSON messages, also
-/// smaller than the default 3 (P3: 4.27 MB against 4.45 MB).
-const ZSTD_LEVEL: u32 = 1;
+/// zstd level of the chunks, chosen by measurement on P3 (see the README's recording sizes).
+const ZSTD_LEVEL: u32 = 3;
 
-/// Rate of the geometry topics (`/tf`, `/scene`), Hz.
+/// Rate of the geometry topic `/tf`, Hz.
 pub const GEOMETRY_RATE: f64 = 25.0;
 
-const JOINT_STATES: &str = r#"{"title":"armcheck.JointStates","type":"object","properties":{"joints":{"type":"array","items":{"type":"string"},"description":"joint names, in the order of every array"},"t":{"type":"number","description":"simulation time, s"},"position":{"type":"array","items":{"type":"number"},"description":"rad"},"velocity":{"type":"array","items":{"type":"number"},"description":"rad/s"},"acceleration":{"type":"array","items":{"type":"number"},"description":"rad/s^2"}},"required":["joints","t","position","velocity","acceleration"]}"#;
-const JOINT_TORQUES: &str = r#"{"title":"armcheck.JointTorques","type":"object","properties":{"joints":{"type":"array","items":{"type":"string"},"description":"joint names, in the order of every array"},"t":{"type":"number"},"feedforward":{"type":"array","items":{"type":"number"},"description":"N m, inverse dynamics of the plan"},"commanded":{"type":"array","items":{"type":"number"},"description":"N m, controller output"},"applied":{"type":"array","items":{"type":"number"},"description":"N m, after saturation"},"saturated":{"type":"array","items":{"type":"boolean"},"description":"per joint: the actuator clamped the command"}},"required":["joints","t","feedforward","commanded","applied","saturated"]}"#;
-const TRACKING_ERROR: &str = r#"{"title":"armcheck.TrackingError","type":"object","properties":{"joints":{"type":"array","items":{"type":"string"},"description":"joint names, in the order of every array"},"t":{"type":"number"},"error":{"type":"array","items":{"type":"number"},"description":"planned - simulated position, rad"}},"required":["joints","t","error"]}"#;
-const LIMITS: &str = r#"{"title":"armcheck.Limits","type":"object","properties":{"velocity":{"type":["array","null"]},"acceleration":{"type":["array","null"]},"jerk":{"type":["array","null"]},"torque":{"type":["array","null"]}},"required":["velocity","acceleration","jerk","torque"]}"#;
-const KNOT: &str = r#"{"title":"armcheck.Knot","type":"object","properties":{"index":{"type":"integer"},"t":{"type":"number"},"virtual":{"type":"boolean"},"position":{"type":"array","items":{"type":"number"}}},"required":["index","t","virtual","position"]}"#;
-const FRAME_TRANSFORMS: &str = r#"{"title":"foxglove.FrameTransforms","type":"object","properties":{"transforms":{"type":"array","items":{"type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"parent_frame_id":{"type":"string"},"child_frame_id":{"type":"string"},"translation":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}},"rotation":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}}}}}}"#;
-const SCENE_UPDATE: &str = r#"{"title":"foxglove.SceneUpdate","type":"object","properties":{"deletions":{"type":"array"},"entities":{"type":"array","items":{"type":"object","properties":{"timestamp":{"type":"object"},"frame_id":{"type":"string"},"id":{"type":"string"},"lifetime":{"type":"object"},"frame_locked":{"type":"boolean"},"metadata":{"type":"array"},"arrows":{"type":"array"},"cubes":{"type":"array"},"spheres":{"type":"array"},"cylinders":{"type":"array"},"lines":{"type":"array"},"triangles":{"type":"array"},"texts":{"type":"array"},"models":{"type":"array"}}}}}}"#;
+/// armcheck's messages. Arrays are per joint, in the order of `joints`; an empty limit array
+/// means no limit on that quantity.
+pub mod messages {
+    /// `armcheck.ControlStep`: everything the run computed at one control step, one message
+    /// per step (a message per quantity would cost MCAP's 16-byte index entry and record
+    /// header four times over: P3's file was a quarter larger).
+    #[derive(Clone, PartialEq, prost::Message)]
+    pub struct ControlStep {
+        /// Joint names, in the order of every array.
+        #[prost(string, repeated, tag = "1")]
+        pub joints: Vec<String>,
+        /// The plan's state: what the controller tracks.
+        #[prost(message, optional, tag = "2")]
+        pub planned: Option<JointState>,
+        /// The plant's state.
+        #[prost(message, optional, tag = "3")]
+        pub simulated: Option<JointState>,
+        /// The torques.
+        #[prost(message, optional, tag = "4")]
+        pub torque: Option<JointTorque>,
+        /// rad, planned - simulated position.
+        #[prost(double, repeated, tag = "5")]
+        pub tracking_error: Vec<f64>,
+    }
 
-/// A flat JSON object written straight into a buffer (the per-step messages are the bulk of a
-/// recording; building `serde_json::Value`s for them costs more than the simulation).
-struct JsonObject<'b> {
-    buf: &'b mut Vec<u8>,
+    /// `armcheck.JointState`, per joint.
+    #[derive(Clone, PartialEq, prost::Message)]
+    pub struct JointState {
+        /// rad
+        #[prost(double, repeated, tag = "1")]
+        pub position: Vec<f64>,
+        /// rad/s
+        #[prost(double, repeated, tag = "2")]
+        pub velocity: Vec<f64>,
+        /// rad/s², planned states only: the plant's is the difference of its velocity over
+        /// the next step, `(velocity[k+1] - velocity[k]) / (1 / control_rate)`, left out to keep
+        /// the file small (P3: 5.6 MB with it).
+        #[prost(double, repeated, tag = "3")]
+        pub acceleration: Vec<f64>,
+    }
+
+    /// `armcheck.JointTorque`, per joint.
+    #[derive(Clone, PartialEq, prost::Message)]
+    pub struct JointTorque {
+        /// N m, the inverse dynamics of the plan.
+        #[prost(double, repeated, tag = "1")]
+        pub feedforward: Vec<f64>,
+        /// N m, the controller's output.
+        #[prost(double, repeated, tag = "2")]
+        pub commanded: Vec<f64>,
+        /// N m, after the actuator's saturation: what drives the plant.
+        #[prost(double, repeated, tag = "3")]
+        pub applied: Vec<f64>,
+        /// The actuator clamped the command.
+        #[prost(bool, repeated, tag = "4")]
+        pub saturated: Vec<bool>,
+    }
+
+    /// `armcheck.Limits`, SI units.
+    #[derive(Clone, PartialEq, prost::Message)]
+    pub struct Limits {
+        /// Joint names, in the order of every array.
+        #[prost(string, repeated, tag = "1")]
+        pub joints: Vec<String>,
+        /// rad/s (empty: no limit).
+        #[prost(double, repeated, tag = "2")]
+        pub velocity: Vec<f64>,
+        /// rad/s² (empty: no limit).
+        #[prost(double, repeated, tag = "3")]
+        pub acceleration: Vec<f64>,
+        /// rad/s³ (empty: no limit).
+        #[prost(double, repeated, tag = "4")]
+        pub jerk: Vec<f64>,
+        /// N m (empty: no limit).
+        #[prost(double, repeated, tag = "5")]
+        pub torque: Vec<f64>,
+    }
+
+    /// `armcheck.Knot`: a knot of the plan's splines.
+    #[derive(Clone, PartialEq, prost::Message)]
+    pub struct Knot {
+        /// Joint names, in the order of `position`.
+        #[prost(string, repeated, tag = "1")]
+        pub joints: Vec<String>,
+        /// Its place in the knot sequence, from 0.
+        #[prost(uint32, tag = "2")]
+        pub index: u32,
+        /// s, exact (the log time is rounded to the nanosecond).
+        #[prost(double, tag = "3")]
+        pub t: f64,
+        /// One of the two free knots that let the arm start and stop at rest.
+        #[prost(bool, tag = "4")]
+        pub r#virtual: bool,
+        /// rad
+        #[prost(double, repeated, tag = "5")]
+        pub position: Vec<f64>,
+    }
 }
 
-impl<'b> JsonObject<'b> {
-    fn new(buf: &'b mut Vec<u8>, t: f64) -> Self {
-        buf.extend_from_slice(b"{\"t\":");
-        number(buf, t);
-        Self { buf }
-    }
+/// The protobuf schemas of [`messages`]: each a serialized `FileDescriptorSet` of one file in
+/// package `armcheck`, as MCAP's protobuf profile wants. Written beside the prost attributes
+/// above, field by field; the independent Python decoder in the tests reads every message
+/// through these descriptors.
+pub mod schema {
+    use prost::Message;
+    use prost_types::field_descriptor_proto::{Label, Type};
+    use prost_types::{
+        DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet,
+    };
 
-    fn array(&mut self, key: &str, values: &[f64]) {
-        self.key(key);
-        self.buf.push(b'[');
-        for (i, &v) in values.iter().enumerate() {
-            if i > 0 {
-                self.buf.push(b',');
-            }
-            number(self.buf, v);
-        }
-        self.buf.push(b']');
-    }
+    /// A field of a message: name, tag, type.
+    pub type Field = (&'static str, i32, Kind);
 
-    fn booleans(&mut self, key: &str, values: &[bool]) {
-        self.key(key);
-        self.buf.push(b'[');
-        for (i, &v) in values.iter().enumerate() {
-            if i > 0 {
-                self.buf.push(b',');
-            }
-            self.buf
-                .extend_from_slice(if v { b"true" } else { b"false" });
-        }
-        self.buf.push(b']');
+    /// A field's type.
+    #[derive(Clone, Copy, Debug)]
+    pub enum Kind {
+        /// A repeated (packed) scalar.
+        Repeated(Type),
+        /// A scalar.
+        Single(Type),
+        /// Another message of the file.
+        Message(&'static str),
     }
+    use Kind::*;
 
-    /// A ready-made `"key":value` member.
-    fn member(&mut self, member: &[u8]) {
-        self.buf.push(b',');
-        self.buf.extend_from_slice(member);
-    }
+    /// A message: its name and fields.
+    pub type Spec = (&'static str, &'static [Field]);
 
-    fn key(&mut self, key: &str) {
-        self.buf.extend_from_slice(b",\"");
-        self.buf.extend_from_slice(key.as_bytes());
-        self.buf.extend_from_slice(b"\":");
-    }
+    const JOINT_STATE: Spec = (
+        "JointState",
+        &[
+            ("position", 1, Repeated(Type::Double)),
+            ("velocity", 2, Repeated(Type::Double)),
+            ("acceleration", 3, Repeated(Type::Double)),
+        ],
+    );
+    const JOINT_TORQUE: Spec = (
+        "JointTorque",
+        &[
+            ("feedforward", 1, Repeated(Type::Double)),
+            ("commanded", 2, Repeated(Type::Double)),
+            ("applied", 3, Repeated(Type::Double)),
+            ("saturated", 4, Repeated(Type::Bool)),
+        ],
+    );
+    const JOINTS: Field = ("joints", 1, Repeated(Type::String));
 
-    fn finish(self) {
-        self.buf.push(b'}');
-    }
-}
+    /// [`super::messages::ControlStep`] and the messages it holds.
+    pub const CONTROL_STEP: &[Spec] = &[
+        (
+            "ControlStep",
+            &[
+                JOINTS,
+                ("planned", 2, Message("JointState")),
+                ("simulated", 3, Message("JointState")),
+                ("torque", 4, Message("JointTorque")),
+                ("tracking_error", 5, Repeated(Type::Double)),
+            ],
+        ),
+        JOINT_STATE,
+        JOINT_TORQUE,
+    ];
+    /// [`super::messages::Limits`].
+    pub const LIMITS: &[Spec] = &[(
+        "Limits",
+        &[
+            JOINTS,
+            ("velocity", 2, Repeated(Type::Double)),
+            ("acceleration", 3, Repeated(Type::Double)),
+            ("jerk", 4, Repeated(Type::Double)),
+            ("torque", 5, Repeated(Type::Double)),
+        ],
+    )];
+    /// [`super::messages::Knot`].
+    pub const KNOT: &[Spec] = &[(
+        "Knot",
+        &[
+            JOINTS,
+            ("index", 2, Single(Type::Uint32)),
+            ("t", 3, Single(Type::Double)),
+            ("virtual", 4, Single(Type::Bool)),
+            ("position", 5, Repeated(Type::Double)),
+        ],
+    )];
 
-/// Writes `x` as a JSON number in the shortest form that parses back to the same f64 (`null`
-/// if not finite): recordings are lossless. Without going through `core::fmt`: this is the hot
-/// loop of a recording (P3: over a million numbers).
-fn number(buf: &mut Vec<u8>, x: f64) {
-    if !x.is_finite() {
-        buf.extend_from_slice(b"null");
-        return;
+    /// The full name of the first message of `specs` (`armcheck.Name`) and the serialized
+    /// descriptor set of a file holding them all.
+    pub fn descriptor(specs: &[Spec]) -> (String, Vec<u8>) {
+        let message = |&(name, fields): &Spec| DescriptorProto {
+            name: Some(name.into()),
+            field: fields
+                .iter()
+                .map(|&(field, number, kind)| {
+                    let (label, r#type, type_name) = match kind {
+                        Repeated(t) => (Label::Repeated, t, None),
+                        Single(t) => (Label::Optional, t, None),
+                        Message(m) => (
+                            Label::Optional,
+                            Type::Message,
+                            Some(format!(".armcheck.{m}")),
+                        ),
+                    };
+                    FieldDescriptorProto {
+                        name: Some(field.into()),
+                        number: Some(number),
+                        label: Some(label as i32),
+                        r#type: Some(r#type as i32),
+                        type_name,
+                        json_name: Some(field.into()),
+                        ..Default::default()
+                    }
+                })
+                .collect(),
+            ..Default::default()
+        };
+        let set = FileDescriptorSet {
+            file: vec![FileDescriptorProto {
+                name: Some(format!("armcheck/{}.proto", specs[0].0)),
+                package: Some("armcheck".into()),
+                syntax: Some("proto3".into()),
+                message_type: specs.iter().map(message).collect(),
+                ..Default::default()
+            }],
+        };
+        (format!("armcheck.{}", specs[0].0), set.encode_to_vec())
     }
-    let mut r = ryu::Buffer::new();
-    let text = r.format_finite(x);
-    buf.extend_from_slice(text.strip_suffix(".0").unwrap_or(text).as_bytes());
 }
 
 fn nanos(t: f64) -> u64 {
@@ -128,7 +285,7 @@ const BATCH: usize = 512;
 
 /// The values of the control steps `k`, `k + 1`, ... of a run, copied out of its record for
 /// the writer: per step the time and [`field::COUNT`] per-joint arrays, in
-/// the order planned q, q̇, q̈; simulated q, q̇, q̈; feedforward, commanded, applied torque;
+/// the order planned q, q̇, q̈; simulated q, q̇; feedforward, commanded, applied torque;
 /// tracking error.
 #[derive(Debug, Default)]
 struct Steps {
@@ -141,11 +298,11 @@ struct Steps {
 mod field {
     pub const PLANNED: usize = 0;
     pub const SIMULATED: usize = 3;
-    pub const FEEDFORWARD: usize = 6;
-    pub const COMMANDED: usize = 7;
-    pub const APPLIED: usize = 8;
-    pub const ERROR: usize = 9;
-    pub const COUNT: usize = 10;
+    pub const FEEDFORWARD: usize = 5;
+    pub const COMMANDED: usize = 6;
+    pub const APPLIED: usize = 7;
+    pub const ERROR: usize = 8;
+    pub const COUNT: usize = 9;
 }
 
 impl Steps {
@@ -159,10 +316,12 @@ impl Steps {
 
     fn push(&mut self, sim: &SimRecord, k: usize) {
         self.time.push(sim.time[k]);
-        for s in [&sim.planned, &sim.simulated] {
+        for (s, quantities) in [(&sim.planned, 3), (&sim.simulated, 2)] {
             self.values.extend(s.iter().map(|j| j.position[k]));
             self.values.extend(s.iter().map(|j| j.velocity[k]));
-            self.values.extend(s.iter().map(|j| j.acceleration[k]));
+            if quantities == 3 {
+                self.values.extend(s.iter().map(|j| j.acceleration[k]));
+            }
         }
         for series in [&sim.feedforward, &sim.commanded, &sim.applied, &sim.error] {
             self.values.extend(series.iter().map(|j| j[k]));
@@ -182,15 +341,14 @@ impl Steps {
 
 /// An MCAP recording being written step by step: [`new`](Self::new) writes the schemas,
 /// channels, limits and knots, [`steps`](Self::steps) the messages of each control step in
-/// order, [`finish`](Self::finish) the tip paths, the metadata and the summary section.
+/// order, [`finish`](Self::finish) the scene, the metadata and the summary section.
 struct McapWriter<W: Write + Seek> {
     out: mcap::Writer<W>,
     channels: Channels,
     sequence: u32,
     buf: Vec<u8>,
     arm: Arm,
-    reach: f64,
-    /// Every how many control steps the geometry topics get a message.
+    /// Every how many control steps `/tf` gets a message.
     decimate: usize,
     /// The steps written so far.
     written: usize,
@@ -198,6 +356,8 @@ struct McapWriter<W: Write + Seek> {
     pending_geometry: Option<(f64, Vec<f64>, Vec<f64>)>,
     /// The tip paths, planned and simulated, at the geometry rate.
     tip_paths: [Vec<[f64; 2]>; 2],
+    /// The via points' tip positions (the knots but the virtual ones), for the scene.
+    via_tips: Vec<[f64; 2]>,
     /// The knots not yet written (time, message), each written before the first step at or
     /// after its time.
     knots: VecDeque<(f64, Vec<u8>)>,
@@ -205,21 +365,22 @@ struct McapWriter<W: Write + Seek> {
     limits: Vec<u8>,
     /// The latest log time written (s).
     last_time: f64,
-    /// `"joints":["j1",...]`, in every per-step message.
-    joints: Vec<u8>,
-    /// Per joint, whether its actuator saturated at the step being written.
-    saturated: Vec<bool>,
+    /// The per-step message, refilled at every step (its joint names stay).
+    step: messages::ControlStep,
 }
 
 struct Channels {
-    planned: u16,
-    simulated: u16,
-    torque: u16,
-    error: u16,
+    control: u16,
     limits: u16,
     knots: u16,
     tf: u16,
     scene: u16,
+}
+
+/// `dst` := `src`, keeping `dst`'s allocation.
+fn refill<T: Copy>(dst: &mut Vec<T>, src: &[T]) {
+    dst.clear();
+    dst.extend_from_slice(src);
 }
 
 impl<W: Write + Seek> McapWriter<W> {
@@ -233,60 +394,83 @@ impl<W: Write + Seek> McapWriter<W> {
             .library(concat!("armcheck ", env!("CARGO_PKG_VERSION")))
             .create(w)?;
         let none = BTreeMap::new();
-        let mut channel = |topic: &str, name: &str, schema: &str| -> mcap::McapResult<u16> {
-            let id = out.add_schema(name, "jsonschema", schema.as_bytes())?;
-            out.add_channel(id, topic, "json", &none)
+        let mut channel = |topic: &str, (name, data): (String, Vec<u8>)| {
+            let id = out.add_schema(&name, "protobuf", &data)?;
+            out.add_channel(id, topic, "protobuf", &none)
+        };
+        let foxglove = |s: Option<foxglove::Schema>| {
+            let s = s.expect("the Foxglove SDK's messages have schemas");
+            (s.name, s.data.into_owned())
         };
         let channels = Channels {
-            planned: channel("/planned/state", "armcheck.JointStates", JOINT_STATES)?,
-            simulated: channel("/simulated/state", "armcheck.JointStates", JOINT_STATES)?,
-            torque: channel("/torque", "armcheck.JointTorques", JOINT_TORQUES)?,
-            error: channel("/tracking_error", "armcheck.TrackingError", TRACKING_ERROR)?,
-            limits: channel("/limits", "armcheck.Limits", LIMITS)?,
-            knots: channel("/knots", "armcheck.Knot", KNOT)?,
-            tf: channel("/tf", "foxglove.FrameTransforms", FRAME_TRANSFORMS)?,
-            scene: channel("/scene", "foxglove.SceneUpdate", SCENE_UPDATE)?,
+            control: channel("/control", schema::descriptor(schema::CONTROL_STEP))?,
+            limits: channel("/limits", schema::descriptor(schema::LIMITS))?,
+            knots: channel("/knots", schema::descriptor(schema::KNOT))?,
+            tf: channel(
+                "/tf",
+                foxglove(<FrameTransforms as foxglove::Encode>::get_schema()),
+            )?,
+            scene: channel(
+                "/scene",
+                foxglove(<SceneUpdate as foxglove::Encode>::get_schema()),
+            )?,
         };
+        let n = scenario.num_joints();
+        let joints: Vec<String> = (1..=n).map(|j| format!("j{j}")).collect();
         let l = &scenario.limits;
-        let limits = serde_json::to_vec(
-            &json!({"velocity": l.velocity, "acceleration": l.acceleration, "jerk": l.jerk, "torque": l.torque}),
-        )?;
-        let arm = scenario.arm.clone();
-        let reach = arm.links.iter().map(|l| l.length).sum();
-        let names: Vec<String> = (1..=arm.num_joints()).map(|j| format!("j{j}")).collect();
-        let joints = format!("\"joints\":{}", serde_json::to_string(&names)?).into_bytes();
+        let or_none = |x: &Option<Vec<f64>>| x.clone().unwrap_or_default();
+        let limits = messages::Limits {
+            joints: joints.clone(),
+            velocity: or_none(&l.velocity),
+            acceleration: or_none(&l.acceleration),
+            jerk: or_none(&l.jerk),
+            torque: or_none(&l.torque),
+        }
+        .encode_to_vec();
+        let knot_times = traj.knot_times();
+        let mut knots = VecDeque::new();
+        let mut via_tips = Vec::new();
+        for (k, &t) in knot_times.iter().enumerate() {
+            let position: Vec<f64> = (0..n).map(|j| traj.joint(j).knot_positions()[k]).collect();
+            let is_virtual = k == 1 || k + 2 == knot_times.len();
+            if !is_virtual {
+                via_tips.push(scenario.arm.tip_position(&position));
+            }
+            let message = messages::Knot {
+                joints: joints.clone(),
+                index: k as u32,
+                t,
+                r#virtual: is_virtual,
+                position,
+            };
+            knots.push_back((t, message.encode_to_vec()));
+        }
         let mut w = Self {
-            saturated: vec![false; arm.num_joints()],
-            joints,
             out,
             channels,
             sequence: 0,
             buf: Vec::with_capacity(512),
-            arm,
-            reach,
+            arm: scenario.arm.clone(),
             decimate: ((1.0 / GEOMETRY_RATE) * scenario.sim.control_rate)
                 .round()
                 .max(1.0) as usize,
             written: 0,
             pending_geometry: None,
             tip_paths: [Vec::new(), Vec::new()],
-            knots: VecDeque::new(),
+            via_tips,
+            knots,
             limits,
             last_time: 0.0,
+            step: messages::ControlStep {
+                joints,
+                planned: Some(Default::default()),
+                simulated: Some(Default::default()),
+                torque: Some(Default::default()),
+                tracking_error: Vec::new(),
+            },
         };
         w.buf.clone_from(&w.limits);
         w.emit(w.channels.limits, 0.0)?;
-        let knot_times = traj.knot_times();
-        for (k, &t) in knot_times.iter().enumerate() {
-            let position: Vec<f64> = (0..traj.num_joints())
-                .map(|j| traj.joint(j).knot_positions()[k])
-                .collect();
-            let is_virtual = k == 1 || k + 2 == knot_times.len();
-            let message = serde_json::to_vec(
-                &json!({"index": k, "t": t, "virtual": is_virtual, "position": position}),
-            )?;
-            w.knots.push_back((t, message));
-        }
         Ok(w)
     }
 
@@ -316,51 +500,47 @@ impl<W: Write + Seek> McapWriter<W> {
         self.out.write_to_known_channel(&header, &self.buf)
     }
 
+    /// Encodes `m` into `self.buf` and writes it on `channel` at time `t`.
+    fn emit_message(&mut self, m: &impl Message, channel_id: u16, t: f64) -> anyhow::Result<()> {
+        self.buf.clear();
+        m.encode(&mut self.buf)?;
+        Ok(self.emit(channel_id, t)?)
+    }
+
     /// Writes the messages of the next control steps.
     fn steps(&mut self, steps: &Steps) -> anyhow::Result<()> {
+        let mut m = std::mem::take(&mut self.step);
         for i in 0..steps.len() {
             let t = steps.time[i];
             self.knots_until(Some(t))?;
-            for (channel, first) in [
-                (self.channels.planned, field::PLANNED),
-                (self.channels.simulated, field::SIMULATED),
-            ] {
-                self.buf.clear();
-                let mut m = JsonObject::new(&mut self.buf, t);
-                m.member(&self.joints);
-                m.array("position", steps.field(i, first));
-                m.array("velocity", steps.field(i, first + 1));
-                m.array("acceleration", steps.field(i, first + 2));
-                m.finish();
-                self.emit(channel, t)?;
-            }
-            // A joint saturated where the actuator's torque is not the commanded one.
-            let (commanded, applied) = (
-                steps.field(i, field::COMMANDED),
-                steps.field(i, field::APPLIED),
+            let planned = m.planned.get_or_insert_default();
+            refill(&mut planned.position, steps.field(i, field::PLANNED));
+            refill(&mut planned.velocity, steps.field(i, field::PLANNED + 1));
+            refill(
+                &mut planned.acceleration,
+                steps.field(i, field::PLANNED + 2),
             );
-            for (s, (c, a)) in self.saturated.iter_mut().zip(commanded.iter().zip(applied)) {
-                *s = c != a;
-            }
-            self.buf.clear();
-            let mut m = JsonObject::new(&mut self.buf, t);
-            m.member(&self.joints);
-            for (f, key) in [
-                (field::FEEDFORWARD, "feedforward"),
-                (field::COMMANDED, "commanded"),
-                (field::APPLIED, "applied"),
-            ] {
-                m.array(key, steps.field(i, f));
-            }
-            m.booleans("saturated", &self.saturated);
-            m.finish();
-            self.emit(self.channels.torque, t)?;
-            self.buf.clear();
-            let mut m = JsonObject::new(&mut self.buf, t);
-            m.member(&self.joints);
-            m.array("error", steps.field(i, field::ERROR));
-            m.finish();
-            self.emit(self.channels.error, t)?;
+            let simulated = m.simulated.get_or_insert_default();
+            refill(&mut simulated.position, steps.field(i, field::SIMULATED));
+            refill(
+                &mut simulated.velocity,
+                steps.field(i, field::SIMULATED + 1),
+            );
+            let torque = m.torque.get_or_insert_default();
+            refill(&mut torque.feedforward, steps.field(i, field::FEEDFORWARD));
+            refill(&mut torque.commanded, steps.field(i, field::COMMANDED));
+            refill(&mut torque.applied, steps.field(i, field::APPLIED));
+            // A joint saturated where the actuator's torque is not the commanded one.
+            torque.saturated.clear();
+            torque.saturated.extend(
+                torque
+                    .commanded
+                    .iter()
+                    .zip(&torque.applied)
+                    .map(|(c, a)| c != a),
+            );
+            refill(&mut m.tracking_error, steps.field(i, field::ERROR));
+            self.emit_message(&m, self.channels.control, t)?;
             let q_plan = steps.field(i, field::PLANNED);
             let q_sim = steps.field(i, field::SIMULATED);
             if self.written.is_multiple_of(self.decimate) {
@@ -373,27 +553,18 @@ impl<W: Write + Seek> McapWriter<W> {
             }
             self.written += 1;
         }
+        self.step = m;
         Ok(())
     }
 
-    /// The `/tf` and `/scene` messages of one instant.
+    /// The `/tf` message of one instant.
     fn geometry(&mut self, t: f64, q_plan: &[f64], q_sim: &[f64]) -> anyhow::Result<()> {
         self.buf.clear();
-        serde_json::to_writer(
-            &mut self.buf,
-            &frame_transforms(&self.arm, t, q_plan, q_sim),
-        )?;
-        self.emit(self.channels.tf, t)?;
-        self.buf.clear();
-        serde_json::to_writer(
-            &mut self.buf,
-            &scene_update(&self.arm, self.reach, t, q_plan, q_sim),
-        )?;
-        self.emit(self.channels.scene, t)?;
-        Ok(())
+        frame_transforms(&self.arm, t, q_plan, q_sim).encode(&mut self.buf)?;
+        Ok(self.emit(self.channels.tf, t)?)
     }
 
-    /// Writes the last geometry, the tip paths (at t = 0, shown for the whole run), the
+    /// Writes the last geometry, the scene (at t = 0, shown for the whole run), the
     /// scenario and summary metadata and the summary section, and gives the writer back.
     fn finish(mut self, rec: &Recording) -> anyhow::Result<W> {
         // The run's last instant always has its geometry.
@@ -404,8 +575,7 @@ impl<W: Write + Seek> McapWriter<W> {
         self.buf.clone_from(&self.limits);
         self.emit(self.channels.limits, self.last_time)?;
         self.buf.clear();
-        let paths = tip_paths(self.reach, &self.tip_paths[0], &self.tip_paths[1]);
-        serde_json::to_writer(&mut self.buf, &paths)?;
+        scene(&self.arm, &self.via_tips, &self.tip_paths).encode(&mut self.buf)?;
         self.emit(self.channels.scene, 0.0)?;
         for (name, entries) in [
             (
@@ -536,134 +706,38 @@ impl Observer for Stream {
     }
 }
 
-#[derive(Serialize)]
-struct Time {
-    sec: u64,
-    nsec: u64,
-}
-
-#[derive(Serialize)]
-struct Vec3 {
-    x: f64,
-    y: f64,
-    z: f64,
-}
-
-#[derive(Serialize)]
-struct Quat {
-    x: f64,
-    y: f64,
-    z: f64,
-    w: f64,
-}
-
-#[derive(Serialize)]
-struct Pose {
-    position: Vec3,
-    orientation: Quat,
-}
-
-#[derive(Serialize, Clone, Copy)]
-struct Rgba {
-    r: f64,
-    g: f64,
-    b: f64,
-    a: f64,
-}
-
-/// `foxglove.FrameTransform`.
-#[derive(Serialize)]
-struct FrameTransform {
-    timestamp: Time,
-    parent_frame_id: String,
-    child_frame_id: String,
-    translation: Vec3,
-    rotation: Quat,
-}
-
-/// `foxglove.FrameTransforms`.
-#[derive(Serialize)]
-struct FrameTransforms {
-    transforms: Vec<FrameTransform>,
-}
-
-/// `foxglove.SpherePrimitive`.
-#[derive(Serialize)]
-struct Sphere {
-    pose: Pose,
-    size: Vec3,
-    color: Rgba,
-}
-
-/// `foxglove.LinePrimitive` (type 0: line strip).
-#[derive(Serialize)]
-struct Line {
-    r#type: u8,
-    pose: Pose,
-    thickness: f64,
-    scale_invariant: bool,
-    points: Vec<Vec3>,
-    color: Rgba,
-    colors: [Rgba; 0],
-    indices: [u32; 0],
-}
-
-/// `foxglove.SceneEntity`: every array field present, as Foxglove requires.
-#[derive(Serialize)]
-struct Entity {
-    timestamp: Time,
-    frame_id: &'static str,
-    id: &'static str,
-    lifetime: Time,
-    frame_locked: bool,
-    metadata: [(); 0],
-    arrows: [(); 0],
-    cubes: [(); 0],
-    spheres: Vec<Sphere>,
-    cylinders: [(); 0],
-    lines: Vec<Line>,
-    triangles: [(); 0],
-    texts: [(); 0],
-    models: [(); 0],
-}
-
-/// `foxglove.SceneUpdate`.
-#[derive(Serialize)]
-struct SceneUpdate {
-    deletions: [(); 0],
-    entities: Vec<Entity>,
-}
-
-fn time(t: f64) -> Time {
+fn timestamp(t: f64) -> Timestamp {
     let ns = nanos(t);
-    Time {
-        sec: ns / 1_000_000_000,
-        nsec: ns % 1_000_000_000,
-    }
+    Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)
 }
 
-fn vec3(p: [f64; 2]) -> Vec3 {
-    Vec3 {
+fn point(p: [f64; 2]) -> Point3 {
+    Point3 {
         x: p[0],
         y: p[1],
         z: 0.0,
     }
 }
 
+/// The pose at `p` in its frame, unrotated.
 fn pose(p: [f64; 2]) -> Pose {
     Pose {
-        position: vec3(p),
-        orientation: Quat {
+        position: Some(Vector3 {
+            x: p[0],
+            y: p[1],
+            z: 0.0,
+        }),
+        orientation: Some(Quaternion {
             x: 0.0,
             y: 0.0,
             z: 0.0,
             w: 1.0,
-        },
+        }),
     }
 }
 
 /// Each link's frame relative to its parent, for the planned ("plan/") and simulated ("sim/")
-/// arms; the arm's base is the frame "base".
+/// arms; the arm's base is the frame "base". Link i's frame is at its joint, x along the link.
 fn frame_transforms(arm: &Arm, t: f64, q_plan: &[f64], q_sim: &[f64]) -> FrameTransforms {
     let mut transforms = Vec::new();
     for (prefix, q) in [("plan", q_plan), ("sim", q_sim)] {
@@ -676,144 +750,101 @@ fn frame_transforms(arm: &Arm, t: f64, q_plan: &[f64], q_sim: &[f64]) -> FrameTr
             let x = if i == 0 { 0.0 } else { arm.links[i - 1].length };
             let half = qi / 2.0;
             transforms.push(FrameTransform {
-                timestamp: time(t),
+                timestamp: Some(timestamp(t)),
                 parent_frame_id: parent,
                 child_frame_id: format!("{prefix}/link{}", i + 1),
-                translation: Vec3 { x, y: 0.0, z: 0.0 },
-                rotation: Quat {
+                translation: Some(Vector3 { x, y: 0.0, z: 0.0 }),
+                rotation: Some(Quaternion {
                     x: 0.0,
                     y: 0.0,
                     z: half.sin(),
                     w: half.cos(),
-                },
+                }),
             });
         }
     }
     FrameTransforms { transforms }
 }
 
-/// Line strips and joint spheres of the planned ghost and simulated arm, in the base frame.
-fn scene_update(arm: &Arm, reach: f64, t: f64, q_plan: &[f64], q_sim: &[f64]) -> SceneUpdate {
-    let radius = 0.03 * reach;
-    let arm_entity = |id: &'static str, q: &[f64], color: Rgba| {
-        let joints = arm.joint_positions(q);
-        let spheres = joints
-            .iter()
-            .map(|&p| Sphere {
-                pose: pose(p),
-                size: Vec3 {
-                    x: radius,
-                    y: radius,
-                    z: radius,
-                },
-                color,
-            })
-            .collect();
-        entity(t, id, spheres, vec![line(&joints, 0.01 * reach, color)])
+/// The whole scene, once: each link of the planned ghost and of the simulated arm as an
+/// entity locked to its `/tf` frame (so it moves with `/tf`), the via points' tip positions,
+/// and the planned and simulated tip paths over the run, in the base frame; lifetime forever.
+fn scene(arm: &Arm, via_tips: &[[f64; 2]], tip_paths: &[Vec<[f64; 2]>; 2]) -> SceneUpdate {
+    let reach: f64 = arm.links.iter().map(|l| l.length).sum();
+    let ball = |p: [f64; 2], diameter: f64, color: Color| SpherePrimitive {
+        pose: Some(pose(p)),
+        size: Some(Vector3 {
+            x: diameter,
+            y: diameter,
+            z: diameter,
+        }),
+        color: Some(color),
     };
+    let line = |points: &[[f64; 2]], thickness: f64, color: Color| LinePrimitive {
+        r#type: line_primitive::Type::LineStrip as i32,
+        pose: Some(pose([0.0, 0.0])),
+        thickness,
+        scale_invariant: false,
+        points: points.iter().map(|&p| point(p)).collect(),
+        color: Some(color),
+        ..Default::default()
+    };
+    let entity = |frame_id: String, id: String, spheres, lines| SceneEntity {
+        timestamp: Some(timestamp(0.0)),
+        frame_id,
+        id,
+        lifetime: Some(Duration::default()),
+        frame_locked: true,
+        spheres,
+        lines,
+        ..Default::default()
+    };
+    let mut entities = Vec::new();
+    for (prefix, color) in [("plan", PLANNED_COLOR), ("sim", SIMULATED_COLOR)] {
+        for (i, link) in arm.links.iter().enumerate() {
+            let frame = format!("{prefix}/link{}", i + 1);
+            let mut spheres = vec![ball([0.0, 0.0], 0.03 * reach, color)];
+            if i + 1 == arm.links.len() {
+                spheres.push(ball([link.length, 0.0], 0.02 * reach, color));
+            }
+            let lines = vec![line(&[[0.0, 0.0], [link.length, 0.0]], 0.01 * reach, color)];
+            entities.push(entity(frame.clone(), frame, spheres, lines));
+        }
+    }
+    let vias = via_tips
+        .iter()
+        .map(|&p| ball(p, 0.025 * reach, VIA_COLOR))
+        .collect();
+    entities.push(entity("base".into(), "via_points".into(), vias, vec![]));
+    for (id, points, color) in [
+        ("planned_tip_path", &tip_paths[0], PLANNED_COLOR),
+        ("simulated_tip_path", &tip_paths[1], SIMULATED_COLOR),
+    ] {
+        let lines = vec![line(points, 0.004 * reach, color)];
+        entities.push(entity("base".into(), id.into(), vec![], lines));
+    }
     SceneUpdate {
-        deletions: [],
-        entities: vec![
-            arm_entity("planned", q_plan, PLANNED_COLOR),
-            arm_entity("simulated", q_sim, SIMULATED_COLOR),
-        ],
+        deletions: vec![],
+        entities,
     }
 }
 
-/// The tip paths of the planned and simulated arm over the whole run, once (lifetime forever).
-fn tip_paths(reach: f64, planned: &[[f64; 2]], simulated: &[[f64; 2]]) -> SceneUpdate {
-    let path =
-        |id, points, color| entity(0.0, id, vec![], vec![line(points, 0.004 * reach, color)]);
-    SceneUpdate {
-        deletions: [],
-        entities: vec![
-            path("planned_tip_path", planned, PLANNED_COLOR),
-            path("simulated_tip_path", simulated, SIMULATED_COLOR),
-        ],
-    }
-}
-
-const PLANNED_COLOR: Rgba = Rgba {
+/// The planned ghost: translucent grey.
+const PLANNED_COLOR: Color = Color {
     r: 0.6,
     g: 0.6,
     b: 0.6,
     a: 0.5,
 };
-const SIMULATED_COLOR: Rgba = Rgba {
+const SIMULATED_COLOR: Color = Color {
     r: 0.1,
     g: 0.45,
     b: 0.9,
     a: 1.0,
 };
-
-fn line(points: &[[f64; 2]], thickness: f64, color: Rgba) -> Line {
-    Line {
-        r#type: 0,
-        pose: pose([0.0, 0.0]),
-        thickness,
-        scale_invariant: false,
-        points: points.iter().map(|&p| vec3(p)).collect(),
-        color,
-        colors: [],
-        indices: [],
-    }
-}
-
-/// A scene entity in the base frame.
-fn entity(t: f64, id: &'static str, spheres: Vec<Sphere>, lines: Vec<Line>) -> Entity {
-    Entity {
-        timestamp: time(t),
-        frame_id: "base",
-        id,
-        lifetime: Time { sec: 0, nsec: 0 },
-        frame_locked: false,
-        metadata: [],
-        arrows: [],
-        cubes: [],
-        spheres,
-        cylinders: [],
-        lines,
-        triangles: [],
-        texts: [],
-        models: [],
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use proptest::prelude::*;
-
-    fn text(x: f64) -> String {
-        let mut buf = Vec::new();
-        number(&mut buf, x);
-        String::from_utf8(buf).expect("ASCII")
-    }
-
-    #[test]
-    fn numbers_are_shortest_json() {
-        assert_eq!(text(0.0), "0");
-        assert_eq!(text(-1e-12), "-1e-12");
-        assert_eq!(text(1.5), "1.5");
-        assert_eq!(text(-0.000_123), "-0.000123");
-        assert_eq!(text(12.0), "12");
-        assert_eq!(text(0.1 + 0.2), "0.30000000000000004");
-        assert_eq!(text(f64::NAN), "null");
-        assert_eq!(text(1e300), "1e300");
-    }
-
-    proptest! {
-        /// The text is a JSON number that parses back to exactly the same f64.
-        #[test]
-        fn numbers_round_trip(bits in any::<u64>()) {
-            let x = f64::from_bits(bits);
-            let s = text(x);
-            if !x.is_finite() {
-                prop_assert_eq!(s, "null");
-            } else {
-                let parsed: f64 = serde_json::from_str(&s).expect("JSON number");
-                prop_assert_eq!(parsed.to_bits(), (x + 0.0).to_bits(), "{}", s);
-            }
-        }
-    }
-}
+const VIA_COLOR: Color = Color {
+    r: 0.9,
+    g: 0.5,
+    b: 0.1,
+    a: 1.0,
+};

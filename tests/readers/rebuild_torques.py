@@ -1,7 +1,7 @@
 """Rebuilds a run's planned torques from its MCAP file alone, with independent dynamics.
 
-Reads the scenario (the `scenario` metadata record, TOML) for the arm, and every
-`/planned/state` and `/torque` message with the `mcap` reader; computes the inverse dynamics
+Reads the scenario (the `scenario` metadata record, TOML) for the arm, and every `/control`
+message with the `mcap` reader and its protobuf decoder; computes the inverse dynamics
 of each planned state with the numpy model of `tests/reference/tight_family.py` (shares no code
 with armcheck) and compares it with the recorded feedforward torque. Prints the largest error
 relative to each joint's largest torque and exits 1 above the bound.
@@ -16,6 +16,7 @@ import tomllib
 
 import numpy as np
 from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "reference"))
 from tight_family import torques  # noqa: E402
@@ -25,31 +26,24 @@ def main() -> int:
     path = sys.argv[1]
     bound = float(sys.argv[2]) if len(sys.argv) > 2 else 1e-12
     with open(path, "rb") as f:
-        reader = make_reader(f)
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
         scenario = None
         for record in reader.iter_metadata():
             if record.name == "scenario":
                 scenario = tomllib.loads(record.metadata["toml"])
-        states, ff = {}, {}
-        for _, channel, message in reader.iter_messages():
-            if channel.topic == "/planned/state":
-                m = json.loads(message.data)
-                states[message.log_time] = m
-            elif channel.topic == "/torque":
-                ff[message.log_time] = json.loads(message.data)["feedforward"]
+        steps = [m for _, _, _, m in reader.iter_decoded_messages(topics=["/control"])]
     if scenario is None:
         print("no scenario metadata")
         return 1
     arm = {"gravity": scenario["arm"].get("gravity", 0.0), "links": scenario["arm"]["links"]}
-    times = sorted(states)
-    q = np.array([states[t]["position"] for t in times]).T
-    qd = np.array([states[t]["velocity"] for t in times]).T
-    qdd = np.array([states[t]["acceleration"] for t in times]).T
-    recorded = np.array([ff[t] for t in times]).T
+    q = np.array([m.planned.position for m in steps]).T
+    qd = np.array([m.planned.velocity for m in steps]).T
+    qdd = np.array([m.planned.acceleration for m in steps]).T
+    recorded = np.array([m.torque.feedforward for m in steps]).T
     rebuilt = torques(arm, q, qd, qdd)
     scale = np.maximum(np.abs(recorded).max(axis=1), 1e-300)
     rel = (np.abs(rebuilt - recorded).max(axis=1) / scale).max()
-    print(f"{pathlib.Path(path).name}: {len(times)} states, largest torque error {rel:.3e} of each joint's largest torque")
+    print(f"{pathlib.Path(path).name}: {len(steps)} states, largest torque error {rel:.3e} of each joint's largest torque")
     return 0 if rel <= bound else 1
 
 

@@ -1,7 +1,9 @@
 """Checks armcheck's recordings with independent readers: `rerun rrd verify` on every .rrd, and
-the `mcap` package on every .mcap (topics, one message per control step, Foxglove schema names,
-metadata, and the max tracking error recomputed from the recorded states against the JSON
-summary). Usage: verify_recordings.py DIR RERUN_EXECUTABLE. Prints 'N passed, M failed'."""
+the `mcap` package with its protobuf decoder (`mcap-protobuf-support`, which builds each message
+class from the schema's descriptor set) on every .mcap: topics, one message per control step,
+Foxglove schema names, metadata, the scene, and the max tracking error recomputed from the
+recorded states against the JSON summary. Usage: verify_recordings.py DIR RERUN_EXECUTABLE.
+Prints 'N passed, M failed'."""
 
 import json
 import math
@@ -10,15 +12,20 @@ import subprocess
 import sys
 
 from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
 
-STATE_TOPICS = ["/planned/state", "/simulated/state", "/torque", "/tracking_error"]
-TOPICS = STATE_TOPICS + ["/limits", "/knots", "/tf", "/scene"]
-SCHEMAS = {"/tf": "foxglove.FrameTransforms", "/scene": "foxglove.SceneUpdate"}
+TOPICS = ["/control", "/limits", "/knots", "/tf", "/scene"]
+SCHEMAS = {
+    "/control": "armcheck.ControlStep",
+    "/limits": "armcheck.Limits",
+    "/knots": "armcheck.Knot",
+    "/tf": "foxglove.FrameTransforms",
+    "/scene": "foxglove.SceneUpdate",
+}
 GEOMETRY_RATE = 25.0  # Hz, as documented in src/record/mcap.rs
 # Recordings are lossless: the maximum recomputed from the recorded angles is the summary's,
 # to the last bit (rad).
 TRACKING_TOL = 0.0
-SCENE_ARRAYS = ["metadata", "arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts", "models"]
 
 
 def check_mcap(path: pathlib.Path) -> list[str]:
@@ -38,62 +45,75 @@ def check_mcap(path: pathlib.Path) -> list[str]:
             if got != name:
                 problems.append(f"{path.name}: {topic} has schema {got}, not {name}")
         counts = s.statistics.channel_message_counts
-        for topic in STATE_TOPICS:
-            n = counts.get(channels[topic].id, 0) if topic in channels else 0
-            if n != steps:
-                problems.append(f"{path.name}: {topic} has {n} messages for {steps} control steps")
+        n = counts.get(channels["/control"].id, 0) if "/control" in channels else 0
+        if n != steps:
+            problems.append(f"{path.name}: /control has {n} messages for {steps} control steps")
         decimate = round(summary["sim"]["control_rate"] / GEOMETRY_RATE)
         expected_geometry = len(range(0, steps, decimate)) + (0 if (steps - 1) % decimate == 0 else 1)
         n_tf = counts.get(channels["/tf"].id, 0) if "/tf" in channels else 0
         if n_tf != expected_geometry:
             problems.append(f"{path.name}: /tf has {n_tf} messages, expected {expected_geometry} at {GEOMETRY_RATE} Hz")
-        n_limits = counts.get(channels["/limits"].id, 0) if "/limits" in channels else 0
-        if n_limits != 2:
-            problems.append(f"{path.name}: /limits has {n_limits} messages, expected 2 (start and end)")
+        for topic, want in [("/limits", 2), ("/scene", 1)]:
+            got = counts.get(channels[topic].id, 0) if topic in channels else 0
+            if got != want:
+                problems.append(f"{path.name}: {topic} has {got} messages, expected {want}")
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
         if "scenario" not in meta or "toml" not in meta["scenario"]:
             problems.append(f"{path.name}: no scenario metadata")
         if "summary" not in meta or json.loads(meta["summary"]["json"])["total_time"] != total_time:
             problems.append(f"{path.name}: no or wrong summary metadata")
-        planned, simulated = {}, {}
-        scene_ok = True
-        tip_points = {}
-        for schema, channel, message in reader.iter_messages(topics=["/planned/state", "/simulated/state", "/scene"]):
-            data = json.loads(message.data)
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        n_joints = len(summary["sim"]["max_tracking_error"])
+        joints = [f"j{j + 1}" for j in range(n_joints)]
+        worst = [0.0] * n_joints
+        end_ns = round(total_time * 1e9)
+        for schema, channel, message, step in reader.iter_decoded_messages(topics=["/control", "/scene"]):
             if channel.topic == "/scene":
-                for e in data["entities"]:
-                    scene_ok &= all(isinstance(e.get(k), list) for k in SCENE_ARRAYS)
-                    if e["id"].endswith("_tip_path") and message.log_time == 0:
-                        tip_points[e["id"]] = len(e["lines"][0]["points"])
+                ids = {e.id: e for e in step.entities}
+                links = [f"{arm}/link{j + 1}" for arm in ["plan", "sim"] for j in range(n_joints)]
+                missing = [i for i in links + ["via_points", "planned_tip_path", "simulated_tip_path"] if i not in ids]
+                if missing:
+                    problems.append(f"{path.name}: the scene lacks {missing}")
+                for link in links:
+                    if link in ids and not (ids[link].frame_locked and ids[link].frame_id == link):
+                        problems.append(f"{path.name}: {link} is not locked to its frame")
+                # The tip paths, for the whole run: one point per geometry frame.
+                for arm in ["planned", "simulated"]:
+                    e = ids.get(f"{arm}_tip_path")
+                    got = len(e.lines[0].points) if e is not None and e.lines else None
+                    if got != len(range(0, steps, decimate)):
+                        problems.append(f"{path.name}: {arm} tip path has {got} points, expected {len(range(0, steps, decimate))}")
                 continue
-            if message.log_time != round(data["t"] * 1e9):
-                problems.append(f"{path.name}: log time {message.log_time} is not the simulation time {data['t']}")
+            if list(step.joints) != joints:
+                problems.append(f"{path.name}: joints {list(step.joints)} at {message.log_time} ns")
                 break
-            (planned if channel.topic == "/planned/state" else simulated)[message.log_time] = data
-        if not scene_ok:
-            problems.append(f"{path.name}: a SceneUpdate entity lacks a required array field")
-        # The tip paths, at t = 0 for the whole run: one point per geometry frame.
-        for arm in ["planned", "simulated"]:
-            got = tip_points.get(f"{arm}_tip_path")
-            if got != len(range(0, steps, decimate)):
-                problems.append(f"{path.name}: {arm} tip path has {got} points, expected {len(range(0, steps, decimate))}")
-        # File order is log-time order, but for the tip paths (log time 0, written last).
+            sizes = [len(step.planned.position), len(step.planned.velocity), len(step.planned.acceleration),
+                     len(step.simulated.position), len(step.simulated.velocity), len(step.torque.feedforward),
+                     len(step.torque.commanded), len(step.torque.applied), len(step.torque.saturated),
+                     len(step.tracking_error)]
+            if sizes != [n_joints] * len(sizes):
+                problems.append(f"{path.name}: array sizes {sizes} at {message.log_time} ns")
+                break
+            # The recorded error is planned - simulated position, to the bit.
+            diff = [p - q for p, q in zip(step.planned.position, step.simulated.position)]
+            if list(step.tracking_error) != diff:
+                problems.append(f"{path.name}: tracking_error {list(step.tracking_error)} is not planned - simulated {diff} at {message.log_time} ns")
+                break
+            if message.log_time > end_ns:
+                continue
+            for j in range(n_joints):
+                worst[j] = max(worst[j], abs(diff[j]))
+        # File order is log-time order, but for the scene (log time 0, written last).
         last = 0
         for schema, channel, message in reader.iter_messages(log_time_order=False):
-            if channel.topic == "/scene" and message.log_time == 0 and b"_tip_path" in message.data:
+            if channel.topic == "/scene":
                 continue
             if message.log_time < last:
                 problems.append(f"{path.name}: {channel.topic} at {message.log_time} ns after {last} ns")
                 break
             last = message.log_time
-    n = len(summary["sim"]["max_tracking_error"])
-    worst = [0.0] * n
-    for t, p in planned.items():
-        if p["t"] > total_time + 1e-12:
-            continue
-        s = simulated[t]
-        for j in range(n):
-            worst[j] = max(worst[j], abs(p["position"][j] - s["position"][j]))
+    n = n_joints
     for j in range(n):
         want = summary["sim"]["max_tracking_error"][j]
         if not math.isclose(worst[j], want, rel_tol=TRACKING_TOL, abs_tol=TRACKING_TOL):
