@@ -3,6 +3,10 @@
 
 mod common;
 
+#[path = "../benches/scale/mod.rs"]
+#[allow(dead_code)]
+mod scale;
+
 use std::path::{Path, PathBuf};
 
 use common::{armcheck, temp_dir};
@@ -343,4 +347,21 @@ fn a_panicking_scenario_is_an_error_row_not_the_end_of_the_batch() {
         stdout.contains("good.toml") && stdout.contains("check: 1 passed, 1 failed"),
         "{stdout}"
     );
+}
+
+#[test]
+fn a_twenty_point_path_converges_rather_than_stalling_on_a_blown_up_hessian() {
+    // Was: max_iterations after 398 SQP iterations, at a feasible point with stationarity
+    // 0.1: the BFGS model had grown entries of 1e11 (gradient changes over tiny steps), so
+    // the steps were 1e-8 and the stationarity residual was B d. The model now restarts.
+    let text = scale::path_scenario(2, 20, 1);
+    let sc = scenario::parse(&text, Path::new("path-2r-20.toml")).unwrap();
+    let p = armcheck::plan::plan(&sc).unwrap();
+    assert_eq!(
+        p.status,
+        armcheck::plan::PlanStatus::Converged,
+        "{:?}",
+        p.diagnosis
+    );
+    assert!(p.verification.violations.is_empty());
 }

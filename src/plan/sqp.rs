@@ -184,9 +184,10 @@ pub fn solve(
 
     let g_scale = g.amax().max(1.0);
     let x_scale = x.iter().fold(settings.step_floor, |m, v| m.max(v.abs()));
+    let initial_curvature = g_scale / (0.1 * x_scale);
     let mut hessian = hessian
         .filter(|h| h.nrows() == n)
-        .unwrap_or_else(|| DMatrix::identity(n, n) * (g_scale / (0.1 * x_scale)));
+        .unwrap_or_else(|| DMatrix::identity(n, n) * initial_curvature);
     let mut penalty = 1.0_f64;
     let mut out = SqpReport {
         status: SqpStatus::MaxIterations,
@@ -256,12 +257,13 @@ pub fn solve(
         let step_norm = step.d.amax();
         if settings.trace {
             eprintln!(
-                "it {iteration:3} f {f:.12} |d| {step_norm:.3e} stat {:.2e} feas {:.2e} compl {:.2e} slack {:.1e} W {}",
+                "it {iteration:3} f {f:.12} |d| {step_norm:.3e} stat {:.2e} feas {:.2e} compl {:.2e} slack {:.1e} W {} |B| {:.1e}",
                 kkt.stationarity,
                 kkt.feasibility,
                 kkt.complementarity,
                 step.slack,
-                working.len()
+                working.len(),
+                hessian.amax()
             );
         }
         out.iterations = iteration;
@@ -398,6 +400,13 @@ pub fn solve(
         let y = (&g_new + jac_all.rows(0, old).transpose() * &lambda)
             - (&g + jac.transpose() * &lambda);
         damped_bfgs_update(&mut hessian, &s, &y);
+        if hessian.amax() > HESSIAN_RESET * initial_curvature {
+            // Curvature this large comes from gradient changes over tiny steps (rounding, or a
+            // constraint's Jacobian that is only piecewise smooth), not from the problem: it
+            // shrinks the steps to nothing short of a KKT point (the stationarity residual is
+            // then B d). Start the model afresh.
+            hessian = DMatrix::identity(n, n) * initial_curvature;
+        }
 
         let mut extra = old;
         let picks: Vec<usize> = working_new
@@ -421,6 +430,10 @@ pub fn solve(
     out.hessian = hessian;
     out
 }
+
+/// The BFGS model restarts from its initial scaled identity when an entry exceeds this many
+/// times the initial curvature.
+const HESSIAN_RESET: f64 = 1e6;
 
 /// The working margin is this many times the last relative step...
 const MARGIN_PER_STEP: f64 = 4.0;

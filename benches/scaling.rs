@@ -1,0 +1,160 @@
+//! Planning time against the number of via points: `cargo bench --bench scaling`.
+//!
+//! Plans generated smooth random paths (see `scale/mod.rs`: a 2R arm under gravity and a
+//! horizontal 3R arm, velocity, acceleration, jerk and torque limits) of 10 up to the largest
+//! supported number of points, once each (the plan's own time limit bounds every run), prints
+//! time, iterations and status, fits the slope of log(time) against log(points) over the
+//! converged plans, and draws `docs/planning-scaling.svg` (log-log).
+
+#[path = "scale/mod.rs"]
+mod scale;
+
+use std::path::Path;
+use std::time::Instant;
+
+use armcheck::bounds::MAX_POINTS;
+use armcheck::{plan, scenario};
+use plotters::prelude::*;
+
+const POINTS: [usize; 8] = [10, 20, 30, 50, 70, 100, 150, 200];
+
+struct Run {
+    points: usize,
+    seconds: f64,
+    converged: bool,
+}
+
+/// Least-squares slope of log(seconds) against log(points).
+fn slope(runs: &[Run]) -> Option<f64> {
+    let xy: Vec<(f64, f64)> = runs
+        .iter()
+        .filter(|r| r.converged)
+        .map(|r| ((r.points as f64).ln(), r.seconds.ln()))
+        .collect();
+    if xy.len() < 2 {
+        return None;
+    }
+    let n = xy.len() as f64;
+    let (mx, my) = (
+        xy.iter().map(|p| p.0).sum::<f64>() / n,
+        xy.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let sxy: f64 = xy.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = xy.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    Some(sxy / sxx)
+}
+
+fn main() {
+    let filter: Vec<usize> = std::env::args()
+        .skip(1)
+        .filter_map(|a| a.parse().ok())
+        .collect();
+    let mut series = Vec::new();
+    for joints in [2, 3] {
+        println!(
+            "{joints}R arm, smooth random path (seed 1), all four limit kinds, one plan each:"
+        );
+        let mut runs = Vec::new();
+        for &n in POINTS.iter().filter(|&&n| n <= MAX_POINTS) {
+            if !filter.is_empty() && !filter.contains(&n) {
+                continue;
+            }
+            let text = scale::path_scenario(joints, n, 1);
+            let sc = scenario::parse(&text, Path::new(&format!("path-{joints}r-{n}.toml")))
+                .expect("generated scenario");
+            let clock = Instant::now();
+            let p = plan::plan(&sc).expect("plans");
+            let seconds = clock.elapsed().as_secs_f64();
+            let converged = p.status == plan::PlanStatus::Converged;
+            println!(
+                "  {n:>5} points: {:>10.1} ms, T = {:>12.6} s, {:>4} SQP iterations, {} (binding: {})",
+                seconds * 1e3,
+                p.total_time(),
+                p.iterations,
+                p.status.name(),
+                scale::active_kinds(&sc, &p).join(", ")
+            );
+            runs.push(Run {
+                points: n,
+                seconds,
+                converged,
+            });
+        }
+        match slope(&runs) {
+            Some(s) => println!("  fitted slope over the converged plans: time ~ points^{s:.2}"),
+            None => println!("  too few converged plans to fit a slope"),
+        }
+        series.push((joints, runs));
+    }
+    let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/planning-scaling.svg");
+    draw(&out, &series).expect("draw the plot");
+    println!("wrote {}", out.display());
+}
+
+fn draw(out: &Path, series: &[(usize, Vec<Run>)]) -> Result<(), Box<dyn std::error::Error>> {
+    let root = SVGBackend::new(out, (800, 520)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "planning time against via points (log-log)",
+            ("sans-serif", 20),
+        )
+        .margin(16)
+        .x_label_area_size(44)
+        .y_label_area_size(64)
+        .build_cartesian_2d((8f64..1200f64).log_scale(), (1e-3f64..100f64).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc("via points")
+        .y_desc("plan time (s), 4 starts, one thread")
+        .draw()?;
+    // The targets of 2R: 50 ms at 100 points, 1 s at 1000.
+    chart
+        .draw_series(
+            [(100.0, 0.05), (1000.0, 1.0)].map(|p| Cross::new(p, 6, BLACK.stroke_width(2))),
+        )?
+        .label("2R targets: 50 ms at 100 points, 1 s at 1000")
+        .legend(|(x, y)| Cross::new((x + 10, y), 5, BLACK));
+    for (k, (joints, runs)) in series.iter().enumerate() {
+        let color = Palette99::pick(k).to_rgba();
+        let done: Vec<(f64, f64)> = runs
+            .iter()
+            .filter(|r| r.converged)
+            .map(|r| (r.points as f64, r.seconds))
+            .collect();
+        let label = match slope(runs) {
+            Some(s) => format!("{joints}R, converged (slope {s:.2})"),
+            None => format!("{joints}R, converged"),
+        };
+        chart
+            .draw_series(LineSeries::new(done.clone(), color.stroke_width(2)))?
+            .label(label)
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
+        chart.draw_series(done.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
+        let failed: Vec<(f64, f64)> = runs
+            .iter()
+            .filter(|r| !r.converged)
+            .map(|r| (r.points as f64, r.seconds))
+            .collect();
+        if !failed.is_empty() {
+            chart
+                .draw_series(
+                    failed
+                        .iter()
+                        .map(|&p| TriangleMarker::new(p, 6, color.filled())),
+                )?
+                .label(format!(
+                    "{joints}R, stopped unconverged (time or iteration limit)"
+                ))
+                .legend(move |(x, y)| TriangleMarker::new((x + 10, y), 5, color.filled()));
+        }
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}

@@ -1,0 +1,93 @@
+//! armcheck's optima against an independent solver: `tests/reference/peer_planner.py` poses the
+//! same problem from the scenario file in CasADi (sharing no code with armcheck) and solves it
+//! with IPOPT, in the virtualenv `.ci/setup-readers` makes.
+
+mod common;
+
+#[path = "../benches/scale/mod.rs"]
+#[allow(dead_code)]
+mod scale;
+
+use std::path::Path;
+use std::process::Command;
+
+use armcheck::{plan, scenario};
+use common::{temp_dir, venv};
+
+/// Relative agreement of T where only kinematic limits bind: both solve the same smooth
+/// problem to 1e-10 (measured: P3 1.1e-10, P1 below 1e-10).
+const KINEMATIC_T_REL_TOL: f64 = 1e-9;
+/// Where torque limits apply, the reference bounds torque on a grid of 17 fractions per
+/// segment, a relaxation of armcheck's exactly located maxima: its T may only be lower, and by
+/// at most this (measured: P2 4.8e-7).
+const TORQUE_GRID_T_REL_TOL: f64 = 1e-5;
+
+fn ipopt_total_time(file: &Path) -> f64 {
+    let out = Command::new(venv().join("bin/python"))
+        .args([
+            "tests/reference/peer_planner.py",
+            file.to_str().unwrap(),
+            "1",
+            "--ipopt-only",
+        ])
+        .output()
+        .expect("python runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        v["ipopt"]["success"],
+        true,
+        "IPOPT on {}: {v}",
+        file.display()
+    );
+    v["ipopt"]["T"].as_f64().unwrap()
+}
+
+fn assert_same_optimum(file: &Path) {
+    let sc = scenario::load(file).unwrap();
+    let p = plan::plan(&sc).unwrap();
+    assert_eq!(p.status, plan::PlanStatus::Converged, "{}", sc.name);
+    let (ours, theirs) = (p.total_time(), ipopt_total_time(file));
+    let rel = (ours - theirs) / theirs;
+    if sc.limits.torque.is_some() {
+        assert!(
+            (-KINEMATIC_T_REL_TOL..=TORQUE_GRID_T_REL_TOL).contains(&rel),
+            "{}: armcheck T = {ours}, IPOPT (torque on a grid) {theirs}: {rel:.2e}",
+            sc.name
+        );
+    } else {
+        assert!(
+            rel.abs() <= KINEMATIC_T_REL_TOL,
+            "{}: armcheck T = {ours}, IPOPT {theirs}: {rel:.2e}",
+            sc.name
+        );
+    }
+}
+
+#[test]
+fn the_thesis_problems_have_ipopts_optima() {
+    for name in [
+        "p1-2r-three-points",
+        "p1-2r-three-points-point-mass",
+        "p2-2r-ten-points",
+        "p3-3r-circle",
+    ] {
+        assert_same_optimum(Path::new(&format!("scenarios/{name}.toml")));
+    }
+}
+
+#[test]
+fn a_generated_path_has_ipopts_optimum() {
+    // A smooth random 3R path of 20 points with all four kinds of limit (the benchmarks'
+    // generator): a local optimum, so the two may in general find different ones; on this
+    // one they agree.
+    let dir = temp_dir("ipopt");
+    let file = dir.join("path-3r-20.toml");
+    std::fs::write(&file, scale::path_scenario(3, 20, 1)).unwrap();
+    assert_same_optimum(&file);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
