@@ -139,9 +139,10 @@ fn draw(out: &Path, series: &[(usize, Vec<Run>)]) -> Result<(), Box<dyn std::err
         if !failed.is_empty() {
             chart
                 .draw_series(
+                    // Larger for 2R, so coinciding 2R and 3R markers both show.
                     failed
                         .iter()
-                        .map(|&p| TriangleMarker::new(p, 6, color.filled())),
+                        .map(|&p| TriangleMarker::new(p, 8 - 3 * k as i32, color.filled())),
                 )?
                 .label(format!(
                     "{joints}R, stopped unconverged (time or iteration limit)"
@@ -151,7 +152,7 @@ fn draw(out: &Path, series: &[(usize, Vec<Run>)]) -> Result<(), Box<dyn std::err
     }
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
+        .position(SeriesLabelPosition::LowerRight)
         .background_style(WHITE.mix(0.9))
         .border_style(BLACK)
         .draw()?;

@@ -18,7 +18,7 @@ by the grid's slack.
 
 usage: python peer_planner.py SCENARIO.toml [REPEATS] [--ipopt-only]
 prints one JSON object: per solver its T, status and the median wall time of REPEATS solves
-(the problem's symbolic set-up excluded).
+(the problem's symbolic set-up excluded; fewer repeats once they took BUDGET_S), and "solves".
 """
 
 import json
@@ -37,6 +37,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from tight_family import segment, spline, torques  # noqa: E402
 
 TORQUE_SAMPLES = 16  # per segment, fractions 0, 1/16, ..., 1
+BUDGET_S = 10.0  # no further repeats of a solver once its solves took this long in all
 
 
 def load(path):
@@ -199,9 +200,11 @@ def main():
         t = time.perf_counter()
         r = ipopt(x0=x0, lbx=lbx, lbg=lbg, ubg=ubg)
         times.append(time.perf_counter() - t)
+        if sum(times) > BUDGET_S:
+            break
     st = ipopt.stats()
     out["ipopt"] = {"T": float(r["f"]), "status": st["return_status"], "success": bool(st["success"]),
-                    "iterations": int(st["iter_count"]), "time_s": statistics.median(times)}
+                    "iterations": int(st["iter_count"]), "time_s": statistics.median(times), "solves": len(times)}
 
     if "--ipopt-only" in sys.argv:
         print(json.dumps(out))
@@ -230,8 +233,10 @@ def main():
         res = minimize(lambda v: float(np.sum(v[:ns])), x0, jac=lambda v: grad, method="SLSQP",
                        constraints=cons, bounds=bounds, options={"maxiter": 1000, "ftol": 1e-12})
         times.append(time.perf_counter() - t)
+        if sum(times) > BUDGET_S:
+            break
     out["slsqp"] = {"T": float(res.fun), "status": res.message, "success": bool(res.success),
-                    "iterations": int(res.nit), "time_s": statistics.median(times)}
+                    "iterations": int(res.nit), "time_s": statistics.median(times), "solves": len(times)}
     print(json.dumps(out))
 
 
