@@ -63,7 +63,16 @@ fn main() {
         "  {:<31} {:>14} {:>9}  {:>14} {:>9} {:>8}  {:>14} {:>9} {:>8}  binding",
         "problem", "T armcheck (s)", "ms", "T IPOPT", "ms", "x", "T SLSQP", "ms", "x"
     );
+    // `cargo bench` passes `--bench`; other arguments select problems by name.
+    let filter: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect();
     for file in &files {
+        let stem = file.file_stem().unwrap_or_default().to_string_lossy();
+        if !filter.is_empty() && !filter.iter().any(|f| stem.contains(f.as_str())) {
+            continue;
+        }
         let sc = scenario::load(file).expect("scenario loads");
         let first = plan::plan(&sc).expect("plans");
         let mut t: Vec<f64> = (0..REPEATS)

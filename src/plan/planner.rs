@@ -304,6 +304,7 @@ fn optimise(
             chosen = Some(i);
         }
     }
+    let out_of_time = Instant::now() >= deadline;
     let tried = chosen.or(order.first().copied());
     let starts: Vec<StartReport> = runs.iter().map(|r| r.report.clone()).collect();
     let Some(i) = tried else {
@@ -358,6 +359,12 @@ fn optimise(
                 _ => "the optimiser stopped before converging (no further progress possible)".to_string(),
             };
             let mut parts = vec![what];
+            if out_of_time && sqp_status != Some(SqpStatus::TimeLimit) {
+                parts.push(format!(
+                    "the planning time limit of {} s ([plan] time_limit) ended the search for a better start",
+                    format::num(time_limit)
+                ));
+            }
             parts.extend(notes);
             if let Some(w) = worst {
                 parts.push(format!("at its last point: {w}"));
