@@ -21,6 +21,10 @@ use armcheck::{plan, scenario};
 /// Timed solves per figure, each side (medians).
 const REPEATS: usize = 5;
 
+/// T this close (relative) is the same optimum: the peers bound torque on a grid, so theirs
+/// may be lower by its slack (P2: 4.8e-7).
+const SAME_T_REL: f64 = 1e-5;
+
 fn python() -> PathBuf {
     let venv = std::env::var_os("ARMCHECK_VENV")
         .map(PathBuf::from)
@@ -97,14 +101,18 @@ fn main() {
                 String::from_utf8_lossy(&out.stderr)
             )
         });
+        let ours_t = first.total_time();
         let cell = |solver: &str| {
             let p = &peer[solver];
             let tp = p["T"].as_f64().unwrap_or(f64::NAN);
             let ms = p["time_s"].as_f64().unwrap_or(f64::NAN) * 1e3;
-            let ok = if p["success"].as_bool() == Some(true) {
-                ""
-            } else {
+            // `!`: the peer did not report success; `?`: it did, at a T that is not armcheck's.
+            let ok = if p["success"].as_bool() != Some(true) {
                 "!"
+            } else if ((tp - ours_t) / ours_t).abs() > SAME_T_REL {
+                "?"
+            } else {
+                ""
             };
             format!("{tp:>13.9}{ok:1} {ms:>9.2} {:>7.1}x", ms / (ours * 1e3))
         };
@@ -119,6 +127,8 @@ fn main() {
             first.status.name()
         );
     }
-    println!("  x: the peer's time over armcheck's; !: the peer did not report success");
+    println!(
+        "  x: the peer's time over armcheck's; !: the peer did not report success; ?: it did, at a T more than {SAME_T_REL:e} from armcheck's"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
