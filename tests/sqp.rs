@@ -15,9 +15,11 @@ type Scalar = Box<dyn Fn(&[f64]) -> f64>;
 type Vector = Box<dyn Fn(&[f64]) -> Vec<f64>>;
 type Matrix = Box<dyn Fn(&[f64]) -> Vec<Vec<f64>>>;
 
-/// A small NLP from closures: objective, gradient, constraints `c(x) <= 0` and their Jacobian.
+/// A small NLP from closures: objective, gradient, constraints (the first `equalities` of them
+/// `c(x) = 0`, the rest `c(x) <= 0`) and their Jacobian.
 struct Problem {
     n: usize,
+    equalities: usize,
     lower: Vec<f64>,
     f: Scalar,
     g: Vector,
@@ -40,6 +42,9 @@ impl Nlp for Problem {
     }
     fn constraints(&self, x: &[f64]) -> Vec<f64> {
         (self.c)(x)
+    }
+    fn num_equalities(&self) -> usize {
+        self.equalities
     }
     fn jacobian(&self, x: &[f64], rows: &[usize]) -> DMatrix<f64> {
         let all = (self.jac)(x);
@@ -68,6 +73,7 @@ fn hock_schittkowski_21() {
     // Solution x = (2, 0), f = -99.96.
     let p = Problem {
         n: 2,
+        equalities: 0,
         lower: vec![2.0, -50.0],
         f: Box::new(|x| 0.01 * x[0] * x[0] + x[1] * x[1] - 100.0),
         g: Box::new(|x| vec![0.02 * x[0], 2.0 * x[1]]),
@@ -86,6 +92,7 @@ fn hock_schittkowski_35() {
     // Solution x = (4/3, 7/9, 4/9), f = 1/9.
     let p = Problem {
         n: 3,
+        equalities: 0,
         lower: vec![0.0; 3],
         f: Box::new(|x| {
             9.0 - 8.0 * x[0] - 6.0 * x[1] - 4.0 * x[2]
@@ -118,8 +125,9 @@ fn hock_schittkowski_35() {
 fn rosenbrock_on_disk() -> Problem {
     Problem {
         n: 2,
+        equalities: 0,
         lower: vec![f64::NEG_INFINITY; 2],
-        f: Box::new(|x| 100.0 * (x[1] - x[0] * x[0]).powi(2) + (1.0 - x[0]).powi(2)),
+        f: Box::new(|x| 100.0 * (x[1] - x[0] * x[0]).powi(2) + (1.0_f64 - x[0]).powi(2)),
         g: Box::new(|x| {
             vec![
                 -400.0 * x[0] * (x[1] - x[0] * x[0]) - 2.0 * (1.0 - x[0]),
@@ -150,6 +158,7 @@ fn minimum_time_toy_with_linear_objective() {
     // by symmetry h = √2 each, T = 2√2; the multiplier of the constraint is √2/... > 0.
     let p = Problem {
         n: 2,
+        equalities: 0,
         lower: vec![0.1; 2],
         f: Box::new(|x| x[0] + x[1]),
         g: Box::new(|_| vec![1.0, 1.0]),
@@ -172,6 +181,7 @@ fn inconsistent_constraints_are_reported_infeasible() {
     // x1 + x2 <= -1 with x >= 0 has no solution.
     let p = Problem {
         n: 2,
+        equalities: 0,
         lower: vec![0.0; 2],
         f: Box::new(|x| x[0] + x[1]),
         g: Box::new(|_| vec![1.0, 1.0]),
@@ -191,4 +201,167 @@ fn iteration_limit_is_an_outcome() {
     };
     let r = sqp::solve(&p, &[-0.5, 0.5], None, &settings);
     assert_eq!(r.status, SqpStatus::MaxIterations);
+}
+
+#[test]
+fn hock_schittkowski_6_equality() {
+    // min (1 - x1)² s.t. 10 (x2 - x1²) = 0, from (-1.2, 1). Solution (1, 1), f = 0.
+    let p = Problem {
+        n: 2,
+        equalities: 1,
+        lower: vec![f64::NEG_INFINITY; 2],
+        f: Box::new(|x| (1.0_f64 - x[0]).powi(2)),
+        g: Box::new(|x| vec![-2.0 * (1.0 - x[0]), 0.0]),
+        c: Box::new(|x| vec![10.0 * (x[1] - x[0] * x[0])]),
+        jac: Box::new(|x| vec![vec![-20.0 * x[0], 10.0]]),
+    };
+    let r = solve(&p, &[-1.2, 1.0]);
+    assert_converged(&r);
+    assert!(r.objective.abs() <= EXACT_TOL, "{r:?}");
+    assert!(
+        (r.x[0] - 1.0).abs() <= 1e-4 && (r.x[1] - 1.0).abs() <= 1e-4,
+        "{:?}",
+        r.x
+    );
+}
+
+#[test]
+fn hock_schittkowski_7_equality_with_a_negative_multiplier() {
+    // min ln(1 + x1²) - x2 s.t. (1 + x1²)² + x2² - 4 = 0, from (2, 2).
+    // Solution (0, √3), f = -√3; the multiplier is 1 / (2√3) with c written as above.
+    let p = Problem {
+        n: 2,
+        equalities: 1,
+        lower: vec![f64::NEG_INFINITY; 2],
+        f: Box::new(|x| (1.0_f64 + x[0] * x[0]).ln() - x[1]),
+        g: Box::new(|x| vec![2.0 * x[0] / (1.0 + x[0] * x[0]), -1.0]),
+        c: Box::new(|x| vec![(1.0_f64 + x[0] * x[0]).powi(2) + x[1] * x[1] - 4.0]),
+        jac: Box::new(|x| vec![vec![4.0 * x[0] * (1.0 + x[0] * x[0]), 2.0 * x[1]]]),
+    };
+    let r = solve(&p, &[2.0, 2.0]);
+    assert_converged(&r);
+    let root3 = 3.0_f64.sqrt();
+    assert!((r.objective + root3).abs() <= EXACT_TOL, "{r:?}");
+    assert!(
+        r.x[0].abs() <= 1e-6 && (r.x[1] - root3).abs() <= 1e-6,
+        "{:?}",
+        r.x
+    );
+    assert!(
+        (r.multipliers[0] - 1.0 / (2.0 * root3)).abs() <= 1e-6,
+        "{:?}",
+        r.multipliers
+    );
+    // The same constraint with its sign flipped: the multiplier flips too (equalities have
+    // multipliers of either sign).
+    let q = Problem {
+        c: Box::new(|x| vec![4.0 - (1.0_f64 + x[0] * x[0]).powi(2) - x[1] * x[1]]),
+        jac: Box::new(|x| vec![vec![-4.0 * x[0] * (1.0 + x[0] * x[0]), -2.0 * x[1]]]),
+        ..p
+    };
+    let r = solve(&q, &[2.0, 2.0]);
+    assert_converged(&r);
+    assert!(
+        (r.multipliers[0] + 1.0 / (2.0 * root3)).abs() <= 1e-6,
+        "{:?}",
+        r.multipliers
+    );
+}
+
+#[test]
+fn hock_schittkowski_28_linear_equality() {
+    // min (x1 + x2)² + (x2 + x3)² s.t. x1 + 2 x2 + 3 x3 - 1 = 0, from (-4, 1, 1).
+    // Solution (0.5, -0.5, 0.5), f = 0.
+    let p = Problem {
+        n: 3,
+        equalities: 1,
+        lower: vec![f64::NEG_INFINITY; 3],
+        f: Box::new(|x| (x[0] + x[1]).powi(2) + (x[1] + x[2]).powi(2)),
+        g: Box::new(|x| {
+            let (a, b) = (x[0] + x[1], x[1] + x[2]);
+            vec![2.0 * a, 2.0 * (a + b), 2.0 * b]
+        }),
+        c: Box::new(|x| vec![x[0] + 2.0 * x[1] + 3.0 * x[2] - 1.0]),
+        jac: Box::new(|_| vec![vec![1.0, 2.0, 3.0]]),
+    };
+    let r = solve(&p, &[-4.0, 1.0, 1.0]);
+    assert_converged(&r);
+    assert!(r.objective.abs() <= EXACT_TOL, "{r:?}");
+    for (x, want) in r.x.iter().zip([0.5, -0.5, 0.5]) {
+        assert!((x - want).abs() <= 1e-6, "{:?}", r.x);
+    }
+}
+
+#[test]
+fn hock_schittkowski_71_equality_inequality_and_bounds() {
+    // min x1 x4 (x1 + x2 + x3) + x3 s.t. x1 x2 x3 x4 >= 25, x1² + x2² + x3² + x4² = 40,
+    // 1 <= x <= 5, from (1, 5, 5, 1). Published solution (1, 4.7429994, 3.8211503,
+    // 1.3794082), f = 17.0140173.
+    let p = Problem {
+        n: 4,
+        equalities: 1,
+        lower: vec![1.0; 4],
+        f: Box::new(|x| x[0] * x[3] * (x[0] + x[1] + x[2]) + x[2]),
+        g: Box::new(|x| {
+            let s = x[0] + x[1] + x[2];
+            vec![
+                x[3] * s + x[0] * x[3],
+                x[0] * x[3],
+                x[0] * x[3] + 1.0,
+                x[0] * s,
+            ]
+        }),
+        c: Box::new(|x| {
+            vec![
+                (x.iter().map(|v| v * v).sum::<f64>() - 40.0) / 40.0,
+                (25.0 - x[0] * x[1] * x[2] * x[3]) / 25.0,
+                x[0] - 5.0,
+                x[1] - 5.0,
+                x[2] - 5.0,
+                x[3] - 5.0,
+            ]
+        }),
+        jac: Box::new(|x| {
+            let mut rows = vec![
+                x.iter().map(|v| 2.0 * v / 40.0).collect::<Vec<f64>>(),
+                vec![
+                    -x[1] * x[2] * x[3] / 25.0,
+                    -x[0] * x[2] * x[3] / 25.0,
+                    -x[0] * x[1] * x[3] / 25.0,
+                    -x[0] * x[1] * x[2] / 25.0,
+                ],
+            ];
+            for i in 0..4 {
+                let mut e = vec![0.0; 4];
+                e[i] = 1.0;
+                rows.push(e);
+            }
+            rows
+        }),
+    };
+    let r = solve(&p, &[1.0, 5.0, 5.0, 1.0]);
+    assert_converged(&r);
+    assert!(
+        (r.objective - 17.014_017_3).abs() <= PUBLISHED_TOL * 17.0,
+        "{r:?}"
+    );
+    for (x, want) in r.x.iter().zip([1.0, 4.742_999_4, 3.821_150_3, 1.379_408_2]) {
+        assert!((x - want).abs() <= PUBLISHED_TOL * 5.0, "{:?}", r.x);
+    }
+}
+
+#[test]
+fn inconsistent_equalities_are_infeasible_not_converged() {
+    // x1 = 1 and x1 = 2 cannot both hold.
+    let p = Problem {
+        n: 1,
+        equalities: 2,
+        lower: vec![f64::NEG_INFINITY],
+        f: Box::new(|x| x[0] * x[0]),
+        g: Box::new(|x| vec![2.0 * x[0]]),
+        c: Box::new(|x| vec![x[0] - 1.0, x[0] - 2.0]),
+        jac: Box::new(|_| vec![vec![1.0], vec![1.0]]),
+    };
+    let r = solve(&p, &[0.0]);
+    assert_eq!(r.status, SqpStatus::Infeasible, "{r:?}");
 }

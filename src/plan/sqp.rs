@@ -1,20 +1,20 @@
 //! A sequential quadratic programming (SQP) solver for smooth inequality-constrained problems
 //!
 //! ```text
-//! minimise f(x)  subject to  c_i(x) <= 0 (i = 1..m),  x >= x_lo.
+//! minimise f(x)  subject to  c_i(x) = 0 (i < m_E),  c_i(x) <= 0 (m_E <= i < m),  x >= x_lo.
 //! ```
 //!
-//! Each iteration linearises the constraints that are near-active (`c_i >= -working_margin`)
-//! and solves the quadratic subproblem
+//! Each iteration linearises the equalities and the inequalities that are near-active
+//! (`c_i >= -working_margin`) and solves the quadratic subproblem
 //!
 //! ```text
-//! minimise g'd + d'Bd/2  subject to  c_W + J_W d <= 0,  max(x_lo - x, -Δ) <= d <= Δ
+//! minimise g'd + d'Bd/2  subject to  c_E + J_E d = 0,  c_W + J_W d <= 0,  max(x_lo - x, -Δ) <= d <= Δ
 //! ```
 //!
 //! with Clarabel, where `B` is a damped-BFGS (Powell) approximation of the Lagrangian's Hessian and
 //! `Δ` a per-variable step bound relative to `|x|`. If the linearisation is inconsistent, an
 //! elastic subproblem (one slack, penalised) is solved instead. Globalisation is a backtracking
-//! line search on the exact l1 merit function `f + ν Σ max(0, c_i)`, with one second-order
+//! line search on the exact l1 merit function `f + ν (Σ |c_E| + Σ max(0, c_I))`, with one second-order
 //! correction step when the full step is rejected (against the Maratos effect).
 //!
 //! The solver knows nothing of arms or splines; its own tests solve textbook problems.
@@ -22,11 +22,13 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT,
 };
 use nalgebra::{DMatrix, DVector};
 
-/// A smooth nonlinear program with inequality constraints `c(x) <= 0` and lower bounds on `x`.
+/// A smooth nonlinear program with equality constraints `c_i(x) = 0` (the first
+/// [`num_equalities`](Nlp::num_equalities)), inequality constraints `c_i(x) <= 0` (the rest) and
+/// lower bounds on `x`.
 pub trait Nlp {
     /// Number of variables.
     fn num_vars(&self) -> usize;
@@ -36,8 +38,13 @@ pub trait Nlp {
     fn objective(&self, x: &[f64]) -> f64;
     /// Objective gradient.
     fn gradient(&self, x: &[f64]) -> DVector<f64>;
-    /// All constraint values; feasible where every entry is `<= 0`. Scale them to order one.
+    /// All constraint values, the equalities first; feasible where every equality is 0 and
+    /// every inequality `<= 0`. Scale them to order one.
     fn constraints(&self, x: &[f64]) -> Vec<f64>;
+    /// How many of the constraints, from the first, are equalities (none by default).
+    fn num_equalities(&self) -> usize {
+        0
+    }
     /// Jacobian rows (`rows.len() x num_vars`) of the constraints listed in `rows`.
     fn jacobian(&self, x: &[f64], rows: &[usize]) -> DMatrix<f64>;
 }
@@ -175,7 +182,8 @@ pub fn solve(
     // The working margin starts wide and follows the size of the last step: a constraint far
     // below its bound cannot become active within a small step.
     let mut margin = settings.working_margin;
-    let mut working = working_set(&c, margin);
+    let ne = problem.num_equalities();
+    let mut working = working_set(&c, ne, margin);
     let mut jac = problem.jacobian(&x, &working);
     let evaluable = f.is_finite()
         && g.iter().all(|v| v.is_finite())
@@ -221,9 +229,17 @@ pub fn solve(
         let step_bounds = step_bounds(&x, &lower, settings);
         let rhs: Vec<f64> = working.iter().map(|&i| -c[i]).collect();
         out.qp_solves += 1;
-        let Some(step) =
-            solve_subproblem(&hessian, &g, &jac, &rhs, &step_bounds, penalty, settings)
-        else {
+        let equalities = working.iter().take_while(|&&i| i < ne).count();
+        let Some(step) = solve_subproblem(
+            &hessian,
+            &g,
+            &jac,
+            &rhs,
+            equalities,
+            &step_bounds,
+            penalty,
+            settings,
+        ) else {
             out.status = SqpStatus::Stalled;
             out.iterations = iteration;
             break;
@@ -232,7 +248,12 @@ pub fn solve(
         // Multipliers and KKT residuals at the current point.
         out.multipliers.iter_mut().for_each(|m| *m = 0.0);
         for (k, &i) in working.iter().enumerate() {
-            out.multipliers[i] = step.lambda[k].max(0.0);
+            // An equality's multiplier has either sign.
+            out.multipliers[i] = if i < ne {
+                step.lambda[k]
+            } else {
+                step.lambda[k].max(0.0)
+            };
         }
         out.bound_multipliers = (0..n)
             .map(|i| {
@@ -250,6 +271,7 @@ pub fn solve(
             &out.multipliers,
             &out.bound_multipliers,
             &c,
+            ne,
             &x,
             &lower,
         );
@@ -285,13 +307,19 @@ pub fn solve(
         }
 
         // Exact l1 merit function and its directional derivative along d.
-        let lambda_max = step.lambda.iter().fold(0.0_f64, |m, v| m.max(*v));
+        let lambda_max = step.lambda.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         // The elastic subproblem's multipliers are bounded by its weight, not estimates of the
         // problem's own: they do not raise the penalty.
         if step.slack == 0.0 {
             penalty = penalty.max(1.5 * lambda_max + 1e-3 * g_scale);
         }
-        let merit = |fv: f64, cv: &[f64]| fv + penalty * cv.iter().map(|v| v.max(0.0)).sum::<f64>();
+        let total_violation = |cv: &[f64]| {
+            cv.iter()
+                .enumerate()
+                .map(|(i, &v)| violation(i, v, ne))
+                .sum::<f64>()
+        };
+        let merit = |fv: f64, cv: &[f64]| fv + penalty * total_violation(cv);
         let phi0 = merit(f, &c);
         // Merit changes below this are rounding noise: near a solution the predicted decrease
         // (second order in a step along the active constraints) falls below it, and a strict
@@ -301,10 +329,9 @@ pub fn solve(
         let linear_violation: f64 = jd
             .iter()
             .zip(&working)
-            .map(|(jd, &i)| (c[i] + jd).max(0.0))
+            .map(|(jd, &i)| violation(i, c[i] + jd, ne))
             .sum();
-        let violation: f64 = c.iter().map(|v| v.max(0.0)).sum();
-        let slope = (g.dot(&step.d) + penalty * (linear_violation - violation)).min(0.0);
+        let slope = (g.dot(&step.d) + penalty * (linear_violation - total_violation(&c))).min(0.0);
 
         // Backtracking line search, with one second-order correction of the full step.
         let mut alpha = 1.0;
@@ -332,6 +359,7 @@ pub fn solve(
                 if let Some(p) = least_norm_correction(
                     &jac,
                     &working,
+                    ne,
                     &step,
                     &ct,
                     &step_bounds,
@@ -382,7 +410,7 @@ pub fn solve(
         margin =
             (MARGIN_PER_STEP * relative_step).clamp(MIN_WORKING_MARGIN, settings.working_margin);
         let g_new = problem.gradient(&x_new);
-        let working_new = working_set(&c_new, margin);
+        let working_new = working_set(&c_new, ne, margin);
         let old = working.len();
         let position: std::collections::HashMap<usize, usize> =
             working.iter().enumerate().map(|(k, &i)| (i, k)).collect();
@@ -441,11 +469,13 @@ const MARGIN_PER_STEP: f64 = 4.0;
 const MIN_WORKING_MARGIN: f64 = 0.05;
 
 /// Least-norm correction `p = -J_A' (J_A J_A')⁺ c_A(x + d)` over the constraints active in the
-/// subproblem (multiplier above zero), with the columns of variables on their bound removed.
+/// subproblem (the equalities, and inequalities with a multiplier above zero), with the columns
+/// of variables on their bound removed.
 #[allow(clippy::too_many_arguments)]
 fn least_norm_correction(
     jac: &DMatrix<f64>,
     working: &[usize],
+    equalities: usize,
     step: &QpStep,
     c_trial: &[f64],
     bounds: &StepBounds,
@@ -454,9 +484,9 @@ fn least_norm_correction(
     d: &DVector<f64>,
 ) -> Option<DVector<f64>> {
     let n = x.len();
-    let lambda_max = step.lambda.iter().fold(0.0_f64, |m, v| m.max(*v));
+    let lambda_max = step.lambda.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     let active: Vec<usize> = (0..working.len())
-        .filter(|&k| step.lambda[k] > ACTIVE_MULTIPLIER * lambda_max)
+        .filter(|&k| working[k] < equalities || step.lambda[k] > ACTIVE_MULTIPLIER * lambda_max)
         .collect();
     if active.is_empty() {
         return None;
@@ -489,9 +519,18 @@ const ELASTIC_WEIGHT: f64 = 1e3;
 /// Relative size of merit-function rounding noise (dimensionless).
 const MERIT_NOISE: f64 = 1e-13;
 
-/// Indices of the constraints with `c_i >= -margin`.
-fn working_set(c: &[f64], margin: f64) -> Vec<usize> {
-    (0..c.len()).filter(|&i| c[i] >= -margin).collect()
+/// Indices of the equalities (the first `equalities`) and of the inequalities with
+/// `c_i >= -margin`, in order.
+fn working_set(c: &[f64], equalities: usize, margin: f64) -> Vec<usize> {
+    (0..c.len())
+        .filter(|&i| i < equalities || c[i] >= -margin)
+        .collect()
+}
+
+/// How much constraint `i` is violated at value `v`: `|v|` for an equality, `max(0, v)` for
+/// an inequality.
+fn violation(i: usize, v: f64, equalities: usize) -> f64 {
+    if i < equalities { v.abs() } else { v.max(0.0) }
 }
 
 /// Per-variable step bounds of one subproblem.
@@ -518,24 +557,28 @@ fn step_bounds(x: &[f64], lower: &[f64], settings: &SqpSettings) -> StepBounds {
     b
 }
 
-/// Solves the subproblem `min g'd + d'Bd/2 s.t. J d <= rhs, bounds`; if that is infeasible, the
-/// elastic form `J d - v <= rhs, v >= 0` with `ELASTIC_WEIGHT * max(1, penalty) * v` added to
-/// the objective (which minimises the linearised violation first).
+/// Solves the subproblem `min g'd + d'Bd/2 s.t. J_E d = rhs_E, J_I d <= rhs_I, bounds` (the
+/// first `equalities` rows of `jac` are equalities); if that is infeasible, the elastic form
+/// `|J_E d - rhs_E| <= v, J_I d - v <= rhs_I, v >= 0` with `ELASTIC_WEIGHT * max(1, penalty) * v`
+/// added to the objective (which minimises the linearised violation first).
+#[allow(clippy::too_many_arguments)]
 fn solve_subproblem(
     hessian: &DMatrix<f64>,
     g: &DVector<f64>,
     jac: &DMatrix<f64>,
     rhs: &[f64],
+    equalities: usize,
     bounds: &StepBounds,
     penalty: f64,
     settings: &SqpSettings,
 ) -> Option<QpStep> {
-    solve_qp(hessian, g, jac, rhs, bounds, None, settings).or_else(|| {
+    solve_qp(hessian, g, jac, rhs, equalities, bounds, None, settings).or_else(|| {
         solve_qp(
             hessian,
             g,
             jac,
             rhs,
+            equalities,
             bounds,
             Some(ELASTIC_WEIGHT * penalty.max(1.0)),
             settings,
@@ -543,11 +586,13 @@ fn solve_subproblem(
     })
 }
 
+#[allow(clippy::too_many_arguments)]
 fn solve_qp(
     hessian: &DMatrix<f64>,
     g: &DVector<f64>,
     jac: &DMatrix<f64>,
     rhs: &[f64],
+    equalities: usize,
     bounds: &StepBounds,
     elastic: Option<f64>,
     sqp: &SqpSettings,
@@ -564,8 +609,11 @@ fn solve_qp(
     let n = g.len();
     let m = jac.nrows();
     let nv = n + usize::from(elastic.is_some());
-    // Rows: working constraints, step lower bounds, step upper bounds, [slack >= 0].
-    let rows = m + 2 * n + usize::from(elastic.is_some());
+    // Rows: [equalities, if not elastic], working inequalities, [equalities mirrored, if
+    // elastic: -J_E d - v <= -rhs_E], step lower bounds, step upper bounds, [slack >= 0].
+    let mirrored = if elastic.is_some() { equalities } else { 0 };
+    let zero_rows = equalities - mirrored;
+    let rows = m + mirrored + 2 * n + usize::from(elastic.is_some());
     let mut triplets: Vec<(usize, usize, f64)> = Vec::new();
     let mut b = Vec::with_capacity(rows);
     for r in 0..m {
@@ -580,6 +628,17 @@ fn solve_qp(
         }
         b.push(rhs[r]);
     }
+    for r in 0..mirrored {
+        for col in 0..n {
+            let v = jac[(r, col)];
+            if v != 0.0 {
+                triplets.push((m + r, col, -v));
+            }
+        }
+        triplets.push((m + r, n, -1.0));
+        b.push(-rhs[r]);
+    }
+    let m = m + mirrored;
     for i in 0..n {
         triplets.push((m + i, i, -1.0));
         b.push(-bounds.lower[i]);
@@ -618,7 +677,11 @@ fn solve_qp(
         .presolve_enable(false)
         .build()
         .ok()?;
-    let cones = [NonnegativeConeT(rows)];
+    let mut cones = Vec::with_capacity(2);
+    if zero_rows > 0 {
+        cones.push(ZeroConeT(zero_rows));
+    }
+    cones.push(NonnegativeConeT(rows - zero_rows));
     let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
     solver.solve();
     match solver.solution.status {
@@ -629,9 +692,14 @@ fn solve_qp(
     if !sol.x.iter().chain(&sol.z).all(|v| v.is_finite()) {
         return None;
     }
+    // A mirrored equality's multiplier is the difference of its two rows'.
+    let mut lambda = sol.z[..m - mirrored].to_vec();
+    for r in 0..mirrored {
+        lambda[r] -= sol.z[m - mirrored + r];
+    }
     Some(QpStep {
         d: DVector::from_column_slice(&sol.x[..n]),
-        lambda: sol.z[..m].to_vec(),
+        lambda,
         mu_lower: sol.z[m..m + n].to_vec(),
         slack: if elastic.is_some() {
             sol.x[n].max(0.0)
@@ -692,15 +760,19 @@ fn residuals(
     multipliers: &[f64],
     bound_multipliers: &[f64],
     c: &[f64],
+    equalities: usize,
     x: &[f64],
     lower: &[f64],
 ) -> KktResiduals {
     let lambda = DVector::from_iterator(working.len(), working.iter().map(|&i| multipliers[i]));
     let grad_l = g + jac.transpose() * lambda - DVector::from_column_slice(bound_multipliers);
     let scale = g.amax().max(1.0);
-    let mut feasibility = c.iter().fold(0.0_f64, |m, v| m.max(*v));
+    let mut feasibility = c
+        .iter()
+        .enumerate()
+        .fold(0.0_f64, |m, (i, &v)| m.max(violation(i, v, equalities)));
     let mut complementarity = 0.0_f64;
-    for (i, &lam) in multipliers.iter().enumerate() {
+    for (i, &lam) in multipliers.iter().enumerate().skip(equalities) {
         complementarity = complementarity.max((lam * c[i]).abs());
     }
     for i in 0..x.len() {
