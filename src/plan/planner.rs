@@ -421,6 +421,8 @@ struct Run {
     x: Option<Vec<f64>>,
     samples: Vec<Sample>,
     peaks: Vec<TrackedPeak>,
+    /// Velocity peaks (segment, joint, sign) with a row of their own.
+    velocity_peaks: Vec<(usize, usize, f64)>,
     hessian: Option<DMatrix<f64>>,
 }
 
@@ -455,6 +457,7 @@ impl Run {
             x: None,
             samples,
             peaks: Vec::new(),
+            velocity_peaks: Vec::new(),
             hessian: None,
         }
     }
@@ -467,7 +470,8 @@ impl Run {
         let hessian = self.hessian.take().unwrap_or_else(|| {
             DMatrix::from_diagonal(&DVector::from_iterator(x.len(), x.iter().map(|h| 1.0 / h)))
         });
-        let problem = TimingProblem::new(ctx.problem, self.samples.clone(), self.peaks.clone());
+        let problem = TimingProblem::new(ctx.problem, self.samples.clone(), self.peaks.clone())
+            .with_velocity_peaks(&self.velocity_peaks);
         let result = sqp::solve(&problem, &x, Some(hessian), settings);
         let r = &mut self.report;
         r.rounds += 1;
@@ -520,8 +524,36 @@ impl Run {
         added
     }
 
-    /// Full-tolerance SQP rounds; after each, local torque maxima over the limit become tracked
-    /// peaks, until there are none.
+    /// Gives a row of its own to every velocity peak inside a segment that is over its limit at
+    /// the current point and has none yet; returns whether there was any.
+    fn track_velocity_peaks(&mut self, problem: &Problem, fraction: f64) -> bool {
+        let (Some(limits), Some(x)) = (&problem.limits.velocity, &self.x) else {
+            return false;
+        };
+        let Ok(traj) = Trajectory::new(&problem.points, x) else {
+            return false;
+        };
+        let mut added = false;
+        for segment in 0..traj.num_segments() {
+            for (joint, &limit) in limits.iter().enumerate() {
+                let spline = traj.joint(joint);
+                let peak = spline.segment_peaks(segment);
+                let s = peak.velocity_at;
+                if !(peak.velocity > limit * fraction && s > 0.0 && s < 1.0) {
+                    continue;
+                }
+                let sign = spline.state(segment, s).v.signum();
+                if !self.velocity_peaks.contains(&(segment, joint, sign)) {
+                    self.velocity_peaks.push((segment, joint, sign));
+                    added = true;
+                }
+            }
+        }
+        added
+    }
+
+    /// Full-tolerance SQP rounds; after each, local torque maxima and velocity peaks over the
+    /// limit get rows of their own, until there are none.
     fn polish(&mut self, ctx: &Context) {
         self.report.polished = true;
         let settings = SqpSettings {
@@ -538,8 +570,9 @@ impl Run {
             if self.report.status != Some(SqpStatus::Converged) {
                 return;
             }
-            let added = self.track_peaks(ctx.problem, 1.0 + PLAN_FEASIBILITY_TOL);
-            if !added {
+            let torque = self.track_peaks(ctx.problem, 1.0 + PLAN_FEASIBILITY_TOL);
+            let velocity = self.track_velocity_peaks(ctx.problem, 1.0 + PLAN_FEASIBILITY_TOL);
+            if !(torque || velocity) {
                 return;
             }
         }

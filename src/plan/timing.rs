@@ -31,8 +31,14 @@ use crate::scalar::{Dual, Real};
 pub enum RowKind {
     /// Velocity at the start of segment `segment` (an interior knot).
     KnotVelocity,
-    /// Velocity at the stationary point inside segment `segment`.
+    /// Velocity at the stationary point inside segment `segment` (a tracked peak, added where
+    /// the samples missed one: see [`TimingProblem::with_velocity_peaks`]).
     PeakVelocity,
+    /// Velocity at a fixed fraction of segment `segment`.
+    VelocitySample {
+        /// The fraction, in (0, 1).
+        s: f64,
+    },
     /// Acceleration at the start of segment `segment` (an interior knot).
     KnotAcceleration,
     /// Jerk on segment `segment`.
@@ -89,6 +95,10 @@ pub struct TrackedPeak {
     pub bracket: [f64; 2],
 }
 
+/// Fractions of every segment at which velocity rows sit (besides the knots); a peak between
+/// them that breaks the limit gets a tracked row.
+pub const VELOCITY_SAMPLES: [f64; 3] = [0.25, 0.5, 0.75];
+
 /// The timing NLP of one planning problem with a given set of torque sample points.
 pub struct TimingProblem<'a> {
     problem: &'a Problem,
@@ -125,7 +135,12 @@ impl<'a> TimingProblem<'a> {
                     if i > 0 {
                         push(RowKind::KnotVelocity, j, i, v[j]);
                     }
-                    push(RowKind::PeakVelocity, j, i, v[j]);
+                    // Fixed fractions, not the stationary point: on a segment that cruises at
+                    // the limit both knot accelerations are ~0 and the stationary fraction is
+                    // rounding noise, which made that row's derivative inconsistent.
+                    for s in VELOCITY_SAMPLES {
+                        push(RowKind::VelocitySample { s }, j, i, v[j]);
+                    }
                 }
             }
             if let Some(a) = &lim.acceleration {
@@ -182,6 +197,23 @@ impl<'a> TimingProblem<'a> {
         }
     }
 
+    /// Adds a row for the velocity at the stationary point of each `(segment, joint, sign)`
+    /// in `peaks`: where the samples miss a peak over the limit.
+    pub fn with_velocity_peaks(mut self, peaks: &[(usize, usize, f64)]) -> Self {
+        if let Some(v) = &self.problem.limits.velocity {
+            for &(segment, joint, sign) in peaks {
+                self.rows.push(Row {
+                    kind: RowKind::PeakVelocity,
+                    joint,
+                    segment,
+                    sign,
+                    limit: v[joint],
+                });
+            }
+        }
+        self
+    }
+
     /// The planning problem.
     pub fn problem(&self) -> &Problem {
         self.problem
@@ -215,6 +247,7 @@ impl<'a> TimingProblem<'a> {
                 let i = row.segment;
                 let quantity = match row.kind {
                     RowKind::KnotVelocity => spline.state(i, T::cst(0.0)).v,
+                    RowKind::VelocitySample { s } => spline.state(i, T::cst(s)).v,
                     RowKind::PeakVelocity => {
                         let s = spline.velocity_peak_fraction(i);
                         spline.state(i, T::cst(s)).v
