@@ -21,7 +21,11 @@ const POINTS: [usize; 8] = [10, 20, 30, 50, 70, 100, 150, 200];
 struct Run {
     points: usize,
     seconds: f64,
+    /// Converged within the time limit, with every start explored: a time that measures the
+    /// planner (fitted and drawn as the line).
     converged: bool,
+    /// Converged, but the time limit ended the search over starts: the time is the limit's.
+    time_limited: bool,
 }
 
 /// Least-squares slope of log(seconds) against log(points).
@@ -65,19 +69,26 @@ fn main() {
             let clock = Instant::now();
             let p = plan::plan(&sc).expect("plans");
             let seconds = clock.elapsed().as_secs_f64();
-            let converged = p.status == plan::PlanStatus::Converged;
+            let time_limited = seconds >= 0.99 * sc.plan.time_limit;
+            let converged = p.status == plan::PlanStatus::Converged && !time_limited;
             println!(
-                "  {n:>5} points: {:>10.1} ms, T = {:>12.6} s, {:>4} SQP iterations, {} (binding: {})",
+                "  {n:>5} points: {:>10.1} ms, T = {:>12.6} s, {:>4} SQP iterations, {}{} (binding: {})",
                 seconds * 1e3,
                 p.total_time(),
                 p.iterations,
                 p.status.name(),
+                if time_limited {
+                    ", at the time limit"
+                } else {
+                    ""
+                },
                 scale::active_kinds(&sc, &p).join(", ")
             );
             runs.push(Run {
                 points: n,
                 seconds,
                 converged,
+                time_limited,
             });
         }
         match slope(&runs) {
@@ -131,9 +142,24 @@ fn draw(out: &Path, series: &[(usize, Vec<Run>)]) -> Result<(), Box<dyn std::err
             .label(label)
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
         chart.draw_series(done.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
+        let limited: Vec<(f64, f64)> = runs
+            .iter()
+            .filter(|r| r.time_limited)
+            .map(|r| (r.points as f64, r.seconds))
+            .collect();
+        if !limited.is_empty() {
+            chart
+                .draw_series(
+                    limited
+                        .iter()
+                        .map(|&p| Circle::new(p, 6 - 2 * k as i32, color.stroke_width(2))),
+                )?
+                .label(format!("{joints}R, stopped by the time limit (20 s)"))
+                .legend(move |(x, y)| Circle::new((x + 10, y), 4, color.stroke_width(2)));
+        }
         let failed: Vec<(f64, f64)> = runs
             .iter()
-            .filter(|r| !r.converged)
+            .filter(|r| !r.converged && !r.time_limited)
             .map(|r| (r.points as f64, r.seconds))
             .collect();
         if !failed.is_empty() {

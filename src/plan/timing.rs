@@ -3,7 +3,9 @@
 //! ```text
 //! minimise  T = Σ h_i   subject to, for every joint j with a limit:
 //!   ±v_j(knot k) / V_j - 1 <= 0                     interior knots (ends are at rest)
-//!   ±v_j(peak of segment i) / V_j - 1 <= 0          where the acceleration crosses zero
+//!   ±v_j(segment i, s) / V_j - 1 <= 0               s = 1/4, 1/2, 3/4 of every segment
+//!   ±v_j(peak of segment i) / V_j - 1 <= 0          tracked peaks: where the acceleration
+//!                                                   crosses zero and the samples missed it
 //!   ±M_j,k / A_j - 1 <= 0                           interior knots (|a| peaks at knots)
 //!   ±(M_j,i+1 - M_j,i) / (h_i J_j) - 1 <= 0         every segment (jerk is constant)
 //!   ±τ_j(segment i, fraction s) / TAU_j - 1 <= 0    at the torque sample points
@@ -12,8 +14,11 @@
 //!
 //! All constraints are scaled to be dimensionless. Their Jacobian is exact: every row is
 //! evaluated on [`Dual`] numbers, once per interval (forward-mode differentiation of the spline
-//! system and of the inverse dynamics). The velocity-peak rows sit at the fraction where
-//! the velocity is stationary, so holding it fixed gives the peak's derivative.
+//! system and of the inverse dynamics). A tracked velocity peak's row sits at the fraction
+//! where the velocity is stationary, so holding it fixed gives the peak's derivative; such rows
+//! are added (by the planner's refinement rounds) only on segments with a genuine interior
+//! peak over the limit: on a segment cruising at the limit the stationary fraction is rounding
+//! noise and the derivative at it meaningless, so the samples bound those.
 //! The torque sample points are chosen by the planner (a base grid plus refined maximisers);
 //! the torque at the very start and end is the gravity torque, independent of `h`, and is not a
 //! row (the planner checks it before optimising).
