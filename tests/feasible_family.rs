@@ -8,8 +8,6 @@
 
 mod common;
 
-use std::process::Command;
-
 use armcheck::plan::{self, PlanStatus};
 use armcheck::scenario;
 
@@ -27,17 +25,10 @@ const WITNESS_REL_TOL: f64 = 1e-9;
 #[test]
 fn tight_feasible_problems_are_never_declared_infeasible() {
     let dir = common::temp_dir("tight");
-    let python = common::venv().join("bin/python");
-    assert!(
-        python.exists(),
-        "the test virtualenv is missing: run `bash .ci/setup-readers` (looked for {})",
-        python.display()
+    let out = common::python(
+        "tests/reference/tight_family.py",
+        &[dir.to_str().unwrap(), &COUNT.to_string()],
     );
-    let out = Command::new(&python)
-        .args(["tests/reference/tight_family.py", dir.to_str().unwrap()])
-        .arg(COUNT.to_string())
-        .output()
-        .unwrap();
     assert!(
         out.status.success(),
         "{}",

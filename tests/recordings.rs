@@ -8,7 +8,7 @@ use prost::Message;
 use std::path::Path;
 use std::process::Command;
 
-use common::{temp_dir, venv};
+use common::{python, temp_dir, venv};
 
 /// Recordings are lossless: the recorded tracking error's maximum is the summary's exactly (rad).
 const RECORDED_ERROR_TOL: f64 = 0.0;
@@ -53,23 +53,16 @@ fn every_shipped_recording_passes_the_real_readers() {
         table.lines().filter(|l| l.ends_with("  ok")).count() >= 13,
         "{table}"
     );
-    let venv = venv();
-    let python = venv.join("bin/python");
-    let rerun = venv.join("bin/rerun");
+    let rerun = venv().join("bin/rerun");
     assert!(
-        python.exists() && rerun.exists(),
-        "the independent readers are not installed: run `bash .ci/setup-readers` (looked in {})",
-        venv.display()
+        rerun.exists(),
+        "the Rerun CLI is not installed: run `bash .ci/setup-readers` (looked for {})",
+        rerun.display()
     );
-    let out = Command::new(&python)
-        .args([
-            "tests/readers/verify_recordings.py",
-            dir.to_str().unwrap(),
-            rerun.to_str().unwrap(),
-        ])
-        .env("RERUN_ANALYTICS", "false")
-        .output()
-        .unwrap();
+    let out = python(
+        "tests/readers/verify_recordings.py",
+        &[dir.to_str().unwrap(), rerun.to_str().unwrap()],
+    );
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
@@ -98,11 +91,10 @@ fn every_shipped_recording_passes_the_real_readers() {
         if path.extension().is_none_or(|x| x != "mcap") {
             continue;
         }
-        let out = Command::new(&python)
-            .args(["tests/readers/rebuild_torques.py", path.to_str().unwrap()])
-            .arg(REBUILT_TORQUE_REL_TOL.to_string())
-            .output()
-            .unwrap();
+        let out = python(
+            "tests/readers/rebuild_torques.py",
+            &[path.to_str().unwrap(), &REBUILT_TORQUE_REL_TOL.to_string()],
+        );
         assert!(
             out.status.success(),
             "{}{}",

@@ -9,10 +9,9 @@ mod common;
 mod scale;
 
 use std::path::Path;
-use std::process::Command;
 
 use armcheck::{plan, scenario};
-use common::{temp_dir, venv};
+use common::{python, temp_dir};
 
 /// Relative agreement of T where only kinematic limits bind: both solve the same smooth
 /// problem to 1e-10 (measured: P3 1.1e-10, P1 below 1e-10).
@@ -23,15 +22,10 @@ const KINEMATIC_T_REL_TOL: f64 = 1e-9;
 const TORQUE_GRID_T_REL_TOL: f64 = 1e-5;
 
 fn ipopt_total_time(file: &Path) -> f64 {
-    let out = Command::new(venv().join("bin/python"))
-        .args([
-            "tests/reference/peer_planner.py",
-            file.to_str().unwrap(),
-            "1",
-            "--ipopt-only",
-        ])
-        .output()
-        .expect("python runs");
+    let out = python(
+        "tests/reference/peer_planner.py",
+        &[file.to_str().unwrap(), "1", "--ipopt-only"],
+    );
     assert!(
         out.status.success(),
         "{}",

@@ -27,6 +27,23 @@ pub fn temp_dir(tag: &str) -> PathBuf {
     dir
 }
 
+/// Runs `script` (a path from the repository root) with `args` under the test virtualenv's
+/// Python, which must exist (`.ci/setup-readers` makes it), with Rerun's usage reporting off.
+pub fn python(script: &str, args: &[&str]) -> std::process::Output {
+    let python = venv().join("bin/python");
+    assert!(
+        python.exists(),
+        "the test virtualenv is missing: run `bash .ci/setup-readers` (looked for {})",
+        python.display()
+    );
+    Command::new(&python)
+        .arg(script)
+        .args(args)
+        .env("RERUN_ANALYTICS", "false")
+        .output()
+        .expect("python runs")
+}
+
 /// The virtualenv with the independent references: `$ARMCHECK_VENV`, else
 /// `~/.cache/armcheck-venv` (made by `.ci/setup-readers`).
 pub fn venv() -> PathBuf {
