@@ -67,15 +67,7 @@ pub fn path_scenario(joints: usize, points: usize, seed: u64) -> String {
     let body = |limits: &str| {
         let pts: Vec<String> = path
             .iter()
-            .map(|p| {
-                format!(
-                    "  [{}],",
-                    p.iter()
-                        .map(|x| format!("{x:?}"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                )
-            })
+            .map(|p| format!("  {},", toml_list(p)))
             .collect();
         format!(
             "name = \"{name}\"\ndescription = \"generated: smooth random path, seed {seed}\"\n\n[arm]\ngravity = {gravity:?}\nlinks = [\n  {links}\n]\n\n[path]\npoints = [\n{}\n]\n\n[limits]\n{limits}\n[plan]\nmin_interval = 0.01\n\n[sim]\nenabled = false\n",
@@ -90,16 +82,9 @@ pub fn path_scenario(joints: usize, points: usize, seed: u64) -> String {
     h[points] = 1.0;
     let traj = Trajectory::new(&sc.points, &h).expect("reference timing");
     let v = plan::verify(&plan::Problem::new(&sc), &traj);
-    let list = |xs: Vec<f64>| {
-        format!(
-            "[{}]",
-            xs.iter()
-                .map(|x| format!("{x:?}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        )
+    let of = |peaks: &[plan::Peak], f: f64| {
+        toml_list(&peaks.iter().map(|p| f * p.value).collect::<Vec<_>>())
     };
-    let of = |peaks: &[plan::Peak], f: f64| list(peaks.iter().map(|p| f * p.value).collect());
     let kinematic = format!(
         "velocity = {}\nacceleration = {}\njerk = {}\n",
         of(&v.max.velocity, KINEMATIC_FRACTION),
@@ -120,7 +105,7 @@ pub fn path_scenario(joints: usize, points: usize, seed: u64) -> String {
         .zip(&gravity_hold)
         .map(|(p, g)| (TORQUE_FRACTION * p.value).max(GRAVITY_MARGIN * g))
         .collect();
-    body(&format!("{kinematic}torque = {}\n", list(torque)))
+    body(&format!("{kinematic}torque = {}\n", toml_list(&torque)))
 }
 
 /// Velocity, acceleration and jerk limits as a fraction of the slow reference timing's maxima.
@@ -132,17 +117,19 @@ const GRAVITY_MARGIN: f64 = 1.2;
 
 /// The largest gravity torque per joint over the via points (held at rest).
 fn gravity_torque(sc: &Scenario) -> Vec<f64> {
-    let n = sc.num_joints();
-    let mut out = vec![0.0f64; n];
-    let mut tau = vec![0.0f64; n];
-    let zero = vec![0.0; n];
+    let mut out = vec![0.0f64; sc.num_joints()];
     for p in &sc.points {
-        sc.arm.inverse_dynamics(p, &zero, &zero, &mut tau);
-        for j in 0..n {
-            out[j] = out[j].max(tau[j].abs());
+        for (o, g) in out.iter_mut().zip(sc.arm.gravity_torque(p).iter()) {
+            *o = o.max(g.abs());
         }
     }
     out
+}
+
+/// `xs` as a TOML array, every number exactly (Rust's shortest round-trip form).
+fn toml_list(xs: &[f64]) -> String {
+    let items: Vec<String> = xs.iter().map(|x| format!("{x:?}")).collect();
+    format!("[{}]", items.join(", "))
 }
 
 /// The kinds of limit that bind on `plan` (some joint within 1e-6 of its limit).

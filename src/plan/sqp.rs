@@ -229,13 +229,13 @@ pub fn solve(
         let step_bounds = step_bounds(&x, &lower, settings);
         let rhs: Vec<f64> = working.iter().map(|&i| -c[i]).collect();
         out.qp_solves += 1;
-        let equalities = working.iter().take_while(|&&i| i < ne).count();
+        // The equalities are always in the working set, and first: its first `ne` rows.
         let Some(step) = solve_subproblem(
             &hessian,
             &g,
             &jac,
             &rhs,
-            equalities,
+            ne,
             &step_bounds,
             penalty,
             settings,

@@ -294,7 +294,7 @@ struct Steps {
     values: Vec<f64>,
 }
 
-/// Where each per-joint array of a step is in [`Steps`] (q̇ and q̈ follow q).
+/// Where each per-joint array of a step is in [`Steps`] (q̇, and for the plan q̈, follow q).
 mod field {
     pub const PLANNED: usize = 0;
     pub const SIMULATED: usize = 3;
@@ -316,13 +316,13 @@ impl Steps {
 
     fn push(&mut self, sim: &SimRecord, k: usize) {
         self.time.push(sim.time[k]);
-        for (s, quantities) in [(&sim.planned, 3), (&sim.simulated, 2)] {
-            self.values.extend(s.iter().map(|j| j.position[k]));
-            self.values.extend(s.iter().map(|j| j.velocity[k]));
-            if quantities == 3 {
-                self.values.extend(s.iter().map(|j| j.acceleration[k]));
-            }
-        }
+        let (planned, simulated) = (&sim.planned, &sim.simulated);
+        self.values.extend(planned.iter().map(|j| j.position[k]));
+        self.values.extend(planned.iter().map(|j| j.velocity[k]));
+        self.values
+            .extend(planned.iter().map(|j| j.acceleration[k]));
+        self.values.extend(simulated.iter().map(|j| j.position[k]));
+        self.values.extend(simulated.iter().map(|j| j.velocity[k]));
         for series in [&sim.feedforward, &sim.commanded, &sim.applied, &sim.error] {
             self.values.extend(series.iter().map(|j| j[k]));
         }
@@ -352,7 +352,8 @@ struct McapWriter<W: Write + Seek> {
     decimate: usize,
     /// The steps written so far.
     written: usize,
-    /// The last step written (time, planned and simulated angles), if it had no geometry yet.
+    /// After each batch: its last step (time, planned and simulated angles), if that had no
+    /// geometry.
     pending_geometry: Option<(f64, Vec<f64>, Vec<f64>)>,
     /// The tip paths, planned and simulated, at the geometry rate.
     tip_paths: [Vec<[f64; 2]>; 2],
@@ -541,15 +542,21 @@ impl<W: Write + Seek> McapWriter<W> {
             );
             refill(&mut m.tracking_error, steps.field(i, field::ERROR));
             self.emit_message(&m, self.channels.control, t)?;
-            let q_plan = steps.field(i, field::PLANNED);
-            let q_sim = steps.field(i, field::SIMULATED);
             if self.written.is_multiple_of(self.decimate) {
+                let q_plan = steps.field(i, field::PLANNED);
+                let q_sim = steps.field(i, field::SIMULATED);
                 self.tip_paths[0].push(self.arm.tip_position(q_plan));
                 self.tip_paths[1].push(self.arm.tip_position(q_sim));
                 self.geometry(t, q_plan, q_sim)?;
                 self.pending_geometry = None;
-            } else {
-                self.pending_geometry = Some((t, q_plan.to_vec(), q_sim.to_vec()));
+            } else if i + 1 == steps.len() {
+                // The batch ends without geometry: keep its last step for `finish` (copied
+                // once per batch, not at every step).
+                self.pending_geometry = Some((
+                    t,
+                    steps.field(i, field::PLANNED).to_vec(),
+                    steps.field(i, field::SIMULATED).to_vec(),
+                ));
             }
             self.written += 1;
         }
