@@ -501,7 +501,19 @@ fn least_norm_correction(
     });
     let ca = DVector::from_iterator(active.len(), active.iter().map(|&k| c_trial[working[k]]));
     let gram = &ja * ja.transpose();
-    let y = gram.svd(true, true).solve(&ca, 1e-12).ok()?;
+    // Cholesky when the active rows are independent (the usual case); the SVD's pseudo-inverse
+    // only when they are not.
+    let well_conditioned = |chol: &nalgebra::linalg::Cholesky<f64, nalgebra::Dyn>| {
+        let d = chol.l_dirty().diagonal();
+        d.min().powi(2) > GRAM_CONDITION * d.max().powi(2)
+    };
+    let y = match gram.clone().cholesky().filter(well_conditioned) {
+        Some(chol) => chol.solve(&ca),
+        None => gram.svd(true, true).solve(&ca, GRAM_CONDITION).ok()?,
+    };
+    if !y.iter().all(|v| v.is_finite()) {
+        return None;
+    }
     let pf = -(ja.transpose() * y);
     let mut p = DVector::zeros(n);
     for (col, &i) in free.iter().enumerate() {
@@ -510,8 +522,21 @@ fn least_norm_correction(
     Some(p)
 }
 
+/// Reciprocal condition below which the correction's Gram matrix counts as singular and its
+/// pseudo-inverse is used (dimensionless).
+const GRAM_CONDITION: f64 = 1e-12;
+
 /// Multipliers above this fraction of the largest count as active (dimensionless).
 const ACTIVE_MULTIPLIER: f64 = 1e-8;
+
+/// Jacobian entries smaller than this fraction of their row's largest magnitude are left out of
+/// the quadratic subproblem (dimensionless; one unit of double rounding). A constraint of a
+/// spline's segment depends on a far interval only through the inverse of the continuity
+/// equations' tridiagonal matrix, whose entries decay about as (2 - √3)^k with the distance k:
+/// past about 26 intervals they are rounding noise, and keeping them makes a long path's
+/// subproblem dense. The multipliers, the KKT residuals and the line search use the whole
+/// Jacobian, so a converged point's certificate is unchanged.
+const QP_JACOBIAN_DROP: f64 = 1e-16;
 
 /// Weight of the elastic slack relative to the merit penalty.
 const ELASTIC_WEIGHT: f64 = 1e3;
@@ -616,10 +641,17 @@ fn solve_qp(
     let rows = m + mirrored + 2 * n + usize::from(elastic.is_some());
     let mut triplets: Vec<(usize, usize, f64)> = Vec::new();
     let mut b = Vec::with_capacity(rows);
+    // Entries below rounding level of their row stay out of the subproblem: they add no
+    // information but fill the factorisation (see `QP_JACOBIAN_DROP`).
+    let kept = |r: usize| {
+        let floor = QP_JACOBIAN_DROP * jac.row(r).amax();
+        move |v: f64| v.abs() > floor
+    };
     for r in 0..m {
+        let keep = kept(r);
         for col in 0..n {
             let v = jac[(r, col)];
-            if v != 0.0 {
+            if keep(v) {
                 triplets.push((r, col, v));
             }
         }
@@ -629,9 +661,10 @@ fn solve_qp(
         b.push(rhs[r]);
     }
     for r in 0..mirrored {
+        let keep = kept(r);
         for col in 0..n {
             let v = jac[(r, col)];
-            if v != 0.0 {
+            if keep(v) {
                 triplets.push((m + r, col, -v));
             }
         }
