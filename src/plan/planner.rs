@@ -31,7 +31,7 @@ use crate::format;
 use crate::plan::problem::Problem;
 use crate::plan::spline::SplineError;
 use crate::plan::sqp::{self, KktResiduals, SqpSettings, SqpStatus};
-use crate::plan::timing::{Sample, TimingProblem, TrackedPeak};
+use crate::plan::timing::{Sample, TimingProblem, TrackedPeak, VelocityPoint};
 use crate::plan::trajectory::Trajectory;
 use crate::plan::verify::{self, Verification, torque_peaks};
 use crate::scenario::{PlanSettings, Scenario};
@@ -421,8 +421,8 @@ struct Run {
     x: Option<Vec<f64>>,
     samples: Vec<Sample>,
     peaks: Vec<TrackedPeak>,
-    /// Velocity peaks (segment, joint, sign) with a row of their own.
-    velocity_peaks: Vec<(usize, usize, f64)>,
+    /// Velocity rows added where peaks broke the limit between the fixed samples.
+    velocity_points: Vec<VelocityPoint>,
     hessian: Option<DMatrix<f64>>,
 }
 
@@ -457,7 +457,7 @@ impl Run {
             x: None,
             samples,
             peaks: Vec::new(),
-            velocity_peaks: Vec::new(),
+            velocity_points: Vec::new(),
             hessian: None,
         }
     }
@@ -471,7 +471,7 @@ impl Run {
             DMatrix::from_diagonal(&DVector::from_iterator(x.len(), x.iter().map(|h| 1.0 / h)))
         });
         let problem = TimingProblem::new(ctx.problem, self.samples.clone(), self.peaks.clone())
-            .with_velocity_peaks(&self.velocity_peaks);
+            .with_velocity_points(&self.velocity_points);
         let result = sqp::solve(&problem, &x, Some(hessian), settings);
         let r = &mut self.report;
         r.rounds += 1;
@@ -543,10 +543,24 @@ impl Run {
                     continue;
                 }
                 let sign = spline.state(segment, s).v.signum();
-                if !self.velocity_peaks.contains(&(segment, joint, sign)) {
-                    self.velocity_peaks.push((segment, joint, sign));
-                    added = true;
-                }
+                let same =
+                    |p: &&VelocityPoint| p.segment == segment && p.joint == joint && p.sign == sign;
+                let mut earlier = self.velocity_points.iter().filter(same);
+                let s = match (earlier.next(), earlier.any(|p| p.s.is_none())) {
+                    // A fixed row first; the moving one when the peak breaks the limit again.
+                    (None, _) => Some(s),
+                    (Some(_), false) => None,
+                    // Over the limit with a row on its moving peak: that round has not
+                    // converged, and adding rows would not help.
+                    (Some(_), true) => continue,
+                };
+                self.velocity_points.push(VelocityPoint {
+                    segment,
+                    joint,
+                    sign,
+                    s,
+                });
+                added = true;
             }
         }
         added

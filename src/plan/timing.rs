@@ -36,8 +36,9 @@ use crate::scalar::{Dual, Real};
 pub enum RowKind {
     /// Velocity at the start of segment `segment` (an interior knot).
     KnotVelocity,
-    /// Velocity at the stationary point inside segment `segment` (a tracked peak, added where
-    /// the samples missed one: see [`TimingProblem::with_velocity_peaks`]).
+    /// Velocity at the stationary point inside segment `segment`, wherever it moves: for a
+    /// peak that broke the limit again after a fixed row was added at it (see
+    /// [`TimingProblem::with_velocity_points`]).
     PeakVelocity,
     /// Velocity at a fixed fraction of segment `segment`.
     VelocitySample {
@@ -101,8 +102,22 @@ pub struct TrackedPeak {
 }
 
 /// Fractions of every segment at which velocity rows sit (besides the knots); a peak between
-/// them that breaks the limit gets a tracked row.
+/// them that breaks the limit gets a row at its fraction of its own
+/// ([`TimingProblem::with_velocity_points`]).
 pub const VELOCITY_SAMPLES: [f64; 3] = [0.25, 0.5, 0.75];
+
+/// A velocity row added where a peak broke the limit between the fixed samples.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VelocityPoint {
+    /// Segment.
+    pub segment: usize,
+    /// Joint.
+    pub joint: usize,
+    /// Sign of the velocity there (the row bounds `sign * v`).
+    pub sign: f64,
+    /// Fraction of the segment, in (0, 1), or `None`: at the moving stationary point.
+    pub s: Option<f64>,
+}
 
 /// The timing NLP of one planning problem with a given set of torque sample points.
 pub struct TimingProblem<'a> {
@@ -202,17 +217,28 @@ impl<'a> TimingProblem<'a> {
         }
     }
 
-    /// Adds a row for the velocity at the stationary point of each `(segment, joint, sign)`
-    /// in `peaks`: where the samples miss a peak over the limit.
-    pub fn with_velocity_peaks(mut self, peaks: &[(usize, usize, f64)]) -> Self {
+    /// Adds a velocity row at each of `points`: where a converged plan's velocity peaked over
+    /// the limit between the fixed samples.
+    ///
+    /// The first row for a peak sits at the fraction where it was, held fixed, not at the
+    /// moving stationary point: on a segment that ends up cruising at the limit (both knot
+    /// accelerations rounding noise) the stationary fraction is undefined and the maximum is
+    /// not differentiable, and a row that follows it stalls the optimiser a little short of a
+    /// KKT point (a 2R 20-point path cycled for 126 iterations that way). Fixed rows alone
+    /// converge slowly where the peak is real (each round's new peak lies halfway to the next
+    /// row, a quarter of the excess: ten rounds from 1e-3 to 4e-9), so a peak that breaks the
+    /// limit again gets a row at its moving stationary point (`s: None`).
+    pub fn with_velocity_points(mut self, points: &[VelocityPoint]) -> Self {
         if let Some(v) = &self.problem.limits.velocity {
-            for &(segment, joint, sign) in peaks {
+            for p in points {
                 self.rows.push(Row {
-                    kind: RowKind::PeakVelocity,
-                    joint,
-                    segment,
-                    sign,
-                    limit: v[joint],
+                    kind: p
+                        .s
+                        .map_or(RowKind::PeakVelocity, |s| RowKind::VelocitySample { s }),
+                    joint: p.joint,
+                    segment: p.segment,
+                    sign: p.sign,
+                    limit: v[p.joint],
                 });
             }
         }
