@@ -16,15 +16,23 @@ use common::{python, temp_dir};
 /// Relative agreement of T where only kinematic limits bind: both solve the same smooth
 /// problem to 1e-10 (measured: P3 1.1e-10, P1 below 1e-10).
 const KINEMATIC_T_REL_TOL: f64 = 1e-9;
-/// Where torque limits apply, the reference bounds torque on a grid of 17 fractions per
-/// segment, a relaxation of armcheck's exactly located maxima: its T may only be lower, and by
-/// at most this (measured: P2 4.8e-7).
+/// Where torque limits apply, the reference bounds torque on a grid of fractions per segment
+/// (`TORQUE_GRID`), a relaxation of armcheck's exactly located maxima: its T may only be
+/// lower, and by at most this (measured: P2 4.8e-7 with 16 intervals; the generated 2R 20-point
+/// path 1.45e-5 with 16, 2.2e-6 with 64, 1.5e-8 with 256, converging on armcheck's T).
 const TORQUE_GRID_T_REL_TOL: f64 = 1e-5;
+/// Torque grid intervals per segment of the reference.
+const TORQUE_GRID: usize = 64;
 
 fn ipopt_total_time(file: &Path) -> f64 {
     let out = python(
         "tests/reference/peer_planner.py",
-        &[file.to_str().unwrap(), "1", "--ipopt-only"],
+        &[
+            file.to_str().unwrap(),
+            "1",
+            "--ipopt-only",
+            &format!("--torque-samples={TORQUE_GRID}"),
+        ],
     );
     assert!(
         out.status.success(),
@@ -75,13 +83,16 @@ fn the_thesis_problems_have_ipopts_optima() {
 }
 
 #[test]
-fn a_generated_path_has_ipopts_optimum() {
-    // A smooth random 3R path of 20 points with all four kinds of limit (the benchmarks'
-    // generator): a local optimum, so the two may in general find different ones; on this
-    // one they agree.
+fn generated_paths_have_ipopts_optima() {
+    // Smooth random 3R and 2R paths of 20 points with all four kinds of limit (the benchmarks'
+    // generator): local optima, so the two may in general find different ones; on these they
+    // agree. The 2R path's last polish round once cycled 126 iterations near its optimum with
+    // a row on a velocity peak whose segment ended up cruising at the limit.
     let dir = temp_dir("ipopt");
-    let file = dir.join("path-3r-20.toml");
-    std::fs::write(&file, scale::path_scenario(3, 20, 1)).unwrap();
-    assert_same_optimum(&file);
+    for joints in [3, 2] {
+        let file = dir.join(format!("path-{joints}r-20.toml"));
+        std::fs::write(&file, scale::path_scenario(joints, 20, 1)).unwrap();
+        assert_same_optimum(&file);
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -16,7 +16,7 @@ sparse problem IPOPT is good at; SLSQP gets the same one). Torque on a grid is t
 difference from armcheck, which locates torque maxima exactly: the peer's T can only be lower,
 by the grid's slack.
 
-usage: python peer_planner.py SCENARIO.toml [REPEATS] [--ipopt-only]
+usage: python peer_planner.py SCENARIO.toml [REPEATS] [--ipopt-only] [--torque-samples=N]
 prints one JSON object: per solver its T, status and the median wall time of REPEATS solves
 (the problem's symbolic set-up excluded; fewer repeats once they took BUDGET_S), and "solves".
 """
@@ -181,7 +181,11 @@ def start(arm, points, limits, h_min):
 
 
 def main():
+    global TORQUE_SAMPLES
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    for a in sys.argv[1:]:
+        if a.startswith("--torque-samples="):
+            TORQUE_SAMPLES = int(a.split("=", 1)[1])
     path = args[0]
     repeats = int(args[1]) if len(args) > 1 else 5
     arm, points, limits, h_min = load(path)
