@@ -524,8 +524,9 @@ impl Run {
         added
     }
 
-    /// Gives a row of its own to every velocity peak inside a segment that is over its limit at
-    /// the current point and has none yet; returns whether there was any.
+    /// Gives a row to every velocity peak inside a segment that is over its limit at the
+    /// current point: at its fraction the first time, at its moving stationary point the
+    /// second ([`TimingProblem::with_velocity_points`]); returns whether any was added.
     fn track_velocity_peaks(&mut self, problem: &Problem, fraction: f64) -> bool {
         let (Some(limits), Some(x)) = (&problem.limits.velocity, &self.x) else {
             return false;

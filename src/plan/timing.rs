@@ -14,11 +14,12 @@
 //!
 //! All constraints are scaled to be dimensionless. Their Jacobian is exact: every row is
 //! evaluated on [`Dual`] numbers, once per interval (forward-mode differentiation of the spline
-//! system and of the inverse dynamics). A tracked velocity peak's row sits at the fraction
-//! where the velocity is stationary, so holding it fixed gives the peak's derivative; such rows
-//! are added (by the planner's refinement rounds) only on segments with a genuine interior
-//! peak over the limit: on a segment cruising at the limit the stationary fraction is rounding
-//! noise and the derivative at it meaningless, so the samples bound those.
+//! system and of the inverse dynamics). Velocity rows beyond the fixed samples are added by the
+//! planner's refinement rounds only where a converged plan's interior peak broke the limit:
+//! first at that fraction, held fixed, and at the moving stationary point (where holding the
+//! fraction fixed gives the peak's derivative) only if the peak breaks it again: on a segment
+//! cruising at the limit the stationary fraction is rounding noise and the derivative at it
+//! meaningless ([`TimingProblem::with_velocity_points`]).
 //! The torque sample points are chosen by the planner (a base grid plus refined maximisers);
 //! the torque at the very start and end is the gravity torque, independent of `h`, and is not a
 //! row (the planner checks it before optimising).
