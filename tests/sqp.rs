@@ -365,3 +365,39 @@ fn inconsistent_equalities_are_infeasible_not_converged() {
     let r = solve(&p, &[0.0]);
     assert_eq!(r.status, SqpStatus::Infeasible, "{r:?}");
 }
+
+#[test]
+fn dependent_active_constraints_converge() {
+    // min x + y on the disk x² + y² <= 2, stated three times (twice the same, once doubled):
+    // the active rows are linearly dependent (no LICQ, the multipliers not unique), so the
+    // second-order correction's Gram matrix is singular and only its pseudo-inverse serves.
+    // Solution (-1, -1), T = -2, with the three multipliers summing (weighted) to 1/2.
+    let disk = |x: &[f64]| x[0] * x[0] + x[1] * x[1] - 2.0;
+    let p = Problem {
+        n: 2,
+        equalities: 0,
+        lower: vec![f64::NEG_INFINITY; 2],
+        f: Box::new(|x| x[0] + x[1]),
+        g: Box::new(|_| vec![1.0, 1.0]),
+        c: Box::new(move |x| vec![disk(x), disk(x), 2.0 * disk(x)]),
+        jac: Box::new(|x| {
+            let row = vec![2.0 * x[0], 2.0 * x[1]];
+            vec![
+                row.clone(),
+                row.clone(),
+                row.iter().map(|v| 2.0 * v).collect(),
+            ]
+        }),
+    };
+    for x0 in [[0.3, -1.6], [-1.4, 0.2], [1.0, 1.0]] {
+        let r = solve(&p, &x0);
+        assert_converged(&r);
+        assert!(
+            (r.x[0] + 1.0).abs() <= EXACT_TOL && (r.x[1] + 1.0).abs() <= EXACT_TOL,
+            "from {x0:?}: {:?}",
+            r.x
+        );
+        let weighted = r.multipliers[0] + r.multipliers[1] + 2.0 * r.multipliers[2];
+        assert!((weighted - 0.5).abs() <= EXACT_TOL, "{:?}", r.multipliers);
+    }
+}
