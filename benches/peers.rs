@@ -10,6 +10,8 @@
 
 #[path = "scale/mod.rs"]
 mod scale;
+#[path = "../tests/common/venv.rs"]
+mod venv;
 
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
@@ -26,12 +28,7 @@ const REPEATS: usize = 5;
 const SAME_T_REL: f64 = 1e-5;
 
 fn python() -> PathBuf {
-    let venv = std::env::var_os("ARMCHECK_VENV")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(std::env::var_os("HOME").expect("HOME")).join(".cache/armcheck-venv")
-        });
-    venv.join("bin/python")
+    venv::venv().join("bin/python")
 }
 
 fn main() {

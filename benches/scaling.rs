@@ -28,12 +28,19 @@ struct Run {
     time_limited: bool,
 }
 
+/// (points, seconds) of the runs that `keep` selects.
+fn points_where(runs: &[Run], keep: impl Fn(&Run) -> bool) -> Vec<(f64, f64)> {
+    runs.iter()
+        .filter(|r| keep(r))
+        .map(|r| (r.points as f64, r.seconds))
+        .collect()
+}
+
 /// Least-squares slope of log(seconds) against log(points).
 fn slope(runs: &[Run]) -> Option<f64> {
-    let xy: Vec<(f64, f64)> = runs
-        .iter()
-        .filter(|r| r.converged)
-        .map(|r| ((r.points as f64).ln(), r.seconds.ln()))
+    let xy: Vec<(f64, f64)> = points_where(runs, |r| r.converged)
+        .into_iter()
+        .map(|(x, y)| (x.ln(), y.ln()))
         .collect();
     if xy.len() < 2 {
         return None;
@@ -128,11 +135,7 @@ fn draw(out: &Path, series: &[(usize, Vec<Run>)]) -> Result<(), Box<dyn std::err
         .legend(|(x, y)| Cross::new((x + 10, y), 5, BLACK));
     for (k, (joints, runs)) in series.iter().enumerate() {
         let color = Palette99::pick(k).to_rgba();
-        let done: Vec<(f64, f64)> = runs
-            .iter()
-            .filter(|r| r.converged)
-            .map(|r| (r.points as f64, r.seconds))
-            .collect();
+        let done = points_where(runs, |r| r.converged);
         let label = match slope(runs) {
             Some(s) => format!("{joints}R, converged (slope {s:.2})"),
             None => format!("{joints}R, converged"),
@@ -142,11 +145,7 @@ fn draw(out: &Path, series: &[(usize, Vec<Run>)]) -> Result<(), Box<dyn std::err
             .label(label)
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
         chart.draw_series(done.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
-        let limited: Vec<(f64, f64)> = runs
-            .iter()
-            .filter(|r| r.time_limited)
-            .map(|r| (r.points as f64, r.seconds))
-            .collect();
+        let limited = points_where(runs, |r| r.time_limited);
         if !limited.is_empty() {
             chart
                 .draw_series(
@@ -157,11 +156,7 @@ fn draw(out: &Path, series: &[(usize, Vec<Run>)]) -> Result<(), Box<dyn std::err
                 .label(format!("{joints}R, stopped by the time limit (20 s)"))
                 .legend(move |(x, y)| Circle::new((x + 10, y), 4, color.stroke_width(2)));
         }
-        let failed: Vec<(f64, f64)> = runs
-            .iter()
-            .filter(|r| !r.converged && !r.time_limited)
-            .map(|r| (r.points as f64, r.seconds))
-            .collect();
+        let failed = points_where(runs, |r| !r.converged && !r.time_limited);
         if !failed.is_empty() {
             chart
                 .draw_series(

@@ -546,14 +546,17 @@ impl Run {
                 let sign = spline.state(segment, s).v.signum();
                 let same =
                     |p: &&VelocityPoint| p.segment == segment && p.joint == joint && p.sign == sign;
-                let mut earlier = self.velocity_points.iter().filter(same);
-                let s = match (earlier.next(), earlier.any(|p| p.s.is_none())) {
-                    // A fixed row first; the moving one when the peak breaks the limit again.
-                    (None, _) => Some(s),
-                    (Some(_), false) => None,
+                let earlier = || self.velocity_points.iter().filter(same);
+                let s = if earlier().any(|p| p.s.is_none()) {
                     // Over the limit with a row on its moving peak: that round has not
                     // converged, and adding rows would not help.
-                    (Some(_), true) => continue,
+                    continue;
+                } else if earlier().next().is_some() {
+                    // Over the limit again beside its fixed row: follow the moving peak.
+                    None
+                } else {
+                    // A fixed row first.
+                    Some(s)
                 };
                 self.velocity_points.push(VelocityPoint {
                     segment,

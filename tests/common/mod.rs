@@ -44,13 +44,5 @@ pub fn python(script: &str, args: &[&str]) -> std::process::Output {
         .expect("python runs")
 }
 
-/// The virtualenv with the independent references: `$ARMCHECK_VENV`, else
-/// `~/.cache/armcheck-venv` (made by `.ci/setup-readers`).
-pub fn venv() -> PathBuf {
-    std::env::var_os("ARMCHECK_VENV")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(std::env::var_os("HOME").expect("HOME is set"))
-                .join(".cache/armcheck-venv")
-        })
-}
+mod venv;
+pub use venv::venv;
