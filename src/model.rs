@@ -1,31 +1,40 @@
-//! The arm: a planar serial chain of revolute joints, its kinematics and rigid-body dynamics.
+//! The arm: a serial chain of revolute and prismatic joints, its kinematics and rigid-body
+//! dynamics.
 //!
-//! Joint `i` turns link `i` about the plane's normal (+Z); angles are relative to the previous
-//! link, the first one measured from the +X axis, counter-clockwise positive. Link `i` has
-//! length `l_i`, mass `m_i`, its centre of mass at distance `c_i` along the link and inertia
-//! `I_i` about its centre of mass. Gravity, when on, acts along -Y in the arm's plane.
+//! Body `i` (the link moved by joint `i`) has its frame at joint `i`. At q = 0 that frame sits
+//! at `origin` in its parent's frame (the base frame for joint 0); joint `i` then turns it
+//! about, or slides it along, the unit `axis` (given in body `i`'s own frame, as in URDF). Each
+//! body has a mass, a centre of mass and an inertia tensor about its centre of mass, in its own
+//! frame. Gravity is a vector in the base frame. A planar chain (`[arm] links`) is the special
+//! case of joints about +Z, each frame a link length along the previous link's x axis, gravity
+//! along -Y ([`Arm::planar`]).
 //!
-//! Dynamics are computed by planar recursive Newton-Euler (RNEA), generic over [`Real`] so the
-//! planner differentiates torques exactly:
+//! Dynamics are computed by spatial recursive Newton-Euler (RNEA) in body frames, generic over
+//! [`Real`] so the planner differentiates torques exactly. With `R_i` the rotation of body `i`'s
+//! frame in its parent's, `p_i` its origin there, `a` the axis and `c_i`, `m_i`, `I_i` body
+//! `i`'s centre of mass, mass and inertia:
 //!
 //! ```text
-//! forward:  θ_i = θ_{i-1} + q_i,  ω_i = ω_{i-1} + q̇_i,  α_i = α_{i-1} + q̈_i,
-//!           a_{c,i} = a_i + α_i c_i n_i - ω_i² c_i e_i,   a_{i+1} = a_i + α_i l_i n_i - ω_i² l_i e_i,
-//!           a_0 = (0, g)   (gravity as an upward base acceleration)
-//! backward: f_i = m_i a_{c,i} + f_{i+1},
-//!           τ_i = I_i α_i + (c_i e_i) × (m_i a_{c,i}) + (l_i e_i) × f_{i+1} + τ_{i+1}
+//! forward:  ω_i = R_iᵀ ω_{i-1} + a q̇_i                      (revolute; prismatic: no a q̇_i)
+//!           α_i = R_iᵀ α_{i-1} + a q̈_i + (R_iᵀ ω_{i-1}) × a q̇_i
+//!           a_i = R_iᵀ (a_{i-1} + α_{i-1} × p_i + ω_{i-1} × (ω_{i-1} × p_i))
+//!                 [+ a q̈_i + 2 ω_i × a q̇_i  (prismatic)],        a_{-1} = -g
+//!           F_i = m_i (a_i + α_i × c_i + ω_i × (ω_i × c_i)),   N_i = I_i α_i + ω_i × I_i ω_i
+//! backward: f_i = F_i + R_{i+1} f_{i+1}
+//!           n_i = N_i + R_{i+1} n_{i+1} + c_i × F_i + p_{i+1} × R_{i+1} f_{i+1}
+//!           τ_i = a · n_i  (revolute),  a · f_i  (prismatic)
 //! ```
 //!
-//! with `e_i = (cos θ_i, sin θ_i)`, `n_i = (-sin θ_i, cos θ_i)` and `×` the planar cross product.
-//! The mass matrix, Coriolis/centrifugal and gravity terms are RNEA with the right inputs
-//! zeroed. This model knows nothing of splines, limits or simulation.
+//! Gravity enters as an upward acceleration of the base. The mass matrix, Coriolis/centrifugal
+//! and gravity terms are RNEA with the right inputs zeroed. This model knows nothing of
+//! splines, limits or simulation.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use smallvec::SmallVec;
 
 use crate::scalar::Real;
 
-/// One rigid link of a planar chain (SI units).
+/// One rigid link of a planar chain (SI units): the `[arm] links` form of a chain.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Link {
     /// Length from this joint to the next one (m).
@@ -38,68 +47,261 @@ pub struct Link {
     pub inertia: f64,
 }
 
-/// A planar serial chain of revolute joints.
+/// How a joint moves its body.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JointKind {
+    /// Turns about the axis (rad).
+    Revolute,
+    /// Slides along the axis (m).
+    Prismatic,
+}
+
+/// The rigid body a joint moves: mass properties in the body's own frame (SI units).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Body {
+    /// Mass (kg).
+    pub mass: f64,
+    /// Centre of mass (m).
+    pub com: [f64; 3],
+    /// Inertia tensor about the centre of mass (kg m²), symmetric.
+    pub inertia: [[f64; 3]; 3],
+}
+
+/// One actuated joint of the chain and the body it moves.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Joint {
+    /// Name (the URDF joint's, or `j<k>` for a planar chain, 1-based).
+    pub name: String,
+    /// Revolute or prismatic.
+    pub kind: JointKind,
+    /// Rotation of the joint's frame in its parent's at q = 0; `None` when the two are
+    /// parallel (every planar joint), which the dynamics skip.
+    pub rotation: Option<[[f64; 3]; 3]>,
+    /// Origin of the joint's frame in its parent's (m).
+    pub translation: [f64; 3],
+    /// Unit axis in the joint's (= its body's) frame.
+    pub axis: [f64; 3],
+    /// The body this joint moves.
+    pub body: Body,
+}
+
+/// A serial chain of revolute and prismatic joints.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Arm {
-    /// The links, base first.
-    pub links: Vec<Link>,
-    /// Gravitational acceleration along -Y (m/s²); 0 for a horizontal arm.
-    pub gravity: f64,
+    /// The actuated joints, base first.
+    pub joints: Vec<Joint>,
+    /// The tip (tool point) in the last body's frame (m).
+    pub tip: [f64; 3],
+    /// Gravitational acceleration in the base frame (m/s²).
+    pub gravity: [f64; 3],
+    /// The planar links the chain was built from, if it is a planar chain.
+    pub planar: Option<Vec<Link>>,
+}
+
+/// A vector of scalars.
+type V3<T> = [T; 3];
+
+fn cross<T: Real>(a: V3<T>, b: V3<T>) -> V3<T> {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn dot<T: Real>(a: V3<T>, b: V3<T>) -> T {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn add<T: Real>(a: V3<T>, b: V3<T>) -> V3<T> {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+fn scale<T: Real>(a: V3<T>, k: T) -> V3<T> {
+    [a[0] * k, a[1] * k, a[2] * k]
+}
+
+fn cst3<T: Real>(a: [f64; 3]) -> V3<T> {
+    [T::cst(a[0]), T::cst(a[1]), T::cst(a[2])]
+}
+
+/// `m v` for a constant matrix.
+fn mat_vec<T: Real>(m: &[[f64; 3]; 3], v: V3<T>) -> V3<T> {
+    std::array::from_fn(|r| T::cst(m[r][0]) * v[0] + T::cst(m[r][1]) * v[1] + T::cst(m[r][2]) * v[2])
+}
+
+/// `mᵀ v` for a constant matrix.
+fn mat_t_vec<T: Real>(m: &[[f64; 3]; 3], v: V3<T>) -> V3<T> {
+    std::array::from_fn(|c| T::cst(m[0][c]) * v[0] + T::cst(m[1][c]) * v[1] + T::cst(m[2][c]) * v[2])
+}
+
+/// The joint's rotation by angle θ (cos `c`, sin `s`) about the unit axis `a`, applied to `v`
+/// (Rodrigues); `sign` -1 applies the inverse. A coordinate axis takes the two-component
+/// rotation.
+fn rotate<T: Real>(a: [f64; 3], c: T, s: T, v: V3<T>) -> V3<T> {
+    match a {
+        [0.0, 0.0, 1.0] => [c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]],
+        [1.0, 0.0, 0.0] => [v[0], c * v[1] - s * v[2], s * v[1] + c * v[2]],
+        [0.0, 1.0, 0.0] => [c * v[0] + s * v[2], v[1], c * v[2] - s * v[0]],
+        _ => {
+            let ac = cst3::<T>(a);
+            let k = dot(ac, v) * (T::cst(1.0) - c);
+            add(add(scale(v, c), scale(cross(ac, v), s)), scale(ac, k))
+        }
+    }
+}
+
+/// Per body, what the forward pass leaves for the backward one.
+struct BodyKinematics<T> {
+    /// cos and sin of the joint angle (1, 0 for a prismatic joint).
+    c: T,
+    s: T,
+    /// The joint frame's origin in the parent's frame.
+    p: V3<T>,
+    /// Net force and moment about the centre of mass on the body, in its frame.
+    force: V3<T>,
+    moment: V3<T>,
 }
 
 impl Arm {
-    /// Number of joints (= links).
-    pub fn num_joints(&self) -> usize {
-        self.links.len()
+    /// A planar chain of `links` about +Z, gravity `gravity` (m/s²) along -Y.
+    pub fn planar(links: Vec<Link>, gravity: f64) -> Self {
+        let joints = links
+            .iter()
+            .enumerate()
+            .map(|(i, l)| Joint {
+                name: format!("j{}", i + 1),
+                kind: JointKind::Revolute,
+                rotation: None,
+                translation: [if i == 0 { 0.0 } else { links[i - 1].length }, 0.0, 0.0],
+                axis: [0.0, 0.0, 1.0],
+                body: Body {
+                    mass: l.mass,
+                    com: [l.com, 0.0, 0.0],
+                    inertia: [
+                        [l.inertia, 0.0, 0.0],
+                        [0.0, l.inertia, 0.0],
+                        [0.0, 0.0, l.inertia],
+                    ],
+                },
+            })
+            .collect();
+        let tip = [links.last().map_or(0.0, |l| l.length), 0.0, 0.0];
+        Self {
+            joints,
+            tip,
+            gravity: [0.0, -gravity, 0.0],
+            planar: Some(links),
+        }
     }
 
-    /// Joint torques (N m) for positions `q` (rad), velocities `qd` (rad/s), accelerations `qdd`
-    /// (rad/s²) with gravitational acceleration `gravity` (m/s², along -Y): recursive
-    /// Newton-Euler. Writes into `tau`.
+    /// Number of joints.
+    pub fn num_joints(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Joint torques (N m; N for a prismatic joint) for positions `q` (rad or m), velocities
+    /// `qd` and accelerations `qdd` with gravitational acceleration `gravity` (m/s², base
+    /// frame): recursive Newton-Euler. Writes into `tau`.
     pub fn inverse_dynamics_with_gravity<T: Real>(
         &self,
         q: &[T],
         qd: &[T],
         qdd: &[T],
-        gravity: f64,
+        gravity: [f64; 3],
         tau: &mut [T],
     ) {
         let n = self.num_joints();
         debug_assert!(q.len() == n && qd.len() == n && qdd.len() == n && tau.len() == n);
         let zero = T::cst(0.0);
-        // Per link: unit vector e = (ex, ey), angular acceleration, centre-of-mass acceleration.
-        let mut kin: SmallVec<[[T; 5]; MAX_STACK]> = SmallVec::with_capacity(n);
-        let (mut theta, mut omega, mut al) = (zero, zero, zero);
-        let (mut ax, mut ay) = (zero, T::cst(gravity));
-        for (i, link) in self.links.iter().enumerate() {
-            theta += q[i];
-            omega += qd[i];
-            al += qdd[i];
-            let (c, s) = (theta.cos(), theta.sin());
-            let w2 = omega * omega;
-            let (lc, ll) = (T::cst(link.com), T::cst(link.length));
-            // a + α r n - ω² r e, with n = (-s, c), e = (c, s).
-            let acx = ax - al * lc * s - w2 * lc * c;
-            let acy = ay + al * lc * c - w2 * lc * s;
-            ax = ax - al * ll * s - w2 * ll * c;
-            ay = ay + al * ll * c - w2 * ll * s;
-            kin.push([c, s, al, acx, acy]);
+        let mut kin: SmallVec<[BodyKinematics<T>; MAX_STACK]> = SmallVec::with_capacity(n);
+        let mut omega = [zero; 3];
+        let mut alpha = [zero; 3];
+        let mut acc = cst3::<T>([-gravity[0], -gravity[1], -gravity[2]]);
+        for (i, joint) in self.joints.iter().enumerate() {
+            let a = cst3::<T>(joint.axis);
+            let mut p = cst3::<T>(joint.translation);
+            let (c, s) = match joint.kind {
+                JointKind::Revolute => (q[i].cos(), q[i].sin()),
+                JointKind::Prismatic => {
+                    let slide = match &joint.rotation {
+                        Some(r) => mat_vec(r, scale(a, q[i])),
+                        None => scale(a, q[i]),
+                    };
+                    p = add(p, slide);
+                    (T::cst(1.0), zero)
+                }
+            };
+            // The origin's acceleration in the parent's frame, then everything in this frame.
+            let acc_origin = add(add(acc, cross(alpha, p)), cross(omega, cross(omega, p)));
+            let to_body = |v: V3<T>| {
+                let v = match &joint.rotation {
+                    Some(r) => mat_t_vec(r, v),
+                    None => v,
+                };
+                match joint.kind {
+                    JointKind::Revolute => rotate(joint.axis, c, -s, v),
+                    JointKind::Prismatic => v,
+                }
+            };
+            let omega_in = to_body(omega);
+            acc = to_body(acc_origin);
+            alpha = to_body(alpha);
+            match joint.kind {
+                JointKind::Revolute => {
+                    alpha = add(add(alpha, scale(a, qdd[i])), cross(omega_in, scale(a, qd[i])));
+                    omega = add(omega_in, scale(a, qd[i]));
+                }
+                JointKind::Prismatic => {
+                    omega = omega_in;
+                    let coriolis = scale(cross(omega, scale(a, qd[i])), T::cst(2.0));
+                    acc = add(add(acc, scale(a, qdd[i])), coriolis);
+                }
+            }
+            let b = &joint.body;
+            let com = cst3::<T>(b.com);
+            let acc_com = add(add(acc, cross(alpha, com)), cross(omega, cross(omega, com)));
+            let force = scale(acc_com, T::cst(b.mass));
+            let moment = add(
+                mat_vec(&b.inertia, alpha),
+                cross(omega, mat_vec(&b.inertia, omega)),
+            );
+            kin.push(BodyKinematics {
+                c,
+                s,
+                p,
+                force,
+                moment,
+            });
         }
-        let (mut fx, mut fy, mut moment) = (zero, zero, zero);
+        let mut f = [zero; 3];
+        let mut m = [zero; 3];
         for i in (0..n).rev() {
-            let link = &self.links[i];
-            let [ex, ey, alpha, acx, acy] = kin[i];
-            let m = T::cst(link.mass);
-            let (mx, my) = (m * acx, m * acy);
-            let (lc, ll) = (T::cst(link.com), T::cst(link.length));
-            // (l e) × f_{i+1} uses the child's force before it is accumulated.
-            moment = T::cst(link.inertia) * alpha
-                + lc * (ex * my - ey * mx)
-                + ll * (ex * fy - ey * fx)
-                + moment;
-            fx += mx;
-            fy += my;
-            tau[i] = moment;
+            let joint = &self.joints[i];
+            let k = &kin[i];
+            let com = cst3::<T>(joint.body.com);
+            // Here f and m are the child's, already in this body's frame, m about this origin.
+            m = add(add(k.moment, m), cross(com, k.force));
+            f = add(k.force, f);
+            let a = cst3::<T>(joint.axis);
+            tau[i] = match joint.kind {
+                JointKind::Revolute => dot(a, m),
+                JointKind::Prismatic => dot(a, f),
+            };
+            // Into the parent's frame, the moment about the parent's origin.
+            let to_parent = |v: V3<T>| {
+                let v = match joint.kind {
+                    JointKind::Revolute => rotate(joint.axis, k.c, k.s, v),
+                    JointKind::Prismatic => v,
+                };
+                match &joint.rotation {
+                    Some(r) => mat_vec(r, v),
+                    None => v,
+                }
+            };
+            f = to_parent(f);
+            m = add(to_parent(m), cross(k.p, f));
         }
     }
 
@@ -118,7 +320,7 @@ impl Arm {
         let mut m = DMatrix::zeros(n, n);
         for k in 0..n {
             unit[k] = 1.0;
-            self.inverse_dynamics_with_gravity(q, &zero, &unit, 0.0, &mut tau);
+            self.inverse_dynamics_with_gravity(q, &zero, &unit, [0.0; 3], &mut tau);
             unit[k] = 0.0;
             m.set_column(k, &DVector::from_column_slice(&tau));
         }
@@ -130,7 +332,7 @@ impl Arm {
     pub fn coriolis(&self, q: &[f64], qd: &[f64]) -> DVector<f64> {
         let n = self.num_joints();
         let mut tau = vec![0.0; n];
-        self.inverse_dynamics_with_gravity(q, qd, &vec![0.0; n], 0.0, &mut tau);
+        self.inverse_dynamics_with_gravity(q, qd, &vec![0.0; n], [0.0; 3], &mut tau);
         DVector::from_vec(tau)
     }
 
@@ -143,8 +345,8 @@ impl Arm {
         DVector::from_vec(tau)
     }
 
-    /// Joint accelerations (rad/s²) under torques `tau` (N m): M⁻¹ (τ - C q̇ - G). `None` if the
-    /// mass matrix is not positive definite (a massless chain).
+    /// Joint accelerations under torques `tau` (N m): M⁻¹ (τ - C q̇ - G). `None` if the mass
+    /// matrix is not positive definite (a massless chain).
     pub fn forward_dynamics(&self, q: &[f64], qd: &[f64], tau: &[f64]) -> Option<DVector<f64>> {
         let n = self.num_joints();
         let mut bias = vec![0.0; n];
@@ -153,59 +355,102 @@ impl Arm {
         self.mass_matrix(q).cholesky().map(|c| c.solve(&rhs))
     }
 
-    /// Kinetic energy (J), summed over the links' translation and rotation (independent of the
-    /// mass matrix, for cross-checks).
+    /// The joint's frame in its parent's at coordinate `q`.
+    pub fn joint_transform(&self, i: usize, q: f64) -> Isometry3<f64> {
+        let joint = &self.joints[i];
+        let fixed = Isometry3::from_parts(
+            Translation3::from(Vector3::from(joint.translation)),
+            UnitQuaternion::from_matrix(&joint.rotation.map_or(Matrix3::identity(), matrix)),
+        );
+        let axis = Vector3::from(joint.axis);
+        let motion = match joint.kind {
+            JointKind::Revolute => Isometry3::rotation(axis * q),
+            JointKind::Prismatic => Isometry3::translation(axis.x * q, axis.y * q, axis.z * q),
+        };
+        fixed * motion
+    }
+
+    /// Every body's frame in the base frame, base first.
+    pub fn body_poses(&self, q: &[f64]) -> Vec<Isometry3<f64>> {
+        let mut pose = Isometry3::identity();
+        (0..self.num_joints())
+            .map(|i| {
+                pose *= self.joint_transform(i, q[i]);
+                pose
+            })
+            .collect()
+    }
+
+    /// Kinetic energy (J), summed over the bodies' translation and rotation, from the bodies'
+    /// world velocities (independent of the mass matrix, for cross-checks).
     pub fn kinetic_energy(&self, q: &[f64], qd: &[f64]) -> f64 {
-        let (mut theta, mut omega) = (0.0, 0.0);
-        let (mut vx, mut vy) = (0.0, 0.0);
+        let poses = self.body_poses(q);
+        let (mut v, mut w) = (Vector3::zeros(), Vector3::zeros());
+        let mut origin_prev = Vector3::zeros();
         let mut energy = 0.0;
-        for (i, link) in self.links.iter().enumerate() {
-            theta += q[i];
-            omega += qd[i];
-            let (c, s) = (theta.cos(), theta.sin());
-            let (vcx, vcy) = (vx - omega * link.com * s, vy + omega * link.com * c);
-            energy +=
-                0.5 * link.mass * (vcx * vcx + vcy * vcy) + 0.5 * link.inertia * omega * omega;
-            vx -= omega * link.length * s;
-            vy += omega * link.length * c;
+        for (i, joint) in self.joints.iter().enumerate() {
+            let pose = &poses[i];
+            let origin = pose.translation.vector;
+            let axis = pose.rotation * Vector3::from(joint.axis);
+            // The new origin rides on the parent body, plus the joint's own motion.
+            v += w.cross(&(origin - origin_prev));
+            match joint.kind {
+                JointKind::Revolute => w += axis * qd[i],
+                JointKind::Prismatic => v += axis * qd[i],
+            }
+            let body = &joint.body;
+            let r = pose.rotation * Vector3::from(body.com);
+            let vc = v + w.cross(&r);
+            let rot = pose.rotation.to_rotation_matrix();
+            let inertia = rot.matrix() * matrix(body.inertia) * rot.matrix().transpose();
+            energy += 0.5 * body.mass * vc.norm_squared() + 0.5 * w.dot(&(inertia * w));
+            origin_prev = origin;
         }
         energy
     }
 
-    /// Potential energy (J) relative to y = 0.
+    /// Potential energy (J) relative to the base origin.
     pub fn potential_energy(&self, q: &[f64]) -> f64 {
-        let mut theta = 0.0;
-        let mut y = 0.0;
-        let mut energy = 0.0;
-        for (i, link) in self.links.iter().enumerate() {
-            theta += q[i];
-            energy += link.mass * self.gravity * (y + link.com * theta.sin());
-            y += link.length * theta.sin();
-        }
-        energy
+        let g = Vector3::from(self.gravity);
+        self.body_poses(q)
+            .iter()
+            .zip(&self.joints)
+            .map(|(pose, joint)| {
+                let com = pose * nalgebra::Point3::from(Vector3::from(joint.body.com));
+                -joint.body.mass * g.dot(&com.coords)
+            })
+            .sum()
     }
 
-    /// Positions (m) of every joint and of the tip: `num_joints() + 1` points, base first.
-    pub fn joint_positions(&self, q: &[f64]) -> Vec<[f64; 2]> {
-        let mut points = Vec::with_capacity(self.num_joints() + 1);
-        let (mut x, mut y, mut theta) = (0.0, 0.0, 0.0);
-        points.push([x, y]);
-        for (link, qi) in self.links.iter().zip(q) {
-            theta += qi;
-            x += link.length * theta.cos();
-            y += link.length * theta.sin();
-            points.push([x, y]);
-        }
+    /// Positions (m) of every joint and of the tip: `num_joints() + 1` points, base first, in
+    /// the base frame.
+    pub fn joint_positions(&self, q: &[f64]) -> Vec<[f64; 3]> {
+        let poses = self.body_poses(q);
+        let mut points: Vec<[f64; 3]> = poses.iter().map(|p| p.translation.vector.into()).collect();
+        let last = poses.last().copied().unwrap_or_else(Isometry3::identity);
+        points.push((last * nalgebra::Point3::from(Vector3::from(self.tip))).coords.into());
         points
     }
 
-    /// Tip position (m).
-    pub fn tip_position(&self, q: &[f64]) -> [f64; 2] {
+    /// Tip position (m) in the base frame.
+    pub fn tip_position(&self, q: &[f64]) -> [f64; 3] {
         *self
             .joint_positions(q)
             .last()
             .expect("a chain has a base point")
     }
+
+    /// An upper bound on the distance of any point of the chain from the base (m): the sum of
+    /// the frames' offsets and the tip's (prismatic travel not included).
+    pub fn reach(&self) -> f64 {
+        let norm = |v: &[f64; 3]| Vector3::from(*v).norm();
+        self.joints.iter().map(|j| norm(&j.translation)).sum::<f64>() + norm(&self.tip)
+    }
+}
+
+/// A row-major 3x3 array as a matrix.
+pub fn matrix(m: [[f64; 3]; 3]) -> Matrix3<f64> {
+    Matrix3::from_fn(|r, c| m[r][c])
 }
 
 /// Chains up to this many joints run the dynamics without allocating.

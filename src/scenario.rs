@@ -759,7 +759,7 @@ impl Validator<'_> {
             });
         }
         // The chain must have some inertia to move (a massless chain has no dynamics).
-        let arm = Arm { links, gravity };
+        let arm = Arm::planar(links, gravity);
         let probe = vec![0.0; arm.num_joints()];
         if arm.mass_matrix(&probe).cholesky().is_none() {
             return Err(self.error(

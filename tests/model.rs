@@ -16,8 +16,8 @@ const POWER_REL_TOL: f64 = 1e-6;
 const ENERGY_FD_STEP: f64 = 1e-5;
 
 fn two_link(m: [f64; 2], l: [f64; 2], d: [f64; 2], i: [f64; 2], gravity: f64) -> Arm {
-    Arm {
-        links: (0..2)
+    Arm::planar(
+        (0..2)
             .map(|k| Link {
                 length: l[k],
                 mass: m[k],
@@ -26,12 +26,13 @@ fn two_link(m: [f64; 2], l: [f64; 2], d: [f64; 2], i: [f64; 2], gravity: f64) ->
             })
             .collect(),
         gravity,
-    }
+    )
 }
 
 /// The closed-form planar 2R model of problems.md: M(q), C(q, q̇) q̇ and G(q).
 fn closed_form(arm: &Arm, q: [f64; 2], qd: [f64; 2]) -> ([[f64; 2]; 2], [f64; 2], [f64; 2]) {
-    let (a, b) = (&arm.links[0], &arm.links[1]);
+    let links = arm.planar.as_ref().expect("a planar arm");
+    let (a, b) = (&links[0], &links[1]);
     let (m1, m2, l1, d1, d2, i1, i2) =
         (a.mass, b.mass, a.length, a.com, b.com, a.inertia, b.inertia);
     let c2 = q[1].cos();
@@ -43,7 +44,7 @@ fn closed_form(arm: &Arm, q: [f64; 2], qd: [f64; 2]) -> ([[f64; 2]; 2], [f64; 2]
         -h * qd[1] * qd[1] - 2.0 * h * qd[0] * qd[1],
         h * qd[0] * qd[0],
     ];
-    let g = arm.gravity;
+    let g = -arm.gravity[1];
     let g2 = m2 * d2 * g * (q[0] + q[1]).cos();
     let gravity = [(m1 * d1 + m2 * l1) * g * q[0].cos() + g2, g2];
     ([[m11, m12], [m12, m22]], coriolis, gravity)
@@ -204,8 +205,8 @@ fn forward_kinematics_of_a_known_pose() {
     // P3's arm at its first point should put the tip at (4.0, 0) m (problems.md), to the
     // 2-decimal precision of the published angles.
     const PUBLISHED_POSE_TOL: f64 = 5e-3; // m
-    let arm = Arm {
-        links: [2.08, 2.08, 0.43]
+    let arm = Arm::planar(
+        [2.08, 2.08, 0.43]
             .iter()
             .map(|&length| Link {
                 length,
@@ -214,8 +215,8 @@ fn forward_kinematics_of_a_known_pose() {
                 inertia: 0.0,
             })
             .collect(),
-        gravity: 0.0,
-    };
+        0.0,
+    );
     let q: Vec<f64> = [30.0f64, -49.03, -38.27]
         .iter()
         .map(|d| d.to_radians())
@@ -229,8 +230,8 @@ fn forward_kinematics_of_a_known_pose() {
 }
 
 fn random_arm(rng: &mut ChaCha8Rng, n: usize, gravity: f64) -> Arm {
-    Arm {
-        links: (0..n)
+    Arm::planar(
+        (0..n)
             .map(|_| {
                 let length = rng.random_range(0.2..2.0);
                 Link {
@@ -242,7 +243,7 @@ fn random_arm(rng: &mut ChaCha8Rng, n: usize, gravity: f64) -> Arm {
             })
             .collect(),
         gravity,
-    }
+    )
 }
 
 proptest! {

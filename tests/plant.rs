@@ -84,7 +84,7 @@ fn hold(arm: &Arm, q: &[f64]) {
 fn gravity_compensation_holds_2r_and_3r_still() {
     hold(&arm("p2-2r-ten-points"), &[0.4, 1.2]);
     let mut a3 = arm("p3-3r-circle");
-    a3.gravity = 9.81;
+    a3.gravity = [0.0, -9.81, 0.0];
     hold(&a3, &[0.5, -0.9, -0.7]);
 }
 

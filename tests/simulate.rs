@@ -170,23 +170,27 @@ fn computed_torque_is_the_model_formula() {
 
 #[test]
 fn payload_moves_the_last_link_centre_of_mass_and_inertia() {
-    let arm = Arm {
-        links: vec![Link {
+    let arm = Arm::planar(
+        vec![Link {
             length: 1.0,
             mass: 2.0,
             com: 0.5,
             inertia: 0.1,
         }],
-        gravity: 9.81,
-    };
+        9.81,
+    );
     let mut sim = SimSettings::new(1);
     sim.payload = 2.0;
     sim.mass_scale = vec![1.0];
     let p = plant_arm(&arm, &sim);
-    let l = &p.links[0];
-    assert!((l.mass - 4.0).abs() < DYNAMICS_REL_TOL && (l.com - 0.75).abs() < DYNAMICS_REL_TOL);
-    // Inertia about the joint is preserved: I_c + m c² = 0.1 + 2 (0.25) + 2 (1) = 2.6.
-    assert!((l.inertia + l.mass * l.com * l.com - 2.6).abs() < DYNAMICS_REL_TOL);
+    let b = &p.joints[0].body;
+    assert!((b.mass - 4.0).abs() < DYNAMICS_REL_TOL && (b.com[0] - 0.75).abs() < DYNAMICS_REL_TOL);
+    assert!(b.com[1] == 0.0 && b.com[2] == 0.0);
+    // Inertia about the joint axis is preserved: I_c + m c² = 0.1 + 2 (0.25) + 2 (1) = 2.6.
+    let izz = b.inertia[2][2];
+    assert!((izz + b.mass * b.com[0] * b.com[0] - 2.6).abs() < DYNAMICS_REL_TOL);
+    // About the link's own axis the point masses add nothing.
+    assert!((b.inertia[0][0] - 0.1).abs() < DYNAMICS_REL_TOL);
 }
 
 #[test]

@@ -356,9 +356,9 @@ struct McapWriter<W: Write + Seek> {
     /// geometry.
     pending_geometry: Option<(f64, Vec<f64>, Vec<f64>)>,
     /// The tip paths, planned and simulated, at the geometry rate.
-    tip_paths: [Vec<[f64; 2]>; 2],
+    tip_paths: [Vec<[f64; 3]>; 2],
     /// The via points' tip positions (the knots but the virtual ones), for the scene.
-    via_tips: Vec<[f64; 2]>,
+    via_tips: Vec<[f64; 3]>,
     /// The knots not yet written (time, message), each written before the first step at or
     /// after its time.
     knots: VecDeque<(f64, Vec<u8>)>,
@@ -417,7 +417,7 @@ impl<W: Write + Seek> McapWriter<W> {
             )?,
         };
         let n = scenario.num_joints();
-        let joints: Vec<String> = (1..=n).map(|j| format!("j{j}")).collect();
+        let joints: Vec<String> = scenario.arm.joints.iter().map(|j| j.name.clone()).collect();
         let l = &scenario.limits;
         let or_none = |x: &Option<Vec<f64>>| x.clone().unwrap_or_default();
         let limits = messages::Limits {
@@ -718,21 +718,21 @@ fn timestamp(t: f64) -> Timestamp {
     Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)
 }
 
-fn point(p: [f64; 2]) -> Point3 {
+fn point(p: [f64; 3]) -> Point3 {
     Point3 {
         x: p[0],
         y: p[1],
-        z: 0.0,
+        z: p[2],
     }
 }
 
 /// The pose at `p` in its frame, unrotated.
-fn pose(p: [f64; 2]) -> Pose {
+fn pose(p: [f64; 3]) -> Pose {
     Pose {
         position: Some(Vector3 {
             x: p[0],
             y: p[1],
-            z: 0.0,
+            z: p[2],
         }),
         orientation: Some(Quaternion {
             x: 0.0,
@@ -743,29 +743,34 @@ fn pose(p: [f64; 2]) -> Pose {
     }
 }
 
-/// Each link's frame relative to its parent, for the planned ("plan/") and simulated ("sim/")
-/// arms; the arm's base is the frame "base". Link i's frame is at its joint, x along the link.
+/// Each body's frame relative to its parent, for the planned ("plan/") and simulated ("sim/")
+/// arms; the arm's base is the frame "base". Body i's frame is at joint i (the model's joint
+/// frame, turned or slid by the joint's coordinate).
 fn frame_transforms(arm: &Arm, t: f64, q_plan: &[f64], q_sim: &[f64]) -> FrameTransforms {
     let mut transforms = Vec::new();
     for (prefix, q) in [("plan", q_plan), ("sim", q_sim)] {
-        for (i, qi) in q.iter().enumerate() {
+        for (i, &qi) in q.iter().enumerate() {
             let parent = if i == 0 {
                 "base".to_string()
             } else {
                 format!("{prefix}/link{i}")
             };
-            let x = if i == 0 { 0.0 } else { arm.links[i - 1].length };
-            let half = qi / 2.0;
+            let iso = arm.joint_transform(i, qi);
+            let (v, r) = (iso.translation.vector, iso.rotation);
             transforms.push(FrameTransform {
                 timestamp: Some(timestamp(t)),
                 parent_frame_id: parent,
                 child_frame_id: format!("{prefix}/link{}", i + 1),
-                translation: Some(Vector3 { x, y: 0.0, z: 0.0 }),
+                translation: Some(Vector3 {
+                    x: v.x,
+                    y: v.y,
+                    z: v.z,
+                }),
                 rotation: Some(Quaternion {
-                    x: 0.0,
-                    y: 0.0,
-                    z: half.sin(),
-                    w: half.cos(),
+                    x: r.i,
+                    y: r.j,
+                    z: r.k,
+                    w: r.w,
                 }),
             });
         }
@@ -773,12 +778,13 @@ fn frame_transforms(arm: &Arm, t: f64, q_plan: &[f64], q_sim: &[f64]) -> FrameTr
     FrameTransforms { transforms }
 }
 
-/// The whole scene, once: each link of the planned ghost and of the simulated arm as an
-/// entity locked to its `/tf` frame (so it moves with `/tf`), the via points' tip positions,
-/// and the planned and simulated tip paths over the run, in the base frame; lifetime forever.
-fn scene(arm: &Arm, via_tips: &[[f64; 2]], tip_paths: &[Vec<[f64; 2]>; 2]) -> SceneUpdate {
-    let reach: f64 = arm.links.iter().map(|l| l.length).sum();
-    let ball = |p: [f64; 2], diameter: f64, color: Color| SpherePrimitive {
+/// The whole scene, once: each body of the planned ghost and of the simulated arm as an
+/// entity locked to its `/tf` frame (so it moves with `/tf`): a ball at its joint and a line
+/// to the next joint (or the tip); the via points' tip positions, and the planned and
+/// simulated tip paths over the run, in the base frame; lifetime forever.
+fn scene(arm: &Arm, via_tips: &[[f64; 3]], tip_paths: &[Vec<[f64; 3]>; 2]) -> SceneUpdate {
+    let reach = arm.reach();
+    let ball = |p: [f64; 3], diameter: f64, color: Color| SpherePrimitive {
         pose: Some(pose(p)),
         size: Some(Vector3 {
             x: diameter,
@@ -787,9 +793,9 @@ fn scene(arm: &Arm, via_tips: &[[f64; 2]], tip_paths: &[Vec<[f64; 2]>; 2]) -> Sc
         }),
         color: Some(color),
     };
-    let line = |points: &[[f64; 2]], thickness: f64, color: Color| LinePrimitive {
+    let line = |points: &[[f64; 3]], thickness: f64, color: Color| LinePrimitive {
         r#type: line_primitive::Type::LineStrip as i32,
-        pose: Some(pose([0.0, 0.0])),
+        pose: Some(pose([0.0; 3])),
         thickness,
         scale_invariant: false,
         points: points.iter().map(|&p| point(p)).collect(),
@@ -806,15 +812,21 @@ fn scene(arm: &Arm, via_tips: &[[f64; 2]], tip_paths: &[Vec<[f64; 2]>; 2]) -> Sc
         lines,
         ..Default::default()
     };
+    let n = arm.num_joints();
     let mut entities = Vec::new();
     for (prefix, color) in [("plan", PLANNED_COLOR), ("sim", SIMULATED_COLOR)] {
-        for (i, link) in arm.links.iter().enumerate() {
+        for i in 0..n {
             let frame = format!("{prefix}/link{}", i + 1);
-            let mut spheres = vec![ball([0.0, 0.0], 0.03 * reach, color)];
-            if i + 1 == arm.links.len() {
-                spheres.push(ball([link.length, 0.0], 0.02 * reach, color));
+            let next = if i + 1 == n {
+                arm.tip
+            } else {
+                arm.joints[i + 1].translation
+            };
+            let mut spheres = vec![ball([0.0; 3], 0.03 * reach, color)];
+            if i + 1 == n {
+                spheres.push(ball(next, 0.02 * reach, color));
             }
-            let lines = vec![line(&[[0.0, 0.0], [link.length, 0.0]], 0.01 * reach, color)];
+            let lines = vec![line(&[[0.0; 3], next], 0.01 * reach, color)];
             entities.push(entity(frame.clone(), frame, spheres, lines));
         }
     }

@@ -59,7 +59,7 @@ impl<'a> Recording<'a> {
             scenario: &run.scenario,
             source_path: source.display().to_string(),
             source_text: run.scenario.source.clone(),
-            joint_names: (1..=n).map(|j| format!("j{j}")).collect(),
+            joint_names: run.scenario.arm.joints.iter().map(|j| j.name.clone()).collect(),
             knot_times: traj.knot_times(),
             knot_positions: (0..n)
                 .map(|j| traj.joint(j).knot_positions().to_vec())
@@ -71,7 +71,7 @@ impl<'a> Recording<'a> {
             status: run.plan.status.name(),
             passed: run.verdict.passed,
             verdict: verdict_markdown(run),
-            reach: run.scenario.arm.links.iter().map(|l| l.length).sum(),
+            reach: run.scenario.arm.reach(),
             trajectory: traj,
         })
     }

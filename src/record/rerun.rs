@@ -282,13 +282,22 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
     }
 
     // The arm, planned (a translucent, thinner ghost) and simulated, at the geometry rate, and
-    // the tip paths. The arm's plane is x-y with gravity along -y: y up.
-    stream.log_static("/arm", &rerun::ViewCoordinates::RIGHT_HAND_Y_UP())?;
+    // the tip paths. A planar arm's plane is x-y with gravity along -y: y up; a spatial arm
+    // has z up (URDF's convention).
     let arm = &rec.scenario.arm;
+    let planar = arm.planar.is_some();
+    let up = if planar {
+        rerun::ViewCoordinates::RIGHT_HAND_Y_UP()
+    } else {
+        rerun::ViewCoordinates::RIGHT_HAND_Z_UP()
+    };
+    stream.log_static("/arm", &up)?;
+    // A spatial arm's first joint may stand off the base: draw the base point too.
+    let from_base = arm.joints[0].translation != [0.0; 3];
     let decimate = ((1.0 / GEOMETRY_RATE) * rec.control_rate).round().max(1.0) as usize;
     let frames: Vec<usize> = (0..sim.time.len()).step_by(decimate).collect();
     let radius = (0.01 * rec.reach) as f32;
-    let to3 = |p: &[f64; 2]| [p[0] as f32, p[1] as f32, 0.0];
+    let to3 = |p: &[f64; 3]| [p[0] as f32, p[1] as f32, p[2] as f32];
     for (entity, data, color, scale) in [
         ("/arm/planned", &sim.planned, GHOST, 1.6),
         ("/arm/simulated", &sim.simulated, SIMULATED, 1.0),
@@ -296,7 +305,10 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
         let mut tips = Vec::with_capacity(frames.len());
         for &k in &frames {
             let q: Vec<f64> = data.iter().map(|s| s.position[k]).collect();
-            let points: Vec<[f32; 3]> = arm.joint_positions(&q).iter().map(to3).collect();
+            let mut points: Vec<[f32; 3]> = arm.joint_positions(&q).iter().map(to3).collect();
+            if from_base {
+                points.insert(0, [0.0; 3]);
+            }
             tips.push(*points.last().expect("an arm has a tip"));
             stream.set_duration_secs("sim_time", sim.time[k]);
             stream.log(
@@ -337,7 +349,7 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
     let reach = rec.reach as f32;
     stream.log_static(
         "/arm/workspace",
-        &rerun::Boxes3D::from_half_sizes([[reach, reach, 0.05 * reach]])
+        &rerun::Boxes3D::from_half_sizes([[reach, reach, if planar { 0.05 * reach } else { reach }]])
             .with_colors([Color::from_rgb(90, 90, 90)])
             .with_radii([0.1 * radius])
             .with_fill_mode(rerun::FillMode::MajorWireframe),

@@ -1,61 +1,91 @@
 //! The plant: a Rapier multibody (reduced-coordinate) model of the arm, driven by joint torques.
 //!
-//! One fixed base body and one dynamic body per link; link `i`'s frame sits at joint `i`, its
-//! x axis along the link, its centre of mass at `(c_i, 0, 0)`. Joints turn about +Z, gravity
-//! acts along -Y. Rapier's default joint damping is switched off, and no colliders are made
-//! (mass comes from the mass properties). A joint torque `τ_i` is applied as equal and opposite
-//! torques about +Z on link `i` and its parent, which is exactly the generalised force of joint
-//! `i`; user torques persist in Rapier, so they are reset before every control step.
+//! One fixed base body and one dynamic body per joint, each placed at its joint's frame with
+//! its centre of mass and full inertia tensor; a revolute or prismatic multibody joint whose
+//! frames are the model's joint frame (Rapier's free axis X turned onto the joint's axis).
+//! Rapier's default joint damping is switched off, and no colliders are made (mass comes from
+//! the mass properties). A joint torque `τ_i` is applied as equal and opposite torques about
+//! the joint's axis on body `i` and its parent; a joint force as equal and opposite forces
+//! along the axis through body `i`'s centre of mass. Either is exactly the generalised force
+//! of joint `i` alone. User forces persist in Rapier, so they are reset before every control
+//! step.
 //!
 //! This module is the simulated world only: it knows nothing of plans or controllers, and the
 //! controller never reads its parameters.
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, Matrix3, Quaternion, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::*;
 
-use crate::model::Arm;
+use crate::model::{Arm, JointKind};
 
 /// A Rapier multibody arm.
 pub struct Plant {
     world: PhysicsWorld,
-    /// Rigid bodies: the base, then one per link.
+    /// Rigid bodies: the base, then one per joint.
     bodies: Vec<RigidBodyHandle>,
     /// The multibody holding the chain.
     multibody: MultibodyIndex,
-    /// Per joint, its link's id in the multibody.
+    /// Per joint, its body's id in the multibody.
     links: Vec<usize>,
-    arm: Arm,
+    /// Per joint, its axis in its body's frame and whether it slides.
+    axes: Vec<(Vector, JointKind)>,
+}
+
+fn vector(v: Vector3<f64>) -> Vector {
+    Vector::new(v.x, v.y, v.z)
+}
+
+fn rotation(q: &UnitQuaternion<f64>) -> Rotation {
+    Rotation::from_xyzw(q.i, q.j, q.k, q.w)
+}
+
+fn pose(iso: &nalgebra::Isometry3<f64>) -> Pose {
+    Pose::from_parts(vector(iso.translation.vector), rotation(&iso.rotation))
 }
 
 impl Plant {
-    /// Builds the plant for `arm` at joint angles `q` (rad) and velocities `qd` (rad/s), stepping
-    /// `dt` (s) per call to [`Plant::step`] in `substeps` substeps.
+    /// Builds the plant for `arm` at joint coordinates `q` and velocities `qd`, stepping `dt`
+    /// (s) per call to [`Plant::step`] in `substeps` substeps.
     pub fn new(arm: &Arm, q: &[f64], qd: &[f64], dt: f64, substeps: usize) -> Self {
         let mut world = PhysicsWorld::new();
-        world.gravity = Vector::new(0.0, -arm.gravity, 0.0);
+        world.gravity = Vector::new(arm.gravity[0], arm.gravity[1], arm.gravity[2]);
         world.integration_parameters.dt = dt;
         world.integration_parameters.num_solver_iterations = substeps.max(1);
         let base = world.insert_body(RigidBodyBuilder::fixed());
         let mut bodies = vec![base];
-        let mut x = 0.0;
-        for (i, link) in arm.links.iter().enumerate() {
-            // Built straight along +X; the joint coordinates are set below.
-            let inertia = Vector::new(link.inertia, link.inertia, link.inertia);
-            let mprops = MassProperties::new(Vector::new(link.com, 0.0, 0.0), link.mass, inertia);
+        let mut axes = Vec::new();
+        let zero = vec![0.0; arm.num_joints()];
+        // Built at q = 0; the joint coordinates are set below.
+        let poses = arm.body_poses(&zero);
+        for (i, joint) in arm.joints.iter().enumerate() {
+            let b = &joint.body;
+            let inertia = Matrix::from_cols_array_2d(&b.inertia);
+            let com = Vector::new(b.com[0], b.com[1], b.com[2]);
+            let mprops = MassProperties::with_inertia_matrix(com, b.mass, inertia);
             let body = RigidBodyBuilder::dynamic()
-                .translation(Vector::new(x, 0.0, 0.0))
+                .pose(pose(&poses[i]))
                 .additional_mass_properties(mprops)
                 .can_sleep(false);
             let handle = world.insert_body(body);
-            let parent_length = if i == 0 { 0.0 } else { arm.links[i - 1].length };
-            let joint = RevoluteJointBuilder::new(Vector::Z)
-                .local_anchor1(Vector::new(parent_length, 0.0, 0.0))
-                .local_anchor2(Vector::ZERO);
+            // Rapier's joints free their local X axis: turn X onto the joint's axis.
+            let axis = Vector3::from(joint.axis);
+            let onto = UnitQuaternion::rotation_between(&Vector3::x(), &axis)
+                .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI));
+            let fixed = arm.joint_transform(i, 0.0);
+            let frame1 = nalgebra::Isometry3::from_parts(fixed.translation, fixed.rotation * onto);
+            let frame2 = nalgebra::Isometry3::from_parts(Default::default(), onto);
+            let locked = match joint.kind {
+                JointKind::Revolute => JointAxesMask::LOCKED_REVOLUTE_AXES,
+                JointKind::Prismatic => JointAxesMask::LOCKED_PRISMATIC_AXES,
+            };
+            let builder = GenericJointBuilder::new(locked)
+                .local_frame1(pose(&frame1))
+                .local_frame2(pose(&frame2));
             world
-                .insert_multibody_joint(bodies[i], handle, joint)
+                .insert_multibody_joint(bodies[i], handle, builder)
                 .expect("a serial chain has no cycle");
             bodies.push(handle);
-            x += link.length;
+            axes.push((vector(axis), joint.kind));
         }
         for &h in &bodies {
             world.bodies[h].recompute_mass_properties_from_colliders(&world.colliders);
@@ -78,7 +108,7 @@ impl Plant {
             bodies,
             multibody,
             links,
-            arm: arm.clone(),
+            axes,
         };
         plant.set_state(q, qd);
         plant
@@ -127,26 +157,45 @@ impl Plant {
         let mb = self.multibody();
         for (j, &id) in self.links.iter().enumerate() {
             let link = mb.link(id).expect("link");
-            q[j] = link.joint().coords()[3];
+            let coordinate = match self.axes[j].1 {
+                JointKind::Revolute => 3,
+                JointKind::Prismatic => 0,
+            };
+            q[j] = link.joint().coords()[coordinate];
             qd[j] = mb.joint_velocity(link)[0];
         }
     }
 
-    /// Applies joint torques `tau` (N m) for one step of `dt`.
+    /// Applies joint torques `tau` (N m; N for a prismatic joint) for one step of `dt`.
     pub fn step(&mut self, tau: &[f64]) {
         for &h in &self.bodies {
             self.world.bodies[h].reset_torques(true);
+            self.world.bodies[h].reset_forces(true);
         }
         for (i, &t) in tau.iter().enumerate() {
             let (parent, child) = (self.bodies[i], self.bodies[i + 1]);
-            self.world.bodies[child].add_torque(Vector::new(0.0, 0.0, t), true);
-            self.world.bodies[parent].add_torque(Vector::new(0.0, 0.0, -t), true);
+            let (axis, kind) = self.axes[i];
+            let body = &self.world.bodies[child];
+            let axis = *body.rotation() * axis * t;
+            match kind {
+                JointKind::Revolute => {
+                    self.world.bodies[child].add_torque(axis, true);
+                    self.world.bodies[parent].add_torque(-axis, true);
+                }
+                JointKind::Prismatic => {
+                    // Both through the child's centre of mass: no moment on the chain.
+                    let point = body.mass_properties().world_com;
+                    self.world.bodies[child].add_force(axis, true);
+                    self.world.bodies[parent].add_force_at_point(-axis, point, true);
+                }
+            }
         }
         self.world.step();
     }
 
     /// The joint-space mass matrix seen by Rapier, M = Σ J_vᵀ m J_v + J_ωᵀ I_world J_ω over the
-    /// links' centre-of-mass body Jacobians (kg m²): an independent check of the arm model.
+    /// bodies' centre-of-mass Jacobians, with Rapier's own mass and inertia of each body
+    /// (kg m²): an independent check of the arm model.
     pub fn mass_matrix(&self) -> DMatrix<f64> {
         let mb = self.multibody();
         let n = self.links.len();
@@ -158,13 +207,24 @@ impl Plant {
         let mut m = DMatrix::zeros(n, n);
         for (k, &id) in self.links.iter().enumerate() {
             let jac = mb.body_jacobian(id);
-            let link = &self.arm.links[k];
-            // Planar: the inertia about the world Z axis is the link's, whatever its rotation.
+            let body = &self.world.bodies[self.bodies[k + 1]];
+            let local = &body.mass_properties().local_mprops;
+            let r = body.rotation();
+            let r = UnitQuaternion::from_quaternion(Quaternion::new(r.w, r.x, r.y, r.z));
+            let i_local = local.reconstruct_inertia_matrix().to_cols_array_2d();
+            // glam is column-major: entry [c][r].
+            let i_local = Matrix3::from_fn(|row, col| i_local[col][row]);
+            let rm = r.to_rotation_matrix();
+            let i_world = rm.matrix() * i_local * rm.matrix().transpose();
+            let mass = local.mass();
             for (a, &da) in dofs.iter().enumerate() {
                 for (b, &db) in dofs.iter().enumerate() {
                     let lin: f64 = (0..3).map(|r| jac[(r, da)] * jac[(r, db)]).sum();
-                    let ang: f64 = (3..6).map(|r| jac[(r, da)] * jac[(r, db)]).sum();
-                    m[(a, b)] += link.mass * lin + link.inertia * ang;
+                    let ang: f64 = (0..3)
+                        .flat_map(|r| (0..3).map(move |c| (r, c)))
+                        .map(|(r, c)| jac[(3 + r, da)] * i_world[(r, c)] * jac[(3 + c, db)])
+                        .sum();
+                    m[(a, b)] += mass * lin + ang;
                 }
             }
         }

@@ -27,7 +27,9 @@ use rand_distr::{Distribution, Normal};
 
 use crate::bounds;
 use crate::format;
-use crate::model::{Arm, Link};
+use nalgebra::{Matrix3, Vector3};
+
+use crate::model::{Arm, matrix};
 use crate::plan::Trajectory;
 use crate::scenario::Scenario;
 use crate::simulate::controller::ComputedTorque;
@@ -125,31 +127,36 @@ pub struct SimReport {
     pub record: SimRecord,
 }
 
-/// The plant's arm: the model with the scenario's mismatch applied.
+/// The plant's arm: the model with the scenario's mismatch applied. The payload is a point
+/// mass at the tip, merged into the last body (parallel-axis theorem).
 pub fn plant_arm(model: &Arm, sim: &SimSettings) -> Arm {
-    let mut links: Vec<Link> = model
-        .links
-        .iter()
-        .enumerate()
-        .map(|(i, l)| Link {
-            mass: l.mass * sim.mass_scale[i],
-            inertia: l.inertia * sim.inertia_scale[i],
-            ..l.clone()
-        })
-        .collect();
+    let mut arm = model.clone();
+    for (i, joint) in arm.joints.iter_mut().enumerate() {
+        joint.body.mass *= sim.mass_scale[i];
+        for row in &mut joint.body.inertia {
+            for x in row.iter_mut() {
+                *x *= sim.inertia_scale[i];
+            }
+        }
+    }
     if sim.payload > 0.0 {
-        let last = links.last_mut().expect("an arm has a link");
+        let tip = Vector3::from(arm.tip);
+        let last = &mut arm.joints.last_mut().expect("an arm has a joint").body;
         let (m, p) = (last.mass, sim.payload);
-        let com = (m * last.com + p * last.length) / (m + p);
-        // Parallel-axis theorem for the link and the point mass about the new centre of mass.
-        last.inertia += m * (last.com - com).powi(2) + p * (last.length - com).powi(2);
-        last.com = com;
+        let old = Vector3::from(last.com);
+        let com = (old * m + tip * p) / (m + p);
+        // Each point's offset d from the new centre of mass adds m (|d|² E - d dᵀ).
+        let shift = |d: Vector3<f64>, mass: f64| {
+            (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * mass
+        };
+        let inertia = matrix(last.inertia) + shift(old - com, m) + shift(tip - com, p);
+        last.inertia = std::array::from_fn(|r| std::array::from_fn(|c| inertia[(r, c)]));
+        last.com = com.into();
         last.mass = m + p;
     }
-    Arm {
-        links,
-        gravity: model.gravity,
-    }
+    // The planar description no longer describes the plant's bodies.
+    arm.planar = None;
+    arm
 }
 
 /// Sees each control step of a run as soon as it is complete, in order: the step's entries of
