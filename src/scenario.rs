@@ -17,7 +17,11 @@ use crate::bounds;
 use crate::check::{CheckSelector, CheckSettings, Expectation};
 use crate::format;
 use crate::limits::{Limits, Quantity};
+use crate::model::urdf::{self, UrdfLimits};
 use crate::model::{Arm, Link};
+
+/// Per joint, what its URDF says of its limits (empty for a planar arm).
+type UrdfLimitsPerJoint = Vec<UrdfLimits>;
 pub use crate::plan::settings::{Objective, PlanSettings};
 use crate::settings::FieldError;
 use crate::simulate::settings::SimSettings;
@@ -158,12 +162,22 @@ struct RawChecks {
 #[derive(Deserialize)]
 #[serde(
     deny_unknown_fields,
-    expecting = "a table with `links` (and optionally `gravity`)"
+    expecting = "a table with `links` or `urdf` (and optionally `gravity`)"
 )]
 struct RawArm {
-    #[serde(default)]
-    gravity: f64,
-    links: Vec<RawLink>,
+    gravity: Option<RawGravity>,
+    links: Option<Vec<RawLink>>,
+    urdf: Option<String>,
+    base_link: Option<String>,
+    tip_link: Option<String>,
+}
+
+/// Gravity: a magnitude along -y (planar links) or -z (URDF), or a vector in the base frame.
+#[derive(Deserialize)]
+#[serde(untagged, expecting = "a number (m/s^2) or a vector [x, y, z] (m/s^2)")]
+enum RawGravity {
+    Magnitude(f64),
+    Vector([f64; 3]),
 }
 
 #[derive(Deserialize)]
@@ -577,7 +591,7 @@ impl Validator<'_> {
             AngleUnit::Rad => "rad",
             AngleUnit::Deg => "deg",
         };
-        let arm = self.arm(&raw.arm)?;
+        let (arm, urdf_limits) = self.arm(&raw.arm)?;
         let n = arm.num_joints();
         let points = &raw.path.points;
         if !(2..=bounds::MAX_POINTS).contains(&points.len()) {
@@ -630,6 +644,16 @@ impl Validator<'_> {
                 Quantity::Torque => &raw.limits.torque,
             };
             limits[quantity] = self.limit(quantity, raw_value, n, unit, angle)?;
+            // The URDF's velocity and effort limits apply where the scenario sets none, if
+            // the URDF gives one for every joint.
+            let from_urdf: Option<Vec<f64>> = match quantity {
+                Quantity::Velocity => urdf_limits.iter().map(|l| l.velocity).collect(),
+                Quantity::Torque => urdf_limits.iter().map(|l| l.effort).collect(),
+                _ => None,
+            };
+            if limits[quantity].is_none() && !urdf_limits.is_empty() {
+                limits[quantity] = from_urdf;
+            }
         }
         let plan = raw.plan;
         plan.validate(raw.path.points.len())
@@ -676,10 +700,107 @@ impl Validator<'_> {
         })
     }
 
-    /// The arm: every link within [`crate::bounds`], its centre of mass on the link.
-    fn arm(&self, raw: &RawArm) -> Result<Arm, ScenarioError> {
+    /// The arm, from `links` or `urdf` (exactly one), with the URDF's limits if it has any.
+    fn arm(&self, raw: &RawArm) -> Result<(Arm, UrdfLimitsPerJoint), ScenarioError> {
+        use Step::Key;
+        match (&raw.links, &raw.urdf) {
+            (Some(links), None) => {
+                for (key, given) in [("base_link", &raw.base_link), ("tip_link", &raw.tip_link)] {
+                    if given.is_some() {
+                        return Err(self.error(
+                            &[Key("arm"), Key(key)],
+                            format!("`{key}` chooses a chain of a URDF; this arm is given by `links`"),
+                        ));
+                    }
+                }
+                let gravity = match raw.gravity {
+                    None => 0.0,
+                    Some(RawGravity::Magnitude(g)) => g,
+                    Some(RawGravity::Vector(_)) => {
+                        return Err(self.error(
+                            &[Key("arm"), Key("gravity")],
+                            "a planar arm (`links`) takes gravity as a magnitude along -y; a vector is for URDF arms".into(),
+                        ));
+                    }
+                };
+                Ok((self.planar_arm(links, gravity)?, Vec::new()))
+            }
+            (None, Some(file)) => self.urdf_arm(raw, file),
+            (Some(_), Some(_)) => Err(self.error(
+                &[Key("arm"), Key("urdf")],
+                "give the arm either as `links` or as `urdf`, not both".into(),
+            )),
+            (None, None) => Err(self.error(
+                &[Key("arm")],
+                "the arm needs `links` (a planar chain) or `urdf` (a URDF file)".into(),
+            )),
+        }
+    }
+
+    /// The chain of the URDF file `file` (relative to the scenario's folder).
+    fn urdf_arm(&self, raw: &RawArm, file: &str) -> Result<(Arm, UrdfLimitsPerJoint), ScenarioError> {
+        use Step::Key;
+        let path = self.path.parent().unwrap_or(Path::new("")).join(file);
+        let whole = |message: String| ScenarioError {
+            file: path.clone(),
+            line: 0,
+            column: 0,
+            field: String::new(),
+            message,
+        };
+        let size = std::fs::metadata(&path)
+            .map_err(|e| {
+                self.error(
+                    &[Key("arm"), Key("urdf")],
+                    format!("cannot read the URDF {}: {e}", path.display()),
+                )
+            })?
+            .len();
+        if size > bounds::MAX_FILE_BYTES {
+            return Err(whole(format!(
+                "the URDF is {size} bytes, more than the {} armcheck reads",
+                bounds::MAX_FILE_BYTES
+            )));
+        }
+        let bytes = std::fs::read(&path).map_err(|e| whole(format!("cannot read the file: {e}")))?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            whole(format!(
+                "the file is not UTF-8 text (invalid byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ))
+        })?;
+        let chain = urdf::chain(&text, raw.base_link.as_deref(), raw.tip_link.as_deref()).map_err(
+            |e| ScenarioError {
+                file: path.clone(),
+                line: e.line,
+                column: usize::from(e.line > 0),
+                field: e.element,
+                message: e.message,
+            },
+        )?;
+        let mut arm = chain.arm;
+        arm.gravity = match raw.gravity {
+            None => [0.0, 0.0, -9.81],
+            Some(RawGravity::Magnitude(g)) => [0.0, 0.0, -g],
+            Some(RawGravity::Vector(g)) => g,
+        };
+        let g = nalgebra::Vector3::from(arm.gravity);
+        if !(g.iter().all(|v| v.is_finite()) && g.norm() <= bounds::MAX_GRAVITY) {
+            return Err(self.error(
+                &[Key("arm"), Key("gravity")],
+                format!(
+                    "gravity must be finite and of magnitude at most {} m/s^2",
+                    format::num(bounds::MAX_GRAVITY)
+                ),
+            ));
+        }
+        self.check_inertia(&arm, &[Key("arm"), Key("urdf")])?;
+        Ok((arm, chain.limits))
+    }
+
+    /// A planar arm: every link within [`crate::bounds`], its centre of mass on the link.
+    fn planar_arm(&self, raw_links: &[RawLink], gravity: f64) -> Result<Arm, ScenarioError> {
         use Step::{Index, Key};
-        let gravity = raw.gravity;
         if !(gravity.is_finite() && (0.0..=bounds::MAX_GRAVITY).contains(&gravity)) {
             return Err(self.error(
                 &[Key("arm"), Key("gravity")],
@@ -690,18 +811,18 @@ impl Validator<'_> {
                 ),
             ));
         }
-        if !(1..=bounds::MAX_JOINTS).contains(&raw.links.len()) {
+        if !(1..=bounds::MAX_JOINTS).contains(&raw_links.len()) {
             return Err(self.error(
                 &[Key("arm"), Key("links")],
                 format!(
                     "the arm needs from 1 to {} links, got {}",
                     bounds::MAX_JOINTS,
-                    raw.links.len()
+                    raw_links.len()
                 ),
             ));
         }
         let mut links = Vec::new();
-        for (i, l) in raw.links.iter().enumerate() {
+        for (i, l) in raw_links.iter().enumerate() {
             let at = |f| [Key("arm"), Key("links"), Index(i), Key(f)];
             let [lmin, lmax] = bounds::LINK_LENGTH;
             let checks = [
@@ -758,16 +879,21 @@ impl Validator<'_> {
                 inertia: l.inertia,
             });
         }
-        // The chain must have some inertia to move (a massless chain has no dynamics).
         let arm = Arm::planar(links, gravity);
+        self.check_inertia(&arm, &[Key("arm"), Key("links")])?;
+        Ok(arm)
+    }
+
+    /// The chain must have some inertia to move (a massless chain has no dynamics).
+    fn check_inertia(&self, arm: &Arm, at: &[Step]) -> Result<(), ScenarioError> {
         let probe = vec![0.0; arm.num_joints()];
         if arm.mass_matrix(&probe).cholesky().is_none() {
             return Err(self.error(
-                &[Key("arm"), Key("links")],
+                at,
                 "the arm has no inertia about some joint (every mass and inertia beyond it is 0): its motion is undefined".into(),
             ));
         }
-        Ok(arm)
+        Ok(())
     }
 
     /// One quantity's limits: a number or one per joint, each in [`bounds::LIMIT_RANGE`] (SI).

@@ -34,6 +34,8 @@ use smallvec::SmallVec;
 
 use crate::scalar::Real;
 
+pub mod urdf;
+
 /// One rigid link of a planar chain (SI units): the `[arm] links` form of a chain.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Link {
@@ -204,7 +206,107 @@ impl Arm {
     /// Joint torques (N m; N for a prismatic joint) for positions `q` (rad or m), velocities
     /// `qd` and accelerations `qdd` with gravitational acceleration `gravity` (m/s², base
     /// frame): recursive Newton-Euler. Writes into `tau`.
+    ///
+    /// A chain whose motion stays in the x-y plane (every joint about +Z, frames and centres of
+    /// mass on the previous body's x axis, gravity in the plane) runs the same recursion on
+    /// the plane's three components ([`Arm::is_planar_kernel`]); the tests hold it to the
+    /// spatial one.
     pub fn inverse_dynamics_with_gravity<T: Real>(
+        &self,
+        q: &[T],
+        qd: &[T],
+        qdd: &[T],
+        gravity: [f64; 3],
+        tau: &mut [T],
+    ) {
+        if self.is_planar_kernel(gravity) {
+            self.inverse_dynamics_planar(q, qd, qdd, gravity, tau);
+        } else {
+            self.inverse_dynamics_spatial(q, qd, qdd, gravity, tau);
+        }
+    }
+
+    /// Whether the planar recursion applies: revolute joints about +Z with parallel frames,
+    /// each frame and centre of mass on the previous body's x axis (the first frame at the
+    /// base's origin), no inertia product coupling Z to the plane, gravity along -Y or 0.
+    pub fn is_planar_kernel(&self, gravity: [f64; 3]) -> bool {
+        gravity[0] == 0.0
+            && gravity[2] == 0.0
+            && self.joints.first().is_some_and(|j| j.translation == [0.0; 3])
+            && self.joints.iter().all(|j| {
+                let b = &j.body;
+                j.kind == JointKind::Revolute
+                    && j.axis == [0.0, 0.0, 1.0]
+                    && j.rotation.is_none()
+                    && j.translation[1] == 0.0
+                    && j.translation[2] == 0.0
+                    && b.com[1] == 0.0
+                    && b.com[2] == 0.0
+                    && b.inertia[0][2] == 0.0
+                    && b.inertia[1][2] == 0.0
+            })
+    }
+
+    /// The planar recursion (see [`Arm::is_planar_kernel`]): with `e_i = (cos θ_i, sin θ_i)`,
+    /// `n_i = (-sin θ_i, cos θ_i)`, `l_i` the next frame's offset and `c_i` the centre of mass
+    /// along the body's x axis,
+    ///
+    /// ```text
+    /// forward:  θ_i = θ_{i-1} + q_i,  ω_i = ω_{i-1} + q̇_i,  α_i = α_{i-1} + q̈_i,
+    ///           a_{c,i} = a_i + α_i c_i n_i - ω_i² c_i e_i,   a_{i+1} = a_i + α_i l_i n_i - ω_i² l_i e_i
+    /// backward: f_i = m_i a_{c,i} + f_{i+1},
+    ///           τ_i = I_i α_i + (c_i e_i) × (m_i a_{c,i}) + (l_i e_i) × f_{i+1} + τ_{i+1}
+    /// ```
+    fn inverse_dynamics_planar<T: Real>(
+        &self,
+        q: &[T],
+        qd: &[T],
+        qdd: &[T],
+        gravity: [f64; 3],
+        tau: &mut [T],
+    ) {
+        let n = self.num_joints();
+        let zero = T::cst(0.0);
+        // The offset of body i's successor frame along its x axis (unused for the last body).
+        let length = |i: usize| self.joints.get(i + 1).map_or(0.0, |j| j.translation[0]);
+        // Per link: unit vector e = (ex, ey), angular acceleration, centre-of-mass acceleration.
+        let mut kin: SmallVec<[[T; 5]; MAX_STACK]> = SmallVec::with_capacity(n);
+        let (mut theta, mut omega, mut al) = (zero, zero, zero);
+        let (mut ax, mut ay) = (zero, T::cst(-gravity[1]));
+        for (i, joint) in self.joints.iter().enumerate() {
+            theta += q[i];
+            omega += qd[i];
+            al += qdd[i];
+            let (c, s) = (theta.cos(), theta.sin());
+            let w2 = omega * omega;
+            let (lc, ll) = (T::cst(joint.body.com[0]), T::cst(length(i)));
+            // a + α r n - ω² r e, with n = (-s, c), e = (c, s).
+            let acx = ax - al * lc * s - w2 * lc * c;
+            let acy = ay + al * lc * c - w2 * lc * s;
+            ax = ax - al * ll * s - w2 * ll * c;
+            ay = ay + al * ll * c - w2 * ll * s;
+            kin.push([c, s, al, acx, acy]);
+        }
+        let (mut fx, mut fy, mut moment) = (zero, zero, zero);
+        for i in (0..n).rev() {
+            let body = &self.joints[i].body;
+            let [ex, ey, alpha, acx, acy] = kin[i];
+            let m = T::cst(body.mass);
+            let (mx, my) = (m * acx, m * acy);
+            let (lc, ll) = (T::cst(body.com[0]), T::cst(length(i)));
+            // (l e) × f_{i+1} uses the child's force before it is accumulated.
+            moment = T::cst(body.inertia[2][2]) * alpha
+                + lc * (ex * my - ey * mx)
+                + ll * (ex * fy - ey * fx)
+                + moment;
+            fx += mx;
+            fy += my;
+            tau[i] = moment;
+        }
+    }
+
+    /// The spatial recursion of the module documentation, for any chain.
+    pub fn inverse_dynamics_spatial<T: Real>(
         &self,
         q: &[T],
         qd: &[T],

@@ -1,0 +1,587 @@
+//! Serial chains from URDF: the joints from a base link to a tip link, as an [`Arm`].
+//!
+//! Parsed by `urdf-rs`. The chain is the path of joints from `base_link` (default: the tree's
+//! root) to `tip_link` (default: the one leaf, when the tree does not branch). Revolute,
+//! continuous and prismatic joints are the chain's joints, in order from the base; a fixed
+//! joint is folded into its parent: its child's frame becomes part of the next joint's origin
+//! (or of the tip), its child's inertia is added to the body it is fixed to (parallel-axis
+//! theorem), and so is every link fixed to a link of the chain off the path. Floating, planar
+//! and spherical joints, mimic joints and a branch with a moving joint between base and tip
+//! are errors naming the element and its line. What the chain ignores: collision geometry,
+//! `<dynamics>`, `<safety_controller>`, `<calibration>`, transmissions and anything beyond
+//! the tip.
+
+use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+
+use crate::bounds;
+use crate::model::{Arm, Body, Joint, JointKind};
+
+/// Why a URDF does not give a chain: the element at fault, its line, and what is wrong.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UrdfError {
+    /// 1-based line of the element, 0 when unknown.
+    pub line: usize,
+    /// The element, as `joint "elbow"` or `link "forearm"`; empty for the whole file.
+    pub element: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+/// What the URDF says of one joint's limits; `None` where it sets none.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct UrdfLimits {
+    /// Lower and upper position (rad or m).
+    pub position: Option<[f64; 2]>,
+    /// Velocity (rad/s or m/s).
+    pub velocity: Option<f64>,
+    /// Effort (N m or N).
+    pub effort: Option<f64>,
+}
+
+/// A shape of the URDF's visual geometry.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Shape {
+    /// A box of these side lengths (m), centred on its pose.
+    Box([f64; 3]),
+    /// A cylinder along its pose's z axis (radius, length; m).
+    Cylinder(f64, f64),
+    /// A sphere (radius, m).
+    Sphere(f64),
+    /// A mesh file as written in the URDF, with its scale.
+    Mesh(String, [f64; 3]),
+}
+
+/// One visual of a body: its shape, pose in the body's frame and colour (RGBA, 0-1).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Visual {
+    /// The shape.
+    pub shape: Shape,
+    /// Pose in the body's frame.
+    pub pose: Isometry3<f64>,
+    /// Colour, when the URDF gives one.
+    pub rgba: Option<[f64; 4]>,
+}
+
+/// The chain of a URDF.
+#[derive(Clone, Debug)]
+pub struct UrdfChain {
+    /// The arm.
+    pub arm: Arm,
+    /// Per joint, its limits.
+    pub limits: Vec<UrdfLimits>,
+    /// Per joint, its body's visuals (of the links folded into it too).
+    pub visuals: Vec<Vec<Visual>>,
+    /// Visuals of the base and the links fixed to it, in the base frame.
+    pub base_visuals: Vec<Visual>,
+}
+
+/// The 1-based line of the `<tag ... name="name"` element in `text`, 0 if not found.
+pub fn element_line(text: &str, tag: &str, name: &str) -> usize {
+    let open = format!("<{tag}");
+    let mut from = 0;
+    while let Some(at) = text[from..].find(&open) {
+        let start = from + at;
+        from = start + open.len();
+        let rest = &text[from..];
+        if !rest.starts_with(|c: char| c.is_whitespace()) {
+            continue;
+        }
+        let end = rest.find('>').unwrap_or(rest.len());
+        let attrs = &rest[..end];
+        if [format!("name=\"{name}\""), format!("name='{name}'")]
+            .iter()
+            .any(|a| attrs.contains(a.as_str()))
+        {
+            return text[..start].matches('\n').count() + 1;
+        }
+    }
+    0
+}
+
+fn isometry(pose: &urdf_rs::Pose) -> Isometry3<f64> {
+    let [x, y, z] = pose.xyz.0;
+    let [r, p, yaw] = pose.rpy.0;
+    Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_rotation_matrix(&Rotation3::from_euler_angles(r, p, yaw)),
+    )
+}
+
+/// `m (|d|² E - d dᵀ)`: the inertia of a point mass `m` at offset `d`.
+fn point_inertia(d: Vector3<f64>, m: f64) -> Matrix3<f64> {
+    (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * m
+}
+
+/// Mass properties in one frame: mass, centre of mass, inertia about it.
+#[derive(Clone, Copy)]
+struct Mass {
+    mass: f64,
+    com: Vector3<f64>,
+    inertia: Matrix3<f64>,
+}
+
+impl Mass {
+    const NONE: Self = Self {
+        mass: 0.0,
+        com: Vector3::new(0.0, 0.0, 0.0),
+        inertia: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    };
+
+    /// `other`, given in a frame at `pose` in this one, added to this.
+    fn add(self, other: Mass, pose: &Isometry3<f64>) -> Mass {
+        let mass = self.mass + other.mass;
+        if mass == 0.0 {
+            return self;
+        }
+        let rot = pose.rotation.to_rotation_matrix();
+        let com_other = (pose * Point3::from(other.com)).coords;
+        let inertia_other = rot.matrix() * other.inertia * rot.matrix().transpose();
+        let com = (self.com * self.mass + com_other * other.mass) / mass;
+        let inertia = self.inertia
+            + point_inertia(self.com - com, self.mass)
+            + inertia_other
+            + point_inertia(com_other - com, other.mass);
+        Mass {
+            mass,
+            com,
+            inertia,
+        }
+    }
+}
+
+struct Loader<'a> {
+    text: &'a str,
+    robot: urdf_rs::Robot,
+}
+
+impl Loader<'_> {
+    fn err(&self, tag: &str, name: &str, message: String) -> UrdfError {
+        UrdfError {
+            line: element_line(self.text, tag, name),
+            element: format!("{tag} \"{name}\""),
+            message,
+        }
+    }
+
+    fn link(&self, name: &str) -> Option<&urdf_rs::Link> {
+        self.robot.links.iter().find(|l| l.name == name)
+    }
+
+    /// The joints whose parent is `link`.
+    fn children(&self, link: &str) -> impl Iterator<Item = &urdf_rs::Joint> {
+        self.robot
+            .joints
+            .iter()
+            .filter(move |j| j.parent.link == link)
+    }
+
+    fn parent_joint(&self, link: &str) -> Option<&urdf_rs::Joint> {
+        self.robot.joints.iter().find(|j| j.child.link == link)
+    }
+
+    /// A link's mass properties in its own frame, checked.
+    fn mass(&self, link: &urdf_rs::Link) -> Result<Mass, UrdfError> {
+        let inertial = &link.inertial;
+        let m = inertial.mass.value;
+        let i = &inertial.inertia;
+        let values = [m, i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz];
+        let pose = isometry(&inertial.origin);
+        let finite = values.iter().all(|v| v.is_finite())
+            && pose.translation.vector.iter().all(|v| v.is_finite())
+            && inertial.origin.rpy.0.iter().all(|v| v.is_finite());
+        if !finite || !(0.0..=bounds::MAX_MASS).contains(&m) {
+            return Err(self.err(
+                "link",
+                &link.name,
+                format!(
+                    "<inertial> needs finite values and a mass from 0 to {} kg, got mass {}",
+                    crate::format::num(bounds::MAX_MASS),
+                    crate::format::num(m)
+                ),
+            ));
+        }
+        let tensor = Matrix3::new(
+            i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+        );
+        let scale = tensor.abs().max();
+        let eigen = tensor.symmetric_eigenvalues();
+        // Positive semi-definite (up to rounding of the given digits). The triangle inequality
+        // of principal moments is not required: published sets break it (Armstrong, Khatib
+        // and Burdick's PUMA 560 link 3), and the dynamics are defined without it.
+        let slack = 1e-9 * scale;
+        if scale > bounds::MAX_INERTIA || eigen.iter().any(|&e| e < -slack) {
+            return Err(self.err(
+                "link",
+                &link.name,
+                format!(
+                    "<inertia> is not an inertia tensor (principal moments {}, {}, {} kg m^2: each must be >= 0, at most {} kg m^2)",
+                    crate::format::num(eigen[0]),
+                    crate::format::num(eigen[1]),
+                    crate::format::num(eigen[2]),
+                    crate::format::num(bounds::MAX_INERTIA)
+                ),
+            ));
+        }
+        let rot = pose.rotation.to_rotation_matrix();
+        Ok(Mass {
+            mass: m,
+            com: pose.translation.vector,
+            inertia: rot.matrix() * tensor * rot.matrix().transpose(),
+        })
+    }
+
+    fn visuals(&self, link: &urdf_rs::Link, at: &Isometry3<f64>) -> Vec<Visual> {
+        link.visual
+            .iter()
+            .filter_map(|v| {
+                let shape = match &v.geometry {
+                    urdf_rs::Geometry::Box { size } => Shape::Box(size.0),
+                    urdf_rs::Geometry::Cylinder { radius, length } => {
+                        Shape::Cylinder(*radius, *length)
+                    }
+                    urdf_rs::Geometry::Capsule { radius, length } => {
+                        Shape::Cylinder(*radius, *length)
+                    }
+                    urdf_rs::Geometry::Sphere { radius } => Shape::Sphere(*radius),
+                    urdf_rs::Geometry::Mesh { filename, scale } => Shape::Mesh(
+                        filename.clone(),
+                        scale.map_or([1.0; 3], |s| s.0),
+                    ),
+                };
+                let sizes_ok = match &shape {
+                    Shape::Box(s) => s.iter().all(|x| x.is_finite() && *x >= 0.0),
+                    Shape::Cylinder(r, l) => r.is_finite() && l.is_finite() && *r >= 0.0,
+                    Shape::Sphere(r) => r.is_finite() && *r >= 0.0,
+                    Shape::Mesh(_, s) => s.iter().all(|x| x.is_finite()),
+                };
+                let pose = at * isometry(&v.origin);
+                let pose_ok = pose.translation.vector.iter().all(|x| x.is_finite())
+                    && pose.rotation.coords.iter().all(|x| x.is_finite());
+                let rgba = v
+                    .material
+                    .as_ref()
+                    .and_then(|m| m.color.as_ref())
+                    .map(|c| c.rgba.0)
+                    .or_else(|| {
+                        // A named material defined at the top level.
+                        let name = &v.material.as_ref()?.name;
+                        let m = self.robot.materials.iter().find(|m| &m.name == name)?;
+                        m.color.as_ref().map(|c| c.rgba.0)
+                    })
+                    .filter(|c| c.iter().all(|x| x.is_finite()));
+                (sizes_ok && pose_ok).then_some(Visual { shape, pose, rgba })
+            })
+            .collect()
+    }
+
+    /// The links fixed (through fixed joints only) to `link`, each with its pose in `link`'s
+    /// frame, `link` itself first.
+    fn fixed_subtree(&self, link: &str) -> Vec<(&urdf_rs::Link, Isometry3<f64>)> {
+        let mut out = Vec::new();
+        let mut stack = vec![(link.to_string(), Isometry3::identity())];
+        while let Some((name, pose)) = stack.pop() {
+            if let Some(l) = self.link(&name) {
+                out.push((l, pose));
+            }
+            for j in self.children(&name) {
+                if j.joint_type == urdf_rs::JointType::Fixed {
+                    stack.push((j.child.link.clone(), pose * isometry(&j.origin)));
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The chain of the URDF `text` from `base` to `tip` (link names; defaults as in the module
+/// documentation).
+pub fn chain(text: &str, base: Option<&str>, tip: Option<&str>) -> Result<UrdfChain, UrdfError> {
+    let whole = |message: String| UrdfError {
+        line: 0,
+        element: String::new(),
+        message,
+    };
+    let parsed = std::panic::catch_unwind(|| urdf_rs::read_from_string(text))
+        .map_err(|_| whole("the URDF reader failed on this file (not a URDF?)".into()))?;
+    let robot = parsed.map_err(|e| whole(format!("not a valid URDF: {e}")))?;
+    let loader = Loader { text, robot };
+    let l = &loader;
+    if l.robot.links.is_empty() {
+        return Err(whole("the URDF has no <link>".into()));
+    }
+    for (i, link) in l.robot.links.iter().enumerate() {
+        if l.robot.links[..i].iter().any(|o| o.name == link.name) {
+            return Err(l.err("link", &link.name, "a second link of this name".into()));
+        }
+    }
+    for (i, joint) in l.robot.joints.iter().enumerate() {
+        if l.robot.joints[..i].iter().any(|o| o.name == joint.name) {
+            return Err(l.err("joint", &joint.name, "a second joint of this name".into()));
+        }
+        for end in [&joint.parent.link, &joint.child.link] {
+            if l.link(end).is_none() {
+                return Err(l.err("joint", &joint.name, format!("names link \"{end}\", which the URDF does not define")));
+            }
+        }
+        if l.robot.joints[..i].iter().any(|o| o.child.link == joint.child.link) {
+            return Err(l.err(
+                "joint",
+                &joint.name,
+                format!("link \"{}\" is the child of a second joint: not a tree", joint.child.link),
+            ));
+        }
+    }
+    let base = match base {
+        Some(b) => {
+            if l.link(b).is_none() {
+                return Err(whole(format!("base_link \"{b}\" is not a link of the URDF")));
+            }
+            b.to_string()
+        }
+        None => {
+            let roots: Vec<&str> = l
+                .robot
+                .links
+                .iter()
+                .filter(|k| l.parent_joint(&k.name).is_none())
+                .map(|k| k.name.as_str())
+                .collect();
+            match roots.as_slice() {
+                [one] => one.to_string(),
+                _ => {
+                    return Err(whole(format!(
+                        "the URDF has {} root links ({}); name the chain's base with `base_link`",
+                        roots.len(),
+                        roots.join(", ")
+                    )));
+                }
+            }
+        }
+    };
+    // The path of joints from base to tip, base first.
+    let mut path: Vec<&urdf_rs::Joint> = Vec::new();
+    match tip {
+        Some(t) => {
+            if l.link(t).is_none() {
+                return Err(whole(format!("tip_link \"{t}\" is not a link of the URDF")));
+            }
+            let mut at = t.to_string();
+            // A tree has no cycle, but a hostile file can have one: bound the walk.
+            while at != base {
+                let Some(j) = l.parent_joint(&at) else {
+                    return Err(whole(format!(
+                        "tip_link \"{t}\" is not below base_link \"{base}\""
+                    )));
+                };
+                if path.len() > l.robot.joints.len() {
+                    return Err(l.err("joint", &j.name, "the joints form a cycle".into()));
+                }
+                path.push(j);
+                at = j.parent.link.clone();
+            }
+            path.reverse();
+        }
+        None => {
+            let mut at = base.clone();
+            loop {
+                let moving: Vec<&urdf_rs::Joint> = l.children(&at).collect();
+                let next = match moving.as_slice() {
+                    [] => break,
+                    [one] => *one,
+                    many => {
+                        // Several children: the chain continues only if all but one are fixed
+                        // leaves hanging off it (folded in below).
+                        let onward: Vec<&&urdf_rs::Joint> = many
+                            .iter()
+                            .filter(|j| {
+                                j.joint_type != urdf_rs::JointType::Fixed
+                                    || l.children(&j.child.link).next().is_some()
+                            })
+                            .collect();
+                        match onward.as_slice() {
+                            [one] => **one,
+                            [] => break,
+                            _ => {
+                                return Err(l.err(
+                                    "link",
+                                    &at,
+                                    format!(
+                                        "the tree branches here (joints {}); name the chain's end with `tip_link`",
+                                        many.iter().map(|j| format!("\"{}\"", j.name)).collect::<Vec<_>>().join(", ")
+                                    ),
+                                ));
+                            }
+                        }
+                    }
+                };
+                if path.len() > l.robot.joints.len() {
+                    return Err(l.err("joint", &next.name, "the joints form a cycle".into()));
+                }
+                path.push(next);
+                at = next.child.link.clone();
+            }
+        }
+    }
+    // Every joint on the path, and every moving joint hanging off it, must be one we model.
+    for j in &path {
+        use urdf_rs::JointType as T;
+        match j.joint_type {
+            T::Revolute | T::Continuous | T::Prismatic | T::Fixed => {}
+            T::Floating | T::Planar | T::Spherical => {
+                return Err(l.err(
+                    "joint",
+                    &j.name,
+                    format!(
+                        "type {:?} is not supported (revolute, continuous, prismatic and fixed joints are)",
+                        j.joint_type
+                    )
+                    .to_lowercase(),
+                ));
+            }
+        }
+        if j.mimic.is_some() {
+            return Err(l.err("joint", &j.name, "mimic joints are not supported".into()));
+        }
+        let origin_ok = j.origin.xyz.0.iter().chain(&j.origin.rpy.0).all(|v| v.is_finite())
+            && j.origin.xyz.0.iter().all(|v| v.abs() <= bounds::LINK_LENGTH[1]);
+        if !origin_ok {
+            return Err(l.err(
+                "joint",
+                &j.name,
+                format!(
+                    "<origin> needs finite values, offsets of at most {} m",
+                    crate::format::num(bounds::LINK_LENGTH[1])
+                ),
+            ));
+        }
+    }
+    let on_path = |name: &str| path.iter().any(|j| j.name == name);
+    for j in &path {
+        for side in l.children(&j.parent.link) {
+            if !on_path(&side.name) && side.joint_type != urdf_rs::JointType::Fixed {
+                return Err(l.err(
+                    "joint",
+                    &side.name,
+                    format!(
+                        "moves a branch off the chain at link \"{}\": a branching tree is not a serial chain (choose base_link and tip_link on one branch)",
+                        j.parent.link
+                    ),
+                ));
+            }
+        }
+    }
+    let actuated = path
+        .iter()
+        .filter(|j| j.joint_type != urdf_rs::JointType::Fixed)
+        .count();
+    if !(1..=bounds::MAX_JOINTS).contains(&actuated) {
+        return Err(whole(format!(
+            "the chain from \"{base}\" needs from 1 to {} revolute, continuous or prismatic joints, has {actuated}",
+            bounds::MAX_JOINTS
+        )));
+    }
+
+    // Walk the path: `pending` is the frame reached since the last moving joint's body.
+    let mut joints: Vec<Joint> = Vec::new();
+    let mut limits = Vec::new();
+    let mut visuals: Vec<Vec<Visual>> = Vec::new();
+    let mut base_visuals = Vec::new();
+    let mut masses: Vec<Mass> = Vec::new();
+    let mut pending = Isometry3::identity();
+    // The base and what is fixed to it carry no dynamics; their visuals are drawn.
+    for (link, pose) in l.fixed_subtree(&base) {
+        base_visuals.extend(l.visuals(link, &pose));
+    }
+    for j in &path {
+        let origin = pending * isometry(&j.origin);
+        if j.joint_type == urdf_rs::JointType::Fixed {
+            pending = origin;
+            continue;
+        }
+        let raw = j.axis.xyz.0;
+        let norm = Vector3::from(raw).norm();
+        if !(norm.is_finite() && norm > 1e-9) {
+            return Err(l.err("joint", &j.name, "<axis> must be a finite, non-zero vector".into()));
+        }
+        let axis: [f64; 3] = if raw.iter().filter(|&&v| v != 0.0).count() == 1 && norm == 1.0 {
+            raw
+        } else {
+            (Vector3::from(raw) / norm).into()
+        };
+        let kind = if j.joint_type == urdf_rs::JointType::Prismatic {
+            JointKind::Prismatic
+        } else {
+            JointKind::Revolute
+        };
+        // The body: the child link and everything fixed to it (not the chain's next joint).
+        let mut mass = Mass::NONE;
+        let mut body_visuals = Vec::new();
+        for (link, pose) in l.fixed_subtree(&j.child.link) {
+            mass = mass.add(l.mass(link)?, &pose);
+            body_visuals.extend(l.visuals(link, &pose));
+        }
+        let rotation = origin.rotation.to_rotation_matrix().into_inner();
+        let rotation =
+            (rotation != Matrix3::identity()).then(|| std::array::from_fn(|r| std::array::from_fn(|c| rotation[(r, c)])));
+        joints.push(Joint {
+            name: j.name.clone(),
+            kind,
+            rotation,
+            translation: origin.translation.vector.into(),
+            axis,
+            body: Body {
+                mass: 0.0,
+                com: [0.0; 3],
+                inertia: [[0.0; 3]; 3],
+            },
+        });
+        masses.push(mass);
+        visuals.push(body_visuals);
+        let lim = &j.limit;
+        let positive = |v: f64| (v.is_finite() && v > 0.0).then_some(v);
+        let position = (j.joint_type != urdf_rs::JointType::Continuous
+            && lim.lower.is_finite()
+            && lim.upper.is_finite()
+            && lim.lower < lim.upper)
+            .then_some([lim.lower, lim.upper]);
+        if lim.lower > lim.upper && j.joint_type != urdf_rs::JointType::Continuous {
+            return Err(l.err(
+                "joint",
+                &j.name,
+                format!(
+                    "<limit> lower {} is above upper {}",
+                    crate::format::num(lim.lower),
+                    crate::format::num(lim.upper)
+                ),
+            ));
+        }
+        limits.push(UrdfLimits {
+            position,
+            velocity: positive(lim.velocity),
+            effort: positive(lim.effort),
+        });
+        pending = Isometry3::identity();
+    }
+    // Links fixed beyond the last moving joint were folded into its body; the tip is where
+    // the path ends.
+    for (joint, mass) in joints.iter_mut().zip(&masses) {
+        let d = |m: Matrix3<f64>| std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]));
+        joint.body = Body {
+            mass: mass.mass,
+            com: mass.com.into(),
+            inertia: d((mass.inertia + mass.inertia.transpose()) * 0.5),
+        };
+    }
+    let tip = pending.translation.vector.into();
+    Ok(UrdfChain {
+        arm: Arm {
+            joints,
+            tip,
+            gravity: [0.0, 0.0, -9.81],
+            planar: None,
+        },
+        limits,
+        visuals,
+        base_visuals,
+    })
+}
