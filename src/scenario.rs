@@ -592,6 +592,17 @@ impl Validator<'_> {
             AngleUnit::Deg => "deg",
         };
         let (arm, urdf_limits) = self.arm(&raw.arm)?;
+        if raw.angle_unit == AngleUnit::Deg
+            && arm
+                .joints
+                .iter()
+                .any(|j| j.kind == crate::model::JointKind::Prismatic)
+        {
+            return Err(self.error(
+                &[Key("angle_unit")],
+                "an arm with a prismatic joint takes angle_unit = \"rad\" (its slides are in m, m/s, ...)".into(),
+            ));
+        }
         let n = arm.num_joints();
         let points = &raw.path.points;
         if !(2..=bounds::MAX_POINTS).contains(&points.len()) {
@@ -709,7 +720,9 @@ impl Validator<'_> {
                     if given.is_some() {
                         return Err(self.error(
                             &[Key("arm"), Key(key)],
-                            format!("`{key}` chooses a chain of a URDF; this arm is given by `links`"),
+                            format!(
+                                "`{key}` chooses a chain of a URDF; this arm is given by `links`"
+                            ),
                         ));
                     }
                 }
@@ -738,7 +751,11 @@ impl Validator<'_> {
     }
 
     /// The chain of the URDF file `file` (relative to the scenario's folder).
-    fn urdf_arm(&self, raw: &RawArm, file: &str) -> Result<(Arm, UrdfLimitsPerJoint), ScenarioError> {
+    fn urdf_arm(
+        &self,
+        raw: &RawArm,
+        file: &str,
+    ) -> Result<(Arm, UrdfLimitsPerJoint), ScenarioError> {
         use Step::Key;
         let path = self.path.parent().unwrap_or(Path::new("")).join(file);
         let whole = |message: String| ScenarioError {
@@ -762,22 +779,24 @@ impl Validator<'_> {
                 bounds::MAX_FILE_BYTES
             )));
         }
-        let bytes = std::fs::read(&path).map_err(|e| whole(format!("cannot read the file: {e}")))?;
+        let bytes =
+            std::fs::read(&path).map_err(|e| whole(format!("cannot read the file: {e}")))?;
         let text = String::from_utf8(bytes).map_err(|e| {
             whole(format!(
                 "the file is not UTF-8 text (invalid byte at offset {})",
                 e.utf8_error().valid_up_to()
             ))
         })?;
-        let chain = urdf::chain(&text, raw.base_link.as_deref(), raw.tip_link.as_deref()).map_err(
-            |e| ScenarioError {
-                file: path.clone(),
-                line: e.line,
-                column: usize::from(e.line > 0),
-                field: e.element,
-                message: e.message,
-            },
-        )?;
+        let chain =
+            urdf::chain(&text, raw.base_link.as_deref(), raw.tip_link.as_deref()).map_err(|e| {
+                ScenarioError {
+                    file: path.clone(),
+                    line: e.line,
+                    column: usize::from(e.line > 0),
+                    field: e.element,
+                    message: e.message,
+                }
+            })?;
         let mut arm = chain.arm;
         arm.gravity = match raw.gravity {
             None => [0.0, 0.0, -9.81],

@@ -81,6 +81,37 @@ fn hold(arm: &Arm, q: &[f64]) {
 }
 
 #[test]
+fn rapier_mass_matrix_equals_model_for_every_shipped_urdf_arm() {
+    for (k, name) in [
+        "puma560-five-points",
+        "stanford-five-points",
+        "ur5e-six-points",
+        "p1-2r-three-points-urdf",
+    ]
+    .iter()
+    .enumerate()
+    {
+        check_mass_matrix(&arm(name), 10 + k as u64);
+    }
+}
+
+#[test]
+fn gravity_compensation_holds_every_shipped_urdf_arm_still() {
+    hold(
+        &arm("puma560-five-points"),
+        &[0.3, 0.8, -2.4, 0.4, 0.5, 0.2],
+    );
+    hold(
+        &arm("stanford-five-points"),
+        &[0.2, 0.6, 0.7, 0.3, 0.4, 0.1],
+    );
+    hold(&arm("ur5e-six-points"), &[0.4, -1.2, 1.5, -1.8, -1.4, 0.6]);
+    let mut p1 = arm("p1-2r-three-points-urdf");
+    p1.gravity = [0.0, 0.0, -9.81];
+    hold(&p1, &[0.4, 1.2]);
+}
+
+#[test]
 fn gravity_compensation_holds_2r_and_3r_still() {
     hold(&arm("p2-2r-ten-points"), &[0.4, 1.2]);
     let mut a3 = arm("p3-3r-circle");

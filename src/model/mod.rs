@@ -130,12 +130,16 @@ fn cst3<T: Real>(a: [f64; 3]) -> V3<T> {
 
 /// `m v` for a constant matrix.
 fn mat_vec<T: Real>(m: &[[f64; 3]; 3], v: V3<T>) -> V3<T> {
-    std::array::from_fn(|r| T::cst(m[r][0]) * v[0] + T::cst(m[r][1]) * v[1] + T::cst(m[r][2]) * v[2])
+    std::array::from_fn(|r| {
+        T::cst(m[r][0]) * v[0] + T::cst(m[r][1]) * v[1] + T::cst(m[r][2]) * v[2]
+    })
 }
 
 /// `mᵀ v` for a constant matrix.
 fn mat_t_vec<T: Real>(m: &[[f64; 3]; 3], v: V3<T>) -> V3<T> {
-    std::array::from_fn(|c| T::cst(m[0][c]) * v[0] + T::cst(m[1][c]) * v[1] + T::cst(m[2][c]) * v[2])
+    std::array::from_fn(|c| {
+        T::cst(m[0][c]) * v[0] + T::cst(m[1][c]) * v[1] + T::cst(m[2][c]) * v[2]
+    })
 }
 
 /// The joint's rotation by angle θ (cos `c`, sin `s`) about the unit axis `a`, applied to `v`
@@ -232,7 +236,10 @@ impl Arm {
     pub fn is_planar_kernel(&self, gravity: [f64; 3]) -> bool {
         gravity[0] == 0.0
             && gravity[2] == 0.0
-            && self.joints.first().is_some_and(|j| j.translation == [0.0; 3])
+            && self
+                .joints
+                .first()
+                .is_some_and(|j| j.translation == [0.0; 3])
             && self.joints.iter().all(|j| {
                 let b = &j.body;
                 j.kind == JointKind::Revolute
@@ -352,7 +359,10 @@ impl Arm {
             alpha = to_body(alpha);
             match joint.kind {
                 JointKind::Revolute => {
-                    alpha = add(add(alpha, scale(a, qdd[i])), cross(omega_in, scale(a, qd[i])));
+                    alpha = add(
+                        add(alpha, scale(a, qdd[i])),
+                        cross(omega_in, scale(a, qd[i])),
+                    );
                     omega = add(omega_in, scale(a, qd[i]));
                 }
                 JointKind::Prismatic => {
@@ -530,7 +540,11 @@ impl Arm {
         let poses = self.body_poses(q);
         let mut points: Vec<[f64; 3]> = poses.iter().map(|p| p.translation.vector.into()).collect();
         let last = poses.last().copied().unwrap_or_else(Isometry3::identity);
-        points.push((last * nalgebra::Point3::from(Vector3::from(self.tip))).coords.into());
+        points.push(
+            (last * nalgebra::Point3::from(Vector3::from(self.tip)))
+                .coords
+                .into(),
+        );
         points
     }
 
@@ -546,7 +560,11 @@ impl Arm {
     /// the frames' offsets and the tip's (prismatic travel not included).
     pub fn reach(&self) -> f64 {
         let norm = |v: &[f64; 3]| Vector3::from(*v).norm();
-        self.joints.iter().map(|j| norm(&j.translation)).sum::<f64>() + norm(&self.tip)
+        self.joints
+            .iter()
+            .map(|j| norm(&j.translation))
+            .sum::<f64>()
+            + norm(&self.tip)
     }
 }
 

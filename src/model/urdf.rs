@@ -130,22 +130,20 @@ impl Mass {
     /// `other`, given in a frame at `pose` in this one, added to this.
     fn add(self, other: Mass, pose: &Isometry3<f64>) -> Mass {
         let mass = self.mass + other.mass;
-        if mass == 0.0 {
-            return self;
-        }
         let rot = pose.rotation.to_rotation_matrix();
         let com_other = (pose * Point3::from(other.com)).coords;
         let inertia_other = rot.matrix() * other.inertia * rot.matrix().transpose();
-        let com = (self.com * self.mass + com_other * other.mass) / mass;
+        // Massless bodies may still have rotational inertia (AKB's PUMA link 1): keep it.
+        let com = if mass > 0.0 {
+            (self.com * self.mass + com_other * other.mass) / mass
+        } else {
+            com_other
+        };
         let inertia = self.inertia
             + point_inertia(self.com - com, self.mass)
             + inertia_other
             + point_inertia(com_other - com, other.mass);
-        Mass {
-            mass,
-            com,
-            inertia,
-        }
+        Mass { mass, com, inertia }
     }
 }
 
@@ -243,10 +241,9 @@ impl Loader<'_> {
                         Shape::Cylinder(*radius, *length)
                     }
                     urdf_rs::Geometry::Sphere { radius } => Shape::Sphere(*radius),
-                    urdf_rs::Geometry::Mesh { filename, scale } => Shape::Mesh(
-                        filename.clone(),
-                        scale.map_or([1.0; 3], |s| s.0),
-                    ),
+                    urdf_rs::Geometry::Mesh { filename, scale } => {
+                        Shape::Mesh(filename.clone(), scale.map_or([1.0; 3], |s| s.0))
+                    }
                 };
                 let sizes_ok = match &shape {
                     Shape::Box(s) => s.iter().all(|x| x.is_finite() && *x >= 0.0),
@@ -320,21 +317,33 @@ pub fn chain(text: &str, base: Option<&str>, tip: Option<&str>) -> Result<UrdfCh
         }
         for end in [&joint.parent.link, &joint.child.link] {
             if l.link(end).is_none() {
-                return Err(l.err("joint", &joint.name, format!("names link \"{end}\", which the URDF does not define")));
+                return Err(l.err(
+                    "joint",
+                    &joint.name,
+                    format!("names link \"{end}\", which the URDF does not define"),
+                ));
             }
         }
-        if l.robot.joints[..i].iter().any(|o| o.child.link == joint.child.link) {
+        if l.robot.joints[..i]
+            .iter()
+            .any(|o| o.child.link == joint.child.link)
+        {
             return Err(l.err(
                 "joint",
                 &joint.name,
-                format!("link \"{}\" is the child of a second joint: not a tree", joint.child.link),
+                format!(
+                    "link \"{}\" is the child of a second joint: not a tree",
+                    joint.child.link
+                ),
             ));
         }
     }
     let base = match base {
         Some(b) => {
             if l.link(b).is_none() {
-                return Err(whole(format!("base_link \"{b}\" is not a link of the URDF")));
+                return Err(whole(format!(
+                    "base_link \"{b}\" is not a link of the URDF"
+                )));
             }
             b.to_string()
         }
@@ -442,8 +451,18 @@ pub fn chain(text: &str, base: Option<&str>, tip: Option<&str>) -> Result<UrdfCh
         if j.mimic.is_some() {
             return Err(l.err("joint", &j.name, "mimic joints are not supported".into()));
         }
-        let origin_ok = j.origin.xyz.0.iter().chain(&j.origin.rpy.0).all(|v| v.is_finite())
-            && j.origin.xyz.0.iter().all(|v| v.abs() <= bounds::LINK_LENGTH[1]);
+        let origin_ok = j
+            .origin
+            .xyz
+            .0
+            .iter()
+            .chain(&j.origin.rpy.0)
+            .all(|v| v.is_finite())
+            && j.origin
+                .xyz
+                .0
+                .iter()
+                .all(|v| v.abs() <= bounds::LINK_LENGTH[1]);
         if !origin_ok {
             return Err(l.err(
                 "joint",
@@ -501,7 +520,11 @@ pub fn chain(text: &str, base: Option<&str>, tip: Option<&str>) -> Result<UrdfCh
         let raw = j.axis.xyz.0;
         let norm = Vector3::from(raw).norm();
         if !(norm.is_finite() && norm > 1e-9) {
-            return Err(l.err("joint", &j.name, "<axis> must be a finite, non-zero vector".into()));
+            return Err(l.err(
+                "joint",
+                &j.name,
+                "<axis> must be a finite, non-zero vector".into(),
+            ));
         }
         let axis: [f64; 3] = if raw.iter().filter(|&&v| v != 0.0).count() == 1 && norm == 1.0 {
             raw
@@ -521,8 +544,8 @@ pub fn chain(text: &str, base: Option<&str>, tip: Option<&str>) -> Result<UrdfCh
             body_visuals.extend(l.visuals(link, &pose));
         }
         let rotation = origin.rotation.to_rotation_matrix().into_inner();
-        let rotation =
-            (rotation != Matrix3::identity()).then(|| std::array::from_fn(|r| std::array::from_fn(|c| rotation[(r, c)])));
+        let rotation = (rotation != Matrix3::identity())
+            .then(|| std::array::from_fn(|r| std::array::from_fn(|c| rotation[(r, c)])));
         joints.push(Joint {
             name: j.name.clone(),
             kind,

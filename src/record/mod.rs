@@ -59,7 +59,13 @@ impl<'a> Recording<'a> {
             scenario: &run.scenario,
             source_path: source.display().to_string(),
             source_text: run.scenario.source.clone(),
-            joint_names: run.scenario.arm.joints.iter().map(|j| j.name.clone()).collect(),
+            joint_names: run
+                .scenario
+                .arm
+                .joints
+                .iter()
+                .map(|j| j.name.clone())
+                .collect(),
             knot_times: traj.knot_times(),
             knot_positions: (0..n)
                 .map(|j| traj.joint(j).knot_positions().to_vec())

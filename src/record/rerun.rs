@@ -349,10 +349,14 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
     let reach = rec.reach as f32;
     stream.log_static(
         "/arm/workspace",
-        &rerun::Boxes3D::from_half_sizes([[reach, reach, if planar { 0.05 * reach } else { reach }]])
-            .with_colors([Color::from_rgb(90, 90, 90)])
-            .with_radii([0.1 * radius])
-            .with_fill_mode(rerun::FillMode::MajorWireframe),
+        &rerun::Boxes3D::from_half_sizes([[
+            reach,
+            reach,
+            if planar { 0.05 * reach } else { reach },
+        ]])
+        .with_colors([Color::from_rgb(90, 90, 90)])
+        .with_radii([0.1 * radius])
+        .with_fill_mode(rerun::FillMode::MajorWireframe),
     )?;
     stream.log_static(
         "/verdict",

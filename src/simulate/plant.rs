@@ -43,6 +43,36 @@ fn pose(iso: &nalgebra::Isometry3<f64>) -> Pose {
     Pose::from_parts(vector(iso.translation.vector), rotation(&iso.rotation))
 }
 
+/// Rapier mass properties from a full inertia tensor, by our own principal-axis decomposition:
+/// parry's `MassProperties::with_inertia_matrix` (0.31) returns diag(0.001, 0.002, 0.001) for
+/// diag(0.002, 0.001, 0.001) (its eigenvalues are paired with the wrong axes when it reorders
+/// them), which the Stanford arm's wrist exposed.
+///
+/// A zero principal moment is raised to [`MOMENT_FLOOR`] times the body's largest: Rapier takes
+/// an inverse moment of 0 for an infinite one, and its steps go unstable on a body that has
+/// inertia only about its joint axis (AKB's PUMA 560 link 1).
+fn mass_properties(com: Vector, mass: f64, inertia: &[[f64; 3]; 3]) -> MassProperties {
+    let eigen = nalgebra::SymmetricEigen::new(crate::model::matrix(*inertia));
+    let mut axes = eigen.eigenvectors;
+    let mut moments = eigen.eigenvalues;
+    if axes.determinant() < 0.0 {
+        // A right-handed frame: flip one axis (its moment is unchanged).
+        axes.set_column(2, &(-axes.column(2)));
+    }
+    let floor = MOMENT_FLOOR * moments.amax();
+    moments.iter_mut().for_each(|m| *m = m.max(floor));
+    let frame = UnitQuaternion::from_matrix(&axes);
+    MassProperties::with_principal_inertia_frame(
+        com,
+        mass,
+        Vector::new(moments[0], moments[1], moments[2]),
+        rotation(&frame),
+    )
+}
+
+/// Smallest principal moment of a body relative to its largest (dimensionless).
+const MOMENT_FLOOR: f64 = 1e-9;
+
 impl Plant {
     /// Builds the plant for `arm` at joint coordinates `q` and velocities `qd`, stepping `dt`
     /// (s) per call to [`Plant::step`] in `substeps` substeps.
@@ -59,9 +89,8 @@ impl Plant {
         let poses = arm.body_poses(&zero);
         for (i, joint) in arm.joints.iter().enumerate() {
             let b = &joint.body;
-            let inertia = Matrix::from_cols_array_2d(&b.inertia);
             let com = Vector::new(b.com[0], b.com[1], b.com[2]);
-            let mprops = MassProperties::with_inertia_matrix(com, b.mass, inertia);
+            let mprops = mass_properties(com, b.mass, &b.inertia);
             let body = RigidBodyBuilder::dynamic()
                 .pose(pose(&poses[i]))
                 .additional_mass_properties(mprops)
@@ -69,8 +98,10 @@ impl Plant {
             let handle = world.insert_body(body);
             // Rapier's joints free their local X axis: turn X onto the joint's axis.
             let axis = Vector3::from(joint.axis);
-            let onto = UnitQuaternion::rotation_between(&Vector3::x(), &axis)
-                .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI));
+            let onto =
+                UnitQuaternion::rotation_between(&Vector3::x(), &axis).unwrap_or_else(|| {
+                    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+                });
             let fixed = arm.joint_transform(i, 0.0);
             let frame1 = nalgebra::Isometry3::from_parts(fixed.translation, fixed.rotation * onto);
             let frame2 = nalgebra::Isometry3::from_parts(Default::default(), onto);

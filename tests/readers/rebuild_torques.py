@@ -22,6 +22,25 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "reference"
 from tight_family import torques  # noqa: E402
 
 
+
+def urdf_torques(arm, q, qd, qdd):
+    """A URDF arm's torques by Pinocchio's RNEA on the URDF (shipped under scenarios/)."""
+    import pinocchio as pin
+    model = pin.buildModelFromUrdf(str(pathlib.Path("scenarios") / arm["urdf"]))
+    g = arm.get("gravity", 9.81)
+    model.gravity.linear = np.array(g if isinstance(g, list) else [0.0, 0.0, -g])
+    data = model.createData()
+    out = np.zeros_like(q)
+    for k in range(q.shape[1]):
+        config = pin.neutral(model)
+        for j, joint in enumerate(model.joints[1:]):
+            if joint.nq == 2:
+                config[joint.idx_q:joint.idx_q + 2] = [np.cos(q[j, k]), np.sin(q[j, k])]
+            else:
+                config[joint.idx_q] = q[j, k]
+        out[:, k] = pin.rnea(model, data, config, qd[:, k], qdd[:, k])
+    return out
+
 def main() -> int:
     path = sys.argv[1]
     bound = float(sys.argv[2]) if len(sys.argv) > 2 else 1e-12
@@ -35,12 +54,15 @@ def main() -> int:
     if scenario is None:
         print("no scenario metadata")
         return 1
-    arm = {"gravity": scenario["arm"].get("gravity", 0.0), "links": scenario["arm"]["links"]}
     q = np.array([m.planned.position for m in steps]).T
     qd = np.array([m.planned.velocity for m in steps]).T
     qdd = np.array([m.planned.acceleration for m in steps]).T
     recorded = np.array([m.torque.feedforward for m in steps]).T
-    rebuilt = torques(arm, q, qd, qdd)
+    if "urdf" in scenario["arm"]:
+        rebuilt = urdf_torques(scenario["arm"], q, qd, qdd)
+    else:
+        arm = {"gravity": scenario["arm"].get("gravity", 0.0), "links": scenario["arm"]["links"]}
+        rebuilt = torques(arm, q, qd, qdd)
     scale = np.maximum(np.abs(recorded).max(axis=1), 1e-300)
     rel = (np.abs(rebuilt - recorded).max(axis=1) / scale).max()
     print(f"{pathlib.Path(path).name}: {len(steps)} states, largest torque error {rel:.3e} of each joint's largest torque")

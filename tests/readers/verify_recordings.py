@@ -65,7 +65,7 @@ def check_mcap(path: pathlib.Path) -> list[str]:
     with open(path, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         n_joints = len(summary["sim"]["max_tracking_error"])
-        joints = [f"j{j + 1}" for j in range(n_joints)]
+        joints = expected_joint_names(meta.get("scenario", {}).get("toml", ""), n_joints)
         worst = [0.0] * n_joints
         end_ns = round(total_time * 1e9)
         for schema, channel, message, step in reader.iter_decoded_messages(topics=["/control", "/scene"]):
@@ -120,6 +120,21 @@ def check_mcap(path: pathlib.Path) -> list[str]:
             problems.append(f"{path.name}: joint {j + 1} max tracking error {worst[j]} recomputed, {want} in the summary")
     return problems
 
+
+
+def expected_joint_names(scenario_toml, n_joints):
+    """j1..jn for a planar `[arm] links` arm; a URDF arm's moving joints in file order (the
+    shipped URDFs list their chain base to tip), read from the URDF with ElementTree."""
+    import tomllib
+    import xml.etree.ElementTree as ET
+    try:
+        arm = tomllib.loads(scenario_toml).get("arm", {})
+    except tomllib.TOMLDecodeError:
+        arm = {}
+    if "urdf" not in arm:
+        return [f"j{j + 1}" for j in range(n_joints)]
+    root = ET.parse(pathlib.Path("scenarios") / arm["urdf"]).getroot()
+    return [j.get("name") for j in root.iter("joint") if j.get("type") != "fixed"]
 
 def main() -> int:
     directory, rerun = pathlib.Path(sys.argv[1]), sys.argv[2]

@@ -1,0 +1,250 @@
+//! Arms from URDF: the shipped arms against Pinocchio (an independent URDF reader and rigid-body
+//! library), the planar URDFs against their TOML twins, and URDF errors.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use armcheck::model::{Arm, JointKind};
+use armcheck::{plan, scenario};
+use common::{armcheck, python, temp_dir};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Pinocchio's inverse dynamics, mass matrix and tip position against armcheck's, relative to
+/// the state's largest torque, the largest mass-matrix entry and the reach (dimensionless):
+/// both evaluate the same recursions in double precision.
+const PINOCCHIO_REL_TOL: f64 = 1e-9;
+/// The planar arms' T from URDF against the TOML twins (relative).
+const TWIN_T_REL_TOL: f64 = 1e-9;
+
+/// The shipped arms: URDF, the scenario that plans it, its tip link.
+const ARMS: [(&str, &str, &str); 5] = [
+    ("puma560.urdf", "puma560-five-points", "tool0"),
+    ("stanford.urdf", "stanford-five-points", "tool0"),
+    ("ur5e.urdf", "ur5e-six-points", "tool0"),
+    ("p1-2r.urdf", "p1-2r-three-points-urdf", "tip"),
+    ("p3-3r.urdf", "p3-3r-circle", "tip"),
+];
+
+fn state_json(arm: &Arm, q: &[f64], qd: &[f64], qdd: &[f64]) -> serde_json::Value {
+    let n = arm.num_joints();
+    let mut tau = vec![0.0; n];
+    arm.inverse_dynamics(q, qd, qdd, &mut tau);
+    let m = arm.mass_matrix(q);
+    let rows: Vec<Vec<f64>> = (0..n)
+        .map(|r| (0..n).map(|c| m[(r, c)]).collect())
+        .collect();
+    serde_json::json!({
+        "q": q, "qd": qd, "qdd": qdd, "tau": tau, "mass_matrix": rows,
+        "tip": arm.tip_position(q),
+    })
+}
+
+#[test]
+fn pinocchio_agrees_on_every_shipped_arm() {
+    let mut cases = Vec::new();
+    for (k, (urdf, scenario_name, tip)) in ARMS.iter().enumerate() {
+        let path = PathBuf::from(format!("scenarios/{scenario_name}.toml"));
+        let sc = scenario::load(&path).unwrap();
+        // The P3 twin plans from TOML: its arm is loaded from the URDF here.
+        let mut arm = if urdf.ends_with("p3-3r.urdf") {
+            let text = std::fs::read_to_string(format!("scenarios/arms/{urdf}")).unwrap();
+            armcheck::model::urdf::chain(&text, None, None).unwrap().arm
+        } else {
+            sc.arm.clone()
+        };
+        // Gravity on, in a direction the arm's own frames do not single out.
+        arm.gravity = [1.3, -2.1, -9.81];
+        let n = arm.num_joints();
+        let mut rng = ChaCha8Rng::seed_from_u64(k as u64 + 1);
+        let mut states = Vec::new();
+        for _ in 0..50 {
+            let q: Vec<f64> = (0..n)
+                .map(|j| match arm.joints[j].kind {
+                    JointKind::Revolute => rng.random_range(-3.0..3.0),
+                    JointKind::Prismatic => rng.random_range(0.3..1.2),
+                })
+                .collect();
+            let qd: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
+            let qdd: Vec<f64> = (0..n).map(|_| rng.random_range(-5.0..5.0)).collect();
+            states.push(state_json(&arm, &q, &qd, &qdd));
+        }
+        // And along the shipped plan.
+        let traj = plan::plan(&sc).unwrap().trajectory;
+        for i in 0..=40 {
+            let st = traj.at_time(traj.duration() * i as f64 / 40.0);
+            states.push(state_json(&arm, &st.q, &st.qd, &st.qdd));
+        }
+        cases.push(serde_json::json!({
+            "urdf": std::fs::canonicalize(format!("scenarios/arms/{urdf}")).unwrap(),
+            "gravity": arm.gravity,
+            "joints": arm.joints.iter().map(|j| j.name.clone()).collect::<Vec<_>>(),
+            "tip_link": tip,
+            "states": states,
+        }));
+    }
+    let dir = temp_dir("pinocchio");
+    let file = dir.join("cases.json");
+    std::fs::write(&file, serde_json::to_string(&cases).unwrap()).unwrap();
+    let out = python(
+        "tests/reference/pinocchio_dynamics.py",
+        &[file.to_str().unwrap(), &PINOCCHIO_REL_TOL.to_string()],
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    println!("{stdout}");
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        stdout.lines().filter(|l| l.contains("states")).count(),
+        ARMS.len()
+    );
+}
+
+fn total_time(path: &Path) -> f64 {
+    plan::plan(&scenario::load(path).unwrap())
+        .unwrap()
+        .total_time()
+}
+
+#[test]
+fn planar_urdf_arms_plan_as_their_toml_twins() {
+    let p1 = total_time(Path::new("scenarios/p1-2r-three-points.toml"));
+    let p1_urdf = total_time(Path::new("scenarios/p1-2r-three-points-urdf.toml"));
+    assert!(
+        (p1 - p1_urdf).abs() <= TWIN_T_REL_TOL * p1,
+        "{p1} vs {p1_urdf}"
+    );
+    // P3 with its [arm] replaced by the URDF.
+    let text = std::fs::read_to_string("scenarios/p3-3r-circle.toml").unwrap();
+    let start = text.find("[arm]").unwrap();
+    let end = start + text[start..].find("[path]").unwrap();
+    let urdf = std::fs::canonicalize("scenarios/arms/p3-3r.urdf").unwrap();
+    let twin = format!(
+        "{}[arm]\nurdf = {:?}\ngravity = 0.0\n\n{}",
+        &text[..start],
+        urdf.to_str().unwrap(),
+        &text[end..]
+    );
+    let dir = temp_dir("p3-urdf");
+    let file = dir.join("p3-urdf.toml");
+    std::fs::write(&file, twin).unwrap();
+    let p3 = total_time(Path::new("scenarios/p3-3r-circle.toml"));
+    let p3_urdf = total_time(&file);
+    assert!(
+        (p3 - p3_urdf).abs() <= TWIN_T_REL_TOL * p3,
+        "{p3} vs {p3_urdf}"
+    );
+}
+
+#[test]
+fn the_stanford_arm_has_a_prismatic_boom_and_urdf_limits_are_defaults() {
+    let sc = scenario::load(Path::new("scenarios/stanford-five-points.toml")).unwrap();
+    let kinds: Vec<JointKind> = sc.arm.joints.iter().map(|j| j.kind).collect();
+    assert_eq!(
+        kinds.iter().filter(|&&k| k == JointKind::Prismatic).count(),
+        1
+    );
+    assert_eq!(kinds[2], JointKind::Prismatic);
+    // The UR5e scenario sets no velocity limit: the URDF's 180 deg/s applies.
+    let ur = scenario::load(Path::new("scenarios/ur5e-six-points.toml")).unwrap();
+    let v = ur.limits.velocity.as_ref().unwrap();
+    assert!(
+        v.iter().all(|&x| (x - std::f64::consts::PI).abs() < 1e-15),
+        "{v:?}"
+    );
+    // Its torque limit is the scenario's, overriding the URDF's 150 N m on the shoulder.
+    assert_eq!(ur.limits.torque.as_ref().unwrap()[1], 45.0);
+}
+
+/// A scenario on a URDF with `body` as the robot's elements; its path.
+fn write_case(tag: &str, body: &str, arm_extra: &str) -> PathBuf {
+    let dir = temp_dir(tag);
+    let urdf = format!("<?xml version=\"1.0\"?>\n<robot name=\"r\">\n{body}\n</robot>\n");
+    std::fs::write(dir.join("r.urdf"), urdf).unwrap();
+    let sc = format!(
+        "[arm]\nurdf = \"r.urdf\"\n{arm_extra}\n[path]\npoints = [[0.0], [1.0]]\n[limits]\nvelocity = 1.0\n"
+    );
+    let file = dir.join("s.toml");
+    std::fs::write(&file, sc).unwrap();
+    file
+}
+
+/// The load error of [`write_case`]'s scenario.
+fn urdf_error(tag: &str, body: &str, arm_extra: &str) -> scenario::ScenarioError {
+    scenario::load(&write_case(tag, body, arm_extra)).unwrap_err()
+}
+
+const LINK: &str = "<inertial><mass value=\"1\"/><inertia ixx=\"0.1\" ixy=\"0\" ixz=\"0\" iyy=\"0.1\" iyz=\"0\" izz=\"0.1\"/></inertial>";
+
+#[test]
+fn unsupported_urdf_elements_are_errors_naming_element_and_line() {
+    // Lines: 1 the XML declaration, 2 <robot>, the body from 3 on.
+    let links = format!("<link name=\"a\"/>\n<link name=\"b\">{LINK}</link>");
+    let three = format!("{links}\n<link name=\"c\">{LINK}</link>");
+    let joint = |name: &str, kind: &str, child: &str, extra: &str| {
+        format!(
+            "<joint name=\"{name}\" type=\"{kind}\"><parent link=\"a\"/><child link=\"{child}\"/><axis xyz=\"0 0 1\"/>{extra}</joint>"
+        )
+    };
+    let floating = format!("{links}\n{}", joint("free", "floating", "b", ""));
+    let e = urdf_error("floating", &floating, "");
+    assert!(e.field.contains("joint \"free\"") && e.line == 5, "{e}");
+    assert!(e.message.contains("floating"), "{e}");
+    let e = urdf_error(
+        "mimic",
+        &format!(
+            "{links}\n{}",
+            joint("m", "revolute", "b", "<mimic joint=\"x\"/>")
+        ),
+        "",
+    );
+    assert!(
+        e.field.contains("joint \"m\"") && e.message.contains("mimic"),
+        "{e}"
+    );
+    let e = urdf_error(
+        "branch",
+        &format!(
+            "{three}\n{}\n{}",
+            joint("j1", "revolute", "b", ""),
+            joint("j2", "revolute", "c", "")
+        ),
+        "",
+    );
+    assert!(e.message.contains("branches") && e.line == 3, "{e}");
+    // With tip_link on one branch, the other moving branch is still an error: not serial.
+    let e = urdf_error(
+        "branch-tip",
+        &format!(
+            "{three}\n{}\n{}",
+            joint("j1", "revolute", "b", ""),
+            joint("j2", "revolute", "c", "")
+        ),
+        "tip_link = \"b\"",
+    );
+    assert!(e.field.contains("joint \"j2\"") && e.line == 7, "{e}");
+    let missing = format!("{links}\n{}", joint("j", "revolute", "nowhere", ""));
+    let e = urdf_error("missing", &missing, "");
+    assert!(e.message.contains("\"nowhere\"") && e.line == 5, "{e}");
+    let e = urdf_error("not-xml", "<link name=\"a\"", "");
+    assert!(e.message.contains("URDF"), "{e}");
+    let negative = LINK.replace("value=\"1\"", "value=\"-1\"");
+    let e = urdf_error(
+        "negative-mass",
+        &format!(
+            "<link name=\"a\"/>\n<link name=\"b\">{negative}</link>\n{}",
+            joint("j", "revolute", "b", "")
+        ),
+        "",
+    );
+    assert!(e.field.contains("link \"b\"") && e.line == 4, "{e}");
+    // The CLI exits 2 with the URDF's file and line.
+    let file = write_case("floating-cli", &floating, "");
+    let (code, _, stderr) = armcheck(&["plan", file.to_str().unwrap()]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("r.urdf:5:"), "{stderr}");
+}
