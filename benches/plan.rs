@@ -9,11 +9,16 @@ use std::time::Instant;
 use armcheck::plan::{self, Trajectory};
 use armcheck::scenario;
 
-const PROBLEMS: [&str; 4] = [
+const PROBLEMS: [&str; 7] = [
     "p1-2r-three-points",
     "p1-2r-three-points-point-mass",
     "p2-2r-ten-points",
     "p3-3r-circle",
+    // Spatial arms from URDF: the 6-joint, 8-point target, and a 6-joint arm with a prismatic
+    // joint.
+    "ur5e-eight-points",
+    "puma560-five-points",
+    "stanford-five-points",
 ];
 
 /// Timed repetitions per figure, after as many untimed ones to warm up.

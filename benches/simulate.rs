@@ -1,4 +1,5 @@
-//! Simulation speed: the real-time factor of the closed-loop runs of P1-P3 at the default
+//! Simulation speed: the real-time factor of the closed-loop runs of P1-P3 and of the URDF arms
+//! (6 joints) at the default
 //! settings, and the wall time of `armcheck check scenarios/`. Run with
 //! `cargo bench --bench simulate`; prints medians over repeated runs in this process.
 
@@ -16,7 +17,14 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn main() {
     println!("closed-loop simulation, default settings, median of {RUNS} runs:");
-    for name in ["p1-2r-three-points", "p2-2r-ten-points", "p3-3r-circle"] {
+    for name in [
+        "p1-2r-three-points",
+        "p2-2r-ten-points",
+        "p3-3r-circle",
+        "ur5e-eight-points",
+        "puma560-five-points",
+        "stanford-five-points",
+    ] {
         let path = format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
         let sc = scenario::load(Path::new(&path)).expect("shipped scenario loads");
         let traj = plan::plan(&sc).expect("shipped scenario plans").trajectory;

@@ -1,6 +1,7 @@
 //! Mutation fuzzing of the `armcheck` binary: shipped scenarios mutated at random (hostile
 //! numbers, wrong types, deleted, duplicated and swapped lines, unknown keys, flipped bytes,
-//! truncation, multiplied via points), each run through `armcheck run` in a child process.
+//! truncation, multiplied via points), each run through `armcheck run` in a child process; a
+//! URDF scenario's arm file is mutated the same way half the time.
 //! Any exit other than 0, 1 or 2, a panic message, a signal (abort) or no answer within the
 //! time limit is a failure; failing inputs are kept in `--keep` for replay.
 //!
@@ -365,6 +366,22 @@ fn main() {
         }
     }
     seeds.sort();
+    // The shipped URDF arms, which URDF scenarios name as `arms/<file>`: each case gets its own
+    // copy beside it, the one it names mutated half the time.
+    let arms_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/arms");
+    let mut arms: Vec<(String, String)> = std::fs::read_dir(&arms_dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
+        .map(|p| {
+            (
+                p.file_name().unwrap().to_string_lossy().into_owned(),
+                std::fs::read_to_string(&p).unwrap(),
+            )
+        })
+        .collect();
+    arms.sort();
     let work = std::env::temp_dir().join(format!("armcheck-fuzz-{}", std::process::id()));
     std::fs::create_dir_all(&work).unwrap();
     let deadline = Instant::now() + Duration::from_secs_f64(o.seconds);
@@ -379,13 +396,16 @@ fn main() {
     let slowest = Mutex::new((0.0f64, String::new()));
     std::thread::scope(|scope| {
         for worker in 0..o.jobs {
-            let (seeds, work, failures, count, exits, slowest, o) =
-                (&seeds, &work, &failures, &count, &exits, &slowest, &o);
+            let (seeds, arms, work, failures, count, exits, slowest, o) = (
+                &seeds, &arms, &work, &failures, &count, &exits, &slowest, &o,
+            );
             scope.spawn(move || {
                 let mut rng = ChaCha8Rng::seed_from_u64(
                     o.seed.wrapping_mul(1000).wrapping_add(worker as u64),
                 );
-                let file = work.join(format!("case-{worker}.toml"));
+                let case_dir = work.join(format!("case-{worker}"));
+                std::fs::create_dir_all(case_dir.join("arms")).unwrap();
+                let file = case_dir.join("case.toml");
                 let out = work.join(format!("out-{worker}"));
                 while Instant::now() < deadline {
                     let (name, text) = seeds.choose(&mut rng).unwrap();
@@ -394,6 +414,21 @@ fn main() {
                         text = mutate(&text, &mut rng);
                     }
                     std::fs::write(&file, &text).unwrap();
+                    let mut urdf_mutated = None;
+                    for (arm, arm_text) in arms {
+                        let named = text.contains(&format!("arms/{arm}"));
+                        let arm_text = if named && rng.random_bool(0.5) {
+                            let mut t = arm_text.clone();
+                            for _ in 0..rng.random_range(1..=3) {
+                                t = mutate(&t, &mut rng);
+                            }
+                            urdf_mutated = Some(t.clone());
+                            t
+                        } else {
+                            arm_text.clone()
+                        };
+                        std::fs::write(case_dir.join("arms").join(arm), arm_text).unwrap();
+                    }
                     let n = count.fetch_add(1, Ordering::Relaxed);
                     let started = Instant::now();
                     let outcome = run(&o.bin, &file, &out, o.timeout);
@@ -412,6 +447,9 @@ fn main() {
                             let _ = std::fs::create_dir_all(&o.keep);
                             let kept = o.keep.join(format!("case-{n}-{name}.toml"));
                             let _ = std::fs::write(&kept, &text);
+                            if let Some(u) = &urdf_mutated {
+                                let _ = std::fs::write(kept.with_extension("urdf"), u);
+                            }
                             eprintln!(
                                 "FAILURE {}: {}",
                                 kept.display(),

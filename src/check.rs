@@ -41,12 +41,15 @@ pub enum CheckKind {
     FinalError,
     /// Actuator saturation.
     Saturation,
+    /// A joint's position against its limits.
+    PlanPosition,
 }
 
 impl CheckKind {
     /// Every kind, in report order.
-    pub const ALL: [CheckKind; 11] = [
+    pub const ALL: [CheckKind; 12] = [
         CheckKind::PlanStatus,
+        CheckKind::PlanPosition,
         CheckKind::PlanLimit(Quantity::Velocity),
         CheckKind::PlanLimit(Quantity::Acceleration),
         CheckKind::PlanLimit(Quantity::Jerk),
@@ -63,6 +66,7 @@ impl CheckKind {
     pub fn name(self) -> &'static str {
         match self {
             CheckKind::PlanStatus => "plan status",
+            CheckKind::PlanPosition => "plan position",
             CheckKind::PlanLimit(Quantity::Velocity) => "plan velocity",
             CheckKind::PlanLimit(Quantity::Acceleration) => "plan acceleration",
             CheckKind::PlanLimit(Quantity::Jerk) => "plan jerk",
@@ -81,6 +85,7 @@ impl CheckKind {
         matches!(
             self,
             CheckKind::PlanLimit(_)
+                | CheckKind::PlanPosition
                 | CheckKind::MaxTrackingError
                 | CheckKind::RmsTrackingError
                 | CheckKind::FinalError
@@ -205,7 +210,7 @@ impl CheckSelector {
             Some(k) => k == check.kind,
             None => matches!(
                 check.kind,
-                CheckKind::PlanLimit(_) | CheckKind::PlanInterval
+                CheckKind::PlanLimit(_) | CheckKind::PlanPosition | CheckKind::PlanInterval
             ),
         };
         kind && self.joint.is_none_or(|j| check.joint == Some(j))
@@ -431,6 +436,40 @@ fn plan_checks(plan: &Plan, checks: &mut Vec<Check>) {
                 };
             checks.push(c);
         }
+    }
+    for (j, (limits, range)) in problem.position.iter().zip(&v.position).enumerate() {
+        let (Some([lo, hi]), Some([min, max])) = (limits, range) else {
+            continue;
+        };
+        let mut c = Check::new(CheckKind::PlanPosition, Some(j + 1), "rad");
+        let failed = v
+            .violations
+            .iter()
+            .filter(|x| x.joint == j + 1 && x.quantity == crate::plan::Bounded::Position)
+            .map(|x| x.message.clone())
+            .collect::<Vec<_>>();
+        // The value is the extreme nearer its limit (relative to the range).
+        let (value, limit) = if hi - max.value <= min.value - lo {
+            (max.value, *hi)
+        } else {
+            (min.value, *lo)
+        };
+        c.value = Some(value);
+        c.limit = Some(limit);
+        c.passed = failed.is_empty() && min.value.is_finite() && max.value.is_finite();
+        c.message = if failed.is_empty() {
+            format!(
+                "joint {}: position from {} to {} rad, within [{}, {}] rad",
+                j + 1,
+                format::num(min.value),
+                format::num(max.value),
+                format::num(*lo),
+                format::num(*hi)
+            )
+        } else {
+            failed.join("; ")
+        };
+        checks.push(c);
     }
     let (shortest, i) = v.shortest_interval;
     let mut c = Check::new(CheckKind::PlanInterval, None, "s");

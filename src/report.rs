@@ -65,8 +65,44 @@ pub struct PlanReport<'a> {
     pub starts: &'a [StartReport],
     /// Smallest interval allowed (s).
     pub min_interval: f64,
+    /// Per joint with position limits: the plan's exact smallest and largest position
+    /// against them (absent when no joint has position limits).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub position: Vec<Option<PositionReport>>,
     /// Wall time of planning (s): the one field that differs between identical runs.
     pub solve_time_s: f64,
+}
+
+/// One joint's position range against its limits (rad or m).
+#[derive(Serialize)]
+pub struct PositionReport {
+    /// Smallest position and where.
+    pub min: Peak,
+    /// Largest position and where.
+    pub max: Peak,
+    /// The limits [lower, upper].
+    pub limits: [f64; 2],
+    /// Which limits the plan reaches (within the active tolerance of the range).
+    pub active: Vec<&'static str>,
+}
+
+/// The position report of one joint, if it has limits.
+fn position_report(limits: Option<[f64; 2]>, range: Option<[Peak; 2]>) -> Option<PositionReport> {
+    let ([lo, hi], [min, max]) = (limits?, range?);
+    let near = |gap: f64| gap <= ACTIVE_REL_TOL * (hi - lo);
+    let mut active = Vec::new();
+    if near(min.value - lo) {
+        active.push("lower");
+    }
+    if near(hi - max.value) {
+        active.push("upper");
+    }
+    Some(PositionReport {
+        min,
+        max,
+        limits: [lo, hi],
+        active,
+    })
 }
 
 /// Joints (1-based) at their limit, per quantity, and intervals at `min_interval`.
@@ -135,6 +171,12 @@ pub fn plan_report<'a>(name: &'a str, plan: &'a Plan) -> PlanReport<'a> {
         chosen_start: plan.chosen_start,
         starts: &plan.starts,
         min_interval: h_min,
+        position: problem
+            .position
+            .iter()
+            .zip(&v.position)
+            .map(|(l, r)| position_report(*l, *r))
+            .collect(),
         solve_time_s: plan.solve_time.as_secs_f64(),
     }
 }
@@ -198,6 +240,33 @@ pub fn plan_text(name: &str, plan: &Plan) -> String {
         "  {:<6}{:<14}{:>16}  {:>22}  {:<8}where",
         "joint", "quantity", "max |value|", "limit", "unit"
     );
+    for (j, (l, r)) in problem
+        .position
+        .iter()
+        .zip(&plan.verification.position)
+        .enumerate()
+    {
+        let Some(pr) = position_report(*l, *r) else {
+            continue;
+        };
+        for (name, peak, limit, side) in [
+            ("position min", pr.min, pr.limits[0], "lower"),
+            ("position max", pr.max, pr.limits[1], "upper"),
+        ] {
+            let mark = if pr.active.contains(&side) { "*" } else { " " };
+            let _ = writeln!(
+                out,
+                "  {:<6}{:<14}{:>15}{mark}  {:>22}  {:<8}segment {}, t = {} s",
+                j + 1,
+                name,
+                format::num(peak.value),
+                format::num(limit),
+                "rad",
+                peak.segment + 1,
+                format::time(peak.time)
+            );
+        }
+    }
     for quantity in Quantity::ALL {
         for (j, p) in plan.verification.max[quantity].iter().enumerate() {
             let (lim, mark) = match problem.limit(quantity, j) {

@@ -39,6 +39,9 @@ pub struct Scenario {
     pub points: Vec<Vec<f64>>,
     /// Per-joint limits, as the user gave them (SI).
     pub limits: Limits,
+    /// Per joint, its position limits [lower, upper] (rad or m): the scenario's
+    /// `[limits] position`, else the URDF's; empty when no joint has any.
+    pub position_limits: Vec<Option<[f64; 2]>>,
     /// Planner settings.
     pub plan: PlanSettings,
     /// Simulation settings.
@@ -205,6 +208,18 @@ struct RawLimits {
     acceleration: Option<PerJoint>,
     jerk: Option<PerJoint>,
     torque: Option<PerJoint>,
+    position: Option<RawPosition>,
+}
+
+/// Position limits: one `[lower, upper]` for every joint, or one per joint.
+#[derive(Deserialize)]
+#[serde(
+    untagged,
+    expecting = "a pair [lower, upper] for every joint, or a list of one pair per joint"
+)]
+enum RawPosition {
+    All([f64; 2]),
+    Each(Vec<[f64; 2]>),
 }
 
 /// A per-joint value: one number for every joint, or an array with one per joint.
@@ -642,7 +657,7 @@ impl Validator<'_> {
                 ));
             }
         }
-        let points = points
+        let points: Vec<Vec<f64>> = points
             .iter()
             .map(|p| p.iter().map(|v| v * unit).collect())
             .collect();
@@ -665,6 +680,32 @@ impl Validator<'_> {
             if limits[quantity].is_none() && !urdf_limits.is_empty() {
                 limits[quantity] = from_urdf;
             }
+        }
+        let position_limits =
+            self.position_limits(&raw.limits.position, &arm, &urdf_limits, unit, angle)?;
+        if let Some((k, j, [lo, hi])) = position_limits.iter().enumerate().find_map(|(j, l)| {
+            let [lo, hi] = (*l)?;
+            let k = points
+                .iter()
+                .position(|p: &Vec<f64>| !(lo..=hi).contains(&p[j]))?;
+            Some((k, j, [lo, hi]))
+        }) {
+            let scale = if arm.joints[j].kind == crate::model::JointKind::Prismatic {
+                1.0
+            } else {
+                unit
+            };
+            return Err(self.error(
+                &[Key("path"), Key("points"), Index(k), Index(j)],
+                format!(
+                    "point {} puts joint {} at {}, outside its position limits [{}, {}]: no timing can reach it",
+                    k + 1,
+                    j + 1,
+                    format::num(points[k][j] / scale),
+                    format::num(lo / scale),
+                    format::num(hi / scale)
+                ),
+            ));
         }
         let plan = raw.plan;
         plan.validate(raw.path.points.len())
@@ -703,6 +744,7 @@ impl Validator<'_> {
             arm,
             points,
             limits,
+            position_limits,
             plan,
             sim,
             checks,
@@ -913,6 +955,69 @@ impl Validator<'_> {
             ));
         }
         Ok(())
+    }
+
+    /// Position limits per joint (SI): the scenario's, else the URDF's; each `lower < upper`,
+    /// finite, within [`bounds::MAX_ANGLE`].
+    fn position_limits(
+        &self,
+        raw: &Option<RawPosition>,
+        arm: &Arm,
+        urdf_limits: &[UrdfLimits],
+        unit: f64,
+        angle: &str,
+    ) -> Result<Vec<Option<[f64; 2]>>, ScenarioError> {
+        use Step::{Index, Key};
+        let n = arm.num_joints();
+        let Some(raw) = raw else {
+            let from_urdf: Vec<Option<[f64; 2]>> = urdf_limits.iter().map(|l| l.position).collect();
+            return Ok(if from_urdf.iter().any(Option::is_some) {
+                from_urdf
+            } else {
+                Vec::new()
+            });
+        };
+        let at = [Key("limits"), Key("position")];
+        let pairs = match raw {
+            RawPosition::All(p) => vec![*p; n],
+            RawPosition::Each(v) if v.len() == n => v.clone(),
+            RawPosition::Each(v) => {
+                return Err(self.error(
+                    &at,
+                    format!(
+                        "{} pairs given for {n} joints; give one [lower, upper] per joint or a single pair",
+                        v.len()
+                    ),
+                ));
+            }
+        };
+        let max = bounds::MAX_ANGLE;
+        pairs
+            .iter()
+            .enumerate()
+            .map(|(j, &[lo, hi])| {
+                let scale = if arm.joints[j].kind == crate::model::JointKind::Prismatic { 1.0 } else { unit };
+                let (lo, hi) = (lo * scale, hi * scale);
+                if lo.is_finite() && hi.is_finite() && lo < hi && lo.abs() <= max && hi.abs() <= max {
+                    Ok(Some([lo, hi]))
+                } else {
+                    let mut at = at.to_vec();
+                    if matches!(raw, RawPosition::Each(_)) {
+                        at.push(Index(j));
+                    }
+                    Err(self.error(
+                        &at,
+                        format!(
+                            "joint {} position limits must be finite with lower < upper, each of at most {} {angle} in size, got [{}, {}]",
+                            j + 1,
+                            format::num(max / scale),
+                            format::num(lo / scale),
+                            format::num(hi / scale)
+                        ),
+                    ))
+                }
+            })
+            .collect()
     }
 
     /// One quantity's limits: a number or one per joint, each in [`bounds::LIMIT_RANGE`] (SI).

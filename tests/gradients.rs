@@ -4,6 +4,7 @@
 use std::path::Path;
 
 use armcheck::plan::sqp::Nlp;
+use armcheck::plan::timing::PositionPoint;
 use armcheck::plan::{Sample, TimingProblem};
 use armcheck::scenario;
 
@@ -15,13 +16,17 @@ const FD_STEP: f64 = 1e-6;
 const FD_REL_TOL: f64 = 1e-6;
 
 fn check_jacobian(file: &str, h: &[f64]) {
+    check_jacobian_with(file, h, &[]);
+}
+
+fn check_jacobian_with(file: &str, h: &[f64], positions: &[PositionPoint]) {
     let sc = scenario::load(Path::new(file)).expect("shipped scenario loads");
     let ns = sc.points.len() + 1;
     let samples: Vec<Sample> = (0..ns)
         .flat_map(|segment| [0.13, 0.5, 0.91].map(|s| Sample { segment, s }))
         .collect();
     let planning = armcheck::plan::Problem::new(&sc);
-    let problem = TimingProblem::new(&planning, samples, vec![]);
+    let problem = TimingProblem::new(&planning, samples, vec![]).with_position_points(positions);
     let rows: Vec<usize> = (0..problem.rows.len()).collect();
     let jac = problem.jacobian(h, &rows);
     for col in 0..h.len() {
@@ -59,4 +64,25 @@ fn p2_constraint_jacobian_matches_finite_differences() {
 fn p3_constraint_jacobian_matches_finite_differences() {
     let h = [0.31, 4.4, 5.18, 3.74, 3.71, 5.1, 3.85, 0.29];
     check_jacobian("scenarios/p3-3r-circle.toml", &h);
+}
+
+#[test]
+fn position_rows_match_finite_differences() {
+    // The UR5e elbow scenario (URDF position limits): the virtual knots' rows, and rows at a
+    // fixed fraction and at the moving extremum of every segment, both directions.
+    let h = [0.08, 0.62, 0.3, 0.45, 0.52, 0.07];
+    let mut points = Vec::new();
+    for segment in 0..h.len() {
+        for sign in [1.0, -1.0] {
+            for s in [Some(0.37), None] {
+                points.push(PositionPoint {
+                    segment,
+                    joint: 2,
+                    sign,
+                    s,
+                });
+            }
+        }
+    }
+    check_jacobian_with("scenarios/ur5e-elbow-at-its-limit.toml", &h, &points);
 }

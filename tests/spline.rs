@@ -75,6 +75,25 @@ proptest! {
     }
 
     #[test]
+    fn exact_position_extrema_bound_dense_samples((h, p) in intervals_and_points()) {
+        let sp = JointSpline::new(&p, &h).unwrap();
+        for i in 0..sp.num_segments() {
+            let [(lo, _), (hi, _)] = sp.position_range(i);
+            let (mut qmin, mut qmax) = (f64::INFINITY, f64::NEG_INFINITY);
+            for k in 0..=DENSE {
+                let q = sp.state(i, k as f64 / DENSE as f64).q;
+                qmin = qmin.min(q);
+                qmax = qmax.max(q);
+            }
+            let scale = p.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+            // The exact extrema bound every sample and are reached by the samples to within
+            // the sampling error of a stationary point (second order in the sample spacing).
+            prop_assert!(qmax <= hi + IDENTITY_REL_TOL * scale && qmin >= lo - IDENTITY_REL_TOL * scale);
+            prop_assert!(hi - qmax <= SAMPLING_REL_TOL * scale && qmin - lo <= SAMPLING_REL_TOL * scale);
+        }
+    }
+
+    #[test]
     fn pivoting_tridiagonal_solver_matches_dense_lu(
         n in 1usize..12,
         entries in prop::collection::vec(-5.0f64..5.0, 48),

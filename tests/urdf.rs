@@ -248,3 +248,53 @@ fn unsupported_urdf_elements_are_errors_naming_element_and_line() {
     assert_eq!(code, 2, "{stderr}");
     assert!(stderr.contains("r.urdf:5:"), "{stderr}");
 }
+
+/// How far past a position limit a converged plan may go (rad): the planner's feasibility
+/// tolerance on rows scaled by the limits' range (2 pi here), with margin.
+const POSITION_TOL: f64 = 1e-8;
+
+#[test]
+fn urdf_position_limits_hold_and_bind() {
+    let file = Path::new("scenarios/ur5e-elbow-at-its-limit.toml");
+    let sc = scenario::load(file).unwrap();
+    let [lo, hi] = sc.position_limits[2].unwrap();
+    assert_eq!([lo, hi], [-std::f64::consts::PI, std::f64::consts::PI]);
+    let p = plan::plan(&sc).unwrap();
+    assert!(p.passed(), "{:?}", p.verification.violations);
+    // Dense sampling of the plan (independent of the exact extrema) stays inside.
+    let traj = &p.trajectory;
+    let worst = (0..=200_000)
+        .map(|k| traj.at_time(traj.duration() * k as f64 / 200_000.0).q[2])
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(worst <= hi + POSITION_TOL, "elbow reaches {worst}");
+    assert!(
+        worst >= hi - 1e-6,
+        "the limit should bind: elbow peaks at {worst}"
+    );
+    // Lifting the limit lets the spline overshoot it: the limit is what held it.
+    let mut free = sc.clone();
+    free.position_limits[2] = Some([-7.0, 7.0]);
+    let q = plan::plan(&free).unwrap();
+    let peak = q.verification.position[2].unwrap()[1].value;
+    assert!(peak > hi + 1e-4, "unconstrained peak {peak}");
+    assert!(q.total_time() < p.total_time());
+}
+
+#[test]
+fn a_via_point_outside_its_position_limits_is_a_load_error() {
+    let text = std::fs::read_to_string("scenarios/ur5e-elbow-at-its-limit.toml").unwrap();
+    let text = text
+        .replace(
+            "urdf = \"arms/",
+            &format!("urdf = \"{}/scenarios/arms/", env!("CARGO_MANIFEST_DIR")),
+        )
+        .replace("[0.8, -1.2, 3.14,", "[0.8, -1.2, 3.2,");
+    let dir = temp_dir("outside");
+    let file = dir.join("s.toml");
+    std::fs::write(&file, text).unwrap();
+    let e = scenario::load(&file).unwrap_err();
+    assert_eq!(e.field, "path.points[2][2]", "{e}");
+    assert!(e.message.contains("outside its position limits"), "{e}");
+    let (code, _, _) = armcheck(&["plan", file.to_str().unwrap()]);
+    assert_eq!(code, 2);
+}

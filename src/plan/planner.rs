@@ -31,7 +31,7 @@ use crate::format;
 use crate::plan::problem::Problem;
 use crate::plan::spline::SplineError;
 use crate::plan::sqp::{self, KktResiduals, SqpSettings, SqpStatus};
-use crate::plan::timing::{Sample, TimingProblem, TrackedPeak, VelocityPoint};
+use crate::plan::timing::{PositionPoint, Sample, TimingProblem, TrackedPeak, VelocityPoint};
 use crate::plan::trajectory::Trajectory;
 use crate::plan::verify::{self, Verification, torque_peaks};
 use crate::scenario::{PlanSettings, Scenario};
@@ -423,6 +423,8 @@ struct Run {
     peaks: Vec<TrackedPeak>,
     /// Velocity rows added where peaks broke the limit between the fixed samples.
     velocity_points: Vec<VelocityPoint>,
+    /// Position rows added where the position passed a limit inside a segment.
+    position_points: Vec<PositionPoint>,
     hessian: Option<DMatrix<f64>>,
 }
 
@@ -458,6 +460,7 @@ impl Run {
             samples,
             peaks: Vec::new(),
             velocity_points: Vec::new(),
+            position_points: Vec::new(),
             hessian: None,
         }
     }
@@ -471,7 +474,8 @@ impl Run {
             DMatrix::from_diagonal(&DVector::from_iterator(x.len(), x.iter().map(|h| 1.0 / h)))
         });
         let problem = TimingProblem::new(ctx.problem, self.samples.clone(), self.peaks.clone())
-            .with_velocity_points(&self.velocity_points);
+            .with_velocity_points(&self.velocity_points)
+            .with_position_points(&self.position_points);
         let result = sqp::solve(&problem, &x, Some(hessian), settings);
         let r = &mut self.report;
         r.rounds += 1;
@@ -570,6 +574,49 @@ impl Run {
         added
     }
 
+    /// Rows for the positions that pass a limit inside a segment (by more than `fraction` of
+    /// the limits' range beyond the bound): first at that fraction, then at the moving
+    /// extremum, as for velocity; returns whether any was added.
+    fn track_position_extrema(&mut self, problem: &Problem, fraction: f64) -> bool {
+        let Some(x) = &self.x else { return false };
+        let Ok(traj) = Trajectory::new(&problem.points, x) else {
+            return false;
+        };
+        let mut added = false;
+        for segment in 0..traj.num_segments() {
+            for (joint, limits) in problem.position.iter().enumerate() {
+                let Some([lo, hi]) = *limits else { continue };
+                let spline = traj.joint(joint);
+                let slack = fraction * (hi - lo);
+                for (sign, (q, s)) in [-1.0, 1.0].into_iter().zip(spline.position_range(segment)) {
+                    let over = if sign > 0.0 { q - hi } else { lo - q };
+                    if !(over > slack && s > 0.0 && s < 1.0) {
+                        continue;
+                    }
+                    let same = |p: &&PositionPoint| {
+                        p.segment == segment && p.joint == joint && p.sign == sign
+                    };
+                    let earlier = || self.position_points.iter().filter(same);
+                    let s = if earlier().any(|p| p.s.is_none()) {
+                        continue;
+                    } else if earlier().next().is_some() {
+                        None
+                    } else {
+                        Some(s)
+                    };
+                    self.position_points.push(PositionPoint {
+                        segment,
+                        joint,
+                        sign,
+                        s,
+                    });
+                    added = true;
+                }
+            }
+        }
+        added
+    }
+
     /// Full-tolerance SQP rounds; after each, local torque maxima and velocity peaks over the
     /// limit get rows of their own, until there are none.
     fn polish(&mut self, ctx: &Context) {
@@ -590,7 +637,8 @@ impl Run {
             }
             let torque = self.track_peaks(ctx.problem, 1.0 + PLAN_FEASIBILITY_TOL);
             let velocity = self.track_velocity_peaks(ctx.problem, 1.0 + PLAN_FEASIBILITY_TOL);
-            if !(torque || velocity) {
+            let position = self.track_position_extrema(ctx.problem, PLAN_FEASIBILITY_TOL);
+            if !(torque || velocity || position) {
                 return;
             }
         }

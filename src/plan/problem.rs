@@ -26,6 +26,9 @@ pub struct Problem {
     pub torque_headroom: f64,
     /// Smallest interval between knots (s).
     pub min_interval: f64,
+    /// Per joint, its position limits [lower, upper] (rad or m), if any; empty when no joint
+    /// has one.
+    pub position: Vec<Option<[f64; 2]>>,
 }
 
 impl Problem {
@@ -44,6 +47,7 @@ impl Problem {
             user_limits,
             torque_headroom: scenario.plan.torque_headroom,
             min_interval: scenario.plan.min_interval,
+            position: scenario.position_limits.clone(),
         }
     }
 

@@ -234,6 +234,53 @@ impl<T: Real> JointSpline<T> {
         }
     }
 
+    /// Fraction of segment `i` where the position is extreme in direction `sign` (+1: largest,
+    /// -1: smallest) among the segment's ends and the roots of its velocity (a quadratic in
+    /// the fraction: v(s) = v(0) + h (M_i s + (M_i+1 - M_i) s² / 2)). The velocity is zero at an
+    /// interior extremum, so the derivative of the position with respect to the intervals at
+    /// this fraction held fixed is the derivative of the extremum (envelope theorem).
+    pub fn position_extremum_fraction(&self, i: usize, sign: f64) -> f64 {
+        let (mi, mj, h) = (self.m[i].value(), self.m[i + 1].value(), self.h[i].value());
+        let v0 = self.state(i, T::cst(0.0)).v.value();
+        let (a, b, c) = (0.5 * h * (mj - mi), h * mi, v0);
+        let mut candidates = [0.0, 1.0, f64::NAN, f64::NAN];
+        if a != 0.0 {
+            let disc = b * b - 4.0 * a * c;
+            if disc >= 0.0 {
+                // The root of larger magnitude without cancellation, the other from the product.
+                let qr = -0.5 * (b + b.signum() * disc.sqrt());
+                candidates[2] = qr / a;
+                if qr != 0.0 {
+                    candidates[3] = c / qr;
+                }
+            }
+        } else if b != 0.0 {
+            candidates[2] = -c / b;
+        }
+        let mut best = (f64::NEG_INFINITY, 0.0);
+        for s in candidates {
+            if !(0.0..=1.0).contains(&s) {
+                continue;
+            }
+            let q = sign * self.state(i, T::cst(s)).q.value();
+            if q.is_nan() {
+                return s;
+            }
+            if q > best.0 {
+                best = (q, s);
+            }
+        }
+        best.1
+    }
+
+    /// Exact smallest and largest position over segment `i`, each with its fraction.
+    pub fn position_range(&self, i: usize) -> [(f64, f64); 2] {
+        [-1.0, 1.0].map(|sign| {
+            let s = self.position_extremum_fraction(i, sign);
+            (self.state(i, T::cst(s)).q.value(), s)
+        })
+    }
+
     /// Exact maxima of |v|, |a|, |jerk| over segment `i`.
     pub fn segment_peaks(&self, i: usize) -> SegmentPeaks {
         let mut velocity = 0.0;

@@ -60,6 +60,16 @@ pub enum RowKind {
         /// Peak index.
         peak: usize,
     },
+    /// Position on segment `segment` at fraction `s`, or at the segment's extremum in the
+    /// row's direction wherever it moves (`None`). Unlike the other rows its limit is signed
+    /// and the row is `(sign * q - limit) / scale <= 0`: `limit` is the upper bound (sign +1)
+    /// or minus the lower one (sign -1), `scale` the limits' range.
+    Position {
+        /// The fraction, in [0, 1], or `None`.
+        s: Option<f64>,
+        /// upper - lower (rad or m).
+        scale: f64,
+    },
 }
 
 /// One constraint row: `sign * quantity / limit - 1 <= 0`.
@@ -120,6 +130,36 @@ pub struct VelocityPoint {
     pub s: Option<f64>,
 }
 
+/// A position row added where a converged plan's position passed a limit inside a segment.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PositionPoint {
+    /// Segment.
+    pub segment: usize,
+    /// Joint.
+    pub joint: usize,
+    /// +1 for the upper limit, -1 for the lower.
+    pub sign: f64,
+    /// Fraction of the segment, or `None`: at the moving extremum.
+    pub s: Option<f64>,
+}
+
+/// The position row of joint `joint` on `segment` in direction `sign` for limits `[lo, hi]`.
+fn position_row(
+    joint: usize,
+    segment: usize,
+    sign: f64,
+    s: Option<f64>,
+    [lo, hi]: [f64; 2],
+) -> Row {
+    Row {
+        kind: RowKind::Position { s, scale: hi - lo },
+        joint,
+        segment,
+        sign,
+        limit: if sign > 0.0 { hi } else { -lo },
+    }
+}
+
 /// The timing NLP of one planning problem with a given set of torque sample points.
 pub struct TimingProblem<'a> {
     problem: &'a Problem,
@@ -172,6 +212,16 @@ impl<'a> TimingProblem<'a> {
             if let Some(jl) = &lim.jerk {
                 for i in 0..ns {
                     push(RowKind::Jerk, j, i, jl[j]);
+                }
+            }
+        }
+        // The virtual knots' positions move with the intervals (every other knot is a via
+        // point, inside its limits by the loader's check).
+        for (j, limits) in problem.position.iter().enumerate() {
+            let Some(limits) = *limits else { continue };
+            for segment in [1, ns - 1] {
+                for sign in [1.0, -1.0] {
+                    rows.push(position_row(j, segment, sign, Some(0.0), limits));
                 }
             }
         }
@@ -246,6 +296,19 @@ impl<'a> TimingProblem<'a> {
         self
     }
 
+    /// Adds a position row at each of `points` (as [`Self::with_velocity_points`] for
+    /// velocity: first at the fraction where the position passed its limit, then at the
+    /// moving extremum).
+    pub fn with_position_points(mut self, points: &[PositionPoint]) -> Self {
+        for p in points {
+            if let Some(limits) = self.problem.position.get(p.joint).copied().flatten() {
+                self.rows
+                    .push(position_row(p.joint, p.segment, p.sign, p.s, limits));
+            }
+        }
+        self
+    }
+
     /// The planning problem.
     pub fn problem(&self) -> &Problem {
         self.problem
@@ -300,6 +363,11 @@ impl<'a> TimingProblem<'a> {
                         arm.inverse_dynamics(&st.q, &st.qd, &st.qdd, &mut tau);
                         tau_sample = usize::MAX;
                         tau[row.joint]
+                    }
+                    RowKind::Position { s, scale } => {
+                        let s = s.unwrap_or_else(|| spline.position_extremum_fraction(i, row.sign));
+                        let q = spline.state(i, T::cst(s)).q;
+                        return (T::cst(row.sign) * q - T::cst(row.limit)) / T::cst(scale);
                     }
                 };
                 T::cst(row.sign) * quantity / T::cst(row.limit) - one

@@ -31,6 +31,8 @@ pub enum Bounded {
     Limit(Quantity),
     /// A knot interval against `min_interval`.
     Interval,
+    /// A joint position against its lower or upper limit.
+    Position,
 }
 
 impl Bounded {
@@ -39,6 +41,7 @@ impl Bounded {
         match self {
             Bounded::Limit(q) => q.name(),
             Bounded::Interval => "interval",
+            Bounded::Position => "position",
         }
     }
 
@@ -47,6 +50,7 @@ impl Bounded {
         match self {
             Bounded::Limit(q) => q.unit(),
             Bounded::Interval => "s",
+            Bounded::Position => "rad",
         }
     }
 }
@@ -85,6 +89,9 @@ pub struct Verification {
     pub max: PerQuantity<Vec<Peak>>,
     /// The shortest interval (s) and its index (0-based).
     pub shortest_interval: (f64, usize),
+    /// Per joint, its smallest and largest position over the plan (exact), where the joint
+    /// has position limits; empty when none has.
+    pub position: Vec<Option<[Peak; 2]>>,
     /// Everything over its limit by more than [`LIMIT_REL_TOL`], or not finite.
     pub violations: Vec<Violation>,
 }
@@ -257,6 +264,77 @@ pub fn verify(problem: &Problem, traj: &Trajectory<f64>) -> Verification {
             }
         }
     }
+    // Positions: exact per segment (the ends and the roots of the velocity).
+    let mut position = Vec::new();
+    for (j, limits) in problem.position.iter().enumerate() {
+        let Some([lo, hi]) = *limits else {
+            position.push(None);
+            continue;
+        };
+        let mut range = [
+            Peak {
+                value: f64::INFINITY,
+                segment: 0,
+                time: 0.0,
+            },
+            Peak {
+                value: f64::NEG_INFINITY,
+                segment: 0,
+                time: 0.0,
+            },
+        ];
+        for i in 0..ns {
+            let [(qmin, smin), (qmax, smax)] = traj.joint(j).position_range(i);
+            for (k, q, s) in [(0, qmin, smin), (1, qmax, smax)] {
+                let better = if k == 0 {
+                    q < range[0].value
+                } else {
+                    q > range[1].value
+                };
+                if q.is_nan() || (better && !range[k].value.is_nan()) {
+                    range[k] = Peak {
+                        value: q,
+                        segment: i,
+                        time: traj.time_of(i, s),
+                    };
+                }
+            }
+        }
+        let tol = LIMIT_REL_TOL * (hi - lo);
+        for (k, bound, over) in [(1, hi, range[1].value - hi), (0, lo, lo - range[0].value)] {
+            // A NaN excess (a position that is not finite) is a violation too.
+            if over.is_nan() || over > tol {
+                let p = range[k];
+                let mut v = violation(j + 1, Bounded::Position, p, bound, &knots);
+                let side = if k == 1 {
+                    "above its upper"
+                } else {
+                    "below its lower"
+                };
+                v.message = if p.value.is_finite() {
+                    format!(
+                        "joint {}: position {} rad is {side} limit {} rad by {} rad on segment {} (t = {}-{} s, worst at t = {} s)",
+                        j + 1,
+                        format::num(p.value),
+                        format::num(bound),
+                        format::digits(over, 5),
+                        p.segment + 1,
+                        format::time(v.segment_time[0]),
+                        format::time(v.segment_time[1]),
+                        format::time(p.time)
+                    )
+                } else {
+                    format!(
+                        "joint {}: position is not finite on segment {}: it cannot be checked against its limits",
+                        j + 1,
+                        p.segment + 1
+                    )
+                };
+                violations.push(v);
+            }
+        }
+        position.push(Some(range));
+    }
     let h_min = problem.min_interval;
     let mut shortest = (f64::INFINITY, 0);
     for (i, &h) in traj.intervals().iter().enumerate() {
@@ -281,9 +359,13 @@ pub fn verify(problem: &Problem, traj: &Trajectory<f64>) -> Verification {
             violations.push(v);
         }
     }
+    if position.iter().all(Option::is_none) {
+        position.clear();
+    }
     Verification {
         max,
         shortest_interval: shortest,
+        position,
         violations,
     }
 }
