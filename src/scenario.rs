@@ -22,6 +22,9 @@ use crate::model::{Arm, Link};
 
 /// Per joint, what its URDF says of its limits (empty for a planar arm).
 type UrdfLimitsPerJoint = Vec<UrdfLimits>;
+
+/// An arm with what its URDF says of limits and visuals (empty and `None` for a planar arm).
+type ArmAndUrdf = (Arm, UrdfLimitsPerJoint, Option<urdf::ArmVisuals>);
 pub use crate::plan::settings::{Objective, PlanSettings};
 use crate::settings::FieldError;
 use crate::simulate::settings::SimSettings;
@@ -53,6 +56,9 @@ pub struct Scenario {
     /// The file's text, as read (recorded with the run).
     #[serde(skip)]
     pub source: String,
+    /// A URDF arm's visual geometry, for the recordings.
+    #[serde(skip)]
+    pub visuals: Option<urdf::ArmVisuals>,
 }
 
 impl Scenario {
@@ -606,7 +612,7 @@ impl Validator<'_> {
             AngleUnit::Rad => "rad",
             AngleUnit::Deg => "deg",
         };
-        let (arm, urdf_limits) = self.arm(&raw.arm)?;
+        let (arm, urdf_limits, visuals) = self.arm(&raw.arm)?;
         if raw.angle_unit == AngleUnit::Deg
             && arm
                 .joints
@@ -750,11 +756,12 @@ impl Validator<'_> {
             checks,
             angle_unit: angle,
             source: self.text.to_string(),
+            visuals,
         })
     }
 
     /// The arm, from `links` or `urdf` (exactly one), with the URDF's limits if it has any.
-    fn arm(&self, raw: &RawArm) -> Result<(Arm, UrdfLimitsPerJoint), ScenarioError> {
+    fn arm(&self, raw: &RawArm) -> Result<ArmAndUrdf, ScenarioError> {
         use Step::Key;
         match (&raw.links, &raw.urdf) {
             (Some(links), None) => {
@@ -778,7 +785,7 @@ impl Validator<'_> {
                         ));
                     }
                 };
-                Ok((self.planar_arm(links, gravity)?, Vec::new()))
+                Ok((self.planar_arm(links, gravity)?, Vec::new(), None))
             }
             (None, Some(file)) => self.urdf_arm(raw, file),
             (Some(_), Some(_)) => Err(self.error(
@@ -793,11 +800,7 @@ impl Validator<'_> {
     }
 
     /// The chain of the URDF file `file` (relative to the scenario's folder).
-    fn urdf_arm(
-        &self,
-        raw: &RawArm,
-        file: &str,
-    ) -> Result<(Arm, UrdfLimitsPerJoint), ScenarioError> {
+    fn urdf_arm(&self, raw: &RawArm, file: &str) -> Result<ArmAndUrdf, ScenarioError> {
         use Step::Key;
         let path = self.path.parent().unwrap_or(Path::new("")).join(file);
         let whole = |message: String| ScenarioError {
@@ -856,7 +859,12 @@ impl Validator<'_> {
             ));
         }
         self.check_inertia(&arm, &[Key("arm"), Key("urdf")])?;
-        Ok((arm, chain.limits))
+        let visuals = urdf::ArmVisuals {
+            bodies: chain.visuals,
+            base: chain.base_visuals,
+            dir: path.parent().unwrap_or(Path::new("")).to_path_buf(),
+        };
+        Ok((arm, chain.limits, Some(visuals)))
     }
 
     /// A planar arm: every link within [`crate::bounds`], its centre of mass on the link.

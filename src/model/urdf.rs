@@ -62,6 +62,43 @@ pub struct Visual {
     pub rgba: Option<[f64; 4]>,
 }
 
+/// What the recordings draw of a URDF arm: every body's visuals and the folder mesh files are
+/// looked up in.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ArmVisuals {
+    /// Per joint, its body's visuals in the body's frame.
+    pub bodies: Vec<Vec<Visual>>,
+    /// The base's visuals, in the base frame.
+    pub base: Vec<Visual>,
+    /// The URDF file's folder.
+    pub dir: std::path::PathBuf,
+}
+
+impl ArmVisuals {
+    /// The file a mesh `filename` of the URDF names, if it is there: a path relative to the
+    /// URDF's folder, a `file://` path, or a `package://NAME/rest` found as `rest` in the URDF's
+    /// folder or one of its two parents.
+    pub fn mesh_file(&self, filename: &str) -> Option<std::path::PathBuf> {
+        let candidates: Vec<std::path::PathBuf> =
+            if let Some(rest) = filename.strip_prefix("package://") {
+                let rest = rest.split_once('/').map_or("", |(_, r)| r);
+                let mut dirs = vec![self.dir.clone()];
+                if let Some(p) = self.dir.parent() {
+                    dirs.push(p.to_path_buf());
+                    if let Some(pp) = p.parent() {
+                        dirs.push(pp.to_path_buf());
+                    }
+                }
+                dirs.into_iter().map(|d| d.join(rest)).collect()
+            } else if let Some(abs) = filename.strip_prefix("file://") {
+                vec![std::path::PathBuf::from(abs)]
+            } else {
+                vec![self.dir.join(filename)]
+            };
+        candidates.into_iter().find(|p| p.is_file())
+    }
+}
+
 /// The chain of a URDF.
 #[derive(Clone, Debug)]
 pub struct UrdfChain {

@@ -348,6 +348,8 @@ struct McapWriter<W: Write + Seek> {
     sequence: u32,
     buf: Vec<u8>,
     arm: Arm,
+    /// A URDF arm's visual geometry, drawn in the scene.
+    visuals: Option<crate::model::urdf::ArmVisuals>,
     /// Every how many control steps `/tf` gets a message.
     decimate: usize,
     /// The steps written so far.
@@ -452,6 +454,7 @@ impl<W: Write + Seek> McapWriter<W> {
             sequence: 0,
             buf: Vec::with_capacity(512),
             arm: scenario.arm.clone(),
+            visuals: scenario.visuals.clone(),
             decimate: ((1.0 / GEOMETRY_RATE) * scenario.sim.control_rate)
                 .round()
                 .max(1.0) as usize,
@@ -582,7 +585,13 @@ impl<W: Write + Seek> McapWriter<W> {
         self.buf.clone_from(&self.limits);
         self.emit(self.channels.limits, self.last_time)?;
         self.buf.clear();
-        scene(&self.arm, &self.via_tips, &self.tip_paths).encode(&mut self.buf)?;
+        scene(
+            &self.arm,
+            self.visuals.as_ref(),
+            &self.via_tips,
+            &self.tip_paths,
+        )
+        .encode(&mut self.buf)?;
         self.emit(self.channels.scene, 0.0)?;
         for (name, entries) in [
             (
@@ -782,7 +791,12 @@ fn frame_transforms(arm: &Arm, t: f64, q_plan: &[f64], q_sim: &[f64]) -> FrameTr
 /// entity locked to its `/tf` frame (so it moves with `/tf`): a ball at its joint and a line
 /// to the next joint (or the tip); the via points' tip positions, and the planned and
 /// simulated tip paths over the run, in the base frame; lifetime forever.
-fn scene(arm: &Arm, via_tips: &[[f64; 3]], tip_paths: &[Vec<[f64; 3]>; 2]) -> SceneUpdate {
+fn scene(
+    arm: &Arm,
+    visuals: Option<&crate::model::urdf::ArmVisuals>,
+    via_tips: &[[f64; 3]],
+    tip_paths: &[Vec<[f64; 3]>; 2],
+) -> SceneUpdate {
     let reach = arm.reach();
     let ball = |p: [f64; 3], diameter: f64, color: Color| SpherePrimitive {
         pose: Some(pose(p)),
@@ -827,7 +841,11 @@ fn scene(arm: &Arm, via_tips: &[[f64; 3]], tip_paths: &[Vec<[f64; 3]>; 2]) -> Sc
                 spheres.push(ball(next, 0.02 * reach, color));
             }
             let lines = vec![line(&[[0.0; 3], next], 0.01 * reach, color)];
-            entities.push(entity(frame.clone(), frame, spheres, lines));
+            let mut e = entity(frame.clone(), frame, spheres, lines);
+            if let Some(v) = visuals {
+                add_visuals(&mut e, v, &v.bodies[i], prefix == "plan", color);
+            }
+            entities.push(e);
         }
     }
     let vias = via_tips
@@ -845,6 +863,95 @@ fn scene(arm: &Arm, via_tips: &[[f64; 3]], tip_paths: &[Vec<[f64; 3]>; 2]) -> Sc
     SceneUpdate {
         deletions: vec![],
         entities,
+    }
+}
+
+/// A body's URDF visuals as primitives of its scene entity (in the body's frame): boxes,
+/// cylinders, spheres, and meshes as model primitives with the file's bytes where it is there
+/// (else a small sphere). The ghost keeps its grey; the simulated arm takes the URDF's colours.
+fn add_visuals(
+    e: &mut SceneEntity,
+    visuals: &crate::model::urdf::ArmVisuals,
+    list: &[crate::model::urdf::Visual],
+    ghost: bool,
+    default: Color,
+) {
+    use crate::model::urdf::Shape;
+    for v in list {
+        let (t, r) = (v.pose.translation.vector, v.pose.rotation);
+        let pose = Some(Pose {
+            position: Some(Vector3 {
+                x: t.x,
+                y: t.y,
+                z: t.z,
+            }),
+            orientation: Some(Quaternion {
+                x: r.i,
+                y: r.j,
+                z: r.k,
+                w: r.w,
+            }),
+        });
+        let color = match (ghost, v.rgba) {
+            (false, Some([r, g, b, a])) => Color { r, g, b, a },
+            _ => default,
+        };
+        let vec3 = |x: f64, y: f64, z: f64| Some(Vector3 { x, y, z });
+        match &v.shape {
+            Shape::Box(s) => e.cubes.push(foxglove::schemas::CubePrimitive {
+                pose,
+                size: vec3(s[0], s[1], s[2]),
+                color: Some(color),
+            }),
+            Shape::Cylinder(radius, length) => {
+                e.cylinders.push(foxglove::schemas::CylinderPrimitive {
+                    pose,
+                    size: vec3(2.0 * radius, 2.0 * radius, *length),
+                    bottom_scale: 1.0,
+                    top_scale: 1.0,
+                    color: Some(color),
+                })
+            }
+            Shape::Sphere(radius) => e.spheres.push(SpherePrimitive {
+                pose,
+                size: vec3(2.0 * radius, 2.0 * radius, 2.0 * radius),
+                color: Some(color),
+            }),
+            Shape::Mesh(file, scale) => {
+                let media_type = |p: &Path| match p
+                    .extension()
+                    .and_then(|x| x.to_str())
+                    .map(str::to_lowercase)
+                    .as_deref()
+                {
+                    Some("stl") => Some("model/stl"),
+                    Some("obj") => Some("model/obj"),
+                    Some("dae") => Some("model/vnd.collada+xml"),
+                    Some("glb") => Some("model/gltf-binary"),
+                    _ => None,
+                };
+                let model = visuals.mesh_file(file).and_then(|p| {
+                    let kind = media_type(&p)?;
+                    Some((std::fs::read(&p).ok()?, kind))
+                });
+                match model {
+                    Some((data, kind)) => e.models.push(foxglove::schemas::ModelPrimitive {
+                        pose,
+                        scale: vec3(scale[0], scale[1], scale[2]),
+                        color: Some(color),
+                        override_color: ghost,
+                        url: String::new(),
+                        media_type: kind.to_string(),
+                        data: data.into(),
+                    }),
+                    None => e.spheres.push(SpherePrimitive {
+                        pose,
+                        size: vec3(0.05, 0.05, 0.05),
+                        color: Some(color),
+                    }),
+                }
+            }
+        }
     }
 }
 

@@ -358,6 +358,9 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
         .with_radii([0.1 * radius])
         .with_fill_mode(rerun::FillMode::MajorWireframe),
     )?;
+    if let Some(visuals) = &rec.scenario.visuals {
+        log_bodies(&stream, rec, visuals, &frames, radius)?;
+    }
     stream.log_static(
         "/verdict",
         &TextDocument::from_markdown(rec.verdict.clone()),
@@ -426,4 +429,135 @@ fn marker_of(name: &str) -> rerun::components::MarkerShape {
         "cross" => rerun::components::MarkerShape::Cross,
         _ => rerun::components::MarkerShape::Circle,
     }
+}
+
+/// A URDF arm's bodies: each body an entity moved by its pose at the geometry rate, holding
+/// its URDF visuals (boxes, cylinders, spheres; meshes as `Asset3D` where the file is there)
+/// or, without any, a capsule from its joint to the next; for the planned ghost and the
+/// simulated arm.
+fn log_bodies(
+    stream: &rerun::RecordingStream,
+    rec: &Recording,
+    visuals: &crate::model::urdf::ArmVisuals,
+    frames: &[usize],
+    radius: f32,
+) -> anyhow::Result<()> {
+    use crate::model::urdf::Shape;
+    let arm = &rec.scenario.arm;
+    let sim = &rec.sim;
+    let n = arm.num_joints();
+    let f = |x: f64| x as f32;
+    let transform = |iso: &nalgebra::Isometry3<f64>| {
+        let (t, r) = (iso.translation.vector, iso.rotation);
+        rerun::Transform3D::from_translation_rotation(
+            [f(t.x), f(t.y), f(t.z)],
+            rerun::Quaternion::from_xyzw([f(r.i), f(r.j), f(r.k), f(r.w)]),
+        )
+    };
+    for (entity, data, ghost) in [
+        ("/arm/planned", &sim.planned, true),
+        ("/arm/simulated", &sim.simulated, false),
+    ] {
+        let color = |rgba: Option<[f64; 4]>| match (ghost, rgba) {
+            (true, _) | (false, None) => {
+                if ghost {
+                    GHOST
+                } else {
+                    SIMULATED
+                }
+            }
+            (false, Some([r, g, b, a])) => Color::from_unmultiplied_rgba(
+                (r * 255.0).round() as u8,
+                (g * 255.0).round() as u8,
+                (b * 255.0).round() as u8,
+                (a * 255.0).round() as u8,
+            ),
+        };
+        for k in 0..n {
+            let body = format!("{entity}/body{}", k + 1);
+            let list = &visuals.bodies[k];
+            if list.is_empty() {
+                let next = if k + 1 == n {
+                    arm.tip
+                } else {
+                    arm.joints[k + 1].translation
+                };
+                stream.log_static(
+                    format!("{body}/capsule"),
+                    &rerun::Capsules3D::from_endpoints_and_radii(
+                        [[0.0f32; 3]],
+                        [[f(next[0]), f(next[1]), f(next[2])]],
+                        [1.5 * radius],
+                    )
+                    .with_colors([color(None)]),
+                )?;
+            }
+            for (m, v) in list.iter().enumerate() {
+                let path = format!("{body}/visual{}", m + 1);
+                stream.log_static(path.clone(), &transform(&v.pose))?;
+                let c = color(v.rgba);
+                match &v.shape {
+                    Shape::Box(size) => stream.log_static(
+                        path,
+                        &rerun::Boxes3D::from_sizes([[f(size[0]), f(size[1]), f(size[2])]])
+                            .with_colors([c])
+                            .with_fill_mode(rerun::FillMode::Solid),
+                    )?,
+                    Shape::Cylinder(r, l) => stream.log_static(
+                        path,
+                        &rerun::Cylinders3D::from_lengths_and_radii([f(*l)], [f(*r)])
+                            .with_colors([c])
+                            .with_fill_mode(rerun::FillMode::Solid),
+                    )?,
+                    Shape::Sphere(r) => stream.log_static(
+                        path,
+                        &rerun::Ellipsoids3D::from_radii([f(*r)])
+                            .with_colors([c])
+                            .with_fill_mode(rerun::FillMode::Solid),
+                    )?,
+                    Shape::Mesh(file, scale) => {
+                        match visuals
+                            .mesh_file(file)
+                            .and_then(|p| rerun::Asset3D::from_file_path(p).ok())
+                        {
+                            Some(asset) => {
+                                let scaled = transform(&v.pose).with_scale([
+                                    f(scale[0]),
+                                    f(scale[1]),
+                                    f(scale[2]),
+                                ]);
+                                stream.log_static(path.clone(), &scaled)?;
+                                stream.log_static(path, &asset)?;
+                            }
+                            // No file (or a format Rerun does not read): a small sphere.
+                            None => stream.log_static(
+                                path,
+                                &rerun::Ellipsoids3D::from_radii([2.0 * radius]).with_colors([c]),
+                            )?,
+                        }
+                    }
+                }
+            }
+        }
+        for &i in frames {
+            let q: Vec<f64> = data.iter().map(|s| s.position[i]).collect();
+            stream.set_duration_secs("sim_time", sim.time[i]);
+            for (k, pose) in arm.body_poses(&q).iter().enumerate() {
+                stream.log(format!("{entity}/body{}", k + 1), &transform(pose))?;
+            }
+        }
+    }
+    // The base's own visuals, fixed.
+    for (m, v) in visuals.base.iter().enumerate() {
+        let path = format!("/arm/base/visual{}", m + 1);
+        stream.log_static(path.clone(), &transform(&v.pose))?;
+        if let Shape::Box(size) = v.shape {
+            stream.log_static(
+                path,
+                &rerun::Boxes3D::from_sizes([[f(size[0]), f(size[1]), f(size[2])]])
+                    .with_colors([GHOST]),
+            )?;
+        }
+    }
+    Ok(())
 }
