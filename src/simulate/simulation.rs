@@ -30,9 +30,9 @@ use crate::format;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::model::{Arm, matrix};
-use crate::plan::Trajectory;
+use crate::plan::{ArmState, Trajectory};
 use crate::scenario::Scenario;
-use crate::simulate::controller::ComputedTorque;
+use crate::simulate::controller::{Command, ComputedTorque};
 use crate::simulate::plant::Plant;
 use crate::simulate::settings::SimSettings;
 
@@ -226,11 +226,94 @@ struct Loop {
     qm: Vec<f64>,
     qdm: Vec<f64>,
     torque: Vec<f64>,
+    /// Per step of the current chunk: the state before the step, the torque applied over it
+    /// and the controller's command; a loop stops at the first step whose state or torque is
+    /// not finite (the steps after it in the chunk are absent).
+    chunk: Vec<LoopStep>,
+}
+
+/// What one run did in one control step.
+struct LoopStep {
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    torque: Vec<f64>,
+    command: Command,
+}
+
+/// What every run sees in one control step: the plan's desired state and the noise sample.
+struct StepInput {
+    desired: ArmState<f64>,
+    noise: Vec<[f64; 2]>,
+}
+
+/// Control steps advanced per chunk: each run advances its plant through a chunk on its own
+/// thread, then the chunk is combined and recorded in order.
+const CHUNK: usize = 128;
+
+impl Loop {
+    /// Advances this run through `inputs` (one control step each).
+    fn run_chunk(
+        &mut self,
+        inputs: &[StepInput],
+        controller: &ComputedTorque<'_>,
+        sim: &SimSettings,
+    ) {
+        let n = self.q.len();
+        self.chunk.clear();
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite() && x.abs() <= DIVERGED);
+        for input in inputs {
+            self.plant.state_into(&mut self.q, &mut self.qd);
+            if !(finite(&self.q) && finite(&self.qd)) {
+                self.chunk.push(LoopStep {
+                    q: self.q.clone(),
+                    qd: self.qd.clone(),
+                    torque: vec![f64::NAN; n],
+                    command: Command {
+                        commanded: vec![f64::NAN; n],
+                        applied: vec![f64::NAN; n],
+                        saturated: false,
+                    },
+                });
+                return;
+            }
+            for j in 0..n {
+                self.qm[j] = self.q[j] + input.noise[j][0];
+                self.qdm[j] = self.qd[j] + input.noise[j][1];
+            }
+            let d = &input.desired;
+            let command = controller.command(&self.qm, &self.qdm, &d.q, &d.qd, &d.qdd);
+            // Friction in the plant opposes its true velocity.
+            for j in 0..n {
+                let coulomb = if self.qd[j] == 0.0 {
+                    0.0
+                } else {
+                    sim.coulomb_friction[j] * self.qd[j].signum()
+                };
+                self.torque[j] =
+                    command.applied[j] - sim.viscous_friction[j] * self.qd[j] - coulomb;
+            }
+            let torque_finite = self.torque.iter().all(|x| x.is_finite());
+            self.chunk.push(LoopStep {
+                q: self.q.clone(),
+                qd: self.qd.clone(),
+                torque: self.torque.clone(),
+                command,
+            });
+            if !torque_finite {
+                return;
+            }
+            self.plant.step(&self.torque);
+        }
+    }
 }
 
 /// Runs the closed loop of `scenario` along `traj`, showing `observer` every step as it is made
 /// (recordings stream from there while the simulation runs). Fails, before anything runs, when
 /// the run cannot be afforded ([`control_steps`]).
+///
+/// The three runs (k, 2k, 3k substeps) share only the desired states and the noise samples, so
+/// they advance chunk by chunk on two threads (the finest alone, the other two together: about
+/// equal work); every number is what one thread would compute.
 pub fn simulate_observed(
     scenario: &Scenario,
     traj: &Trajectory<f64>,
@@ -254,6 +337,7 @@ pub fn simulate_observed(
         qm: vec![0.0; n],
         qdm: vec![0.0; n],
         torque: vec![0.0; n],
+        chunk: Vec::with_capacity(CHUNK),
     };
     // The same run at k, 2k and 3k substeps.
     let k = sim.substeps;
@@ -286,85 +370,87 @@ pub fn simulate_observed(
     };
     let mut ff = vec![0.0; n];
     let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
-    let mut noise = vec![[0.0; 2]; n];
     let mut integration_error = vec![0.0_f64; n];
     let mut diverged_at = None;
-    for k in 0..steps {
-        let t = k as f64 * dt;
-        // After the plan, hold its last point at rest.
-        let desired = traj.at_time(t.min(plan_time));
-        for l in &mut loops {
-            l.plant.state_into(&mut l.q, &mut l.qd);
+    let mut inputs: Vec<StepInput> = Vec::with_capacity(CHUNK);
+    let mut first = 0;
+    'run: while first < steps {
+        let last = (first + CHUNK).min(steps);
+        inputs.clear();
+        for k in first..last {
+            let t = k as f64 * dt;
+            // After the plan, hold its last point at rest.
+            let desired = traj.at_time(t.min(plan_time));
+            // One noise sample per joint and step, the same for every run.
+            let noise = (0..n)
+                .map(|_| [sample(&noise_q, &mut rng), sample(&noise_v, &mut rng)])
+                .collect();
+            inputs.push(StepInput { desired, noise });
         }
-        let [coarse, middle, fine] = &loops;
-        for j in 0..n {
-            q[j] = 3.0 * fine.q[j] - 2.0 * middle.q[j];
-            qd[j] = 3.0 * fine.qd[j] - 2.0 * middle.qd[j];
-        }
-        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite() && x.abs() <= DIVERGED);
-        if !loops.iter().all(|l| finite(&l.q) && finite(&l.qd)) {
-            diverged_at = Some(t);
-            break;
-        }
-        if t <= plan_time + 1e-12 {
+        let [coarse, middle, fine] = &mut loops;
+        std::thread::scope(|scope| {
+            scope.spawn(|| fine.run_chunk(&inputs, &controller, sim));
+            coarse.run_chunk(&inputs, &controller, sim);
+            middle.run_chunk(&inputs, &controller, sim);
+        });
+        for (c, input) in inputs.iter().enumerate() {
+            let k = first + c;
+            let t = k as f64 * dt;
+            let desired = &input.desired;
+            let step = [&loops[0], &loops[1], &loops[2]].map(|l| l.chunk.get(c));
+            let [Some(cs), Some(ms), Some(fs)] = step else {
+                // A run stopped before this step: it failed at an earlier one, handled there.
+                diverged_at = Some(t);
+                break 'run;
+            };
             for j in 0..n {
-                let coarser = 2.0 * middle.q[j] - coarse.q[j];
-                integration_error[j] = integration_error[j].max((q[j] - coarser).abs() / 2.0);
+                q[j] = 3.0 * fs.q[j] - 2.0 * ms.q[j];
+                qd[j] = 3.0 * fs.qd[j] - 2.0 * ms.qd[j];
             }
-        }
-        // One noise sample per joint and step, the same for both runs.
-        for nz in &mut noise {
-            *nz = [sample(&noise_q, &mut rng), sample(&noise_v, &mut rng)];
-        }
-        let mut command = None;
-        for l in &mut loops {
+            let finite = |v: &[f64]| v.iter().all(|x| x.is_finite() && x.abs() <= DIVERGED);
+            if ![cs, ms, fs].iter().all(|s| finite(&s.q) && finite(&s.qd)) {
+                diverged_at = Some(t);
+                break 'run;
+            }
+            if t <= plan_time + 1e-12 {
+                for j in 0..n {
+                    let coarser = 2.0 * ms.q[j] - cs.q[j];
+                    integration_error[j] = integration_error[j].max((q[j] - coarser).abs() / 2.0);
+                }
+            }
+            if ![cs, ms, fs]
+                .iter()
+                .all(|s| s.torque.iter().all(|x| x.is_finite()))
+            {
+                diverged_at = Some(t);
+                break 'run;
+            }
+            // The finest run's command is the one recorded.
+            let cmd = &fs.command;
+            model.inverse_dynamics(&desired.q, &desired.qd, &desired.qdd, &mut ff);
+            rec.time.push(t);
             for j in 0..n {
-                l.qm[j] = l.q[j] + noise[j][0];
-                l.qdm[j] = l.qd[j] + noise[j][1];
+                rec.planned[j].position.push(desired.q[j]);
+                rec.planned[j].velocity.push(desired.qd[j]);
+                rec.planned[j].acceleration.push(desired.qdd[j]);
+                let s = &mut rec.simulated[j];
+                s.position.push(q[j]);
+                // The previous step's acceleration: the velocity difference over it.
+                if let Some(&v) = s.velocity.last() {
+                    s.acceleration.push((qd[j] - v) / dt);
+                }
+                s.velocity.push(qd[j]);
+                rec.feedforward[j].push(ff[j]);
+                rec.commanded[j].push(cmd.commanded[j]);
+                rec.applied[j].push(cmd.applied[j]);
+                rec.error[j].push(desired.q[j] - q[j]);
             }
-            let cmd = controller.command(&l.qm, &l.qdm, &desired.q, &desired.qd, &desired.qdd);
-            // Friction in the plant opposes its true velocity.
-            for j in 0..n {
-                let coulomb = if l.qd[j] == 0.0 {
-                    0.0
-                } else {
-                    sim.coulomb_friction[j] * l.qd[j].signum()
-                };
-                l.torque[j] = cmd.applied[j] - sim.viscous_friction[j] * l.qd[j] - coulomb;
+            rec.saturated.push(cmd.saturated);
+            if k > 0 {
+                observer.step(&rec, k - 1);
             }
-            command = Some(cmd);
         }
-        // The finest run's command is the one recorded.
-        let Some(cmd) = command else { break };
-        if !loops.iter().all(|l| l.torque.iter().all(|x| x.is_finite())) {
-            diverged_at = Some(t);
-            break;
-        }
-        model.inverse_dynamics(&desired.q, &desired.qd, &desired.qdd, &mut ff);
-        rec.time.push(t);
-        for j in 0..n {
-            rec.planned[j].position.push(desired.q[j]);
-            rec.planned[j].velocity.push(desired.qd[j]);
-            rec.planned[j].acceleration.push(desired.qdd[j]);
-            let s = &mut rec.simulated[j];
-            s.position.push(q[j]);
-            // The previous step's acceleration: the velocity difference over it.
-            if let Some(&v) = s.velocity.last() {
-                s.acceleration.push((qd[j] - v) / dt);
-            }
-            s.velocity.push(qd[j]);
-            rec.feedforward[j].push(ff[j]);
-            rec.commanded[j].push(cmd.commanded[j]);
-            rec.applied[j].push(cmd.applied[j]);
-            rec.error[j].push(desired.q[j] - q[j]);
-        }
-        rec.saturated.push(cmd.saturated);
-        if k > 0 {
-            observer.step(&rec, k - 1);
-        }
-        for l in &mut loops {
-            l.plant.step(&l.torque);
-        }
+        first = last;
     }
     // The last step has no next velocity: its acceleration repeats the one before.
     for s in &mut rec.simulated {
