@@ -406,7 +406,7 @@ fn plan_checks(plan: &Plan, checks: &mut Vec<Check>) {
         };
         for (j, &limit) in limits.iter().enumerate() {
             let peak = v.max[quantity][j];
-            let unit = quantity.unit();
+            let unit = quantity.unit_for(problem.arm.is_prismatic(j));
             let mut c = Check::new(CheckKind::PlanLimit(quantity), Some(j + 1), unit);
             c.value = Some(peak.value);
             c.limit = Some(limit);
@@ -441,7 +441,12 @@ fn plan_checks(plan: &Plan, checks: &mut Vec<Check>) {
         let (Some([lo, hi]), Some([min, max])) = (limits, range) else {
             continue;
         };
-        let mut c = Check::new(CheckKind::PlanPosition, Some(j + 1), "rad");
+        let unit = if problem.arm.is_prismatic(j) {
+            "m"
+        } else {
+            "rad"
+        };
+        let mut c = Check::new(CheckKind::PlanPosition, Some(j + 1), unit);
         let failed = v
             .violations
             .iter()
@@ -459,7 +464,7 @@ fn plan_checks(plan: &Plan, checks: &mut Vec<Check>) {
         c.passed = failed.is_empty() && min.value.is_finite() && max.value.is_finite();
         c.message = if failed.is_empty() {
             format!(
-                "joint {}: position from {} to {} rad, within [{}, {}] rad",
+                "joint {}: position from {} to {} {unit}, within [{}, {}] {unit}",
                 j + 1,
                 format::num(min.value),
                 format::num(max.value),

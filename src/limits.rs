@@ -39,7 +39,20 @@ impl Quantity {
         }
     }
 
-    /// SI unit.
+    /// SI unit for a joint that slides (`prismatic`) or turns.
+    pub fn unit_for(self, prismatic: bool) -> &'static str {
+        if !prismatic {
+            return self.unit();
+        }
+        match self {
+            Quantity::Velocity => "m/s",
+            Quantity::Acceleration => "m/s^2",
+            Quantity::Jerk => "m/s^3",
+            Quantity::Torque => "N",
+        }
+    }
+
+    /// SI unit (of a revolute joint).
     pub fn unit(self) -> &'static str {
         match self {
             Quantity::Velocity => "rad/s",

@@ -261,7 +261,11 @@ pub fn plan_text(name: &str, plan: &Plan) -> String {
                 name,
                 format::num(peak.value),
                 format::num(limit),
-                "rad",
+                if problem.arm.is_prismatic(j) {
+                    "m"
+                } else {
+                    "rad"
+                },
                 peak.segment + 1,
                 format::time(peak.time)
             );
@@ -286,7 +290,7 @@ pub fn plan_text(name: &str, plan: &Plan) -> String {
                 quantity.name(),
                 format::num(p.value),
                 lim,
-                quantity.unit(),
+                quantity.unit_for(problem.arm.is_prismatic(j)),
                 p.segment + 1,
                 format::time(p.time)
             );

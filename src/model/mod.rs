@@ -207,6 +207,13 @@ impl Arm {
         self.joints.len()
     }
 
+    /// Whether joint `j` (0-based) slides (its quantities are in m, m/s, ..., N).
+    pub fn is_prismatic(&self, j: usize) -> bool {
+        self.joints
+            .get(j)
+            .is_some_and(|joint| joint.kind == JointKind::Prismatic)
+    }
+
     /// Joint torques (N m; N for a prismatic joint) for positions `q` (rad or m), velocities
     /// `qd` and accelerations `qdd` with gravitational acceleration `gravity` (m/s², base
     /// frame): recursive Newton-Euler. Writes into `tau`.

@@ -257,6 +257,7 @@ pub fn verify(problem: &Problem, traj: &Trajectory<f64>) -> Verification {
                 violations.push(violation(
                     j + 1,
                     Bounded::Limit(quantity),
+                    problem.arm.is_prismatic(j),
                     p,
                     limit[j],
                     &knots,
@@ -305,15 +306,17 @@ pub fn verify(problem: &Problem, traj: &Trajectory<f64>) -> Verification {
             // A NaN excess (a position that is not finite) is a violation too.
             if over.is_nan() || over > tol {
                 let p = range[k];
-                let mut v = violation(j + 1, Bounded::Position, p, bound, &knots);
+                let prismatic = problem.arm.is_prismatic(j);
+                let mut v = violation(j + 1, Bounded::Position, prismatic, p, bound, &knots);
                 let side = if k == 1 {
                     "above its upper"
                 } else {
                     "below its lower"
                 };
+                let unit = if prismatic { "m" } else { "rad" };
                 v.message = if p.value.is_finite() {
                     format!(
-                        "joint {}: position {} rad is {side} limit {} rad by {} rad on segment {} (t = {}-{} s, worst at t = {} s)",
+                        "joint {}: position {} {unit} is {side} limit {} {unit} by {} {unit} on segment {} (t = {}-{} s, worst at t = {} s)",
                         j + 1,
                         format::num(p.value),
                         format::num(bound),
@@ -347,7 +350,7 @@ pub fn verify(problem: &Problem, traj: &Trajectory<f64>) -> Verification {
                 segment: i,
                 time: knots[i],
             };
-            let mut v = violation(0, Bounded::Interval, p, h_min, &knots);
+            let mut v = violation(0, Bounded::Interval, false, p, h_min, &knots);
             v.message = format!(
                 "interval {}: {} s is below min_interval {} s (t = {}-{} s)",
                 i + 1,
@@ -376,9 +379,20 @@ pub fn exceeds(value: f64, limit: f64) -> bool {
     !(value.is_finite() && value <= limit * (1.0 + LIMIT_REL_TOL))
 }
 
-fn violation(joint: usize, quantity: Bounded, p: Peak, limit: f64, knots: &[f64]) -> Violation {
+fn violation(
+    joint: usize,
+    quantity: Bounded,
+    prismatic: bool,
+    p: Peak,
+    limit: f64,
+    knots: &[f64],
+) -> Violation {
     let seg = [knots[p.segment], knots[p.segment + 1]];
-    let unit = quantity.unit();
+    let unit = match quantity {
+        Bounded::Limit(q) => q.unit_for(prismatic),
+        Bounded::Position if prismatic => "m",
+        _ => quantity.unit(),
+    };
     let message = if p.value.is_finite() {
         let over = 100.0 * (p.value / limit - 1.0);
         format!(

@@ -168,11 +168,17 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
                     2.5,
                 )?;
             }
+            // A sliding joint's quantities are in m, m/s, ... (the panel titles say rad).
+            let unit = if rec.scenario.arm.is_prismatic(j) {
+                unit.replacen("rad", "m", 1).replacen("N m", "N", 1)
+            } else {
+                unit.to_string()
+            };
             limit(
                 &format!("/{quantity}/{name}"),
                 name,
                 limits.map(|v| v[j]),
-                unit,
+                &unit,
                 dark,
             )?;
         }
@@ -374,11 +380,18 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
     } else {
         format!(", SI (the scenario is in {})", rec.scenario.angle_unit)
     };
+    let sliding = (0..rec.scenario.arm.num_joints()).any(|j| rec.scenario.arm.is_prismatic(j));
     let panel = |origin: &str, unit: &str| {
         let note = if unit.starts_with("rad") {
             si.as_str()
         } else {
             ""
+        };
+        let unit = if sliding && (unit.starts_with("rad") || unit == "N m") {
+            let slide = unit.replacen("rad", "m", 1).replacen("N m", "N", 1);
+            format!("{unit}; prismatic joints {slide}")
+        } else {
+            unit.to_string()
         };
         TimeSeriesView::new(format!(
             "{} [{unit}]{note}",
