@@ -23,6 +23,13 @@ const KINEMATIC_T_REL_TOL: f64 = 1e-9;
 const TORQUE_GRID_T_REL_TOL: f64 = 1e-5;
 /// Torque grid intervals per segment of the reference.
 const TORQUE_GRID: usize = 64;
+/// Where position limits apply, the reference bounds the position on a grid of
+/// `POSITION_GRID` fractions per segment, a relaxation of armcheck's exact extrema: its T may
+/// only be lower, by at most this (measured on P3 with a position limit: 5.4e-8 with 256 and
+/// 1024 intervals, the reference's position passing the limit by 1.0e-8 rad between grid points).
+const POSITION_GRID_T_REL_TOL: f64 = 1e-6;
+/// Position grid intervals per segment of the reference.
+const POSITION_GRID: usize = 256;
 
 fn ipopt_total_time(file: &Path) -> f64 {
     let out = python(
@@ -32,6 +39,7 @@ fn ipopt_total_time(file: &Path) -> f64 {
             "1",
             "--ipopt-only",
             &format!("--torque-samples={TORQUE_GRID}"),
+            &format!("--position-samples={POSITION_GRID}"),
         ],
     );
     assert!(
@@ -55,7 +63,13 @@ fn assert_same_optimum(file: &Path) {
     assert_eq!(p.status, plan::PlanStatus::Converged, "{}", sc.name);
     let (ours, theirs) = (p.total_time(), ipopt_total_time(file));
     let rel = (ours - theirs) / theirs;
-    if sc.limits.torque.is_some() {
+    if !sc.position_limits.is_empty() {
+        assert!(
+            (-KINEMATIC_T_REL_TOL..=POSITION_GRID_T_REL_TOL).contains(&rel),
+            "{}: armcheck T = {ours}, IPOPT (position on a grid) {theirs}: {rel:.2e}",
+            sc.name
+        );
+    } else if sc.limits.torque.is_some() {
         assert!(
             (-KINEMATIC_T_REL_TOL..=TORQUE_GRID_T_REL_TOL).contains(&rel),
             "{}: armcheck T = {ours}, IPOPT (torque on a grid) {theirs}: {rel:.2e}",
@@ -77,6 +91,7 @@ fn the_thesis_problems_have_ipopts_optima() {
         "p1-2r-three-points-point-mass",
         "p2-2r-ten-points",
         "p3-3r-circle",
+        "p3-3r-circle-position-limit",
     ] {
         assert_same_optimum(Path::new(&format!("scenarios/{name}.toml")));
     }

@@ -9,6 +9,8 @@ to, per joint with a limit (each scaled by its limit):
   velocity at every interior knot and at the stationary point of every segment,
   acceleration at every interior knot (|a| peaks at knots), jerk on every segment,
   torque at TORQUE_SAMPLES evenly spaced fractions of every segment (knots included),
+  position (given `[limits] position`) at the virtual knots and at POSITION_SAMPLES evenly
+  spaced fractions of every segment (a grid: armcheck bounds the exact extrema),
   h >= min_interval.
 The spline is posed in its banded form: the knot accelerations M and the two virtual knot
 positions are variables too, tied to h by the spline's equations as equality constraints (the
@@ -17,6 +19,7 @@ difference from armcheck, which locates torque maxima exactly: the peer's T can 
 by the grid's slack.
 
 usage: python peer_planner.py SCENARIO.toml [REPEATS] [--ipopt-only] [--torque-samples=N]
+       [--position-samples=N]
 prints one JSON object: per solver its T, status and the median wall time of REPEATS solves
 (the problem's symbolic set-up excluded; fewer repeats once they took BUDGET_S), and "solves".
 """
@@ -37,6 +40,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from tight_family import segment, spline, torques  # noqa: E402
 
 TORQUE_SAMPLES = 16  # per segment, fractions 0, 1/16, ..., 1
+POSITION_SAMPLES = 64  # per segment, fractions 0, 1/64, ..., 1 (--position-samples=N)
 BUDGET_S = 10.0  # no further repeats of a solver once its solves took this long in all
 
 
@@ -53,7 +57,11 @@ def load(path):
             continue
         v = np.broadcast_to(np.array(v, dtype=float), (nj,)).copy()
         limits[k] = v * (scale if k != "torque" else 1.0)
-    arm = {"gravity": sc["arm"].get("gravity", 0.0), "links": sc["arm"]["links"]}
+    position = sc.get("limits", {}).get("position")
+    if position is not None:
+        pairs = np.array(position, dtype=float) * scale
+        limits["position"] = np.broadcast_to(pairs, (nj, 2)).copy()
+    arm = {"gravity": sc["arm"].get("gravity", 0.0), "links": sc["arm"].get("links")}
     h_min = sc.get("plan", {}).get("min_interval", 0.01)
     return arm, points, limits, h_min
 
@@ -143,6 +151,15 @@ def build(arm, points, limits, h_min):
         if "jerk" in limits:
             jl = limits["jerk"][j]
             ineq += [(mk[i + 1] - mk[i]) / h[i] / jl for i in range(ns)]
+    if "position" in limits:
+        for j in range(nj):
+            lo, hi = limits["position"][j]
+            scaled = lambda p: (2 * p - (hi + lo)) / (hi - lo)  # noqa: E731  in [-1, 1]
+            q, _ = knots[j]
+            ineq += [scaled(q[1]), scaled(q[nk - 2])]
+            for i in range(ns):
+                for s in np.linspace(0, 1, POSITION_SAMPLES + 1)[1:-1]:
+                    ineq.append(scaled(state(j, i, float(s))[0]))
     if "torque" in limits:
         for i in range(ns):
             for s in np.linspace(0, 1, TORQUE_SAMPLES + 1):
@@ -170,7 +187,8 @@ def start(arm, points, limits, h_min):
             if "torque" in limits:
                 vals["torque"] = torques(arm, np.array([x[0] for x in st]), vals["velocity"], vals["acceleration"])
             for k, lim in limits.items():
-                worst = max(worst, (np.abs(vals[k]).max(axis=1) / lim).max())
+                if k != "position":  # uniform scaling of h leaves the positions' shape as is
+                    worst = max(worst, (np.abs(vals[k]).max(axis=1) / lim).max())
         if worst <= 0.9:
             break
         h = h * 1.5
@@ -181,11 +199,13 @@ def start(arm, points, limits, h_min):
 
 
 def main():
-    global TORQUE_SAMPLES
+    global TORQUE_SAMPLES, POSITION_SAMPLES
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
     for a in sys.argv[1:]:
         if a.startswith("--torque-samples="):
             TORQUE_SAMPLES = int(a.split("=", 1)[1])
+        if a.startswith("--position-samples="):
+            POSITION_SAMPLES = int(a.split("=", 1)[1])
     path = args[0]
     repeats = int(args[1]) if len(args) > 1 else 5
     arm, points, limits, h_min = load(path)
