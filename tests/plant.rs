@@ -93,6 +93,7 @@ fn rapier_mass_matrix_equals_model_for_every_shipped_urdf_arm() {
     {
         check_mass_matrix(&arm(name), 10 + k as u64);
     }
+    check_mass_matrix(&p3_from_urdf(), 20);
 }
 
 #[test]
@@ -109,6 +110,15 @@ fn gravity_compensation_holds_every_shipped_urdf_arm_still() {
     let mut p1 = arm("p1-2r-three-points-urdf");
     p1.gravity = [0.0, 0.0, -9.81];
     hold(&p1, &[0.4, 1.2]);
+    let mut p3 = p3_from_urdf();
+    p3.gravity = [0.0, -9.81, 0.0];
+    hold(&p3, &[0.5, -0.9, -0.7]);
+}
+
+/// P3's arm from its URDF (its scenario plans from TOML).
+fn p3_from_urdf() -> Arm {
+    let text = std::fs::read_to_string("scenarios/arms/p3-3r.urdf").unwrap();
+    armcheck::model::urdf::chain(&text, None, None).unwrap().arm
 }
 
 #[test]

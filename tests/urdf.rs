@@ -11,7 +11,8 @@ use common::{armcheck, python, temp_dir};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// Pinocchio's inverse dynamics, mass matrix and tip position against armcheck's, relative to
+/// Pinocchio's inverse dynamics, mass matrix and tip position against armcheck's (on random
+/// states and along every shipped plan of each arm), relative to
 /// the state's largest torque, the largest mass-matrix entry and the reach (dimensionless):
 /// both evaluate the same recursions in double precision.
 const PINOCCHIO_REL_TOL: f64 = 1e-9;
@@ -39,6 +40,23 @@ fn state_json(arm: &Arm, q: &[f64], qd: &[f64], qdd: &[f64]) -> serde_json::Valu
         "q": q, "qd": qd, "qdd": qdd, "tau": tau, "mass_matrix": rows,
         "tip": arm.tip_position(q),
     })
+}
+
+/// The shipped scenarios whose arm is `scenarios/arms/<urdf>`.
+fn scenarios_of(urdf: &str) -> Vec<PathBuf> {
+    let mut out: Vec<PathBuf> = std::fs::read_dir("scenarios")
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .filter(|p| {
+            std::fs::read_to_string(p)
+                .unwrap()
+                .contains(&format!("urdf = \"arms/{urdf}\""))
+        })
+        .collect();
+    out.sort();
+    out
 }
 
 #[test]
@@ -70,11 +88,19 @@ fn pinocchio_agrees_on_every_shipped_arm() {
             let qdd: Vec<f64> = (0..n).map(|_| rng.random_range(-5.0..5.0)).collect();
             states.push(state_json(&arm, &q, &qd, &qdd));
         }
-        // And along the shipped plan.
-        let traj = plan::plan(&sc).unwrap().trajectory;
-        for i in 0..=40 {
-            let st = traj.at_time(traj.duration() * i as f64 / 40.0);
-            states.push(state_json(&arm, &st.q, &st.qd, &st.qdd));
+        // And along every shipped plan of this arm (its own scenario for the TOML twin).
+        let mut plans = scenarios_of(urdf);
+        if !plans.contains(&path) {
+            plans.push(path.clone());
+        }
+        for other in plans {
+            let sc = scenario::load(&other).unwrap();
+            let Ok(p) = plan::plan(&sc) else { continue };
+            let traj = p.trajectory;
+            for i in 0..=40 {
+                let st = traj.at_time(traj.duration() * i as f64 / 40.0);
+                states.push(state_json(&arm, &st.q, &st.qd, &st.qdd));
+            }
         }
         cases.push(serde_json::json!({
             "urdf": std::fs::canonicalize(format!("scenarios/arms/{urdf}")).unwrap(),
