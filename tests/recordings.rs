@@ -497,3 +497,71 @@ fn the_foxglove_layout_names_only_recorded_topics() {
         assert!(recorded.contains(&topic.as_str()), "{id} names {topic}");
     }
 }
+
+#[test]
+fn urdf_meshes_reach_both_recordings() {
+    // A 2-joint URDF whose first link's visual is an STL mesh beside it (an ASCII triangle)
+    // and whose second names a package:// mesh that is not there (drawn as a small sphere).
+    let dir = temp_dir("mesh");
+    let stl = "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 0.1 0 0\nvertex 0 0.1 0\nendloop\nendfacet\nendsolid t\n";
+    std::fs::write(dir.join("tri.stl"), stl).unwrap();
+    let link = |name: &str, mesh: &str| {
+        format!(
+            "<link name=\"{name}\"><inertial><origin xyz=\"0.2 0 0\"/><mass value=\"2\"/><inertia ixx=\"0.01\" ixy=\"0\" ixz=\"0\" iyy=\"0.02\" iyz=\"0\" izz=\"0.02\"/></inertial><visual><geometry><mesh filename=\"{mesh}\"/></geometry></visual></link>"
+        )
+    };
+    let urdf = format!(
+        "<robot name=\"m\"><link name=\"base\"/>{}{}<joint name=\"a\" type=\"revolute\"><parent link=\"base\"/><child link=\"l1\"/><axis xyz=\"0 0 1\"/><limit lower=\"-3\" upper=\"3\" effort=\"50\" velocity=\"2\"/></joint><joint name=\"b\" type=\"revolute\"><parent link=\"l1\"/><child link=\"l2\"/><origin xyz=\"0.4 0 0\"/><axis xyz=\"0 1 0\"/><limit lower=\"-3\" upper=\"3\" effort=\"50\" velocity=\"2\"/></joint></robot>",
+        link("l1", "tri.stl"),
+        link("l2", "package://nowhere/meshes/missing.dae")
+    );
+    std::fs::write(dir.join("m.urdf"), urdf).unwrap();
+    std::fs::write(
+        dir.join("m.toml"),
+        "[arm]\nurdf = \"m.urdf\"\n[path]\npoints = [[0.0, 0.0], [0.8, 0.5]]\n[limits]\nacceleration = 4.0\n",
+    )
+    .unwrap();
+    let out = armcheck(&[
+        "run",
+        dir.join("m.toml").to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // The MCAP scene: the simulated link 1 carries the STL's bytes as a model primitive, link 2
+    // a stand-in sphere.
+    let bytes = std::fs::read(dir.join("m.mcap")).unwrap();
+    let mut scene = None;
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic == "/scene" {
+            scene = Some(foxglove::schemas::SceneUpdate::decode(&*m.data).unwrap());
+        }
+    }
+    let scene = scene.expect("a scene message");
+    let entity = |id: &str| scene.entities.iter().find(|e| e.id == id).unwrap();
+    let l1 = entity("sim/link1");
+    assert_eq!(l1.models.len(), 1);
+    assert_eq!(l1.models[0].media_type, "model/stl");
+    assert_eq!(&l1.models[0].data[..], stl.as_bytes());
+    assert!(entity("sim/link2").models.is_empty());
+    // The .rrd holds the mesh as an Asset3D (the real Rerun reader verifies the file).
+    let rrd = dir.join("m.rrd");
+    let verify = Command::new(venv().join("bin/rerun"))
+        .args(["rrd", "verify", rrd.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        verify.status.success(),
+        "{}",
+        String::from_utf8_lossy(&verify.stderr)
+    );
+    let text = String::from_utf8_lossy(&std::fs::read(&rrd).unwrap()).into_owned();
+    assert!(text.contains("Asset3D"), "no Asset3D in the .rrd");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
