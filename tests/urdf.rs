@@ -324,3 +324,61 @@ fn a_via_point_outside_its_position_limits_is_a_load_error() {
     let (code, _, _) = armcheck(&["plan", file.to_str().unwrap()]);
     assert_eq!(code, 2);
 }
+
+#[test]
+fn hostile_urdfs_are_errors_not_panics() {
+    let body = |name: &str| format!("<link name=\"{name}\">{LINK}</link>");
+    let joint = |name: &str, parent: &str, child: &str, extra: &str| {
+        format!(
+            "<joint name=\"{name}\" type=\"revolute\"><parent link=\"{parent}\"/><child link=\"{child}\"/>{extra}</joint>"
+        )
+    };
+    // A cycle: no root.
+    let cycle = format!(
+        "{}{}{}{}",
+        body("a"),
+        body("b"),
+        joint("ab", "a", "b", ""),
+        joint("ba", "b", "a", "")
+    );
+    let e = urdf_error("cycle", &cycle, "");
+    assert!(e.message.contains("root"), "{e}");
+    // Not finite, zero axis.
+    let nan = format!(
+        "<link name=\"a\"/>{}{}",
+        body("b"),
+        joint("j", "a", "b", "<origin xyz=\"nan 0 0\"/>")
+    );
+    let e = urdf_error("nan", &nan, "");
+    assert!(e.field.contains("joint \"j\""), "{e}");
+    let zero = format!(
+        "<link name=\"a\"/>{}{}",
+        body("b"),
+        joint("j", "a", "b", "<axis xyz=\"0 0 0\"/>")
+    );
+    let e = urdf_error("zero-axis", &zero, "");
+    assert!(e.message.contains("axis"), "{e}");
+    // More joints than armcheck takes.
+    let mut many = String::from("<link name=\"l0\"/>");
+    for k in 1..=17 {
+        many += &body(&format!("l{k}"));
+        many += &joint(
+            &format!("j{k}"),
+            &format!("l{}", k - 1),
+            &format!("l{k}"),
+            "<axis xyz=\"0 0 1\"/>",
+        );
+    }
+    let e = urdf_error("many", &many, "");
+    assert!(e.message.contains("from 1 to 16"), "{e}");
+    // A chain of only fixed joints has nothing to plan.
+    let fixed = format!(
+        "<link name=\"a\"/>{}<joint name=\"f\" type=\"fixed\"><parent link=\"a\"/><child link=\"b\"/></joint>",
+        body("b")
+    );
+    let e = urdf_error("fixed-only", &fixed, "");
+    assert!(e.message.contains("has 0"), "{e}");
+    // Binary garbage.
+    let e = urdf_error("garbage", "\u{1}\u{2}<<>>&&", "");
+    assert!(e.message.contains("URDF"), "{e}");
+}
