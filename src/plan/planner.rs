@@ -548,19 +548,13 @@ impl Run {
                     continue;
                 }
                 let sign = spline.state(segment, s).v.signum();
-                let same =
-                    |p: &&VelocityPoint| p.segment == segment && p.joint == joint && p.sign == sign;
-                let earlier = || self.velocity_points.iter().filter(same);
-                let s = if earlier().any(|p| p.s.is_none()) {
-                    // Over the limit with a row on its moving peak: that round has not
-                    // converged, and adding rows would not help.
+                let earlier = self
+                    .velocity_points
+                    .iter()
+                    .filter(|p| p.segment == segment && p.joint == joint && p.sign == sign)
+                    .map(|p| p.s);
+                let Some(s) = refinement_row(earlier, s) else {
                     continue;
-                } else if earlier().next().is_some() {
-                    // Over the limit again beside its fixed row: follow the moving peak.
-                    None
-                } else {
-                    // A fixed row first.
-                    Some(s)
                 };
                 self.velocity_points.push(VelocityPoint {
                     segment,
@@ -593,16 +587,13 @@ impl Run {
                     if !(over > slack && s > 0.0 && s < 1.0) {
                         continue;
                     }
-                    let same = |p: &&PositionPoint| {
-                        p.segment == segment && p.joint == joint && p.sign == sign
-                    };
-                    let earlier = || self.position_points.iter().filter(same);
-                    let s = if earlier().any(|p| p.s.is_none()) {
+                    let earlier = self
+                        .position_points
+                        .iter()
+                        .filter(|p| p.segment == segment && p.joint == joint && p.sign == sign)
+                        .map(|p| p.s);
+                    let Some(s) = refinement_row(earlier, s) else {
                         continue;
-                    } else if earlier().next().is_some() {
-                        None
-                    } else {
-                        Some(s)
                     };
                     self.position_points.push(PositionPoint {
                         segment,
@@ -645,6 +636,21 @@ impl Run {
         // Out of refinement rounds with the dense check still failing.
         self.report.status = Some(SqpStatus::MaxIterations);
     }
+}
+
+/// The row a refinement round adds for a peak that broke its limit at fraction `s`, given the
+/// rows the peak already has (their fractions; `None` for a moving row): none when it has a
+/// moving row (that round has not converged, and more rows would not help); a moving row when
+/// it broke the limit again beside its fixed row (`Some(None)`); else a fixed row at `s` first.
+fn refinement_row(earlier: impl Iterator<Item = Option<f64>>, s: f64) -> Option<Option<f64>> {
+    let mut fixed = false;
+    for row in earlier {
+        if row.is_none() {
+            return None;
+        }
+        fixed = true;
+    }
+    Some(if fixed { None } else { Some(s) })
 }
 
 /// Torque grid per segment on which the refinement rounds look for local maxima (each one is
