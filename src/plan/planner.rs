@@ -645,9 +645,8 @@ impl Run {
 fn refinement_row(earlier: impl Iterator<Item = Option<f64>>, s: f64) -> Option<Option<f64>> {
     let mut fixed = false;
     for row in earlier {
-        if row.is_none() {
-            return None;
-        }
+        // A moving row already: none.
+        row?;
         fixed = true;
     }
     Some(if fixed { None } else { Some(s) })
