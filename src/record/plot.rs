@@ -113,6 +113,25 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
             shared_limit: Some((rec.scenario.checks.max_tracking_error, "tolerance")),
         },
     ];
+    // A sliding joint's quantities are in m, m/s, ... and N: its limit labels say so, and the
+    // axis titles name both units.
+    let arm = &rec.scenario.arm;
+    let slide = |unit: &str| unit.replacen("rad", "m", 1).replacen("N m", "N", 1);
+    let joint_unit = |unit: &str, j: usize| {
+        if arm.is_prismatic(j) {
+            slide(unit)
+        } else {
+            unit.to_string()
+        }
+    };
+    let sliding = (0..arm.num_joints()).any(|j| arm.is_prismatic(j));
+    let axis_unit = |unit: &str| {
+        if sliding && slide(unit) != unit {
+            format!("{unit}; prismatic {}", slide(unit))
+        } else {
+            unit.to_string()
+        }
+    };
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (1000, 1500)).into_drawing_area();
@@ -164,7 +183,7 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
             chart
                 .configure_mesh()
                 .x_desc("t [s]")
-                .y_desc(format!("{} [{}]", panel.name, panel.unit))
+                .y_desc(format!("{} [{}]", panel.name, axis_unit(panel.unit)))
                 .light_line_style(WHITE)
                 .draw()?;
             // Knots: real ones solid, virtual ones dotted.
@@ -194,7 +213,7 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
                             "{} limit ±{} {}",
                             rec.joint_names[j],
                             crate::format::num(v),
-                            panel.unit
+                            joint_unit(panel.unit, j)
                         ),
                         color.stroke_width(1),
                         true,
