@@ -500,8 +500,9 @@ fn the_foxglove_layout_names_only_recorded_topics() {
 
 #[test]
 fn urdf_meshes_reach_both_recordings() {
-    // A 2-joint URDF whose first link's visual is an STL mesh beside it (an ASCII triangle)
-    // and whose second names a package:// mesh that is not there (drawn as a small sphere).
+    // A 3-joint URDF whose first link's visual is an STL mesh beside it (an ASCII triangle),
+    // whose second names a package:// mesh that is not there (drawn as a small sphere) and
+    // whose third has no visual (a capsule).
     let dir = temp_dir("mesh");
     let stl = "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 0.1 0 0\nvertex 0 0.1 0\nendloop\nendfacet\nendsolid t\n";
     std::fs::write(dir.join("tri.stl"), stl).unwrap();
@@ -514,11 +515,15 @@ fn urdf_meshes_reach_both_recordings() {
         "<robot name=\"m\"><link name=\"base\"/>{}{}<joint name=\"a\" type=\"revolute\"><parent link=\"base\"/><child link=\"l1\"/><axis xyz=\"0 0 1\"/><limit lower=\"-3\" upper=\"3\" effort=\"50\" velocity=\"2\"/></joint><joint name=\"b\" type=\"revolute\"><parent link=\"l1\"/><child link=\"l2\"/><origin xyz=\"0.4 0 0\"/><axis xyz=\"0 1 0\"/><limit lower=\"-3\" upper=\"3\" effort=\"50\" velocity=\"2\"/></joint></robot>",
         link("l1", "tri.stl"),
         link("l2", "package://nowhere/meshes/missing.dae")
+    )
+    .replace(
+        "</robot>",
+        "<link name=\"l3\"><inertial><mass value=\"1\"/><inertia ixx=\"0.01\" ixy=\"0\" ixz=\"0\" iyy=\"0.01\" iyz=\"0\" izz=\"0.01\"/></inertial></link><joint name=\"c\" type=\"revolute\"><parent link=\"l2\"/><child link=\"l3\"/><origin xyz=\"0.3 0 0\"/><axis xyz=\"0 1 0\"/><limit lower=\"-3\" upper=\"3\" effort=\"50\" velocity=\"2\"/></joint><link name=\"tip\"/><joint name=\"t\" type=\"fixed\"><parent link=\"l3\"/><child link=\"tip\"/><origin xyz=\"0.2 0 0\"/></joint></robot>",
     );
     std::fs::write(dir.join("m.urdf"), urdf).unwrap();
     std::fs::write(
         dir.join("m.toml"),
-        "[arm]\nurdf = \"m.urdf\"\n[path]\npoints = [[0.0, 0.0], [0.8, 0.5]]\n[limits]\nacceleration = 4.0\n",
+        "[arm]\nurdf = \"m.urdf\"\n[path]\npoints = [[0.0, 0.0, 0.0], [0.8, 0.5, 0.3]]\n[limits]\nacceleration = 4.0\n",
     )
     .unwrap();
     let out = armcheck(&[
@@ -550,6 +555,13 @@ fn urdf_meshes_reach_both_recordings() {
     assert_eq!(l1.models[0].media_type, "model/stl");
     assert_eq!(&l1.models[0].data[..], stl.as_bytes());
     assert!(entity("sim/link2").models.is_empty());
+    // Link 3 has no visual: a cylinder from its joint to the tip (0.2 m along x), laid along it.
+    let c = &entity("sim/link3").cylinders;
+    assert_eq!(c.len(), 1);
+    let size = c[0].size.as_ref().unwrap();
+    assert!((size.z - 0.2).abs() < 1e-12, "{size:?}");
+    let at = c[0].pose.as_ref().unwrap().position.as_ref().unwrap();
+    assert!((at.x - 0.1).abs() < 1e-12 && at.y.abs() < 1e-12 && at.z.abs() < 1e-12);
     // The .rrd holds the mesh as an Asset3D (the real Rerun reader verifies the file).
     let rrd = dir.join("m.rrd");
     let verify = Command::new(venv().join("bin/rerun"))

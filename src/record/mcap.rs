@@ -844,6 +844,9 @@ fn scene(
             let mut e = entity(frame.clone(), frame, spheres, lines);
             if let Some(v) = visuals {
                 add_visuals(&mut e, v, &v.bodies[i], prefix == "plan", color);
+                if v.bodies[i].is_empty() {
+                    e.cylinders.extend(capsule(next, 0.03 * reach, color));
+                }
             }
             entities.push(e);
         }
@@ -864,6 +867,51 @@ fn scene(
         deletions: vec![],
         entities,
     }
+}
+
+/// A URDF body without visuals: a cylinder from its joint to `next` (its successor's joint or
+/// the tip), in the body's frame; none for a zero-length link.
+fn capsule(
+    next: [f64; 3],
+    diameter: f64,
+    color: Color,
+) -> Option<foxglove::schemas::CylinderPrimitive> {
+    let d = nalgebra::Vector3::from(next);
+    let length = d.norm();
+    if length == 0.0 {
+        return None;
+    }
+    let turn = nalgebra::UnitQuaternion::rotation_between(&nalgebra::Vector3::z(), &d)
+        .unwrap_or_else(|| {
+            nalgebra::UnitQuaternion::from_axis_angle(
+                &nalgebra::Vector3::x_axis(),
+                std::f64::consts::PI,
+            )
+        });
+    let mid = d / 2.0;
+    Some(foxglove::schemas::CylinderPrimitive {
+        pose: Some(Pose {
+            position: Some(Vector3 {
+                x: mid.x,
+                y: mid.y,
+                z: mid.z,
+            }),
+            orientation: Some(Quaternion {
+                x: turn.i,
+                y: turn.j,
+                z: turn.k,
+                w: turn.w,
+            }),
+        }),
+        size: Some(Vector3 {
+            x: diameter,
+            y: diameter,
+            z: length,
+        }),
+        bottom_scale: 1.0,
+        top_scale: 1.0,
+        color: Some(color),
+    })
 }
 
 /// A body's URDF visuals as primitives of its scene entity (in the body's frame): boxes,
