@@ -70,6 +70,45 @@ pub struct Body {
     pub inertia: [[f64; 3]; 3],
 }
 
+impl Body {
+    /// No mass at all.
+    pub const NONE: Body = Body {
+        mass: 0.0,
+        com: [0.0; 3],
+        inertia: [[0.0; 3]; 3],
+    };
+
+    /// This body with `other` (its mass properties given in a frame at `pose` in this body's)
+    /// rigidly attached: the masses add, the centre of mass is their weighted mean, and the
+    /// inertia about it adds each part's own (rotated into this frame) and `m (|d|² E - d dᵀ)`
+    /// for each part's offset `d` from it (parallel-axis theorem). Massless parts keep their
+    /// rotational inertia (AKB's PUMA 560 link 1 has nothing else).
+    pub fn with(&self, other: &Body, pose: &Isometry3<f64>) -> Body {
+        let point = |d: Vector3<f64>, m: f64| {
+            (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * m
+        };
+        let mass = self.mass + other.mass;
+        let rot = pose.rotation.to_rotation_matrix();
+        let own_com = Vector3::from(self.com);
+        let other_com = (pose * nalgebra::Point3::from(Vector3::from(other.com))).coords;
+        let other_inertia = rot.matrix() * matrix(other.inertia) * rot.matrix().transpose();
+        let com = if mass > 0.0 {
+            (own_com * self.mass + other_com * other.mass) / mass
+        } else {
+            other_com
+        };
+        let inertia = matrix(self.inertia)
+            + point(own_com - com, self.mass)
+            + other_inertia
+            + point(other_com - com, other.mass);
+        Body {
+            mass,
+            com: com.into(),
+            inertia: array(inertia),
+        }
+    }
+}
+
 /// One actuated joint of the chain and the body it moves.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Joint {
@@ -143,7 +182,7 @@ fn mat_t_vec<T: Real>(m: &[[f64; 3]; 3], v: V3<T>) -> V3<T> {
 }
 
 /// The joint's rotation by angle θ (cos `c`, sin `s`) about the unit axis `a`, applied to `v`
-/// (Rodrigues); `sign` -1 applies the inverse. A coordinate axis takes the two-component
+/// (Rodrigues); `-s` for `s` applies the inverse. A coordinate axis takes the two-component
 /// rotation.
 fn rotate<T: Real>(a: [f64; 3], c: T, s: T, v: V3<T>) -> V3<T> {
     match a {
@@ -230,6 +269,8 @@ impl Arm {
         gravity: [f64; 3],
         tau: &mut [T],
     ) {
+        let n = self.num_joints();
+        debug_assert!(q.len() == n && qd.len() == n && qdd.len() == n && tau.len() == n);
         if self.is_planar_kernel(gravity) {
             self.inverse_dynamics_planar(q, qd, qdd, gravity, tau);
         } else {
@@ -329,7 +370,6 @@ impl Arm {
         tau: &mut [T],
     ) {
         let n = self.num_joints();
-        debug_assert!(q.len() == n && qd.len() == n && qdd.len() == n && tau.len() == n);
         let zero = T::cst(0.0);
         let mut kin: SmallVec<[BodyKinematics<T>; MAX_STACK]> = SmallVec::with_capacity(n);
         let mut omega = [zero; 3];
@@ -555,6 +595,12 @@ impl Arm {
         points
     }
 
+    /// Where body `i`'s link ends, in its own frame (m): the next joint's origin, or the tip
+    /// for the last body.
+    pub fn next_offset(&self, i: usize) -> [f64; 3] {
+        self.joints.get(i + 1).map_or(self.tip, |j| j.translation)
+    }
+
     /// Tip position (m) in the base frame.
     pub fn tip_position(&self, q: &[f64]) -> [f64; 3] {
         *self
@@ -578,6 +624,11 @@ impl Arm {
 /// A row-major 3x3 array as a matrix.
 pub fn matrix(m: [[f64; 3]; 3]) -> Matrix3<f64> {
     Matrix3::from_fn(|r, c| m[r][c])
+}
+
+/// A matrix as a row-major 3x3 array.
+pub fn array(m: Matrix3<f64>) -> [[f64; 3]; 3] {
+    std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
 }
 
 /// Chains up to this many joints run the dynamics without allocating.

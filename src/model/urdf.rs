@@ -11,10 +11,10 @@
 //! `<dynamics>`, `<safety_controller>`, `<calibration>`, transmissions and anything beyond
 //! the tip.
 
-use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use crate::bounds;
-use crate::model::{Arm, Body, Joint, JointKind};
+use crate::model::{Arm, Body, Joint, JointKind, array, matrix};
 
 /// Why a URDF does not give a chain: the element at fault, its line, and what is wrong.
 #[derive(Clone, Debug, PartialEq)]
@@ -144,46 +144,6 @@ fn isometry(pose: &urdf_rs::Pose) -> Isometry3<f64> {
     )
 }
 
-/// `m (|d|² E - d dᵀ)`: the inertia of a point mass `m` at offset `d`.
-fn point_inertia(d: Vector3<f64>, m: f64) -> Matrix3<f64> {
-    (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * m
-}
-
-/// Mass properties in one frame: mass, centre of mass, inertia about it.
-#[derive(Clone, Copy)]
-struct Mass {
-    mass: f64,
-    com: Vector3<f64>,
-    inertia: Matrix3<f64>,
-}
-
-impl Mass {
-    const NONE: Self = Self {
-        mass: 0.0,
-        com: Vector3::new(0.0, 0.0, 0.0),
-        inertia: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-    };
-
-    /// `other`, given in a frame at `pose` in this one, added to this.
-    fn add(self, other: Mass, pose: &Isometry3<f64>) -> Mass {
-        let mass = self.mass + other.mass;
-        let rot = pose.rotation.to_rotation_matrix();
-        let com_other = (pose * Point3::from(other.com)).coords;
-        let inertia_other = rot.matrix() * other.inertia * rot.matrix().transpose();
-        // Massless bodies may still have rotational inertia (AKB's PUMA link 1): keep it.
-        let com = if mass > 0.0 {
-            (self.com * self.mass + com_other * other.mass) / mass
-        } else {
-            com_other
-        };
-        let inertia = self.inertia
-            + point_inertia(self.com - com, self.mass)
-            + inertia_other
-            + point_inertia(com_other - com, other.mass);
-        Mass { mass, com, inertia }
-    }
-}
-
 struct Loader<'a> {
     text: &'a str,
     robot: urdf_rs::Robot,
@@ -215,7 +175,7 @@ impl Loader<'_> {
     }
 
     /// A link's mass properties in its own frame, checked.
-    fn mass(&self, link: &urdf_rs::Link) -> Result<Mass, UrdfError> {
+    fn mass(&self, link: &urdf_rs::Link) -> Result<Body, UrdfError> {
         let inertial = &link.inertial;
         let m = inertial.mass.value;
         let i = &inertial.inertia;
@@ -258,10 +218,10 @@ impl Loader<'_> {
             ));
         }
         let rot = pose.rotation.to_rotation_matrix();
-        Ok(Mass {
+        Ok(Body {
             mass: m,
-            com: pose.translation.vector,
-            inertia: rot.matrix() * tensor * rot.matrix().transpose(),
+            com: pose.translation.vector.into(),
+            inertia: array(rot.matrix() * tensor * rot.matrix().transpose()),
         })
     }
 
@@ -542,7 +502,6 @@ pub fn chain(text: &str, base: Option<&str>, tip: Option<&str>) -> Result<UrdfCh
     let mut limits = Vec::new();
     let mut visuals: Vec<Vec<Visual>> = Vec::new();
     let mut base_visuals = Vec::new();
-    let mut masses: Vec<Mass> = Vec::new();
     let mut pending = Isometry3::identity();
     // The base and what is fixed to it carry no dynamics; their visuals are drawn.
     for (link, pose) in l.fixed_subtree(&base) {
@@ -574,28 +533,25 @@ pub fn chain(text: &str, base: Option<&str>, tip: Option<&str>) -> Result<UrdfCh
             JointKind::Revolute
         };
         // The body: the child link and everything fixed to it (not the chain's next joint).
-        let mut mass = Mass::NONE;
+        let mut body = Body::NONE;
         let mut body_visuals = Vec::new();
         for (link, pose) in l.fixed_subtree(&j.child.link) {
-            mass = mass.add(l.mass(link)?, &pose);
+            body = body.with(&l.mass(link)?, &pose);
             body_visuals.extend(l.visuals(link, &pose));
         }
+        // Symmetric up to the rounding of the rotations; make it exactly so.
+        let inertia = matrix(body.inertia);
+        body.inertia = array((inertia + inertia.transpose()) * 0.5);
         let rotation = origin.rotation.to_rotation_matrix().into_inner();
-        let rotation = (rotation != Matrix3::identity())
-            .then(|| std::array::from_fn(|r| std::array::from_fn(|c| rotation[(r, c)])));
+        let rotation = (rotation != Matrix3::identity()).then(|| array(rotation));
         joints.push(Joint {
             name: j.name.clone(),
             kind,
             rotation,
             translation: origin.translation.vector.into(),
             axis,
-            body: Body {
-                mass: 0.0,
-                com: [0.0; 3],
-                inertia: [[0.0; 3]; 3],
-            },
+            body,
         });
-        masses.push(mass);
         visuals.push(body_visuals);
         let lim = &j.limit;
         let positive = |v: f64| (v.is_finite() && v > 0.0).then_some(v);
@@ -624,14 +580,6 @@ pub fn chain(text: &str, base: Option<&str>, tip: Option<&str>) -> Result<UrdfCh
     }
     // Links fixed beyond the last moving joint were folded into its body; the tip is where
     // the path ends.
-    for (joint, mass) in joints.iter_mut().zip(&masses) {
-        let d = |m: Matrix3<f64>| std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]));
-        joint.body = Body {
-            mass: mass.mass,
-            com: mass.com.into(),
-            inertia: d((mass.inertia + mass.inertia.transpose()) * 0.5),
-        };
-    }
     let tip = pending.translation.vector.into();
     Ok(UrdfChain {
         arm: Arm {

@@ -831,11 +831,7 @@ fn scene(
     for (prefix, color) in [("plan", PLANNED_COLOR), ("sim", SIMULATED_COLOR)] {
         for i in 0..n {
             let frame = format!("{prefix}/link{}", i + 1);
-            let next = if i + 1 == n {
-                arm.tip
-            } else {
-                arm.joints[i + 1].translation
-            };
+            let next = arm.next_offset(i);
             let mut spheres = vec![ball([0.0; 3], 0.03 * reach, color)];
             if i + 1 == n {
                 spheres.push(ball(next, 0.02 * reach, color));

@@ -444,10 +444,81 @@ fn marker_of(name: &str) -> rerun::components::MarkerShape {
     }
 }
 
+/// A pose as a Rerun transform.
+fn transform(iso: &nalgebra::Isometry3<f64>) -> rerun::Transform3D {
+    let (t, r) = (iso.translation.vector, iso.rotation);
+    rerun::Transform3D::from_translation_rotation(
+        [t.x as f32, t.y as f32, t.z as f32],
+        rerun::Quaternion::from_xyzw([r.i as f32, r.j as f32, r.k as f32, r.w as f32]),
+    )
+}
+
+/// One URDF visual at `path`: its pose (scaled for a mesh) and its shape in `color`; a mesh
+/// whose file is not there, or that Rerun does not read, is a small sphere.
+fn log_visual(
+    stream: &rerun::RecordingStream,
+    path: String,
+    v: &crate::model::urdf::Visual,
+    color: Color,
+    visuals: &crate::model::urdf::ArmVisuals,
+    radius: f32,
+) -> anyhow::Result<()> {
+    use crate::model::urdf::Shape;
+    let f = |x: f64| x as f32;
+    let pose = transform(&v.pose);
+    match &v.shape {
+        Shape::Box(size) => {
+            stream.log_static(path.clone(), &pose)?;
+            stream.log_static(
+                path,
+                &rerun::Boxes3D::from_sizes([[f(size[0]), f(size[1]), f(size[2])]])
+                    .with_colors([color])
+                    .with_fill_mode(rerun::FillMode::Solid),
+            )?;
+        }
+        Shape::Cylinder(r, l) => {
+            stream.log_static(path.clone(), &pose)?;
+            stream.log_static(
+                path,
+                &rerun::Cylinders3D::from_lengths_and_radii([f(*l)], [f(*r)])
+                    .with_colors([color])
+                    .with_fill_mode(rerun::FillMode::Solid),
+            )?;
+        }
+        Shape::Sphere(r) => {
+            stream.log_static(path.clone(), &pose)?;
+            stream.log_static(
+                path,
+                &rerun::Ellipsoids3D::from_radii([f(*r)])
+                    .with_colors([color])
+                    .with_fill_mode(rerun::FillMode::Solid),
+            )?;
+        }
+        Shape::Mesh(file, scale) => match visuals
+            .mesh_file(file)
+            .and_then(|p| rerun::Asset3D::from_file_path(p).ok())
+        {
+            Some(asset) => {
+                let scaled = pose.with_scale([f(scale[0]), f(scale[1]), f(scale[2])]);
+                stream.log_static(path.clone(), &scaled)?;
+                stream.log_static(path, &asset)?;
+            }
+            None => {
+                stream.log_static(path.clone(), &pose)?;
+                stream.log_static(
+                    path,
+                    &rerun::Ellipsoids3D::from_radii([2.0 * radius]).with_colors([color]),
+                )?;
+            }
+        },
+    }
+    Ok(())
+}
+
 /// A URDF arm's bodies: each body an entity moved by its pose at the geometry rate, holding
-/// its URDF visuals (boxes, cylinders, spheres; meshes as `Asset3D` where the file is there)
-/// or, without any, a capsule from its joint to the next; for the planned ghost and the
-/// simulated arm.
+/// its URDF visuals or, without any, a capsule from its joint to the next; for the planned
+/// ghost and the simulated arm (the URDF's colours; the ghost keeps its grey); and the base's
+/// visuals, fixed.
 fn log_bodies(
     stream: &rerun::RecordingStream,
     rec: &Recording,
@@ -455,51 +526,29 @@ fn log_bodies(
     frames: &[usize],
     radius: f32,
 ) -> anyhow::Result<()> {
-    use crate::model::urdf::Shape;
     let arm = &rec.scenario.arm;
     let sim = &rec.sim;
-    let n = arm.num_joints();
-    let f = |x: f64| x as f32;
-    let transform = |iso: &nalgebra::Isometry3<f64>| {
-        let (t, r) = (iso.translation.vector, iso.rotation);
-        rerun::Transform3D::from_translation_rotation(
-            [f(t.x), f(t.y), f(t.z)],
-            rerun::Quaternion::from_xyzw([f(r.i), f(r.j), f(r.k), f(r.w)]),
-        )
-    };
     for (entity, data, ghost) in [
         ("/arm/planned", &sim.planned, true),
         ("/arm/simulated", &sim.simulated, false),
     ] {
-        let color = |rgba: Option<[f64; 4]>| match (ghost, rgba) {
-            (true, _) | (false, None) => {
-                if ghost {
-                    GHOST
-                } else {
-                    SIMULATED
-                }
+        let color = |rgba: Option<[f64; 4]>| match rgba.filter(|_| !ghost) {
+            Some(c) => {
+                let [r, g, b, a] = c.map(|x| (x * 255.0).round() as u8);
+                Color::from_unmultiplied_rgba(r, g, b, a)
             }
-            (false, Some([r, g, b, a])) => Color::from_unmultiplied_rgba(
-                (r * 255.0).round() as u8,
-                (g * 255.0).round() as u8,
-                (b * 255.0).round() as u8,
-                (a * 255.0).round() as u8,
-            ),
+            None if ghost => GHOST,
+            None => SIMULATED,
         };
-        for k in 0..n {
+        for (k, list) in visuals.bodies.iter().enumerate() {
             let body = format!("{entity}/body{}", k + 1);
-            let list = &visuals.bodies[k];
             if list.is_empty() {
-                let next = if k + 1 == n {
-                    arm.tip
-                } else {
-                    arm.joints[k + 1].translation
-                };
+                let next = arm.next_offset(k).map(|x| x as f32);
                 stream.log_static(
                     format!("{body}/capsule"),
                     &rerun::Capsules3D::from_endpoints_and_radii(
                         [[0.0f32; 3]],
-                        [[f(next[0]), f(next[1]), f(next[2])]],
+                        [next],
                         [1.5 * radius],
                     )
                     .with_colors([color(None)]),
@@ -507,49 +556,7 @@ fn log_bodies(
             }
             for (m, v) in list.iter().enumerate() {
                 let path = format!("{body}/visual{}", m + 1);
-                stream.log_static(path.clone(), &transform(&v.pose))?;
-                let c = color(v.rgba);
-                match &v.shape {
-                    Shape::Box(size) => stream.log_static(
-                        path,
-                        &rerun::Boxes3D::from_sizes([[f(size[0]), f(size[1]), f(size[2])]])
-                            .with_colors([c])
-                            .with_fill_mode(rerun::FillMode::Solid),
-                    )?,
-                    Shape::Cylinder(r, l) => stream.log_static(
-                        path,
-                        &rerun::Cylinders3D::from_lengths_and_radii([f(*l)], [f(*r)])
-                            .with_colors([c])
-                            .with_fill_mode(rerun::FillMode::Solid),
-                    )?,
-                    Shape::Sphere(r) => stream.log_static(
-                        path,
-                        &rerun::Ellipsoids3D::from_radii([f(*r)])
-                            .with_colors([c])
-                            .with_fill_mode(rerun::FillMode::Solid),
-                    )?,
-                    Shape::Mesh(file, scale) => {
-                        match visuals
-                            .mesh_file(file)
-                            .and_then(|p| rerun::Asset3D::from_file_path(p).ok())
-                        {
-                            Some(asset) => {
-                                let scaled = transform(&v.pose).with_scale([
-                                    f(scale[0]),
-                                    f(scale[1]),
-                                    f(scale[2]),
-                                ]);
-                                stream.log_static(path.clone(), &scaled)?;
-                                stream.log_static(path, &asset)?;
-                            }
-                            // No file (or a format Rerun does not read): a small sphere.
-                            None => stream.log_static(
-                                path,
-                                &rerun::Ellipsoids3D::from_radii([2.0 * radius]).with_colors([c]),
-                            )?,
-                        }
-                    }
-                }
+                log_visual(stream, path, v, color(v.rgba), visuals, radius)?;
             }
         }
         for &i in frames {
@@ -560,17 +567,9 @@ fn log_bodies(
             }
         }
     }
-    // The base's own visuals, fixed.
     for (m, v) in visuals.base.iter().enumerate() {
         let path = format!("/arm/base/visual{}", m + 1);
-        stream.log_static(path.clone(), &transform(&v.pose))?;
-        if let Shape::Box(size) = v.shape {
-            stream.log_static(
-                path,
-                &rerun::Boxes3D::from_sizes([[f(size[0]), f(size[1]), f(size[2])]])
-                    .with_colors([GHOST]),
-            )?;
-        }
+        log_visual(stream, path, v, GHOST, visuals, radius)?;
     }
     Ok(())
 }

@@ -27,9 +27,7 @@ use rand_distr::{Distribution, Normal};
 
 use crate::bounds;
 use crate::format;
-use nalgebra::{Matrix3, Vector3};
-
-use crate::model::{Arm, matrix};
+use crate::model::{Arm, Body};
 use crate::plan::{ArmState, Trajectory};
 use crate::scenario::Scenario;
 use crate::simulate::controller::{Command, ComputedTorque};
@@ -140,19 +138,13 @@ pub fn plant_arm(model: &Arm, sim: &SimSettings) -> Arm {
         }
     }
     if sim.payload > 0.0 {
-        let tip = Vector3::from(arm.tip);
-        let last = &mut arm.joints.last_mut().expect("an arm has a joint").body;
-        let (m, p) = (last.mass, sim.payload);
-        let old = Vector3::from(last.com);
-        let com = (old * m + tip * p) / (m + p);
-        // Each point's offset d from the new centre of mass adds m (|d|² E - d dᵀ).
-        let shift = |d: Vector3<f64>, mass: f64| {
-            (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * mass
+        let tip = nalgebra::Isometry3::translation(arm.tip[0], arm.tip[1], arm.tip[2]);
+        let payload = Body {
+            mass: sim.payload,
+            ..Body::NONE
         };
-        let inertia = matrix(last.inertia) + shift(old - com, m) + shift(tip - com, p);
-        last.inertia = std::array::from_fn(|r| std::array::from_fn(|c| inertia[(r, c)]));
-        last.com = com.into();
-        last.mass = m + p;
+        let last = &mut arm.joints.last_mut().expect("an arm has a joint").body;
+        *last = last.with(&payload, &tip);
     }
     // The planar description no longer describes the plant's bodies.
     arm.planar = None;
