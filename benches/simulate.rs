@@ -1,7 +1,9 @@
 //! Simulation speed: the real-time factor of the closed-loop runs of P1-P3 and of the URDF arms
 //! (6 joints) at the default
-//! settings, and the wall time of `armcheck check scenarios/`. Run with
-//! `cargo bench --bench simulate`; prints medians over repeated runs in this process.
+//! settings, each beside the ceiling Rapier alone sets (its three plants stepped through the
+//! run's torques with nothing else, on two cores at best), and the wall time of
+//! `armcheck check scenarios/`. Run with `cargo bench --bench simulate`; prints medians over
+//! repeated runs in this process.
 
 use std::path::Path;
 use std::time::Instant;
@@ -37,6 +39,7 @@ fn main() {
             duration = report.summary.duration;
         }
         let wall = median(times);
+        let rapier = rapier_alone(&sc, &traj);
         println!(
             "  {name:<22} simulated {duration:7.3} s ({} control steps x ({} + {} + {}) substeps, extrapolated) in {:8.2} ms: {:6.1}x real time",
             report_steps(duration, sc.sim.control_rate),
@@ -45,6 +48,14 @@ fn main() {
             3 * sc.sim.substeps,
             wall * 1e3,
             duration / wall
+        );
+        println!(
+            "  {:<22} Rapier alone, replaying the run's torques: {:.2} + {:.2} + {:.2} ms, so no schedule on 2 cores beats {:.1}x real time",
+            "",
+            rapier[0] * 1e3,
+            rapier[1] * 1e3,
+            rapier[2] * 1e3,
+            duration / (rapier.iter().sum::<f64>() / 2.0)
         );
     }
     // Recordings of P3: what writing them adds to the run, as `armcheck run` does it (the
@@ -139,6 +150,41 @@ fn main() {
         "armcheck check scenarios/ (all shipped scenarios, all cores): median of 3 runs {:.3} s",
         median(times)
     );
+}
+
+/// Wall time (s, median of [`RUNS`]) of the plants alone at k, 2k and 3k substeps, each
+/// stepped through the finest run's applied torques on one thread: the part of a run no
+/// controller, recorder or schedule can remove.
+fn rapier_alone(sc: &scenario::Scenario, traj: &plan::Trajectory<f64>) -> [f64; 3] {
+    let report = simulate::simulate(sc, traj).expect("affordable run");
+    let applied = &report.record.applied;
+    let steps = report.record.time.len();
+    let n = sc.arm.num_joints();
+    let start = traj.at_time(0.0);
+    let q0: Vec<f64> = (0..n)
+        .map(|j| start.q[j] + sc.sim.initial_offset[j])
+        .collect();
+    let plant_arm = simulate::plant_arm(&sc.arm, &sc.sim);
+    let dt = 1.0 / sc.sim.control_rate;
+    [1, 2, 3].map(|m| {
+        let times = (0..RUNS)
+            .map(|_| {
+                let mut plant =
+                    simulate::Plant::new(&plant_arm, &q0, &vec![0.0; n], dt, m * sc.sim.substeps);
+                let mut tau = vec![0.0; n];
+                let clock = Instant::now();
+                for k in 0..steps {
+                    for (j, t) in tau.iter_mut().enumerate() {
+                        *t = applied[j][k];
+                    }
+                    plant.step(&tau);
+                }
+                std::hint::black_box(plant.state());
+                clock.elapsed().as_secs_f64()
+            })
+            .collect();
+        median(times)
+    })
 }
 
 fn report_steps(duration: f64, rate: f64) -> usize {

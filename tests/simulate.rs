@@ -313,3 +313,40 @@ fn tracking_error_is_the_arms_not_the_integrators() {
         }
     }
 }
+
+/// Natural frequency (rad/s) at which P1's computed-torque loop at 1 kHz goes unstable
+/// without torque limits: measured stable at 800, diverging at 0.144 s at 900.
+const UNSTABLE_NATURAL_FREQUENCY: f64 = 900.0;
+
+#[test]
+fn a_diverging_run_ends_where_it_diverges_and_states_no_figure() {
+    // The loop blows up some way into the run (a later chunk of control steps than the
+    // first): the run must end there, every step before it recorded and shown, and nothing
+    // it could not compute given as a number.
+    let mut sc = scenario::load(Path::new("scenarios/p1-2r-three-points.toml")).unwrap();
+    sc.limits.torque = None;
+    sc.sim.natural_frequency = UNSTABLE_NATURAL_FREQUENCY;
+    let (r, seen) = run::run_observed(sc.clone(), |_, _| Seen::default()).unwrap();
+    let sim = r.sim.as_ref().expect("simulated");
+    let (s, rec) = (&sim.summary, &sim.record);
+    let t = s.diverged_at.expect("the loop diverges");
+    let dt = 1.0 / sc.sim.control_rate;
+    assert!(t > 0.1 && t < 1.0, "diverged at {t} s");
+    assert_eq!(rec.time.len(), (t / dt).round() as usize, "steps recorded");
+    assert!(rec.time.iter().all(|x| *x < t));
+    let seen = seen.expect("simulated");
+    assert_eq!(seen.steps, (0..rec.time.len()).collect::<Vec<_>>());
+    for figures in [
+        &s.max_tracking_error,
+        &s.rms_tracking_error,
+        &s.final_error,
+        &s.integration_error,
+    ] {
+        assert!(figures.iter().all(|v| v.is_nan()), "{figures:?}");
+    }
+    assert!(!r.verdict.passed, "{:?}", r.verdict);
+    // The same run again: the same steps, to the bit.
+    let again = run::run(sc).unwrap();
+    assert_eq!(again.sim.as_ref().unwrap().record, *rec);
+    assert_eq!(again.sim.as_ref().unwrap().summary.diverged_at, Some(t));
+}

@@ -51,12 +51,43 @@ impl<'a> ComputedTorque<'a> {
         qdd_d: &[f64],
     ) -> Command {
         let n = q.len();
-        let acc: Vec<f64> = (0..n)
-            .map(|j| qdd_d[j] + self.kd * (qd_d[j] - qd[j]) + self.kp * (q_d[j] - q[j]))
-            .collect();
-        let mut commanded = vec![0.0; n];
-        self.model.inverse_dynamics(q, qd, &acc, &mut commanded);
-        let mut applied = commanded.clone();
+        let (mut commanded, mut applied, mut acc) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let saturated = self.command_into(
+            q,
+            qd,
+            q_d,
+            qd_d,
+            qdd_d,
+            &mut acc,
+            &mut commanded,
+            &mut applied,
+        );
+        Command {
+            commanded,
+            applied,
+            saturated,
+        }
+    }
+
+    /// [`ComputedTorque::command`] into caller-owned buffers (the control loop's, without
+    /// allocating): `acc` is scratch; returns whether any joint saturated.
+    #[allow(clippy::too_many_arguments)]
+    pub fn command_into(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        q_d: &[f64],
+        qd_d: &[f64],
+        qdd_d: &[f64],
+        acc: &mut [f64],
+        commanded: &mut [f64],
+        applied: &mut [f64],
+    ) -> bool {
+        for (j, a) in acc.iter_mut().enumerate() {
+            *a = qdd_d[j] + self.kd * (qd_d[j] - qd[j]) + self.kp * (q_d[j] - q[j]);
+        }
+        self.model.inverse_dynamics(q, qd, acc, commanded);
+        applied.copy_from_slice(commanded);
         let mut saturated = false;
         if let Some(limits) = self.limits {
             for (t, &l) in applied.iter_mut().zip(limits) {
@@ -66,10 +97,6 @@ impl<'a> ComputedTorque<'a> {
                 }
             }
         }
-        Command {
-            commanded,
-            applied,
-            saturated,
-        }
+        saturated
     }
 }

@@ -10,7 +10,7 @@
 //!
 //! **The arm, not the integrator.** Rapier's multibody integrator is first order in its
 //! substep, so one run's tracking error is mostly the integrator's own. Every run is therefore
-//! made three times in lockstep, at `k`, `2k` and `3k` substeps per control step (same
+//! made three times side by side, at `k`, `2k` and `3k` substeps per control step (same
 //! controller, same noise). With `q(n) = q* + A/n + B/n² + ...` (first order in the substep
 //! `dt/n`), the simulated state reported is the Richardson extrapolation of the two finer
 //! runs, `R = 3 q(3k) - 2 q(2k) = q* - B/6k²`, which cancels the first-order error; the two
@@ -19,6 +19,7 @@
 //! run's. A state that stops being finite ends the run there (`diverged_at`); nothing
 //! non-finite is fed to the plant.
 
+use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 use rand::SeedableRng;
@@ -30,7 +31,7 @@ use crate::format;
 use crate::model::{Arm, Body};
 use crate::plan::{ArmState, Trajectory};
 use crate::scenario::Scenario;
-use crate::simulate::controller::{Command, ComputedTorque};
+use crate::simulate::controller::ComputedTorque;
 use crate::simulate::plant::Plant;
 use crate::simulate::settings::SimSettings;
 
@@ -217,19 +218,82 @@ struct Loop {
     qd: Vec<f64>,
     qm: Vec<f64>,
     qdm: Vec<f64>,
+    acc: Vec<f64>,
+    commanded: Vec<f64>,
+    applied: Vec<f64>,
     torque: Vec<f64>,
-    /// Per step of the current chunk: the state before the step, the torque applied over it
-    /// and the controller's command; a loop stops at the first step whose state or torque is
-    /// not finite (the steps after it in the chunk are absent).
-    chunk: Vec<LoopStep>,
+    /// Whether the loop has stopped: it advances no further.
+    stopped: bool,
 }
 
-/// What one run did in one control step.
-struct LoopStep {
+/// What one run did in the control steps of a chunk: per step, the state before it, the
+/// torque applied over it and the controller's command, each series `n` values a step.
+#[derive(Default)]
+struct Steps {
+    n: usize,
     q: Vec<f64>,
     qd: Vec<f64>,
     torque: Vec<f64>,
-    command: Command,
+    commanded: Vec<f64>,
+    applied: Vec<f64>,
+    saturated: Vec<bool>,
+}
+
+/// One step of [`Steps`].
+struct Step<'a> {
+    q: &'a [f64],
+    qd: &'a [f64],
+    torque: &'a [f64],
+    commanded: &'a [f64],
+    applied: &'a [f64],
+    saturated: bool,
+}
+
+impl Steps {
+    fn with_capacity(n: usize, steps: usize) -> Self {
+        let series = || Vec::with_capacity(n * steps);
+        Self {
+            n,
+            q: series(),
+            qd: series(),
+            torque: series(),
+            commanded: series(),
+            applied: series(),
+            saturated: Vec::with_capacity(steps),
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn push(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        torque: &[f64],
+        commanded: &[f64],
+        applied: &[f64],
+        saturated: bool,
+    ) {
+        self.q.extend_from_slice(q);
+        self.qd.extend_from_slice(qd);
+        self.torque.extend_from_slice(torque);
+        self.commanded.extend_from_slice(commanded);
+        self.applied.extend_from_slice(applied);
+        self.saturated.push(saturated);
+    }
+
+    /// Step `c`, if the run made it.
+    fn get(&self, c: usize) -> Option<Step<'_>> {
+        let saturated = *self.saturated.get(c)?;
+        let at = c * self.n..(c + 1) * self.n;
+        Some(Step {
+            q: &self.q[at.clone()],
+            qd: &self.qd[at.clone()],
+            torque: &self.torque[at.clone()],
+            commanded: &self.commanded[at.clone()],
+            applied: &self.applied[at],
+            saturated,
+        })
+    }
 }
 
 /// What every run sees in one control step: the plan's desired state and the noise sample.
@@ -238,42 +302,51 @@ struct StepInput {
     noise: Vec<[f64; 2]>,
 }
 
-/// Control steps advanced per chunk: each run advances its plant through a chunk on its own
-/// thread, then the chunk is combined and recorded in order.
+/// Control steps per chunk: a run advances a chunk at a time, on whichever thread is free.
 const CHUNK: usize = 128;
 
+/// How many chunks a run may be ahead of the last recorded one (bounds the memory held).
+const LOOKAHEAD: usize = 4;
+
 impl Loop {
-    /// Advances this run through `inputs` (one control step each).
+    /// Advances this run through `inputs` (one control step each) and returns what it did
+    /// at each. It stops at the first step whose state or torque is not finite: that step is
+    /// the last returned, and the loop advances no further.
     fn run_chunk(
         &mut self,
         inputs: &[StepInput],
         controller: &ComputedTorque<'_>,
         sim: &SimSettings,
-    ) {
+    ) -> Steps {
         let n = self.q.len();
-        self.chunk.clear();
+        let mut steps = Steps::with_capacity(n, inputs.len());
+        if self.stopped {
+            return steps;
+        }
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite() && x.abs() <= DIVERGED);
         for input in inputs {
             self.plant.state_into(&mut self.q, &mut self.qd);
             if !(finite(&self.q) && finite(&self.qd)) {
-                self.chunk.push(LoopStep {
-                    q: self.q.clone(),
-                    qd: self.qd.clone(),
-                    torque: vec![f64::NAN; n],
-                    command: Command {
-                        commanded: vec![f64::NAN; n],
-                        applied: vec![f64::NAN; n],
-                        saturated: false,
-                    },
-                });
-                return;
+                let nan = vec![f64::NAN; n];
+                steps.push(&self.q, &self.qd, &nan, &nan, &nan, false);
+                self.stopped = true;
+                return steps;
             }
             for j in 0..n {
                 self.qm[j] = self.q[j] + input.noise[j][0];
                 self.qdm[j] = self.qd[j] + input.noise[j][1];
             }
             let d = &input.desired;
-            let command = controller.command(&self.qm, &self.qdm, &d.q, &d.qd, &d.qdd);
+            let saturated = controller.command_into(
+                &self.qm,
+                &self.qdm,
+                &d.q,
+                &d.qd,
+                &d.qdd,
+                &mut self.acc,
+                &mut self.commanded,
+                &mut self.applied,
+            );
             // Friction in the plant opposes its true velocity.
             for j in 0..n {
                 let coulomb = if self.qd[j] == 0.0 {
@@ -281,21 +354,263 @@ impl Loop {
                 } else {
                     sim.coulomb_friction[j] * self.qd[j].signum()
                 };
-                self.torque[j] =
-                    command.applied[j] - sim.viscous_friction[j] * self.qd[j] - coulomb;
+                self.torque[j] = self.applied[j] - sim.viscous_friction[j] * self.qd[j] - coulomb;
             }
-            let torque_finite = self.torque.iter().all(|x| x.is_finite());
-            self.chunk.push(LoopStep {
-                q: self.q.clone(),
-                qd: self.qd.clone(),
-                torque: self.torque.clone(),
-                command,
-            });
-            if !torque_finite {
-                return;
+            steps.push(
+                &self.q,
+                &self.qd,
+                &self.torque,
+                &self.commanded,
+                &self.applied,
+                saturated,
+            );
+            if !self.torque.iter().all(|x| x.is_finite()) {
+                self.stopped = true;
+                return steps;
             }
             self.plant.step(&self.torque);
         }
+        steps
+    }
+}
+
+/// The desired states and noise samples of the run, drawn chunk by chunk in step order (one
+/// noise sample per joint and step, the same for every run).
+struct Inputs<'a> {
+    traj: &'a Trajectory<f64>,
+    dt: f64,
+    steps: usize,
+    rng: ChaCha8Rng,
+    noise_q: Normal<f64>,
+    noise_v: Normal<f64>,
+    /// Per chunk drawn so far, its inputs until the chunk is recorded.
+    chunks: Vec<Option<Arc<Vec<StepInput>>>>,
+}
+
+impl Inputs<'_> {
+    /// The inputs of chunk `c`, drawing every chunk up to it first.
+    fn chunk(&mut self, c: usize) -> Arc<Vec<StepInput>> {
+        let (n, plan_time) = (self.traj.num_joints(), self.traj.duration());
+        while self.chunks.len() <= c {
+            let first = self.chunks.len() * CHUNK;
+            let drawn = (first..(first + CHUNK).min(self.steps))
+                .map(|k| {
+                    let t = k as f64 * self.dt;
+                    StepInput {
+                        // After the plan, hold its last point at rest.
+                        desired: self.traj.at_time(t.min(plan_time)),
+                        noise: (0..n)
+                            .map(|_| {
+                                [
+                                    sample(&self.noise_q, &mut self.rng),
+                                    sample(&self.noise_v, &mut self.rng),
+                                ]
+                            })
+                            .collect(),
+                    }
+                })
+                .collect();
+            self.chunks.push(Some(Arc::new(drawn)));
+        }
+        self.chunks[c]
+            .clone()
+            .expect("a chunk's inputs are kept until it is recorded")
+    }
+}
+
+/// The work of a run's three loops, shared by the threads that advance them.
+struct Schedule<'a> {
+    inputs: Inputs<'a>,
+    /// Per run (k, 2k, 3k substeps): its loop while no thread advances it, and the next chunk
+    /// it runs.
+    loops: [(Option<Loop>, usize); 3],
+    /// Per chunk not yet recorded (from `recorded` on), what each run did in it.
+    made: std::collections::VecDeque<[Option<Steps>; 3]>,
+    /// Chunks recorded.
+    recorded: usize,
+    chunks: usize,
+    /// The run has ended (diverged): nothing more is advanced.
+    ended: bool,
+}
+
+impl Schedule<'_> {
+    /// The next chunk to advance, if one may start now: that of the run furthest behind (the
+    /// finest of those, the longest work, on a tie), taking its loop and the chunk's inputs.
+    fn take_work(&mut self) -> Option<(usize, usize, Loop, Arc<Vec<StepInput>>)> {
+        if self.ended {
+            return None;
+        }
+        let limit = (self.recorded + LOOKAHEAD).min(self.chunks);
+        let r = (0..3)
+            .rev()
+            .filter(|&r| self.loops[r].0.is_some() && self.loops[r].1 < limit)
+            .min_by_key(|&r| self.loops[r].1)?;
+        let c = self.loops[r].1;
+        let lp = self.loops[r].0.take().expect("filtered on a free loop");
+        Some((r, c, lp, self.inputs.chunk(c)))
+    }
+
+    /// Run `r` made chunk `c`.
+    fn put_work(&mut self, r: usize, c: usize, lp: Loop, steps: Steps) {
+        self.loops[r] = (Some(lp), c + 1);
+        let i = c - self.recorded;
+        while self.made.len() <= i {
+            self.made.push_back([None, None, None]);
+        }
+        self.made[i][r] = Some(steps);
+    }
+
+    /// The next chunk to record, if all three runs have made it: its first step, inputs and
+    /// the runs' steps.
+    fn take_made(&mut self) -> Option<(usize, Arc<Vec<StepInput>>, [Steps; 3])> {
+        if self.made.front()?.iter().any(Option::is_none) {
+            return None;
+        }
+        let [a, b, c] = self.made.pop_front()?.map(|s| s.expect("checked"));
+        let chunk = self.recorded;
+        let inputs = self.inputs.chunks[chunk]
+            .take()
+            .expect("a chunk's inputs are kept until it is recorded");
+        self.recorded += 1;
+        Some((chunk * CHUNK, inputs, [a, b, c]))
+    }
+
+    /// Whether no more work will come: every chunk made, or the run ended.
+    fn finished(&self) -> bool {
+        self.ended || self.loops.iter().all(|(_, next)| *next >= self.chunks)
+    }
+}
+
+/// Advances the runs' chunks until none is left, as one of the threads sharing `schedule`.
+/// With `record`, this thread also records each chunk once all three runs have made it (so
+/// the observer is only called here); returns when everything is recorded or the run ended.
+fn work(
+    schedule: &Mutex<Schedule<'_>>,
+    wake: &Condvar,
+    controller: &ComputedTorque<'_>,
+    sim: &SimSettings,
+    mut record: Option<(&mut Combiner<'_>, &mut dyn Observer)>,
+) {
+    let lock = || schedule.lock().unwrap_or_else(|e| e.into_inner());
+    let mut s = lock();
+    loop {
+        if let Some((combiner, observer)) = &mut record
+            && let Some((first, inputs, runs)) = s.take_made()
+        {
+            drop(s);
+            let [a, b, c] = &runs;
+            let go_on = combiner.chunk(first, &inputs, [a, b, c], &mut **observer);
+            s = lock();
+            if !go_on || s.recorded == s.chunks {
+                s.ended = true;
+                wake.notify_all();
+                return;
+            }
+            // Room for the runs to move ahead.
+            wake.notify_all();
+            continue;
+        }
+        if let Some((r, c, mut lp, inputs)) = s.take_work() {
+            drop(s);
+            let steps = lp.run_chunk(&inputs, controller, sim);
+            s = lock();
+            s.put_work(r, c, lp, steps);
+            wake.notify_all();
+            continue;
+        }
+        if record.is_none() && s.finished() {
+            return;
+        }
+        s = wake.wait(s).unwrap_or_else(|e| e.into_inner());
+    }
+}
+
+/// The record of a run, built chunk by chunk from the three runs' steps.
+struct Combiner<'a> {
+    model: &'a Arm,
+    dt: f64,
+    plan_time: f64,
+    rec: SimRecord,
+    /// The extrapolated state of the current step.
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    /// Feedforward of the current step.
+    ff: Vec<f64>,
+    integration_error: Vec<f64>,
+    diverged_at: Option<f64>,
+}
+
+impl Combiner<'_> {
+    /// Records the chunk starting at step `first`: the inputs every run saw and what each run
+    /// (k, 2k, 3k substeps) did. Returns whether the run goes on: it ends at the first step a
+    /// run could not make or made non-finite.
+    fn chunk(
+        &mut self,
+        first: usize,
+        inputs: &[StepInput],
+        runs: [&Steps; 3],
+        observer: &mut dyn Observer,
+    ) -> bool {
+        let n = self.q.len();
+        let (q, qd, rec) = (&mut self.q, &mut self.qd, &mut self.rec);
+        for (c, input) in inputs.iter().enumerate() {
+            let k = first + c;
+            let t = k as f64 * self.dt;
+            let desired = &input.desired;
+            let [Some(cs), Some(ms), Some(fs)] = runs.map(|r| r.get(c)) else {
+                // A run stopped before this step: it failed at an earlier one, handled there.
+                self.diverged_at = Some(t);
+                return false;
+            };
+            for j in 0..n {
+                q[j] = 3.0 * fs.q[j] - 2.0 * ms.q[j];
+                qd[j] = 3.0 * fs.qd[j] - 2.0 * ms.qd[j];
+            }
+            let finite = |v: &[f64]| v.iter().all(|x| x.is_finite() && x.abs() <= DIVERGED);
+            if ![&cs, &ms, &fs].iter().all(|s| finite(s.q) && finite(s.qd)) {
+                self.diverged_at = Some(t);
+                return false;
+            }
+            if t <= self.plan_time + 1e-12 {
+                for j in 0..n {
+                    let coarser = 2.0 * ms.q[j] - cs.q[j];
+                    self.integration_error[j] =
+                        self.integration_error[j].max((q[j] - coarser).abs() / 2.0);
+                }
+            }
+            if ![&cs, &ms, &fs]
+                .iter()
+                .all(|s| s.torque.iter().all(|x| x.is_finite()))
+            {
+                self.diverged_at = Some(t);
+                return false;
+            }
+            self.model
+                .inverse_dynamics(&desired.q, &desired.qd, &desired.qdd, &mut self.ff);
+            rec.time.push(t);
+            for j in 0..n {
+                rec.planned[j].position.push(desired.q[j]);
+                rec.planned[j].velocity.push(desired.qd[j]);
+                rec.planned[j].acceleration.push(desired.qdd[j]);
+                let s = &mut rec.simulated[j];
+                s.position.push(q[j]);
+                // The previous step's acceleration: the velocity difference over it.
+                if let Some(&v) = s.velocity.last() {
+                    s.acceleration.push((qd[j] - v) / self.dt);
+                }
+                s.velocity.push(qd[j]);
+                rec.feedforward[j].push(self.ff[j]);
+                // The finest run's command is the one recorded.
+                rec.commanded[j].push(fs.commanded[j]);
+                rec.applied[j].push(fs.applied[j]);
+                rec.error[j].push(desired.q[j] - q[j]);
+            }
+            rec.saturated.push(fs.saturated);
+            if k > 0 {
+                observer.step(rec, k - 1);
+            }
+        }
+        true
     }
 }
 
@@ -304,8 +619,10 @@ impl Loop {
 /// the run cannot be afforded ([`control_steps`]).
 ///
 /// The three runs (k, 2k, 3k substeps) share only the desired states and the noise samples, so
-/// they advance chunk by chunk on two threads (the finest alone, the other two together: about
-/// equal work); every number is what one thread would compute.
+/// they advance a chunk of control steps at a time on two threads, each thread taking the run
+/// that is furthest behind (their work differs 1 : 1.6 : 2.2, so no fixed split of three runs
+/// over two threads balances). This thread records each chunk once all three have made it.
+/// Every number is what one thread would compute.
 pub fn simulate_observed(
     scenario: &Scenario,
     traj: &Trajectory<f64>,
@@ -328,21 +645,36 @@ pub fn simulate_observed(
         qd: vec![0.0; n],
         qm: vec![0.0; n],
         qdm: vec![0.0; n],
+        acc: vec![0.0; n],
+        commanded: vec![0.0; n],
+        applied: vec![0.0; n],
         torque: vec![0.0; n],
-        chunk: Vec::with_capacity(CHUNK),
+        stopped: false,
     };
-    // The same run at k, 2k and 3k substeps.
-    let k = sim.substeps;
-    let mut loops = [new_loop(k), new_loop(2 * k), new_loop(3 * k)];
     let controller = ComputedTorque::new(
         model,
         sim.natural_frequency,
         sim.damping_ratio,
         scenario.limits.torque.as_deref(),
     );
-    let mut rng = ChaCha8Rng::seed_from_u64(sim.seed);
-    let noise_q = Normal::new(0.0, sim.position_noise).map_err(|e| e.to_string())?;
-    let noise_v = Normal::new(0.0, sim.velocity_noise).map_err(|e| e.to_string())?;
+    // The same run at k, 2k and 3k substeps.
+    let k = sim.substeps;
+    let schedule = Mutex::new(Schedule {
+        inputs: Inputs {
+            traj,
+            dt,
+            steps,
+            rng: ChaCha8Rng::seed_from_u64(sim.seed),
+            noise_q: Normal::new(0.0, sim.position_noise).map_err(|e| e.to_string())?,
+            noise_v: Normal::new(0.0, sim.velocity_noise).map_err(|e| e.to_string())?,
+            chunks: Vec::new(),
+        },
+        loops: [k, 2 * k, 3 * k].map(|m| (Some(new_loop(m)), 0)),
+        made: Default::default(),
+        recorded: 0,
+        chunks: steps.div_ceil(CHUNK),
+        ended: false,
+    });
 
     let series = || JointSeries {
         position: Vec::with_capacity(steps),
@@ -350,100 +682,43 @@ pub fn simulate_observed(
         acceleration: Vec::with_capacity(steps),
     };
     let per_joint = || vec![Vec::with_capacity(steps); n];
-    let mut rec = SimRecord {
-        time: Vec::with_capacity(steps),
-        planned: (0..n).map(|_| series()).collect(),
-        simulated: (0..n).map(|_| series()).collect(),
-        feedforward: per_joint(),
-        commanded: per_joint(),
-        applied: per_joint(),
-        error: per_joint(),
-        saturated: Vec::with_capacity(steps),
+    let mut combiner = Combiner {
+        model,
+        dt,
+        plan_time,
+        rec: SimRecord {
+            time: Vec::with_capacity(steps),
+            planned: (0..n).map(|_| series()).collect(),
+            simulated: (0..n).map(|_| series()).collect(),
+            feedforward: per_joint(),
+            commanded: per_joint(),
+            applied: per_joint(),
+            error: per_joint(),
+            saturated: Vec::with_capacity(steps),
+        },
+        q: vec![0.0; n],
+        qd: vec![0.0; n],
+        ff: vec![0.0; n],
+        integration_error: vec![0.0; n],
+        diverged_at: None,
     };
-    let mut ff = vec![0.0; n];
-    let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
-    let mut integration_error = vec![0.0_f64; n];
-    let mut diverged_at = None;
-    let mut inputs: Vec<StepInput> = Vec::with_capacity(CHUNK);
-    let mut first = 0;
-    'run: while first < steps {
-        let last = (first + CHUNK).min(steps);
-        inputs.clear();
-        for k in first..last {
-            let t = k as f64 * dt;
-            // After the plan, hold its last point at rest.
-            let desired = traj.at_time(t.min(plan_time));
-            // One noise sample per joint and step, the same for every run.
-            let noise = (0..n)
-                .map(|_| [sample(&noise_q, &mut rng), sample(&noise_v, &mut rng)])
-                .collect();
-            inputs.push(StepInput { desired, noise });
-        }
-        let [coarse, middle, fine] = &mut loops;
-        std::thread::scope(|scope| {
-            scope.spawn(|| fine.run_chunk(&inputs, &controller, sim));
-            coarse.run_chunk(&inputs, &controller, sim);
-            middle.run_chunk(&inputs, &controller, sim);
-        });
-        for (c, input) in inputs.iter().enumerate() {
-            let k = first + c;
-            let t = k as f64 * dt;
-            let desired = &input.desired;
-            let step = [&loops[0], &loops[1], &loops[2]].map(|l| l.chunk.get(c));
-            let [Some(cs), Some(ms), Some(fs)] = step else {
-                // A run stopped before this step: it failed at an earlier one, handled there.
-                diverged_at = Some(t);
-                break 'run;
-            };
-            for j in 0..n {
-                q[j] = 3.0 * fs.q[j] - 2.0 * ms.q[j];
-                qd[j] = 3.0 * fs.qd[j] - 2.0 * ms.qd[j];
-            }
-            let finite = |v: &[f64]| v.iter().all(|x| x.is_finite() && x.abs() <= DIVERGED);
-            if ![cs, ms, fs].iter().all(|s| finite(&s.q) && finite(&s.qd)) {
-                diverged_at = Some(t);
-                break 'run;
-            }
-            if t <= plan_time + 1e-12 {
-                for j in 0..n {
-                    let coarser = 2.0 * ms.q[j] - cs.q[j];
-                    integration_error[j] = integration_error[j].max((q[j] - coarser).abs() / 2.0);
-                }
-            }
-            if ![cs, ms, fs]
-                .iter()
-                .all(|s| s.torque.iter().all(|x| x.is_finite()))
-            {
-                diverged_at = Some(t);
-                break 'run;
-            }
-            // The finest run's command is the one recorded.
-            let cmd = &fs.command;
-            model.inverse_dynamics(&desired.q, &desired.qd, &desired.qdd, &mut ff);
-            rec.time.push(t);
-            for j in 0..n {
-                rec.planned[j].position.push(desired.q[j]);
-                rec.planned[j].velocity.push(desired.qd[j]);
-                rec.planned[j].acceleration.push(desired.qdd[j]);
-                let s = &mut rec.simulated[j];
-                s.position.push(q[j]);
-                // The previous step's acceleration: the velocity difference over it.
-                if let Some(&v) = s.velocity.last() {
-                    s.acceleration.push((qd[j] - v) / dt);
-                }
-                s.velocity.push(qd[j]);
-                rec.feedforward[j].push(ff[j]);
-                rec.commanded[j].push(cmd.commanded[j]);
-                rec.applied[j].push(cmd.applied[j]);
-                rec.error[j].push(desired.q[j] - q[j]);
-            }
-            rec.saturated.push(cmd.saturated);
-            if k > 0 {
-                observer.step(&rec, k - 1);
-            }
-        }
-        first = last;
-    }
+    let wake = Condvar::new();
+    std::thread::scope(|scope| {
+        scope.spawn(|| work(&schedule, &wake, &controller, sim, None));
+        work(
+            &schedule,
+            &wake,
+            &controller,
+            sim,
+            Some((&mut combiner, observer)),
+        );
+    });
+    let Combiner {
+        mut rec,
+        integration_error,
+        diverged_at,
+        ..
+    } = combiner;
     // The last step has no next velocity: its acceleration repeats the one before.
     for s in &mut rec.simulated {
         let last = s.acceleration.last().copied().unwrap_or(0.0);
