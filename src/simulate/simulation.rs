@@ -492,6 +492,8 @@ fn work(
     mut record: Option<(&mut Combiner<'_>, &mut dyn Observer)>,
 ) {
     let lock = || schedule.lock().unwrap_or_else(|e| e.into_inner());
+    // Declared before the lock's guard, so dropped after it.
+    let _end = EndOnUnwind { schedule, wake };
     let mut s = lock();
     loop {
         if let Some((combiner, observer)) = &mut record
@@ -518,11 +520,48 @@ fn work(
             wake.notify_all();
             continue;
         }
-        if record.is_none() && s.finished() {
+        if s.ended || (record.is_none() && s.finished()) {
             return;
         }
         s = wake.wait(s).unwrap_or_else(|e| e.into_inner());
     }
+}
+
+/// Ends the schedule if its thread unwinds (a panic in a run or the observer), so that the
+/// other thread stops waiting for work that will never come; the panic then reaches the
+/// caller ([`advance`]).
+struct EndOnUnwind<'a, 'b> {
+    schedule: &'a Mutex<Schedule<'b>>,
+    wake: &'a Condvar,
+}
+
+impl Drop for EndOnUnwind<'_, '_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            let mut s = self.schedule.lock().unwrap_or_else(|e| e.into_inner());
+            s.ended = true;
+            self.wake.notify_all();
+        }
+    }
+}
+
+/// Advances and records every chunk of `schedule` on two threads (this one records). A panic
+/// on either thread ends both and is resumed here.
+fn advance(
+    schedule: &Mutex<Schedule<'_>>,
+    controller: &ComputedTorque<'_>,
+    sim: &SimSettings,
+    combiner: &mut Combiner<'_>,
+    observer: &mut dyn Observer,
+) {
+    let wake = Condvar::new();
+    std::thread::scope(|scope| {
+        let helper = scope.spawn(|| work(schedule, &wake, controller, sim, None));
+        work(schedule, &wake, controller, sim, Some((combiner, observer)));
+        if let Err(panic) = helper.join() {
+            std::panic::resume_unwind(panic);
+        }
+    });
 }
 
 /// The record of a run, built chunk by chunk from the three runs' steps.
@@ -628,6 +667,17 @@ pub fn simulate_observed(
     traj: &Trajectory<f64>,
     observer: &mut dyn Observer,
 ) -> Result<SimReport, String> {
+    simulate_loops(scenario, traj, observer, |_, l| l)
+}
+
+/// [`simulate_observed`] with each run's loop passed through `adjust` (with the run's index)
+/// before it starts: the tests' way to break one.
+fn simulate_loops(
+    scenario: &Scenario,
+    traj: &Trajectory<f64>,
+    observer: &mut dyn Observer,
+    adjust: impl Fn(usize, Loop) -> Loop,
+) -> Result<SimReport, String> {
     let clock = Instant::now();
     let sim = &scenario.sim;
     let model = &scenario.arm;
@@ -669,7 +719,7 @@ pub fn simulate_observed(
             noise_v: Normal::new(0.0, sim.velocity_noise).map_err(|e| e.to_string())?,
             chunks: Vec::new(),
         },
-        loops: [k, 2 * k, 3 * k].map(|m| (Some(new_loop(m)), 0)),
+        loops: [0, 1, 2].map(|r| (Some(adjust(r, new_loop((r + 1) * k))), 0)),
         made: Default::default(),
         recorded: 0,
         chunks: steps.div_ceil(CHUNK),
@@ -702,17 +752,7 @@ pub fn simulate_observed(
         integration_error: vec![0.0; n],
         diverged_at: None,
     };
-    let wake = Condvar::new();
-    std::thread::scope(|scope| {
-        scope.spawn(|| work(&schedule, &wake, &controller, sim, None));
-        work(
-            &schedule,
-            &wake,
-            &controller,
-            sim,
-            Some((&mut combiner, observer)),
-        );
-    });
+    advance(&schedule, &controller, sim, &mut combiner, observer);
     let Combiner {
         mut rec,
         integration_error,
@@ -831,5 +871,85 @@ fn summarise(
         first_saturation: rec.saturated.iter().position(|&s| s).map(|k| rec.time[k]),
         wall_time_s: wall.as_secs_f64(),
         real_time_factor: duration / wall.as_secs_f64().max(1e-12),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An observer that panics at step `at`.
+    struct PanicAt(usize);
+
+    impl Observer for PanicAt {
+        fn step(&mut self, _: &SimRecord, k: usize) {
+            assert!(k < self.0, "the observer fails at step {k}");
+        }
+    }
+
+    fn p1() -> (Scenario, Trajectory<f64>) {
+        let sc = crate::scenario::load(std::path::Path::new("scenarios/p1-2r-three-points.toml"))
+            .expect("shipped scenario loads");
+        let traj = crate::plan::plan(&sc).expect("plans").trajectory;
+        (sc, traj)
+    }
+
+    fn message(panic: Box<dyn std::any::Any + Send>) -> String {
+        panic
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_default()
+    }
+
+    /// How long the test waits for the runs to end (s) before calling it a hang: they take
+    /// about 0.2 s.
+    const HANG_S: u64 = 60;
+
+    #[test]
+    fn a_panic_on_either_thread_ends_the_run_with_that_panic() {
+        let (done, ended) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            panics_end_the_run();
+            let _ = done.send(());
+        });
+        match ended.recv_timeout(std::time::Duration::from_secs(HANG_S)) {
+            Ok(()) => {}
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                panic!("the runs hung: no end after {HANG_S} s")
+            }
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                panic!("an assertion failed (its message is above)")
+            }
+        }
+    }
+
+    fn panics_end_the_run() {
+        // Whichever thread a run is on (the schedule decides), a panic in it or in the
+        // observer must reach the caller with its message, not leave the other thread
+        // waiting for ever.
+        let (sc, traj) = p1();
+        for broken in 0..3 {
+            let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                simulate_loops(&sc, &traj, &mut (), |r, mut l| {
+                    if r == broken {
+                        // Too short for the arm's state: the run panics at its first step.
+                        l.q = vec![0.0; 1];
+                    }
+                    l
+                })
+            }));
+            let panic = run.expect_err("the broken run panics");
+            assert!(message(panic).contains("out of"), "run {broken}");
+        }
+        for at in [0, 1, 3 * CHUNK + 7] {
+            let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                simulate_observed(&sc, &traj, &mut PanicAt(at))
+            }));
+            let panic = run.expect_err("the observer panics");
+            assert!(message(panic).contains("the observer fails"), "step {at}");
+        }
+        // Unbroken, the same run completes.
+        assert!(simulate_loops(&sc, &traj, &mut (), |_, l| l).is_ok());
     }
 }
