@@ -1,6 +1,7 @@
 //! armcheck's optima against an independent solver: `tests/reference/peer_planner.py` poses the
-//! same problem from the scenario file in CasADi (sharing no code with armcheck) and solves it
-//! with IPOPT, in the virtualenv `.ci/setup-readers` makes.
+//! same problem from the scenario file in CasADi (sharing no code with armcheck; a URDF arm's
+//! dynamics through `tests/reference/urdf_arm.py`) and solves it with IPOPT, in the virtualenv
+//! `.ci/setup-readers` makes.
 
 mod common;
 
@@ -26,19 +27,29 @@ const TORQUE_GRID: usize = 64;
 /// Where position limits apply, the reference bounds the position on a grid of
 /// `POSITION_GRID` fractions per segment, a relaxation of armcheck's exact extrema: its T may
 /// only be lower, by at most this (measured on P3 with a position limit: 5.4e-8 with 256 and
-/// 1024 intervals, the reference's position passing the limit by 1.0e-8 rad between grid points).
+/// 1024 intervals, the reference's position passing the limit by 1.0e-8 rad between grid points;
+/// with 256: UR5e's elbow at its URDF limit 7.4e-8, the Stanford arm's boom at its stroke limit
+/// 2.4e-7).
 const POSITION_GRID_T_REL_TOL: f64 = 1e-6;
 /// Position grid intervals per segment of the reference.
 const POSITION_GRID: usize = 256;
+/// Torque grid intervals per segment of the reference on the 6-joint URDF arms, whose symbolic
+/// set-up grows with it (about 20 s a scenario with 16, 50 s with 64); measured: the same T to
+/// 1e-15 with 16 and with 64 on `puma560-five-points` and `ur5e-elbow-at-its-limit`.
+const URDF_TORQUE_GRID: usize = 16;
 
 fn ipopt_total_time(file: &Path) -> f64 {
+    ipopt_total_time_on(file, TORQUE_GRID)
+}
+
+fn ipopt_total_time_on(file: &Path, torque_grid: usize) -> f64 {
     let out = python(
         "tests/reference/peer_planner.py",
         &[
             file.to_str().unwrap(),
             "1",
             "--ipopt-only",
-            &format!("--torque-samples={TORQUE_GRID}"),
+            &format!("--torque-samples={torque_grid}"),
             &format!("--position-samples={POSITION_GRID}"),
         ],
     );
@@ -58,10 +69,14 @@ fn ipopt_total_time(file: &Path) -> f64 {
 }
 
 fn assert_same_optimum(file: &Path) {
+    assert_same_optimum_on(file, TORQUE_GRID);
+}
+
+fn assert_same_optimum_on(file: &Path, torque_grid: usize) {
     let sc = scenario::load(file).unwrap();
     let p = plan::plan(&sc).unwrap();
     assert_eq!(p.status, plan::PlanStatus::Converged, "{}", sc.name);
-    let (ours, theirs) = (p.total_time(), ipopt_total_time(file));
+    let (ours, theirs) = (p.total_time(), ipopt_total_time_on(file, torque_grid));
     let rel = (ours - theirs) / theirs;
     if !sc.position_limits.is_empty() {
         assert!(
@@ -94,6 +109,25 @@ fn the_thesis_problems_have_ipopts_optima() {
         "p3-3r-circle-position-limit",
     ] {
         assert_same_optimum(Path::new(&format!("scenarios/{name}.toml")));
+    }
+}
+
+#[test]
+fn urdf_arms_have_ipopts_optima() {
+    // Spatial 6-joint chains: the reference reads the URDF through Pinocchio and computes
+    // torques with its own RNEA (checked against Pinocchio's to 1e-9 before use). One scenario
+    // per shipped 6-axis arm, between them all four kinds of limit, URDF position limits active
+    // (UR5e's elbow, the Stanford arm's prismatic boom) and gravity holding a torque near its
+    // limit (the Stanford arm's shoulder).
+    for name in [
+        "puma560-five-points",
+        "ur5e-elbow-at-its-limit",
+        "stanford-boom-at-its-stroke-limit",
+    ] {
+        assert_same_optimum_on(
+            Path::new(&format!("scenarios/{name}.toml")),
+            URDF_TORQUE_GRID,
+        );
     }
 }
 

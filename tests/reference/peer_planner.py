@@ -12,6 +12,9 @@ to, per joint with a limit (each scaled by its limit):
   position (given `[limits] position`) at the virtual knots and at POSITION_SAMPLES evenly
   spaced fractions of every segment (a grid: armcheck bounds the exact extrema),
   h >= min_interval.
+A URDF arm (`[arm] urdf`) takes its joints from Pinocchio's parse of the file, its limits from
+the URDF where the scenario gives none, and its torques from `urdf_arm.torques`, an RNEA
+written here and checked against Pinocchio's before use (printed as "rnea_vs_pinocchio").
 The spline is posed in its banded form: the knot accelerations M and the two virtual knot
 positions are variables too, tied to h by the spline's equations as equality constraints (the
 sparse problem IPOPT is good at; SLSQP gets the same one). Torque on a grid is the one
@@ -37,6 +40,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import urdf_arm  # noqa: E402
 from tight_family import segment, spline, torques  # noqa: E402
 
 TORQUE_SAMPLES = 16  # per segment, fractions 0, 1/16, ..., 1
@@ -47,9 +51,18 @@ BUDGET_S = 10.0  # no further repeats of a solver once its solves took this long
 def load(path):
     sc = tomllib.loads(pathlib.Path(path).read_text())
     deg = sc.get("angle_unit", "rad") == "deg"
-    scale = math.pi / 180 if deg else 1.0
-    points = np.array(sc["path"]["points"], dtype=float) * scale
+    points = np.array(sc["path"]["points"], dtype=float)
     nj = points.shape[1]
+    urdf = "urdf" in sc["arm"]
+    if urdf:
+        arm = urdf_arm.load(path, sc["arm"])
+        prismatic = np.array([j["prismatic"] for j in arm["joints"]])
+    else:
+        arm = {"gravity": sc["arm"].get("gravity", 0.0), "links": sc["arm"].get("links")}
+        prismatic = np.zeros(nj, dtype=bool)
+    # Angles in the scenario's unit, a prismatic joint's positions in metres.
+    scale = np.where(prismatic, 1.0, math.pi / 180 if deg else 1.0)
+    points = points * scale
     limits = {}
     for k in ("velocity", "acceleration", "jerk", "torque"):
         v = sc.get("limits", {}).get(k)
@@ -59,15 +72,23 @@ def load(path):
         limits[k] = v * (scale if k != "torque" else 1.0)
     position = sc.get("limits", {}).get("position")
     if position is not None:
-        pairs = np.array(position, dtype=float) * scale
-        limits["position"] = np.broadcast_to(pairs, (nj, 2)).copy()
-    arm = {"gravity": sc["arm"].get("gravity", 0.0), "links": sc["arm"].get("links")}
+        pairs = np.broadcast_to(np.array(position, dtype=float), (nj, 2)) * scale[:, None]
+        limits["position"] = [tuple(p) for p in pairs]
+    if urdf:
+        # The URDF's limits where the scenario gives none (armcheck's rule, README).
+        for k, v in urdf_arm.limits(arm).items():
+            limits.setdefault(k, v)
+        if not any(p is not None for p in limits["position"]):
+            del limits["position"]
     h_min = sc.get("plan", {}).get("min_interval", 0.01)
     return arm, points, limits, h_min
 
 
 def torques_ca(arm, q, qd, qdd):
-    """`tight_family.torques` for one instant, on CasADi symbols (lists of joints)."""
+    """`tight_family.torques` for one instant, on CasADi symbols (lists of joints); a URDF
+    arm's by `urdf_arm.torques`."""
+    if "joints" in arm:
+        return urdf_arm.torques(arm, q, qd, qdd)
     g = arm["gravity"]
     links = arm["links"]
     n = len(links)
@@ -153,6 +174,8 @@ def build(arm, points, limits, h_min):
             ineq += [(mk[i + 1] - mk[i]) / h[i] / jl for i in range(ns)]
     if "position" in limits:
         for j in range(nj):
+            if limits["position"][j] is None:
+                continue
             lo, hi = limits["position"][j]
             scaled = lambda p: (2 * p - (hi + lo)) / (hi - lo)  # noqa: E731  in [-1, 1]
             q, _ = knots[j]
@@ -172,11 +195,13 @@ def build(arm, points, limits, h_min):
 
 
 def start(arm, points, limits, h_min):
-    """One feasible start: chord-length intervals scaled up until every limit holds (dense)."""
+    """A start: chord-length intervals scaled up until every limit holds (dense), or until
+    scaling stops helping (a torque that gravity alone holds near its limit)."""
     m, nj = points.shape
     chords = np.r_[0.0, np.abs(np.diff(points, axis=0)).max(axis=1), 0.0] + 1e-3
     h = np.maximum(chords / chords.sum() * (m + 1), h_min)
     s = np.linspace(0, 1, 64)
+    previous = math.inf
     for _ in range(60):
         splines = [spline(points[:, j], h) for j in range(nj)]
         worst = 0.0
@@ -185,12 +210,14 @@ def start(arm, points, limits, h_min):
             vals = {"velocity": np.array([x[1] for x in st]), "acceleration": np.array([x[2] for x in st]),
                     "jerk": np.array([x[3] for x in st])}
             if "torque" in limits:
-                vals["torque"] = torques(arm, np.array([x[0] for x in st]), vals["velocity"], vals["acceleration"])
+                tau = urdf_arm.torques_numeric if "joints" in arm else torques
+                vals["torque"] = tau(arm, np.array([x[0] for x in st]), vals["velocity"], vals["acceleration"])
             for k, lim in limits.items():
                 if k != "position":  # uniform scaling of h leaves the positions' shape as is
                     worst = max(worst, (np.abs(vals[k]).max(axis=1) / lim).max())
-        if worst <= 0.9:
+        if worst <= 0.9 or worst > previous - 1e-3:
             break
+        previous = worst
         h = h * 1.5
     splines = [spline(points[:, j], h) for j in range(nj)]
     mks = [mk[1:-1] for _, mk in splines]
@@ -215,6 +242,8 @@ def main():
     lbg = [0] * neq + [-1] * nineq
     ubg = [0] * neq + [1] * nineq
     out = {"scenario": pathlib.Path(path).stem, "variables": int(x.shape[0]), "constraints": neq + nineq}
+    if "joints" in arm:
+        out["rnea_vs_pinocchio"] = urdf_arm.check(arm)
 
     ipopt = ca.nlpsol("ipopt", "ipopt", {"x": x, "f": f, "g": g},
                       {"ipopt.print_level": 0, "print_time": False, "ipopt.tol": 1e-10,
