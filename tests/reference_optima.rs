@@ -38,11 +38,8 @@ const POSITION_GRID: usize = 256;
 /// 1e-15 with 16 and with 64 on `puma560-five-points` and `ur5e-elbow-at-its-limit`.
 const URDF_TORQUE_GRID: usize = 16;
 
-fn ipopt_total_time(file: &Path) -> f64 {
-    ipopt_total_time_on(file, TORQUE_GRID)
-}
-
-fn ipopt_total_time_on(file: &Path, torque_grid: usize) -> f64 {
+/// IPOPT's T for `file`, torque bounded on `torque_grid` intervals per segment.
+fn ipopt_total_time(file: &Path, torque_grid: usize) -> f64 {
     let out = python(
         "tests/reference/peer_planner.py",
         &[
@@ -76,7 +73,7 @@ fn assert_same_optimum_on(file: &Path, torque_grid: usize) {
     let sc = scenario::load(file).unwrap();
     let p = plan::plan(&sc).unwrap();
     assert_eq!(p.status, plan::PlanStatus::Converged, "{}", sc.name);
-    let (ours, theirs) = (p.total_time(), ipopt_total_time_on(file, torque_grid));
+    let (ours, theirs) = (p.total_time(), ipopt_total_time(file, torque_grid));
     let rel = (ours - theirs) / theirs;
     if !sc.position_limits.is_empty() {
         assert!(
