@@ -79,6 +79,7 @@ const KEYS: &[&str] = &[
     "description",
     "angle_unit",
     "gravity",
+    "armature",
     "links",
     "points",
     "velocity",

@@ -175,6 +175,7 @@ struct RawChecks {
 )]
 struct RawArm {
     gravity: Option<RawGravity>,
+    armature: Option<PerJoint>,
     links: Option<Vec<RawLink>>,
     urdf: Option<String>,
     base_link: Option<String>,
@@ -612,7 +613,11 @@ impl Validator<'_> {
             AngleUnit::Rad => "rad",
             AngleUnit::Deg => "deg",
         };
-        let (arm, urdf_limits, visuals) = self.arm(&raw.arm)?;
+        let (mut arm, urdf_limits, visuals) = self.arm(&raw.arm)?;
+        let armature = self.armature(&raw.arm.armature, &arm)?;
+        for (joint, a) in arm.joints.iter_mut().zip(armature) {
+            joint.armature = a;
+        }
         if raw.angle_unit == AngleUnit::Deg
             && arm
                 .joints
@@ -1029,6 +1034,39 @@ impl Validator<'_> {
     }
 
     /// One quantity's limits: a number or one per joint, each in [`bounds::LIMIT_RANGE`] (SI).
+    /// `[arm] armature`: per joint, kg m² (kg for a prismatic joint), from 0 to
+    /// [`bounds::MAX_INERTIA`].
+    fn armature(&self, value: &Option<PerJoint>, arm: &Arm) -> Result<Vec<f64>, ScenarioError> {
+        use Step::{Index, Key};
+        let at = [Key("arm"), Key("armature")];
+        let values = self.per_joint(&at, value, arm.num_joints(), 0.0, 1.0)?;
+        let max = bounds::MAX_INERTIA;
+        if let Some(j) = values
+            .iter()
+            .position(|v| !(v.is_finite() && (0.0..=max).contains(v)))
+        {
+            let mut at = at.to_vec();
+            if matches!(value, Some(PerJoint::Each(_))) {
+                at.push(Index(j));
+            }
+            let unit = if arm.joints[j].kind == crate::model::JointKind::Prismatic {
+                "kg"
+            } else {
+                "kg m^2"
+            };
+            return Err(self.error(
+                &at,
+                format!(
+                    "joint {} armature must be from 0 to {} {unit} (a drive's reflected inertia), got {}",
+                    j + 1,
+                    format::num(max),
+                    format::num(values[j])
+                ),
+            ));
+        }
+        Ok(values)
+    }
+
     fn limit(
         &self,
         quantity: Quantity,
@@ -1038,22 +1076,12 @@ impl Validator<'_> {
         angle: &str,
     ) -> Result<Option<Vec<f64>>, ScenarioError> {
         use Step::{Index, Key};
-        let Some(value) = value else { return Ok(None) };
+        if value.is_none() {
+            return Ok(None);
+        }
         let name = quantity.name();
         let at = [Key("limits"), Key(name)];
-        let values = match value {
-            PerJoint::All(v) => vec![*v; n],
-            PerJoint::Each(v) if v.len() == n => v.clone(),
-            PerJoint::Each(v) => {
-                return Err(self.error(
-                    &at,
-                    format!(
-                        "{} values given for {n} joints; give one per joint or a single number",
-                        v.len()
-                    ),
-                ));
-            }
-        };
+        let values = self.per_joint(&at, value, n, 0.0, 1.0)?;
         let (scale, unit_name) = match quantity {
             Quantity::Velocity => (unit, format!("{angle}/s")),
             Quantity::Acceleration => (unit, format!("{angle}/s^2")),
@@ -1067,7 +1095,7 @@ impl Validator<'_> {
             .position(|v| !(v.is_finite() && (lo..=hi).contains(v)))
         {
             let mut at = at.to_vec();
-            if matches!(value, PerJoint::Each(_)) {
+            if matches!(value, Some(PerJoint::Each(_))) {
                 at.push(Index(j));
             }
             return Err(self.error(

@@ -87,6 +87,7 @@ fn rapier_mass_matrix_equals_model_for_every_shipped_urdf_arm() {
         "stanford-five-points",
         "ur5e-six-points",
         "p1-2r-three-points-urdf",
+        "puma560-with-its-motors",
     ]
     .iter()
     .enumerate()
@@ -211,7 +212,12 @@ fn extrapolated_plant_is_far_closer_to_rk4_than_any_one_run() {
     // beat a single run at 4x the substeps of the finest run by an order of magnitude.
     use armcheck::simulate::settings::DEFAULT_SUBSTEPS;
     let k = DEFAULT_SUBSTEPS;
-    for name in ["p1-2r-three-points", "p2-2r-ten-points"] {
+    // The PUMA with its drives' armature: the plant's and the model's must be the same one.
+    for name in [
+        "p1-2r-three-points",
+        "p2-2r-ten-points",
+        "puma560-with-its-motors",
+    ] {
         let extrapolated = open_loop_divergence(name, &[2 * k, 3 * k], &[-2.0, 3.0], 0.5);
         let single = open_loop_divergence(name, &[12 * k], &[1.0], 0.5);
         eprintln!(

@@ -35,8 +35,14 @@ const POSITION_GRID_T_REL_TOL: f64 = 1e-6;
 const POSITION_GRID: usize = 256;
 /// Torque grid intervals per segment of the reference on the 6-joint URDF arms, whose symbolic
 /// set-up grows with it (about 20 s a scenario with 16, 50 s with 64); measured: the same T to
-/// 1e-15 with 16 and with 64 on `puma560-five-points` and `ur5e-elbow-at-its-limit`.
+/// 1e-15 with 16 and with 64 on `puma560-five-points` and `ur5e-elbow-at-its-limit`, whose
+/// torque limits bind at knots.
 const URDF_TORQUE_GRID: usize = 16;
+/// The same where a torque limit binds inside a segment (`puma560-with-its-motors`, the
+/// shoulder's): measured T gaps of 3.6e-4 with 16, 4.4e-6 with 64 and 2.3e-6 with 256, where
+/// armcheck's exact re-check of IPOPT's intervals finds the shoulder at 47.00004 N m against
+/// its 47 between grid points.
+const URDF_INTERIOR_TORQUE_GRID: usize = 64;
 
 /// IPOPT's T for `file`, torque bounded on `torque_grid` intervals per segment.
 fn ipopt_total_time(file: &Path, torque_grid: usize) -> f64 {
@@ -75,25 +81,24 @@ fn assert_same_optimum_on(file: &Path, torque_grid: usize) {
     assert_eq!(p.status, plan::PlanStatus::Converged, "{}", sc.name);
     let (ours, theirs) = (p.total_time(), ipopt_total_time(file, torque_grid));
     let rel = (ours - theirs) / theirs;
-    if !sc.position_limits.is_empty() {
-        assert!(
-            (-KINEMATIC_T_REL_TOL..=POSITION_GRID_T_REL_TOL).contains(&rel),
-            "{}: armcheck T = {ours}, IPOPT (position on a grid) {theirs}: {rel:.2e}",
-            sc.name
-        );
-    } else if sc.limits.torque.is_some() {
-        assert!(
-            (-KINEMATIC_T_REL_TOL..=TORQUE_GRID_T_REL_TOL).contains(&rel),
-            "{}: armcheck T = {ours}, IPOPT (torque on a grid) {theirs}: {rel:.2e}",
-            sc.name
-        );
+    // Each grid the reference bounds a limit on relaxes it: its T may be lower by their slacks.
+    let (position, torque) = (!sc.position_limits.is_empty(), sc.limits.torque.is_some());
+    let slack = if position {
+        POSITION_GRID_T_REL_TOL
     } else {
-        assert!(
-            rel.abs() <= KINEMATIC_T_REL_TOL,
-            "{}: armcheck T = {ours}, IPOPT {theirs}: {rel:.2e}",
-            sc.name
-        );
-    }
+        0.0
+    } + if torque { TORQUE_GRID_T_REL_TOL } else { 0.0 };
+    let grids = match (position, torque) {
+        (true, true) => " (position and torque on grids)",
+        (true, false) => " (position on a grid)",
+        (false, true) => " (torque on a grid)",
+        (false, false) => "",
+    };
+    assert!(
+        (-KINEMATIC_T_REL_TOL..=KINEMATIC_T_REL_TOL.max(slack)).contains(&rel),
+        "{}: armcheck T = {ours}, IPOPT{grids} {theirs}: {rel:.2e}",
+        sc.name
+    );
 }
 
 #[test]
@@ -116,15 +121,14 @@ fn urdf_arms_have_ipopts_optima() {
     // per shipped 6-axis arm, between them all four kinds of limit, URDF position limits active
     // (UR5e's elbow, the Stanford arm's prismatic boom) and gravity holding a torque near its
     // limit (the Stanford arm's shoulder).
-    for name in [
-        "puma560-five-points",
-        "ur5e-elbow-at-its-limit",
-        "stanford-boom-at-its-stroke-limit",
+    // The PUMA with its drives' armature: the reference adds armature x acceleration too.
+    for (name, grid) in [
+        ("puma560-five-points", URDF_TORQUE_GRID),
+        ("ur5e-elbow-at-its-limit", URDF_TORQUE_GRID),
+        ("stanford-boom-at-its-stroke-limit", URDF_TORQUE_GRID),
+        ("puma560-with-its-motors", URDF_INTERIOR_TORQUE_GRID),
     ] {
-        assert_same_optimum_on(
-            Path::new(&format!("scenarios/{name}.toml")),
-            URDF_TORQUE_GRID,
-        );
+        assert_same_optimum_on(Path::new(&format!("scenarios/{name}.toml")), grid);
     }
 }
 

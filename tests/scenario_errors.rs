@@ -211,6 +211,38 @@ fn negative_gravity() {
 }
 
 #[test]
+fn armature_out_of_range_or_of_the_wrong_length() {
+    expect_error(
+        &edit("gravity = 9.81", "gravity = 9.81\narmature = [0.5, -1.0]"),
+        6,
+        "arm.armature[1]",
+        "joint 2 armature must be from 0 to 1e+9 kg m^2",
+    );
+    expect_error(
+        &edit(
+            "gravity = 9.81",
+            "gravity = 9.81\narmature = [0.5, 0.2, 0.1]",
+        ),
+        6,
+        "arm.armature",
+        "3 values given for 2 joints",
+    );
+    expect_error(
+        &edit("gravity = 9.81", "gravity = 9.81\narmature = nan"),
+        6,
+        "arm.armature",
+        "got NaN",
+    );
+    // One number for every joint.
+    let sc = scenario::parse(
+        &edit("gravity = 9.81", "gravity = 9.81\narmature = 0.25"),
+        Path::new("base.toml"),
+    )
+    .unwrap();
+    assert!(sc.arm.joints.iter().all(|j| j.armature == 0.25));
+}
+
+#[test]
 fn unclosed_table_header() {
     expect_error(&edit("[path]", "[path"), 11, "path", "unclosed table");
 }

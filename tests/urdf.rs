@@ -20,12 +20,14 @@ const PINOCCHIO_REL_TOL: f64 = 1e-9;
 const TWIN_T_REL_TOL: f64 = 1e-9;
 
 /// The shipped arms: URDF, the scenario that plans it, its tip link.
-const ARMS: [(&str, &str, &str); 5] = [
+const ARMS: [(&str, &str, &str); 6] = [
     ("puma560.urdf", "puma560-five-points", "tool0"),
     ("stanford.urdf", "stanford-five-points", "tool0"),
     ("ur5e.urdf", "ur5e-six-points", "tool0"),
     ("p1-2r.urdf", "p1-2r-three-points-urdf", "tip"),
     ("p3-3r.urdf", "p3-3r-circle", "tip"),
+    // The PUMA with its drives' reflected inertia (`[arm] armature`, Pinocchio's armature).
+    ("puma560.urdf", "puma560-with-its-motors", "tool0"),
 ];
 
 fn state_json(arm: &Arm, q: &[f64], qd: &[f64], qdd: &[f64]) -> serde_json::Value {
@@ -107,6 +109,7 @@ fn pinocchio_agrees_on_every_shipped_arm() {
             "gravity": arm.gravity,
             "joints": arm.joints.iter().map(|j| j.name.clone()).collect::<Vec<_>>(),
             "tip_link": tip,
+            "armature": arm.joints.iter().map(|j| j.armature).collect::<Vec<_>>(),
             "states": states,
         }));
     }

@@ -125,6 +125,17 @@ pub struct Joint {
     pub axis: [f64; 3],
     /// The body this joint moves.
     pub body: Body,
+    /// Reflected inertia of the joint's drive (kg m², kg for a prismatic joint): a motor's
+    /// rotor inertia times the square of its gear ratio, felt only along the joint's own
+    /// coordinate (`armature` in MuJoCo, Pinocchio and Rapier). It adds `armature * qdd` to
+    /// the joint's torque and to the mass matrix's diagonal; the rotors' gyroscopic coupling
+    /// is neglected, as those three do.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub armature: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// A serial chain of revolute and prismatic joints.
@@ -230,6 +241,7 @@ impl Arm {
                         [0.0, 0.0, l.inertia],
                     ],
                 },
+                armature: 0.0,
             })
             .collect();
         let tip = [links.last().map_or(0.0, |l| l.length), 0.0, 0.0];
@@ -275,6 +287,11 @@ impl Arm {
             self.inverse_dynamics_planar(q, qd, qdd, gravity, tau);
         } else {
             self.inverse_dynamics_spatial(q, qd, qdd, gravity, tau);
+        }
+        for (i, joint) in self.joints.iter().enumerate() {
+            if joint.armature != 0.0 {
+                tau[i] += T::cst(joint.armature) * qdd[i];
+            }
         }
     }
 

@@ -551,6 +551,7 @@ pub fn chain(text: &str, base: Option<&str>, tip: Option<&str>) -> Result<UrdfCh
             translation: origin.translation.vector.into(),
             axis,
             body,
+            armature: 0.0,
         });
         visuals.push(body_visuals);
         let lim = &j.limit;

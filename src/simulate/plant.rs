@@ -134,6 +134,15 @@ impl Plant {
                     .id
             })
             .collect();
+        // Each drive's reflected inertia, on its joint's coordinate.
+        let mb = world
+            .multibody_joints
+            .get_multibody_mut(multibody)
+            .expect("the multibody exists");
+        for (joint, &id) in arm.joints.iter().zip(&links) {
+            let dof = mb.link(id).expect("link").assembly_id();
+            mb.armature_mut()[dof] = joint.armature;
+        }
         let mut plant = Self {
             world,
             bodies,
@@ -226,7 +235,8 @@ impl Plant {
 
     /// The joint-space mass matrix seen by Rapier, M = Σ J_vᵀ m J_v + J_ωᵀ I_world J_ω over the
     /// bodies' centre-of-mass Jacobians, with Rapier's own mass and inertia of each body
-    /// (kg m²): an independent check of the arm model.
+    /// (kg m²), plus the multibody's armature on the diagonal: an independent check of the arm
+    /// model.
     pub fn mass_matrix(&self) -> DMatrix<f64> {
         let mb = self.multibody();
         let n = self.links.len();
@@ -258,6 +268,9 @@ impl Plant {
                     m[(a, b)] += mass * lin + ang;
                 }
             }
+        }
+        for (a, &da) in dofs.iter().enumerate() {
+            m[(a, a)] += mb.armature()[da];
         }
         m
     }

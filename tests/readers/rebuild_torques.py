@@ -3,7 +3,8 @@
 Reads the scenario (the `scenario` metadata record, TOML) for the arm, and every `/control`
 message with the `mcap` reader and its protobuf decoder; computes the inverse dynamics
 of each planned state with the numpy model of `tests/reference/tight_family.py` (shares no code
-with armcheck) and compares it with the recorded feedforward torque. Prints the largest error
+with armcheck; Pinocchio for a URDF arm; plus `[arm] armature` x acceleration) and compares it
+with the recorded feedforward torque. Prints the largest error
 relative to each joint's largest torque and exits 1 above the bound.
 
 usage: python rebuild_torques.py FILE.mcap [BOUND]
@@ -63,6 +64,9 @@ def main() -> int:
     else:
         arm = {"gravity": scenario["arm"].get("gravity", 0.0), "links": scenario["arm"]["links"]}
         rebuilt = torques(arm, q, qd, qdd)
+    # Each drive's reflected inertia (`[arm] armature`) adds armature x acceleration.
+    armature = np.broadcast_to(np.array(scenario["arm"].get("armature", 0.0), dtype=float), (q.shape[0],))
+    rebuilt = rebuilt + armature[:, None] * qdd
     scale = np.maximum(np.abs(recorded).max(axis=1), 1e-300)
     rel = (np.abs(rebuilt - recorded).max(axis=1) / scale).max()
     print(f"{pathlib.Path(path).name}: {len(steps)} states, largest torque error {rel:.3e} of each joint's largest torque")

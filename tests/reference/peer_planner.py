@@ -12,6 +12,7 @@ to, per joint with a limit (each scaled by its limit):
   position (given `[limits] position`) at the virtual knots and at POSITION_SAMPLES evenly
   spaced fractions of every segment (a grid: armcheck bounds the exact extrema),
   h >= min_interval.
+`[arm] armature` adds each drive's reflected inertia times its acceleration to its torque.
 A URDF arm (`[arm] urdf`) takes its joints from Pinocchio's parse of the file, its limits from
 the URDF where the scenario gives none, and its torques from `urdf_arm.torques`, an RNEA
 written here and checked against Pinocchio's before use (printed as "rnea_vs_pinocchio").
@@ -60,6 +61,8 @@ def load(path):
     else:
         arm = {"gravity": sc["arm"].get("gravity", 0.0), "links": sc["arm"].get("links")}
         prismatic = np.zeros(nj, dtype=bool)
+    # Each drive's reflected inertia (kg m^2, kg for a prismatic joint): + armature * qdd.
+    arm["armature"] = np.broadcast_to(np.array(sc["arm"].get("armature", 0.0), dtype=float), (nj,)).copy()
     # Angles in the scenario's unit, a prismatic joint's positions in metres.
     scale = np.where(prismatic, 1.0, math.pi / 180 if deg else 1.0)
     points = points * scale
@@ -86,9 +89,13 @@ def load(path):
 
 def torques_ca(arm, q, qd, qdd):
     """`tight_family.torques` for one instant, on CasADi symbols (lists of joints); a URDF
-    arm's by `urdf_arm.torques`."""
-    if "joints" in arm:
-        return urdf_arm.torques(arm, q, qd, qdd)
+    arm's by `urdf_arm.torques`; each plus its drive's armature times its acceleration."""
+    links = urdf_arm.torques(arm, q, qd, qdd) if "joints" in arm else torques_planar_ca(arm, q, qd, qdd)
+    return [t + arm["armature"][j] * qdd[j] for j, t in enumerate(links)]
+
+
+def torques_planar_ca(arm, q, qd, qdd):
+    """The links' torques of a planar chain at one instant, on CasADi symbols."""
     g = arm["gravity"]
     links = arm["links"]
     n = len(links)
@@ -211,7 +218,8 @@ def start(arm, points, limits, h_min):
                     "jerk": np.array([x[3] for x in st])}
             if "torque" in limits:
                 tau = urdf_arm.torques_numeric if "joints" in arm else torques
-                vals["torque"] = tau(arm, np.array([x[0] for x in st]), vals["velocity"], vals["acceleration"])
+                vals["torque"] = tau(arm, np.array([x[0] for x in st]), vals["velocity"], vals["acceleration"]) \
+                    + arm["armature"][:, None] * vals["acceleration"]
             for k, lim in limits.items():
                 if k != "position":  # uniform scaling of h leaves the positions' shape as is
                     worst = max(worst, (np.abs(vals[k]).max(axis=1) / lim).max())
@@ -257,7 +265,8 @@ def main():
             break
     st = ipopt.stats()
     out["ipopt"] = {"T": float(r["f"]), "status": st["return_status"], "success": bool(st["success"]),
-                    "iterations": int(st["iter_count"]), "time_s": statistics.median(times), "solves": len(times)}
+                    "iterations": int(st["iter_count"]), "time_s": statistics.median(times), "solves": len(times),
+                    "intervals": [float(v) for v in np.array(r["x"]).ravel()[:ns]]}
 
     if "--ipopt-only" in sys.argv:
         print(json.dumps(out))

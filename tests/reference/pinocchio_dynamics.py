@@ -3,8 +3,8 @@
 
 Usage: pinocchio_dynamics.py CASES.json TOLERANCE
 
-CASES.json: a list of {urdf, gravity, joints, tip_link, states: [{q, qd, qdd, tau, mass_matrix,
-tip}]} with armcheck's inverse dynamics, mass matrix and tip position at each state. Pinocchio
+CASES.json: a list of {urdf, gravity, joints, tip_link, armature, states: [{q, qd, qdd, tau,
+mass_matrix, tip}]} with armcheck's inverse dynamics, mass matrix and tip position at each state. Pinocchio
 loads the same URDF (urdfdom's parser, its own RNEA and CRBA) and recomputes them. Prints the
 largest relative differences per arm; exits 1 if any is above TOLERANCE.
 """
@@ -36,6 +36,9 @@ def main():
         names = list(model.names)[1:]
         assert names == case["joints"], f"joint order: pinocchio {names}, armcheck {case['joints']}"
         model.gravity.linear = np.array(case["gravity"])
+        # Each drive's reflected inertia: Pinocchio adds it to the RNEA's torques and the
+        # CRBA's diagonal.
+        model.armature = np.array(case.get("armature", np.zeros(model.nv)), dtype=float)
         data = model.createData()
         tip = model.getFrameId(case["tip_link"])
         worst = {"tau": 0.0, "M": 0.0, "tip": 0.0}
