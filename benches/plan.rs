@@ -9,7 +9,7 @@ use std::time::Instant;
 use armcheck::plan::{self, Trajectory};
 use armcheck::scenario;
 
-const PROBLEMS: [&str; 7] = [
+const PROBLEMS: [&str; 8] = [
     "p1-2r-three-points",
     "p1-2r-three-points-point-mass",
     "p2-2r-ten-points",
@@ -19,6 +19,8 @@ const PROBLEMS: [&str; 7] = [
     "ur5e-eight-points",
     "puma560-five-points",
     "stanford-five-points",
+    // The PUMA with its drives' armature: a torque limit binding inside a segment.
+    "puma560-with-its-motors",
 ];
 
 /// Timed repetitions per figure, after as many untimed ones to warm up.
