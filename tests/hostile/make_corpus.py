@@ -166,6 +166,8 @@ wrong_types = [
     ("allow_saturation", "checks", '"no"', "checks.allow_saturation"),
     ("plan_limits", "checks", "0", "checks.plan_limits"),
     ("expect_failures", "checks", '"saturation"', "checks.expect_failures"),
+    ("armature", "arm", '"heavy"', "arm.armature"),
+    ("armature", "arm", "[true, 1.0]", "arm.armature[0]"),
 ]
 for i, (key, table, value, field) in enumerate(wrong_types):
     if table is None:
@@ -185,6 +187,7 @@ for i, (key, table, value, field) in enumerate(wrong_types):
 # --- values out of range -------------------------------------------------------------------
 numeric = [
     ("arm", "gravity", ["-9.81", "nan", "inf", "1e300", "-5e-324"], [0, 1000]),
+    ("arm", "armature", ["-1", "nan", "inf", "1e300", "[0.5, -1.0]", "[0.5, nan]"], [0, 1e9]),
     ("plan", "min_interval", ["0", "-0.01", "nan", "inf", "1e300", "5e-324", "1e-9"], None),
     ("plan", "starts", ["0", "65", "1000000000", "18446744073709551615"], None),
     ("plan", "max_iterations", ["0", "1000000000"], None),
@@ -214,7 +217,7 @@ numeric = [
 ]
 for table, key, values, _ in numeric:
     for value in values:
-        if table == "arm":
+        if table == "arm" and key == "gravity":
             text = edit("gravity = 9.81", f"gravity = {value}")
         else:
             text = set_key(table, key, value)
