@@ -34,7 +34,7 @@ const POSITION_GRID_T_REL_TOL: f64 = 1e-6;
 /// Position grid intervals per segment of the reference.
 const POSITION_GRID: usize = 256;
 /// Torque grid intervals per segment of the reference on the 6-joint URDF arms, whose symbolic
-/// set-up grows with it (about 20 s a scenario with 16, 50 s with 64); measured: the same T to
+/// set-up grows with it (about 15 s a scenario with 16); measured: the same T to
 /// 1e-15 with 16 and with 64 on `puma560-five-points` and `ur5e-elbow-at-its-limit`, whose
 /// torque limits bind at knots.
 const URDF_TORQUE_GRID: usize = 16;

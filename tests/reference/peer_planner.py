@@ -90,7 +90,19 @@ def load(path):
 def torques_ca(arm, q, qd, qdd):
     """`tight_family.torques` for one instant, on CasADi symbols (lists of joints); a URDF
     arm's by `urdf_arm.torques`; each plus its drive's armature times its acceleration."""
-    links = urdf_arm.torques(arm, q, qd, qdd) if "joints" in arm else torques_planar_ca(arm, q, qd, qdd)
+    if "joints" in arm:
+        # One CasADi function of the RNEA, built once and called per sample: the same
+        # expressions, without Python building them again for every sample.
+        if "rnea" not in arm:
+            n = len(arm["joints"])
+            sq, sqd, sqdd = (ca.SX.sym(k, n) for k in ("q", "qd", "qdd"))
+            tau = urdf_arm.torques(arm, [sq[j] for j in range(n)], [sqd[j] for j in range(n)],
+                                   [sqdd[j] for j in range(n)])
+            arm["rnea"] = ca.Function("rnea", [sq, sqd, sqdd], [ca.vertcat(*tau)])
+        out = arm["rnea"](ca.vertcat(*q), ca.vertcat(*qd), ca.vertcat(*qdd))
+        links = [out[j] for j in range(len(q))]
+    else:
+        links = torques_planar_ca(arm, q, qd, qdd)
     return [t + arm["armature"][j] * qdd[j] for j, t in enumerate(links)]
 
 
