@@ -86,3 +86,20 @@ fn position_rows_match_finite_differences() {
     }
     check_jacobian_with("scenarios/ur5e-elbow-at-its-limit.toml", &h, &points);
 }
+
+#[test]
+fn spatial_torque_rows_match_finite_differences() {
+    // 6-joint URDF arms: the spatial RNEA's torque rows, with the drives' armature and without.
+    let h = [0.13, 0.64, 0.74, 0.64, 0.68, 0.18];
+    for file in [
+        "scenarios/puma560-five-points.toml",
+        "scenarios/puma560-with-its-motors.toml",
+    ] {
+        check_jacobian(file, &h);
+    }
+    // The Stanford arm: a prismatic joint's force rows.
+    check_jacobian(
+        "scenarios/stanford-five-points.toml",
+        &[0.2, 0.9, 1.1, 0.9, 1.0, 0.3],
+    );
+}
