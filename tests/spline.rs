@@ -215,3 +215,31 @@ fn dense_torque_maxima_are_bounded_by_the_refined_maxima() {
         }
     }
 }
+
+#[test]
+fn dense_torque_maxima_of_six_joint_plans_are_bounded_by_the_refined_maxima() {
+    // The same on planned 6-joint URDF arms, one of them with the drives' armature and its
+    // shoulder's torque limit binding inside a segment.
+    for name in ["puma560-with-its-motors", "ur5e-eight-points"] {
+        let path = format!("scenarios/{name}.toml");
+        let sc = scenario::load(std::path::Path::new(&path)).unwrap();
+        let traj = armcheck::plan::plan(&sc).unwrap().trajectory;
+        let v = verify(&armcheck::plan::Problem::new(&sc), &traj);
+        let n = sc.num_joints();
+        for i in 0..traj.num_segments() {
+            for k in 0..=2000 {
+                let tau = verify::torque_at(&sc.arm, &traj, i, k as f64 / 2000.0);
+                for j in 0..n {
+                    assert!(
+                        tau[j].abs() <= v.max.torque[j].value * (1.0 + IDENTITY_REL_TOL),
+                        "{name}: joint {}: {} above the refined maximum {} (segment {i}, fraction {})",
+                        j + 1,
+                        tau[j].abs(),
+                        v.max.torque[j].value,
+                        k as f64 / 2000.0
+                    );
+                }
+            }
+        }
+    }
+}
