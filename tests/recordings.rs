@@ -577,3 +577,93 @@ fn urdf_meshes_reach_both_recordings() {
     assert!(text.contains("Asset3D"), "no Asset3D in the .rrd");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A COLLADA file of one triangle, (0, 0, 0), (0.1, 0, 0), (0, 0.1, 0) in units of 0.5 m.
+const TRIANGLE_DAE: &str = r##"<?xml version="1.0" encoding="utf-8"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+  <asset><unit name="half" meter="0.5"/><up_axis>Z_UP</up_axis></asset>
+  <library_geometries>
+    <geometry id="tri" name="tri">
+      <mesh>
+        <source id="tri-pos">
+          <float_array id="tri-pos-array" count="9">0 0 0 0.1 0 0 0 0.1 0</float_array>
+          <technique_common>
+            <accessor source="#tri-pos-array" count="3" stride="3">
+              <param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/>
+            </accessor>
+          </technique_common>
+        </source>
+        <vertices id="tri-vtx"><input semantic="POSITION" source="#tri-pos"/></vertices>
+        <triangles count="1"><input semantic="VERTEX" source="#tri-vtx" offset="0"/><p>0 1 2</p></triangles>
+      </mesh>
+    </geometry>
+  </library_geometries>
+  <library_visual_scenes>
+    <visual_scene id="scene"><node id="n"><instance_geometry url="#tri"/></node></visual_scene>
+  </library_visual_scenes>
+  <scene><instance_visual_scene url="#scene"/></scene>
+</COLLADA>
+"##;
+
+#[test]
+fn collada_meshes_are_triangles_in_rerun() {
+    // Rerun's Asset3D does not read COLLADA, which real URDFs use for visuals (UR's own
+    // description does): the .rrd gets the file's triangles as a Mesh3D, in metres.
+    use re_log_types::LogMsg;
+    let dir = temp_dir("dae");
+    std::fs::write(dir.join("tri.dae"), TRIANGLE_DAE).unwrap();
+    let urdf = "<robot name=\"d\"><link name=\"base\"/><link name=\"l1\"><inertial><origin xyz=\"0.2 0 0\"/><mass value=\"2\"/><inertia ixx=\"0.01\" ixy=\"0\" ixz=\"0\" iyy=\"0.02\" iyz=\"0\" izz=\"0.02\"/></inertial><visual><geometry><mesh filename=\"tri.dae\"/></geometry></visual></link><joint name=\"a\" type=\"revolute\"><parent link=\"base\"/><child link=\"l1\"/><axis xyz=\"0 0 1\"/><limit lower=\"-3\" upper=\"3\" effort=\"50\" velocity=\"2\"/></joint></robot>";
+    std::fs::write(dir.join("d.urdf"), urdf).unwrap();
+    std::fs::write(
+        dir.join("d.toml"),
+        "[arm]\nurdf = \"d.urdf\"\n[path]\npoints = [[0.0], [0.8]]\n[limits]\nacceleration = 4.0\n",
+    )
+    .unwrap();
+    let out = armcheck(&[
+        "run",
+        dir.join("d.toml").to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rrd = dir.join("d.rrd");
+    let verify = Command::new(venv().join("bin/rerun"))
+        .args(["rrd", "verify", rrd.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        verify.status.success(),
+        "{}",
+        String::from_utf8_lossy(&verify.stderr)
+    );
+    let file = std::io::BufReader::new(std::fs::File::open(&rrd).unwrap());
+    let mut meshes = Vec::new();
+    for msg in re_log_encoding::DecoderApp::decode_lazy(file) {
+        if let LogMsg::ArrowMsg(_, arrow) = msg.unwrap() {
+            let chunk = re_chunk::Chunk::from_arrow_msg(&arrow).unwrap();
+            let shown = format!("{chunk}");
+            if shown.contains("Mesh3D:vertex_positions") {
+                meshes.push((chunk.entity_path().to_string(), shown));
+            }
+        }
+    }
+    // One for the planned ghost, one for the simulated arm, on body 1.
+    assert_eq!(
+        meshes.len(),
+        2,
+        "{:?}",
+        meshes.iter().map(|m| &m.0).collect::<Vec<_>>()
+    );
+    for (path, shown) in &meshes {
+        assert!(path.contains("body1"), "{path}");
+        // The file's 0.1 in units of 0.5 m: 0.05 m.
+        assert!(shown.contains("0.05"), "{path}: {shown}");
+        assert!(shown.contains("Mesh3D:triangle_indices"), "{path}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -453,8 +453,59 @@ fn transform(iso: &nalgebra::Isometry3<f64>) -> rerun::Transform3D {
     )
 }
 
+/// Logs the mesh in the file at `file` to `path` at `pose` in `color`, if it can be drawn:
+/// COLLADA, which Rerun's `Asset3D` does not read, as a `Mesh3D` of its triangles read by
+/// `mesh-loader` (its units and node transforms applied), anything else as an `Asset3D`.
+/// Returns whether it was drawn.
+fn log_mesh(
+    stream: &rerun::RecordingStream,
+    path: &str,
+    file: &std::path::Path,
+    pose: rerun::Transform3D,
+    color: Color,
+) -> anyhow::Result<bool> {
+    let collada = file
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("dae"));
+    if !collada {
+        let Ok(asset) = rerun::Asset3D::from_file_path(file) else {
+            return Ok(false);
+        };
+        stream.log_static(path, &pose)?;
+        stream.log_static(path, &asset)?;
+        return Ok(true);
+    }
+    let Ok(scene) = mesh_loader::Loader::default().load_collada(file) else {
+        return Ok(false);
+    };
+    let merged = mesh_loader::Mesh::merge(scene.meshes);
+    let finite = merged.vertices.iter().flatten().all(|x| x.is_finite());
+    let in_range = merged
+        .faces
+        .iter()
+        .flatten()
+        .all(|&i| (i as usize) < merged.vertices.len());
+    if merged.faces.is_empty() || !finite || !in_range {
+        return Ok(false);
+    }
+    let mut triangles = rerun::Mesh3D::new(merged.vertices.iter().copied())
+        .with_triangle_indices(
+            merged
+                .faces
+                .iter()
+                .map(|&[a, b, c]| rerun::TriangleIndices([a, b, c].into())),
+        )
+        .with_albedo_factor(color.0);
+    if merged.normals.len() == merged.vertices.len() {
+        triangles = triangles.with_vertex_normals(merged.normals.iter().copied());
+    }
+    stream.log_static(path, &pose)?;
+    stream.log_static(path, &triangles)?;
+    Ok(true)
+}
+
 /// One URDF visual at `path`: its pose (scaled for a mesh) and its shape in `color`; a mesh
-/// whose file is not there, or that Rerun does not read, is a small sphere.
+/// whose file is not there, or that cannot be drawn, is a small sphere.
 fn log_visual(
     stream: &rerun::RecordingStream,
     path: String,
@@ -494,23 +545,22 @@ fn log_visual(
                     .with_fill_mode(rerun::FillMode::Solid),
             )?;
         }
-        Shape::Mesh(file, scale) => match visuals
-            .mesh_file(file)
-            .and_then(|p| rerun::Asset3D::from_file_path(p).ok())
-        {
-            Some(asset) => {
-                let scaled = pose.with_scale([f(scale[0]), f(scale[1]), f(scale[2])]);
-                stream.log_static(path.clone(), &scaled)?;
-                stream.log_static(path, &asset)?;
-            }
-            None => {
+        Shape::Mesh(file, scale) => {
+            let scaled = pose
+                .clone()
+                .with_scale([f(scale[0]), f(scale[1]), f(scale[2])]);
+            let drawn = match visuals.mesh_file(file) {
+                Some(found) => log_mesh(stream, &path, &found, scaled, color)?,
+                None => false,
+            };
+            if !drawn {
                 stream.log_static(path.clone(), &pose)?;
                 stream.log_static(
                     path,
                     &rerun::Ellipsoids3D::from_radii([2.0 * radius]).with_colors([color]),
                 )?;
             }
-        },
+        }
     }
     Ok(())
 }
