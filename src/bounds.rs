@@ -9,6 +9,10 @@
 /// Largest scenario file read (bytes).
 pub const MAX_FILE_BYTES: u64 = 4 << 20;
 
+/// Largest mesh file a URDF visual may name that the recordings read (bytes); a larger one is
+/// drawn as a stand-in.
+pub const MAX_MESH_BYTES: u64 = 64 << 20;
+
 /// Most joints of an arm.
 pub const MAX_JOINTS: usize = 16;
 

@@ -605,13 +605,12 @@ const TRIANGLE_DAE: &str = r##"<?xml version="1.0" encoding="utf-8"?>
 </COLLADA>
 "##;
 
-#[test]
-fn collada_meshes_are_triangles_in_rerun() {
-    // Rerun's Asset3D does not read COLLADA, which real URDFs use for visuals (UR's own
-    // description does): the .rrd gets the file's triangles as a Mesh3D, in metres.
+/// Runs a 1-joint URDF arm whose link's visual is `dae` (a COLLADA file beside the URDF):
+/// the run's output, and per chunk of the .rrd holding a Mesh3D its entity and its table.
+fn run_with_collada(name: &str, dae: &str) -> (std::process::Output, Vec<(String, String)>) {
     use re_log_types::LogMsg;
-    let dir = temp_dir("dae");
-    std::fs::write(dir.join("tri.dae"), TRIANGLE_DAE).unwrap();
+    let dir = temp_dir(name);
+    std::fs::write(dir.join("tri.dae"), dae).unwrap();
     let urdf = "<robot name=\"d\"><link name=\"base\"/><link name=\"l1\"><inertial><origin xyz=\"0.2 0 0\"/><mass value=\"2\"/><inertia ixx=\"0.01\" ixy=\"0\" ixz=\"0\" iyy=\"0.02\" iyz=\"0\" izz=\"0.02\"/></inertial><visual><geometry><mesh filename=\"tri.dae\"/></geometry></visual></link><joint name=\"a\" type=\"revolute\"><parent link=\"base\"/><child link=\"l1\"/><axis xyz=\"0 0 1\"/><limit lower=\"-3\" upper=\"3\" effort=\"50\" velocity=\"2\"/></joint></robot>";
     std::fs::write(dir.join("d.urdf"), urdf).unwrap();
     std::fs::write(
@@ -625,33 +624,44 @@ fn collada_meshes_are_triangles_in_rerun() {
         "--out",
         dir.to_str().unwrap(),
     ]);
+    let mut meshes = Vec::new();
+    if out.status.success() {
+        let rrd = dir.join("d.rrd");
+        let verify = Command::new(venv().join("bin/rerun"))
+            .args(["rrd", "verify", rrd.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(
+            verify.status.success(),
+            "{}",
+            String::from_utf8_lossy(&verify.stderr)
+        );
+        let file = std::io::BufReader::new(std::fs::File::open(&rrd).unwrap());
+        for msg in re_log_encoding::DecoderApp::decode_lazy(file) {
+            if let LogMsg::ArrowMsg(_, arrow) = msg.unwrap() {
+                let chunk = re_chunk::Chunk::from_arrow_msg(&arrow).unwrap();
+                let shown = format!("{chunk}");
+                if shown.contains("Mesh3D:vertex_positions") {
+                    meshes.push((chunk.entity_path().to_string(), shown));
+                }
+            }
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+    (out, meshes)
+}
+
+#[test]
+fn collada_meshes_are_triangles_in_rerun() {
+    // Rerun's Asset3D does not read COLLADA, which real URDFs use for visuals (UR's own
+    // description does): the .rrd gets the file's triangles as a Mesh3D, in metres.
+    let (out, meshes) = run_with_collada("dae", TRIANGLE_DAE);
     assert_eq!(
         out.status.code(),
         Some(0),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let rrd = dir.join("d.rrd");
-    let verify = Command::new(venv().join("bin/rerun"))
-        .args(["rrd", "verify", rrd.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        verify.status.success(),
-        "{}",
-        String::from_utf8_lossy(&verify.stderr)
-    );
-    let file = std::io::BufReader::new(std::fs::File::open(&rrd).unwrap());
-    let mut meshes = Vec::new();
-    for msg in re_log_encoding::DecoderApp::decode_lazy(file) {
-        if let LogMsg::ArrowMsg(_, arrow) = msg.unwrap() {
-            let chunk = re_chunk::Chunk::from_arrow_msg(&arrow).unwrap();
-            let shown = format!("{chunk}");
-            if shown.contains("Mesh3D:vertex_positions") {
-                meshes.push((chunk.entity_path().to_string(), shown));
-            }
-        }
-    }
     // One for the planned ghost, one for the simulated arm, on body 1.
     assert_eq!(
         meshes.len(),
@@ -665,5 +675,55 @@ fn collada_meshes_are_triangles_in_rerun() {
         assert!(shown.contains("0.05"), "{path}: {shown}");
         assert!(shown.contains("Mesh3D:triangle_indices"), "{path}");
     }
-    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn malformed_collada_meshes_are_stand_ins_not_failures() {
+    // mesh-loader 0.1 panics on some of these (found by hand): each must leave the run and its
+    // verdict alone, print nothing, and draw the stand-in instead of a mesh.
+    let cases = [
+        (
+            "accessor past its array",
+            TRIANGLE_DAE.replace(
+                "count=\"3\" stride=\"3\"",
+                "count=\"99999999\" stride=\"3\"",
+            ),
+        ),
+        (
+            "zero stride",
+            TRIANGLE_DAE.replace("stride=\"3\"", "stride=\"0\""),
+        ),
+        (
+            "index past the vertices",
+            TRIANGLE_DAE.replace("<p>0 1 2</p>", "<p>0 1 7</p>"),
+        ),
+        (
+            "source naming itself",
+            TRIANGLE_DAE.replace("source=\"#tri-pos\"", "source=\"#tri-vtx\""),
+        ),
+        (
+            "NaN vertex",
+            TRIANGLE_DAE.replace("0 0 0 0.1", "nan 0 0 0.1"),
+        ),
+        (
+            "truncated",
+            TRIANGLE_DAE[..TRIANGLE_DAE.len() / 2].to_string(),
+        ),
+        ("not XML", "\u{0}\u{ff}<COLLADA".to_string()),
+    ];
+    for (k, (what, dae)) in cases.iter().enumerate() {
+        let (out, meshes) = run_with_collada(&format!("bad-dae-{k}"), dae);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{what}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(
+            out.stderr.is_empty(),
+            "{what}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(meshes.is_empty(), "{what}: a mesh was drawn");
+    }
 }

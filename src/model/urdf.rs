@@ -95,7 +95,10 @@ impl ArmVisuals {
             } else {
                 vec![self.dir.join(filename)]
             };
-        candidates.into_iter().find(|p| p.is_file())
+        candidates.into_iter().find(|p| {
+            std::fs::metadata(p)
+                .is_ok_and(|m| m.is_file() && m.len() <= crate::bounds::MAX_MESH_BYTES)
+        })
     }
 }
 

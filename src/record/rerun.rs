@@ -453,6 +453,29 @@ fn transform(iso: &nalgebra::Isometry3<f64>) -> rerun::Transform3D {
     )
 }
 
+thread_local! {
+    /// Whether this thread is inside [`quietly`].
+    static QUIET: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f`, catching a panic without printing it (the panic hook installed on first use
+/// defers to the previous one on every other thread and outside `f`).
+fn quietly<R>(f: impl FnOnce() -> R) -> std::thread::Result<R> {
+    static HOOK: std::sync::Once = std::sync::Once::new();
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !QUIET.with(std::cell::Cell::get) {
+                previous(info);
+            }
+        }));
+    });
+    QUIET.with(|q| q.set(true));
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    QUIET.with(|q| q.set(false));
+    result
+}
+
 /// Logs the mesh in the file at `file` to `path` at `pose` in `color`, if it can be drawn:
 /// COLLADA, which Rerun's `Asset3D` does not read, as a `Mesh3D` of its triangles read by
 /// `mesh-loader` (its units and node transforms applied), anything else as an `Asset3D`.
@@ -475,7 +498,9 @@ fn log_mesh(
         stream.log_static(path, &asset)?;
         return Ok(true);
     }
-    let Ok(scene) = mesh_loader::Loader::default().load_collada(file) else {
+    // mesh-loader 0.1 panics on some malformed files (an accessor longer than its array, an
+    // index past the vertices): such a file is one that cannot be drawn, not a failed run.
+    let Ok(Ok(scene)) = quietly(|| mesh_loader::Loader::default().load_collada(file)) else {
         return Ok(false);
     };
     let merged = mesh_loader::Mesh::merge(scene.meshes);
