@@ -1,7 +1,8 @@
 //! Mutation fuzzing of the `armcheck` binary: shipped scenarios mutated at random (hostile
 //! numbers, wrong types, deleted, duplicated and swapped lines, unknown keys, flipped bytes,
 //! truncation, multiplied via points), each run through `armcheck run` in a child process; a
-//! URDF scenario's arm file is mutated the same way half the time.
+//! URDF scenario's arm file is mutated the same way half the time, and a third of the cases give
+//! its first link a COLLADA visual, the mesh file mutated too (the recordings parse it).
 //! Any exit other than 0, 1 or 2, a panic message, a signal (abort) or no answer within the
 //! time limit is a failure; failing inputs are kept in `--keep` for replay.
 //!
@@ -343,6 +344,42 @@ fn run(bin: &Path, file: &Path, out: &Path, timeout: Duration) -> Outcome {
     }
 }
 
+/// The COLLADA file the fuzzer mutates: one triangle in units of 0.5 m.
+const MESH_DAE: &str = r##"<?xml version="1.0" encoding="utf-8"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+  <asset><unit name="half" meter="0.5"/><up_axis>Z_UP</up_axis></asset>
+  <library_geometries>
+    <geometry id="tri" name="tri">
+      <mesh>
+        <source id="tri-pos">
+          <float_array id="tri-pos-array" count="9">0 0 0 0.1 0 0 0 0.1 0</float_array>
+          <technique_common>
+            <accessor source="#tri-pos-array" count="3" stride="3">
+              <param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/>
+            </accessor>
+          </technique_common>
+        </source>
+        <vertices id="tri-vtx"><input semantic="POSITION" source="#tri-pos"/></vertices>
+        <triangles count="1"><input semantic="VERTEX" source="#tri-vtx" offset="0"/><p>0 1 2</p></triangles>
+      </mesh>
+    </geometry>
+  </library_geometries>
+  <library_visual_scenes>
+    <visual_scene id="scene"><node id="n"><instance_geometry url="#tri"/></node></visual_scene>
+  </library_visual_scenes>
+  <scene><instance_visual_scene url="#scene"/></scene>
+</COLLADA>
+"##;
+
+/// The shipped text of arm `name`.
+fn arm_text_of<'a>(arms: &'a [(String, String)], name: &str) -> &'a String {
+    &arms
+        .iter()
+        .find(|(n, _)| n == name)
+        .expect("a shipped arm")
+        .1
+}
+
 fn main() {
     let o = options();
     assert!(
@@ -416,18 +453,37 @@ fn main() {
                     }
                     std::fs::write(&file, &text).unwrap();
                     let mut urdf_mutated = None;
+                    // A third of the cases give the URDF's first link a COLLADA visual, the
+                    // file mutated: the recordings parse it.
+                    let mut mesh = MESH_DAE.to_string();
+                    let with_mesh = rng.random_bool(1.0 / 3.0);
+                    if with_mesh {
+                        for _ in 0..rng.random_range(1..=3) {
+                            mesh = mutate(&mesh, &mut rng);
+                        }
+                    }
+                    std::fs::write(case_dir.join("arms/mesh.dae"), &mesh).unwrap();
                     for (arm, arm_text) in arms {
                         let named = text.contains(&format!("arms/{arm}"));
-                        let arm_text = if named && rng.random_bool(0.5) {
+                        let mut arm_text = if named && rng.random_bool(0.5) {
                             let mut t = arm_text.clone();
                             for _ in 0..rng.random_range(1..=3) {
                                 t = mutate(&t, &mut rng);
                             }
-                            urdf_mutated = Some(t.clone());
                             t
                         } else {
                             arm_text.clone()
                         };
+                        if named && with_mesh {
+                            arm_text = arm_text.replacen(
+                                "</link>",
+                                "<visual><geometry><mesh filename=\"mesh.dae\"/></geometry></visual></link>",
+                                1,
+                            );
+                        }
+                        if named && (with_mesh || &arm_text != arm_text_of(arms, arm)) {
+                            urdf_mutated = Some(arm_text.clone());
+                        }
                         std::fs::write(case_dir.join("arms").join(arm), arm_text).unwrap();
                     }
                     let n = count.fetch_add(1, Ordering::Relaxed);
@@ -450,6 +506,9 @@ fn main() {
                             let _ = std::fs::write(&kept, &text);
                             if let Some(u) = &urdf_mutated {
                                 let _ = std::fs::write(kept.with_extension("urdf"), u);
+                                if with_mesh {
+                                    let _ = std::fs::write(kept.with_extension("dae"), &mesh);
+                                }
                             }
                             eprintln!(
                                 "FAILURE {}: {}",
