@@ -344,32 +344,9 @@ fn run(bin: &Path, file: &Path, out: &Path, timeout: Duration) -> Outcome {
     }
 }
 
-/// The COLLADA file the fuzzer mutates: one triangle in units of 0.5 m.
-const MESH_DAE: &str = r##"<?xml version="1.0" encoding="utf-8"?>
-<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
-  <asset><unit name="half" meter="0.5"/><up_axis>Z_UP</up_axis></asset>
-  <library_geometries>
-    <geometry id="tri" name="tri">
-      <mesh>
-        <source id="tri-pos">
-          <float_array id="tri-pos-array" count="9">0 0 0 0.1 0 0 0 0.1 0</float_array>
-          <technique_common>
-            <accessor source="#tri-pos-array" count="3" stride="3">
-              <param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/>
-            </accessor>
-          </technique_common>
-        </source>
-        <vertices id="tri-vtx"><input semantic="POSITION" source="#tri-pos"/></vertices>
-        <triangles count="1"><input semantic="VERTEX" source="#tri-vtx" offset="0"/><p>0 1 2</p></triangles>
-      </mesh>
-    </geometry>
-  </library_geometries>
-  <library_visual_scenes>
-    <visual_scene id="scene"><node id="n"><instance_geometry url="#tri"/></node></visual_scene>
-  </library_visual_scenes>
-  <scene><instance_visual_scene url="#scene"/></scene>
-</COLLADA>
-"##;
+/// The COLLADA file the fuzzer mutates: one triangle in units of 0.5 m (the recordings tests'
+/// too).
+const MESH_DAE: &str = include_str!("../tests/meshes/triangle.dae");
 
 /// The shipped text of arm `name`.
 fn arm_text_of<'a>(arms: &'a [(String, String)], name: &str) -> &'a String {

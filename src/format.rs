@@ -59,6 +59,12 @@ pub fn time(t: f64) -> String {
     }
 }
 
+/// The unit a prismatic joint's quantity takes where a revolute joint's takes `unit`: rad
+/// becomes m (rad/s: m/s, ...), N m becomes N.
+pub fn prismatic_unit(unit: &str) -> String {
+    unit.replacen("rad", "m", 1).replacen("N m", "N", 1)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

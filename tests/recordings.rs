@@ -498,6 +498,30 @@ fn the_foxglove_layout_names_only_recorded_topics() {
     }
 }
 
+/// `armcheck run` of `scenario` in `dir`, its recordings written there.
+fn run_in(dir: &Path, scenario: &str) -> std::process::Output {
+    armcheck(&[
+        "run",
+        dir.join(scenario).to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ])
+}
+
+/// The real Rerun reader (`rerun rrd verify`) accepts the file.
+fn assert_rrd_verifies(rrd: &Path) {
+    let verify = Command::new(venv().join("bin/rerun"))
+        .args(["rrd", "verify", rrd.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        verify.status.success(),
+        "{}: {}",
+        rrd.display(),
+        String::from_utf8_lossy(&verify.stderr)
+    );
+}
+
 #[test]
 fn urdf_meshes_reach_both_recordings() {
     // A 3-joint URDF whose first link's visual is an STL mesh beside it (an ASCII triangle),
@@ -526,12 +550,7 @@ fn urdf_meshes_reach_both_recordings() {
         "[arm]\nurdf = \"m.urdf\"\n[path]\npoints = [[0.0, 0.0, 0.0], [0.8, 0.5, 0.3]]\n[limits]\nacceleration = 4.0\n",
     )
     .unwrap();
-    let out = armcheck(&[
-        "run",
-        dir.join("m.toml").to_str().unwrap(),
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
+    let out = run_in(&dir, "m.toml");
     assert_eq!(
         out.status.code(),
         Some(0),
@@ -564,46 +583,15 @@ fn urdf_meshes_reach_both_recordings() {
     assert!((at.x - 0.1).abs() < 1e-12 && at.y.abs() < 1e-12 && at.z.abs() < 1e-12);
     // The .rrd holds the mesh as an Asset3D (the real Rerun reader verifies the file).
     let rrd = dir.join("m.rrd");
-    let verify = Command::new(venv().join("bin/rerun"))
-        .args(["rrd", "verify", rrd.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        verify.status.success(),
-        "{}",
-        String::from_utf8_lossy(&verify.stderr)
-    );
+    assert_rrd_verifies(&rrd);
     let text = String::from_utf8_lossy(&std::fs::read(&rrd).unwrap()).into_owned();
     assert!(text.contains("Asset3D"), "no Asset3D in the .rrd");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// A COLLADA file of one triangle, (0, 0, 0), (0.1, 0, 0), (0, 0.1, 0) in units of 0.5 m.
-const TRIANGLE_DAE: &str = r##"<?xml version="1.0" encoding="utf-8"?>
-<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
-  <asset><unit name="half" meter="0.5"/><up_axis>Z_UP</up_axis></asset>
-  <library_geometries>
-    <geometry id="tri" name="tri">
-      <mesh>
-        <source id="tri-pos">
-          <float_array id="tri-pos-array" count="9">0 0 0 0.1 0 0 0 0.1 0</float_array>
-          <technique_common>
-            <accessor source="#tri-pos-array" count="3" stride="3">
-              <param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/>
-            </accessor>
-          </technique_common>
-        </source>
-        <vertices id="tri-vtx"><input semantic="POSITION" source="#tri-pos"/></vertices>
-        <triangles count="1"><input semantic="VERTEX" source="#tri-vtx" offset="0"/><p>0 1 2</p></triangles>
-      </mesh>
-    </geometry>
-  </library_geometries>
-  <library_visual_scenes>
-    <visual_scene id="scene"><node id="n"><instance_geometry url="#tri"/></node></visual_scene>
-  </library_visual_scenes>
-  <scene><instance_visual_scene url="#scene"/></scene>
-</COLLADA>
-"##;
+/// A COLLADA file of one triangle, (0, 0, 0), (0.1, 0, 0), (0, 0.1, 0) in units of 0.5 m (the
+/// fuzzer mutates the same file).
+const TRIANGLE_DAE: &str = include_str!("meshes/triangle.dae");
 
 /// Runs a 1-joint URDF arm whose link's visual is `dae` (a COLLADA file beside the URDF):
 /// the run's output, and per chunk of the .rrd holding a Mesh3D its entity and its table.
@@ -618,24 +606,11 @@ fn run_with_collada(name: &str, dae: &str) -> (std::process::Output, Vec<(String
         "[arm]\nurdf = \"d.urdf\"\n[path]\npoints = [[0.0], [0.8]]\n[limits]\nacceleration = 4.0\n",
     )
     .unwrap();
-    let out = armcheck(&[
-        "run",
-        dir.join("d.toml").to_str().unwrap(),
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
+    let out = run_in(&dir, "d.toml");
     let mut meshes = Vec::new();
     if out.status.success() {
         let rrd = dir.join("d.rrd");
-        let verify = Command::new(venv().join("bin/rerun"))
-            .args(["rrd", "verify", rrd.to_str().unwrap()])
-            .output()
-            .unwrap();
-        assert!(
-            verify.status.success(),
-            "{}",
-            String::from_utf8_lossy(&verify.stderr)
-        );
+        assert_rrd_verifies(&rrd);
         let file = std::io::BufReader::new(std::fs::File::open(&rrd).unwrap());
         for msg in re_log_encoding::DecoderApp::decode_lazy(file) {
             if let LogMsg::ArrowMsg(_, arrow) = msg.unwrap() {

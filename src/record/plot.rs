@@ -116,7 +116,7 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
     // A sliding joint's quantities are in m, m/s, ... and N: its limit labels say so, and the
     // axis titles name both units.
     let arm = &rec.scenario.arm;
-    let slide = |unit: &str| unit.replacen("rad", "m", 1).replacen("N m", "N", 1);
+    let slide = crate::format::prismatic_unit;
     let joint_unit = |unit: &str, j: usize| {
         if arm.is_prismatic(j) {
             slide(unit)

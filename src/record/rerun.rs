@@ -170,7 +170,7 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
             }
             // A sliding joint's quantities are in m, m/s, ... (the panel titles say rad).
             let unit = if rec.scenario.arm.is_prismatic(j) {
-                unit.replacen("rad", "m", 1).replacen("N m", "N", 1)
+                crate::format::prismatic_unit(unit)
             } else {
                 unit.to_string()
             };
@@ -388,7 +388,7 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
             ""
         };
         let unit = if sliding && (unit.starts_with("rad") || unit == "N m") {
-            let slide = unit.replacen("rad", "m", 1).replacen("N m", "N", 1);
+            let slide = crate::format::prismatic_unit(unit);
             format!("{unit}; prismatic joints {slide}")
         } else {
             unit.to_string()
@@ -476,32 +476,44 @@ fn quietly<R>(f: impl FnOnce() -> R) -> std::thread::Result<R> {
     result
 }
 
-/// Logs the mesh in the file at `file` to `path` at `pose` in `color`, if it can be drawn:
-/// COLLADA, which Rerun's `Asset3D` does not read, as a `Mesh3D` of its triangles read by
-/// `mesh-loader` (its units and node transforms applied), anything else as an `Asset3D`.
-/// Returns whether it was drawn.
-fn log_mesh(
-    stream: &rerun::RecordingStream,
-    path: &str,
-    file: &std::path::Path,
-    pose: rerun::Transform3D,
-    color: Color,
-) -> anyhow::Result<bool> {
+/// A URDF mesh as Rerun draws it.
+#[derive(Clone)]
+enum Mesh {
+    /// A file Rerun reads itself (STL, OBJ, GLB, glTF).
+    Asset(Box<rerun::Asset3D>),
+    /// A COLLADA file's triangles, without a colour.
+    Triangles(Box<rerun::Mesh3D>),
+}
+
+/// The URDF's mesh files, each read once for every body and arm that shows it: per file, its
+/// mesh or `None` when it cannot be drawn.
+#[derive(Default)]
+struct Meshes(std::collections::HashMap<std::path::PathBuf, Option<Mesh>>);
+
+impl Meshes {
+    fn get(&mut self, file: &std::path::Path) -> Option<Mesh> {
+        self.0
+            .entry(file.to_path_buf())
+            .or_insert_with(|| read_mesh(file))
+            .clone()
+    }
+}
+
+/// The mesh in `file`, if it can be drawn: COLLADA, which Rerun's `Asset3D` does not read, as
+/// a `Mesh3D` of its triangles read by `mesh-loader` (its units and node transforms applied),
+/// anything else as an `Asset3D`.
+fn read_mesh(file: &std::path::Path) -> Option<Mesh> {
     let collada = file
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("dae"));
     if !collada {
-        let Ok(asset) = rerun::Asset3D::from_file_path(file) else {
-            return Ok(false);
-        };
-        stream.log_static(path, &pose)?;
-        stream.log_static(path, &asset)?;
-        return Ok(true);
+        let asset = rerun::Asset3D::from_file_path(file).ok()?;
+        return Some(Mesh::Asset(Box::new(asset)));
     }
     // mesh-loader 0.1 panics on some malformed files (an accessor longer than its array, an
     // index past the vertices): such a file is one that cannot be drawn, not a failed run.
     let Ok(Ok(scene)) = quietly(|| mesh_loader::Loader::default().load_collada(file)) else {
-        return Ok(false);
+        return None;
     };
     let merged = mesh_loader::Mesh::merge(scene.meshes);
     let finite = merged.vertices.iter().flatten().all(|x| x.is_finite());
@@ -511,22 +523,18 @@ fn log_mesh(
         .flatten()
         .all(|&i| (i as usize) < merged.vertices.len());
     if merged.faces.is_empty() || !finite || !in_range {
-        return Ok(false);
+        return None;
     }
-    let mut triangles = rerun::Mesh3D::new(merged.vertices.iter().copied())
-        .with_triangle_indices(
-            merged
-                .faces
-                .iter()
-                .map(|&[a, b, c]| rerun::TriangleIndices([a, b, c].into())),
-        )
-        .with_albedo_factor(color.0);
+    let mut triangles = rerun::Mesh3D::new(merged.vertices.iter().copied()).with_triangle_indices(
+        merged
+            .faces
+            .iter()
+            .map(|&[a, b, c]| rerun::TriangleIndices([a, b, c].into())),
+    );
     if merged.normals.len() == merged.vertices.len() {
         triangles = triangles.with_vertex_normals(merged.normals.iter().copied());
     }
-    stream.log_static(path, &pose)?;
-    stream.log_static(path, &triangles)?;
-    Ok(true)
+    Some(Mesh::Triangles(Box::new(triangles)))
 }
 
 /// One URDF visual at `path`: its pose (scaled for a mesh) and its shape in `color`; a mesh
@@ -537,6 +545,7 @@ fn log_visual(
     v: &crate::model::urdf::Visual,
     color: Color,
     visuals: &crate::model::urdf::ArmVisuals,
+    meshes: &mut Meshes,
     radius: f32,
 ) -> anyhow::Result<()> {
     use crate::model::urdf::Shape;
@@ -571,19 +580,26 @@ fn log_visual(
             )?;
         }
         Shape::Mesh(file, scale) => {
-            let scaled = pose
-                .clone()
-                .with_scale([f(scale[0]), f(scale[1]), f(scale[2])]);
-            let drawn = match visuals.mesh_file(file) {
-                Some(found) => log_mesh(stream, &path, &found, scaled, color)?,
-                None => false,
+            let scaled = || {
+                pose.clone()
+                    .with_scale([f(scale[0]), f(scale[1]), f(scale[2])])
             };
-            if !drawn {
-                stream.log_static(path.clone(), &pose)?;
-                stream.log_static(
-                    path,
-                    &rerun::Ellipsoids3D::from_radii([2.0 * radius]).with_colors([color]),
-                )?;
+            match visuals.mesh_file(file).and_then(|found| meshes.get(&found)) {
+                Some(Mesh::Asset(asset)) => {
+                    stream.log_static(path.clone(), &scaled())?;
+                    stream.log_static(path, &*asset)?;
+                }
+                Some(Mesh::Triangles(triangles)) => {
+                    stream.log_static(path.clone(), &scaled())?;
+                    stream.log_static(path, &triangles.with_albedo_factor(color.0))?;
+                }
+                None => {
+                    stream.log_static(path.clone(), &pose)?;
+                    stream.log_static(
+                        path,
+                        &rerun::Ellipsoids3D::from_radii([2.0 * radius]).with_colors([color]),
+                    )?;
+                }
             }
         }
     }
@@ -603,6 +619,7 @@ fn log_bodies(
 ) -> anyhow::Result<()> {
     let arm = &rec.scenario.arm;
     let sim = &rec.sim;
+    let mut meshes = Meshes::default();
     for (entity, data, ghost) in [
         ("/arm/planned", &sim.planned, true),
         ("/arm/simulated", &sim.simulated, false),
@@ -631,7 +648,7 @@ fn log_bodies(
             }
             for (m, v) in list.iter().enumerate() {
                 let path = format!("{body}/visual{}", m + 1);
-                log_visual(stream, path, v, color(v.rgba), visuals, radius)?;
+                log_visual(stream, path, v, color(v.rgba), visuals, &mut meshes, radius)?;
             }
         }
         for &i in frames {
@@ -644,7 +661,7 @@ fn log_bodies(
     }
     for (m, v) in visuals.base.iter().enumerate() {
         let path = format!("/arm/base/visual{}", m + 1);
-        log_visual(stream, path, v, GHOST, visuals, radius)?;
+        log_visual(stream, path, v, GHOST, visuals, &mut meshes, radius)?;
     }
     Ok(())
 }

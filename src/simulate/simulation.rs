@@ -323,10 +323,9 @@ impl Loop {
         if self.stopped {
             return steps;
         }
-        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite() && x.abs() <= DIVERGED);
         for input in inputs {
             self.plant.state_into(&mut self.q, &mut self.qd);
-            if !(finite(&self.q) && finite(&self.qd)) {
+            if !(bounded(&self.q) && bounded(&self.qd)) {
                 let nan = vec![f64::NAN; n];
                 steps.push(&self.q, &self.qd, &nan, &nan, &nan, false);
                 self.stopped = true;
@@ -475,9 +474,9 @@ impl Schedule<'_> {
         Some((chunk * CHUNK, inputs, [a, b, c]))
     }
 
-    /// Whether no more work will come: every chunk made, or the run ended.
-    fn finished(&self) -> bool {
-        self.ended || self.loops.iter().all(|(_, next)| *next >= self.chunks)
+    /// Whether every run has made every chunk.
+    fn all_made(&self) -> bool {
+        self.loops.iter().all(|(_, next)| *next >= self.chunks)
     }
 }
 
@@ -520,7 +519,9 @@ fn work(
             wake.notify_all();
             continue;
         }
-        if s.ended || (record.is_none() && s.finished()) {
+        // No more work will come (the recording thread returns when the last chunk is
+        // recorded, above).
+        if s.ended || (record.is_none() && s.all_made()) {
             return;
         }
         s = wake.wait(s).unwrap_or_else(|e| e.into_inner());
@@ -605,8 +606,10 @@ impl Combiner<'_> {
                 q[j] = 3.0 * fs.q[j] - 2.0 * ms.q[j];
                 qd[j] = 3.0 * fs.qd[j] - 2.0 * ms.qd[j];
             }
-            let finite = |v: &[f64]| v.iter().all(|x| x.is_finite() && x.abs() <= DIVERGED);
-            if ![&cs, &ms, &fs].iter().all(|s| finite(s.q) && finite(s.qd)) {
+            if ![&cs, &ms, &fs]
+                .iter()
+                .all(|s| bounded(s.q) && bounded(s.qd))
+            {
                 self.diverged_at = Some(t);
                 return false;
             }
@@ -796,6 +799,11 @@ fn simulate_loops(
 
 /// A joint angle (rad) or velocity (rad/s) beyond this counts as diverged.
 const DIVERGED: f64 = 1e9;
+
+/// Whether every value of a state is finite and within [`DIVERGED`].
+fn bounded(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite() && x.abs() <= DIVERGED)
+}
 
 fn sample(d: &Normal<f64>, rng: &mut ChaCha8Rng) -> f64 {
     if d.std_dev() > 0.0 {

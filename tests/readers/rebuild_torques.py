@@ -21,6 +21,7 @@ from mcap_protobuf.decoder import DecoderFactory
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "reference"))
 from tight_family import torques  # noqa: E402
+from urdf_arm import configuration  # noqa: E402
 
 
 
@@ -33,13 +34,7 @@ def urdf_torques(arm, q, qd, qdd):
     data = model.createData()
     out = np.zeros_like(q)
     for k in range(q.shape[1]):
-        config = pin.neutral(model)
-        for j, joint in enumerate(model.joints[1:]):
-            if joint.nq == 2:
-                config[joint.idx_q:joint.idx_q + 2] = [np.cos(q[j, k]), np.sin(q[j, k])]
-            else:
-                config[joint.idx_q] = q[j, k]
-        out[:, k] = pin.rnea(model, data, config, qd[:, k], qdd[:, k])
+        out[:, k] = pin.rnea(model, data, configuration(model, q[:, k]), qd[:, k], qdd[:, k])
     return out
 
 def main() -> int:

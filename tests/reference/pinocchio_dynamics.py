@@ -14,17 +14,7 @@ import sys
 import numpy as np
 import pinocchio as pin
 
-
-def configuration(model, q):
-    """Pinocchio's configuration vector: a continuous joint is (cos q, sin q)."""
-    out = pin.neutral(model)
-    for k, joint in enumerate(model.joints[1:]):
-        if joint.nq == 2:
-            out[joint.idx_q] = np.cos(q[k])
-            out[joint.idx_q + 1] = np.sin(q[k])
-        else:
-            out[joint.idx_q] = q[k]
-    return out
+from urdf_arm import configuration
 
 
 def main():

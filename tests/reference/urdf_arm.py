@@ -163,13 +163,13 @@ def torques_numeric(arm, q, qd, qdd):
     data = model.createData()
     out = np.zeros_like(q)
     for s in range(q.shape[1]):
-        out[:, s] = pin.rnea(model, data, configuration(arm, q[:, s]), qd[:, s], qdd[:, s])
+        out[:, s] = pin.rnea(model, data, configuration(model, q[:, s]), qd[:, s], qdd[:, s])
     return out
 
 
-def configuration(arm, q):
-    """Pinocchio's configuration vector: a continuous joint is (cos q, sin q)."""
-    model = arm["model"]
+def configuration(model, q):
+    """Pinocchio's configuration vector of `model` at joint coordinates `q`: a continuous joint
+    is (cos q, sin q)."""
     out = pin.neutral(model)
     for k, joint in enumerate(model.joints[1:]):
         if joint.nq == 2:
