@@ -1,10 +1,10 @@
-//! armcheck plans minimum-time motions of planar robot arms and proves them before any hardware
-//! moves.
+//! armcheck plans minimum-time motions of robot arms (planar chains typed into a scenario, or
+//! spatial serial chains from URDF) and proves them before any hardware moves.
 //!
 //! The data flow: [`scenario`] (the file, validated against [`bounds`]) -> [`model`] (the
 //! arm's dynamics) -> [`plan`] (the [`plan::Problem`], splines, SQP, independent re-check) ->
-//! [`simulate`] (Rapier plant under computed-torque control, extrapolated from two substep
-//! counts) -> [`record`] (MCAP, Rerun, SVG) -> [`check`] (typed checks, verdict); [`run`]
+//! [`simulate`] (Rapier plant under computed-torque control, each run made at three substep
+//! counts and extrapolated) -> [`record`] (MCAP, Rerun, SVG) -> [`check`] (typed checks, verdict); [`run`]
 //! chains them for one scenario (the MCAP recording streams from the simulation through a
 //! [`simulate::Observer`]), [`batch`] runs many and [`report`] renders the results for people
 //! and CI. The core numerics are generic over [`scalar::Real`] so that the planner's

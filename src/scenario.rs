@@ -1,12 +1,14 @@
 //! Scenario files: what the user asks armcheck to plan and check, read from TOML.
 //!
-//! A scenario names an arm (a planar chain of revolute joints), joint-space via points, optional
-//! per-joint limits and the plan settings. Angles in the file are in the file's `angle_unit`
+//! A scenario names an arm (a planar chain of revolute joints in `[arm] links`, or a serial
+//! chain from a URDF file in `[arm] urdf`), joint-space via points, optional per-joint limits
+//! (defaulting to the URDF's) and the plan settings. Angles in the file are in the file's `angle_unit`
 //! (`"rad"`, the default, or `"deg"`); everything returned from here is SI (rad, s, N m). Every
 //! table rejects unknown keys, so a typo fails loudly. Errors name the file, line, column and
 //! field at fault ([`ScenarioError`]); this module never panics on bad input.
 //!
-//! See the README for the format; `scenarios/` has one file per benchmark problem.
+//! See the README for the format; `scenarios/` has one file per benchmark problem and per
+//! shipped arm.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
