@@ -385,3 +385,171 @@ fn hostile_urdfs_are_errors_not_panics() {
     let e = urdf_error("garbage", "\u{1}\u{2}<<>>&&", "");
     assert!(e.message.contains("URDF"), "{e}");
 }
+
+/// A one-joint URDF whose joint has `limit` as its `<limit>` attributes and `kind` as its type,
+/// under a scenario that sets only an acceleration limit: the load's result.
+fn with_limit(
+    tag: &str,
+    kind: &str,
+    limit: &str,
+) -> Result<scenario::Scenario, scenario::ScenarioError> {
+    let dir = temp_dir(tag);
+    // Lines: 1 <robot>, 2 the links, 3 the joint.
+    let urdf = format!(
+        "<robot name=\"r\">\n<link name=\"a\"/><link name=\"b\">{LINK}</link>\n<joint name=\"j\" type=\"{kind}\"><parent link=\"a\"/><child link=\"b\"/><axis xyz=\"0 0 1\"/><limit {limit}/></joint>\n</robot>\n"
+    );
+    std::fs::write(dir.join("r.urdf"), urdf).unwrap();
+    let file = dir.join("s.toml");
+    std::fs::write(
+        &file,
+        "[arm]\nurdf = \"r.urdf\"\n[path]\npoints = [[0.0], [0.5]]\n[limits]\nacceleration = 4.0\n",
+    )
+    .unwrap();
+    scenario::load(&file)
+}
+
+#[test]
+fn urdf_limits_are_kept_or_refused_never_dropped() {
+    // What sets no limit: 0 (the pre-1.2 default of an omitted value) and inf (URDF 1.2's)
+    // for velocity and effort; 0 and 0 (omitted), both infinite, or both beyond 1000 rad
+    // ("no limit" written as a huge number) for position.
+    for (tag, limit) in [
+        (
+            "zeros",
+            "lower=\"0\" upper=\"0\" effort=\"0\" velocity=\"0\"",
+        ),
+        (
+            "infinite",
+            "lower=\"-inf\" upper=\"inf\" effort=\"inf\" velocity=\"inf\"",
+        ),
+        (
+            "huge",
+            "lower=\"-1.7e308\" upper=\"1.7e308\" effort=\"0\" velocity=\"0\"",
+        ),
+    ] {
+        let sc = with_limit(&format!("none-{tag}"), "revolute", limit).unwrap();
+        assert!(
+            sc.limits.velocity.is_none() && sc.limits.torque.is_none(),
+            "{tag}"
+        );
+        assert!(sc.position_limits.iter().all(Option::is_none), "{tag}");
+    }
+    // What is kept, as written.
+    let sc = with_limit(
+        "kept",
+        "revolute",
+        "lower=\"-2\" upper=\"2.5\" effort=\"30\" velocity=\"1.5\"",
+    )
+    .unwrap();
+    assert_eq!(sc.position_limits, vec![Some([-2.0, 2.5])]);
+    assert_eq!(sc.limits.torque, Some(vec![30.0]));
+    assert_eq!(sc.limits.velocity, Some(vec![1.5]));
+    // A continuous joint has no position limits, whatever its <limit> says.
+    let sc = with_limit(
+        "continuous",
+        "continuous",
+        "lower=\"1\" upper=\"-1\" effort=\"30\" velocity=\"1.5\"",
+    )
+    .unwrap();
+    assert!(sc.position_limits.iter().all(Option::is_none));
+    // Everything else is a located error: a limit the file states is never silently lost
+    // (NaN, negative, out of range, one-sided, inverted, no motion).
+    for (tag, limit, says) in [
+        ("nan-effort", "effort=\"nan\" velocity=\"1\"", "effort NaN"),
+        (
+            "negative-effort",
+            "effort=\"-5\" velocity=\"1\"",
+            "effort -5",
+        ),
+        (
+            "tiny-effort",
+            "effort=\"1e-300\" velocity=\"1\"",
+            "effort 1e-300",
+        ),
+        (
+            "huge-effort",
+            "effort=\"1e13\" velocity=\"1\"",
+            "effort 1e+13",
+        ),
+        (
+            "nan-velocity",
+            "effort=\"1\" velocity=\"nan\"",
+            "velocity NaN",
+        ),
+        (
+            "negative-velocity",
+            "effort=\"1\" velocity=\"-1\"",
+            "velocity -1",
+        ),
+        (
+            "nan-lower",
+            "lower=\"nan\" upper=\"1\" effort=\"1\" velocity=\"1\"",
+            "must be numbers",
+        ),
+        (
+            "one-sided",
+            "lower=\"-inf\" upper=\"1\" effort=\"1\" velocity=\"1\"",
+            "one side only",
+        ),
+        (
+            "one-sided-huge",
+            "lower=\"-1\" upper=\"1e9\" effort=\"1\" velocity=\"1\"",
+            "one side only",
+        ),
+        (
+            "inverted",
+            "lower=\"1\" upper=\"-1\" effort=\"1\" velocity=\"1\"",
+            "wrong way round",
+        ),
+        (
+            "no-motion",
+            "lower=\"0.5\" upper=\"0.5\" effort=\"1\" velocity=\"1\"",
+            "no motion",
+        ),
+    ] {
+        let e = with_limit(tag, "revolute", limit).unwrap_err();
+        assert!(
+            e.field.contains("joint \"j\"") && e.line == 3 && e.message.contains(says),
+            "{tag}: {e}"
+        );
+    }
+    // A prismatic joint's units.
+    let e = with_limit("prismatic", "prismatic", "effort=\"-1\" velocity=\"1\"").unwrap_err();
+    assert!(e.message.contains("-1 N must"), "{e}");
+}
+
+#[test]
+fn visuals_out_of_range_are_left_out() {
+    // Sizes from 0 to 1000 m (a mesh's scale factors too, either sign): kept; NaN, negative,
+    // infinite or larger: not drawn (the body then gets its stand-in), never a panic.
+    let visual = |geometry: &str| {
+        format!(
+            "<robot name=\"r\"><link name=\"a\"/><link name=\"b\">{LINK}<visual><geometry>{geometry}</geometry></visual></link><joint name=\"j\" type=\"continuous\"><parent link=\"a\"/><child link=\"b\"/><axis xyz=\"0 0 1\"/></joint></robot>"
+        )
+    };
+    let drawn = |geometry: &str| {
+        armcheck::model::urdf::chain(&visual(geometry), None, None)
+            .unwrap()
+            .visuals[0]
+            .len()
+    };
+    for kept in [
+        "<box size=\"0.1 0.2 1000\"/>",
+        "<cylinder radius=\"0.05\" length=\"0.3\"/>",
+        "<sphere radius=\"0\"/>",
+        "<mesh filename=\"m.stl\" scale=\"-1 1 0.001\"/>",
+    ] {
+        assert_eq!(drawn(kept), 1, "{kept}");
+    }
+    for left_out in [
+        "<box size=\"nan 1 1\"/>",
+        "<box size=\"-1 1 1\"/>",
+        "<cylinder radius=\"-1\" length=\"1\"/>",
+        "<cylinder radius=\"0.1\" length=\"inf\"/>",
+        "<sphere radius=\"1e300\"/>",
+        "<mesh filename=\"m.stl\" scale=\"nan 1 1\"/>",
+        "<mesh filename=\"m.stl\" scale=\"1 1e9 1\"/>",
+    ] {
+        assert_eq!(drawn(left_out), 0, "{left_out}");
+    }
+}

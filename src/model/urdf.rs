@@ -245,11 +245,13 @@ impl Loader<'_> {
                         Shape::Mesh(filename.clone(), scale.map_or([1.0; 3], |s| s.0))
                     }
                 };
+                // A size is at most a link's longest (m); a mesh's scale is a factor of that size.
+                let size = |x: &f64| (0.0..=bounds::LINK_LENGTH[1]).contains(x);
                 let sizes_ok = match &shape {
-                    Shape::Box(s) => s.iter().all(|x| x.is_finite() && *x >= 0.0),
-                    Shape::Cylinder(r, l) => r.is_finite() && l.is_finite() && *r >= 0.0,
-                    Shape::Sphere(r) => r.is_finite() && *r >= 0.0,
-                    Shape::Mesh(_, s) => s.iter().all(|x| x.is_finite()),
+                    Shape::Box(s) => s.iter().all(size),
+                    Shape::Cylinder(r, l) => size(r) && size(&l.abs()),
+                    Shape::Sphere(r) => size(r),
+                    Shape::Mesh(_, s) => s.iter().all(|x| size(&x.abs())),
                 };
                 let pose = at * isometry(&v.origin);
                 let pose_ok = pose.translation.vector.iter().all(|x| x.is_finite())
@@ -557,29 +559,7 @@ pub fn chain(text: &str, base: Option<&str>, tip: Option<&str>) -> Result<UrdfCh
             armature: 0.0,
         });
         visuals.push(body_visuals);
-        let lim = &j.limit;
-        let positive = |v: f64| (v.is_finite() && v > 0.0).then_some(v);
-        let position = (j.joint_type != urdf_rs::JointType::Continuous
-            && lim.lower.is_finite()
-            && lim.upper.is_finite()
-            && lim.lower < lim.upper)
-            .then_some([lim.lower, lim.upper]);
-        if lim.lower > lim.upper && j.joint_type != urdf_rs::JointType::Continuous {
-            return Err(l.err(
-                "joint",
-                &j.name,
-                format!(
-                    "<limit> lower {} is above upper {}",
-                    crate::format::num(lim.lower),
-                    crate::format::num(lim.upper)
-                ),
-            ));
-        }
-        limits.push(UrdfLimits {
-            position,
-            velocity: positive(lim.velocity),
-            effort: positive(lim.effort),
-        });
+        limits.push(joint_limits(l, j, kind)?);
         pending = Isometry3::identity();
     }
     // Links fixed beyond the last moving joint were folded into its body; the tip is where
@@ -595,5 +575,82 @@ pub fn chain(text: &str, base: Option<&str>, tip: Option<&str>) -> Result<UrdfCh
         limits,
         visuals,
         base_visuals,
+    })
+}
+/// What a joint's `<limit>` says, in SI. Velocity and effort: 0 (the pre-1.2 default of an
+/// omitted value) and +inf (URDF 1.2's) set none, anything else must lie in
+/// [`bounds::LIMIT_RANGE`]. Position (not for a continuous joint): lower < upper, each within
+/// [`bounds::MAX_ANGLE`] of zero, set the limits; 0 and 0 (the pre-1.2 default of omitted
+/// values) set none, and so do a lower and an upper both beyond that range (URDF 1.2's -inf
+/// and inf, or "no limit" written as a huge number: no plan can reach them). Anything else
+/// (NaN, a negative velocity or effort, one side only, lower at or above upper) is an error
+/// naming the joint: a limit the file means is never silently dropped.
+fn joint_limits(
+    l: &Loader<'_>,
+    j: &urdf_rs::Joint,
+    kind: JointKind,
+) -> Result<UrdfLimits, UrdfError> {
+    let lim = &j.limit;
+    let num = crate::format::num;
+    let err = |message: String| l.err("joint", &j.name, message);
+    let (rate, force) = match kind {
+        JointKind::Revolute => ("rad/s", "N m"),
+        JointKind::Prismatic => ("m/s", "N"),
+    };
+    let rate_or_force = |name: &str, v: f64, unit: &str| -> Result<Option<f64>, UrdfError> {
+        let [lo, hi] = bounds::LIMIT_RANGE;
+        if v == 0.0 || v == f64::INFINITY {
+            Ok(None)
+        } else if (lo..=hi).contains(&v) {
+            Ok(Some(v))
+        } else {
+            Err(err(format!(
+                "<limit> {name} {} {unit} must be from {} to {} (0 or inf for none)",
+                num(v),
+                num(lo),
+                num(hi)
+            )))
+        }
+    };
+    let velocity = rate_or_force("velocity", lim.velocity, rate)?;
+    let effort = rate_or_force("effort", lim.effort, force)?;
+    let (lower, upper) = (lim.lower, lim.upper);
+    let max = bounds::MAX_ANGLE;
+    let unit = if kind == JointKind::Prismatic {
+        "m"
+    } else {
+        "rad"
+    };
+    let within = |v: f64| v.abs() <= max;
+    let position = if j.joint_type == urdf_rs::JointType::Continuous
+        || (lower == 0.0 && upper == 0.0)
+        || (lower <= -max && upper >= max)
+    {
+        None
+    } else if within(lower) && within(upper) && lower < upper {
+        Some([lower, upper])
+    } else {
+        let why = if lower.is_nan() || upper.is_nan() {
+            "must be numbers".to_string()
+        } else if lower > upper {
+            "are the wrong way round (lower must be below upper)".to_string()
+        } else if lower == upper {
+            "leave the joint no motion (a joint that cannot move is a fixed joint)".to_string()
+        } else {
+            format!(
+                "must both lie within {} {unit} of zero, or both beyond (no limit); a limit on one side only is not supported",
+                num(max)
+            )
+        };
+        return Err(err(format!(
+            "<limit> lower {} and upper {} {why}",
+            num(lower),
+            num(upper)
+        )));
+    };
+    Ok(UrdfLimits {
+        position,
+        velocity,
+        effort,
     })
 }
