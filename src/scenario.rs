@@ -962,11 +962,18 @@ impl Validator<'_> {
 
     /// The chain must have some inertia to move (a massless chain has no dynamics).
     fn check_inertia(&self, arm: &Arm, at: &[Step]) -> Result<(), ScenarioError> {
-        let probe = vec![0.0; arm.num_joints()];
-        if arm.mass_matrix(&probe).cholesky().is_none() {
+        let n = arm.num_joints();
+        let m = arm.mass_matrix(&vec![0.0; n]);
+        // The first joint whose leading block is singular is the one with nothing of its own
+        // to move.
+        let singular = (1..=n).find(|&k| m.view((0, 0), (k, k)).clone_owned().cholesky().is_none());
+        if let Some(k) = singular {
             return Err(self.error(
                 at,
-                "the arm has no inertia about some joint (every mass and inertia beyond it is 0): its motion is undefined".into(),
+                format!(
+                    "the arm has no inertia about joint {k} (\"{}\") at its zero position: every mass it moves lies on its axis with no inertia about it, or only moves as the joints before it do; its motion is undefined",
+                    arm.joints[k - 1].name
+                ),
             ));
         }
         Ok(())

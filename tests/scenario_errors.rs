@@ -347,3 +347,23 @@ fn headroom_out_of_range() {
         "expected a fraction from 0 to 0.9 of the torque limit, got 1.5",
     );
 }
+
+#[test]
+fn a_joint_with_nothing_to_move_is_named() {
+    // The second link massless and without inertia: joint 2 moves nothing.
+    expect_error(
+        &edit(
+            "{ length = 0.32, mass = 19.2, com = 0.16, inertia = 0.16 }",
+            "{ length = 0.32, mass = 0.0, com = 0.16, inertia = 0.0 }",
+        ),
+        6,
+        "arm.links",
+        "no inertia about joint 2 (\"j2\")",
+    );
+    // The first link massless: joint 1 still moves link 2, so nothing is undefined.
+    let sc = edit(
+        "{ length = 0.30, mass = 30.0, com = 0.15, inertia = 0.225 }",
+        "{ length = 0.30, mass = 0.0, com = 0.15, inertia = 0.0 }",
+    );
+    assert!(scenario::parse(&sc, Path::new("ok.toml")).is_ok());
+}
