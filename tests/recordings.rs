@@ -407,45 +407,53 @@ fn without_wall_times(json: &str) -> serde_json::Value {
 #[test]
 fn mcap_files_are_deterministic_but_for_the_named_wall_times() {
     // Two runs of the same scenario: every message identical (channel, sequence, log time,
-    // bytes) and the metadata identical once the summary's wall times are removed.
-    let dirs = [temp_dir("det-a"), temp_dir("det-b")];
-    for dir in &dirs {
-        let out = armcheck(&[
-            "run",
-            "scenarios/p2-2r-ten-points.toml",
-            "--out",
-            dir.to_str().unwrap(),
-        ]);
-        assert_eq!(out.status.code(), Some(0));
-    }
-    let read = |dir: &Path| {
-        let bytes = std::fs::read(dir.join("p2-2r-ten-points.mcap")).unwrap();
-        let messages: Vec<_> = mcap::MessageStream::new(&bytes)
-            .unwrap()
-            .map(|m| {
-                let m = m.unwrap();
-                (m.channel.id, m.sequence, m.log_time, m.data.into_owned())
-            })
-            .collect();
-        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
-        let mut metadata = std::collections::BTreeMap::new();
-        for index in &summary.metadata_indexes {
-            let mut m = mcap::read::metadata(&bytes, index).unwrap();
-            if let Some(json) = m.metadata.remove("json") {
-                m.metadata
-                    .insert("json".into(), without_wall_times(&json).to_string());
-            }
-            metadata.insert(m.name, m.metadata);
+    // bytes) and the metadata identical once the summary's wall times are removed. A planar
+    // arm, and a 6-joint URDF arm (its three runs on two threads, its scene from the URDF).
+    for (name, messages) in [("p2-2r-ten-points", 3_000), ("ur5e-six-points", 3_000)] {
+        let dirs = [
+            temp_dir(&format!("det-a-{name}")),
+            temp_dir(&format!("det-b-{name}")),
+        ];
+        for dir in &dirs {
+            let out = armcheck(&[
+                "run",
+                &format!("scenarios/{name}.toml"),
+                "--out",
+                dir.to_str().unwrap(),
+            ]);
+            assert_eq!(out.status.code(), Some(0), "{name}");
         }
-        (messages, metadata)
-    };
-    let (a, b) = (read(&dirs[0]), read(&dirs[1]));
-    assert!(a.0.len() > 3_000, "{} messages", a.0.len());
-    assert!(a.0 == b.0, "messages differ between two runs");
-    assert_eq!(a.1.len(), 2);
-    assert_eq!(a.1, b.1);
-    for dir in dirs {
-        std::fs::remove_dir_all(dir).unwrap();
+        let read = |dir: &Path| {
+            let bytes = std::fs::read(dir.join(format!("{name}.mcap"))).unwrap();
+            let messages: Vec<_> = mcap::MessageStream::new(&bytes)
+                .unwrap()
+                .map(|m| {
+                    let m = m.unwrap();
+                    (m.channel.id, m.sequence, m.log_time, m.data.into_owned())
+                })
+                .collect();
+            let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+            let mut metadata = std::collections::BTreeMap::new();
+            for index in &summary.metadata_indexes {
+                let mut m = mcap::read::metadata(&bytes, index).unwrap();
+                if let Some(json) = m.metadata.remove("json") {
+                    m.metadata
+                        .insert("json".into(), without_wall_times(&json).to_string());
+                }
+                metadata.insert(m.name, m.metadata);
+            }
+            let json = std::fs::read_to_string(dir.join(format!("{name}.json"))).unwrap();
+            (messages, metadata, without_wall_times(&json))
+        };
+        let (a, b) = (read(&dirs[0]), read(&dirs[1]));
+        assert!(a.0.len() > messages, "{name}: {} messages", a.0.len());
+        assert!(a.0 == b.0, "{name}: messages differ between two runs");
+        assert_eq!(a.1.len(), 2, "{name}");
+        assert_eq!(a.1, b.1, "{name}");
+        assert_eq!(a.2, b.2, "{name}: the JSON summaries differ");
+        for dir in dirs {
+            std::fs::remove_dir_all(dir).unwrap();
+        }
     }
 }
 
