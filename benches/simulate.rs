@@ -1,7 +1,8 @@
 //! Simulation speed: the real-time factor of the closed-loop runs of P1-P3 and of the URDF arms
 //! (6 joints) at the default
 //! settings, each beside the ceiling Rapier alone sets (its three plants stepped through the
-//! run's torques with nothing else, on two cores at best), and the wall time of
+//! run's torques with nothing else, shared perfectly over the run's threads: one per core, at
+//! most three), and the wall time of
 //! `armcheck check scenarios/`. Run with `cargo bench --bench simulate`; prints medians over
 //! repeated runs in this process.
 
@@ -49,13 +50,17 @@ fn main() {
             wall * 1e3,
             duration / wall
         );
+        // No thread can finish before the longest run, nor all of them before their sum
+        // shared evenly.
+        let threads = simulate::threads();
+        let bound = (rapier.iter().sum::<f64>() / threads as f64).max(rapier[2]);
         println!(
-            "  {:<22} Rapier alone, replaying the run's torques: {:.2} + {:.2} + {:.2} ms, so no schedule on 2 cores beats {:.1}x real time",
+            "  {:<22} Rapier alone, replaying the run's torques: {:.2} + {:.2} + {:.2} ms, so no schedule on {threads} thread(s) beats {:.1}x real time",
             "",
             rapier[0] * 1e3,
             rapier[1] * 1e3,
             rapier[2] * 1e3,
-            duration / (rapier.iter().sum::<f64>() / 2.0)
+            duration / bound
         );
     }
     // Recordings of P3: what writing them adds to the run, as `armcheck run` does it (the

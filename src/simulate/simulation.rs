@@ -118,7 +118,7 @@ pub struct SimSummary {
 }
 
 /// A run: its summary and its record.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct SimReport {
     /// Summary.
     pub summary: SimSummary,
@@ -546,23 +546,37 @@ impl Drop for EndOnUnwind<'_, '_> {
     }
 }
 
-/// Advances and records every chunk of `schedule` on two threads (this one records). A panic
-/// on either thread ends both and is resumed here.
+/// Advances and records every chunk of `schedule` on `threads` threads (this one, which
+/// records, and `threads - 1` helpers; one is enough). A panic on any thread ends them all and
+/// is resumed here.
 fn advance(
     schedule: &Mutex<Schedule<'_>>,
     controller: &ComputedTorque<'_>,
     sim: &SimSettings,
     combiner: &mut Combiner<'_>,
     observer: &mut dyn Observer,
+    threads: usize,
 ) {
     let wake = Condvar::new();
     std::thread::scope(|scope| {
-        let helper = scope.spawn(|| work(schedule, &wake, controller, sim, None));
+        let helpers: Vec<_> = (1..threads)
+            .map(|_| scope.spawn(|| work(schedule, &wake, controller, sim, None)))
+            .collect();
         work(schedule, &wake, controller, sim, Some((combiner, observer)));
-        if let Err(panic) = helper.join() {
-            std::panic::resume_unwind(panic);
+        for helper in helpers {
+            if let Err(panic) = helper.join() {
+                std::panic::resume_unwind(panic);
+            }
         }
     });
+}
+
+/// Threads for a run's three loops: one per loop where the machine has the cores, else as
+/// many as it has (two when it does not say). On two cores a third thread only adds switching.
+pub fn threads() -> usize {
+    std::thread::available_parallelism()
+        .map_or(2, |n| n.get())
+        .clamp(1, 3)
 }
 
 /// The record of a run, built chunk by chunk from the three runs' steps.
@@ -661,24 +675,26 @@ impl Combiner<'_> {
 /// the run cannot be afforded ([`control_steps`]).
 ///
 /// The three runs (k, 2k, 3k substeps) share only the desired states and the noise samples, so
-/// they advance a chunk of control steps at a time on two threads, each thread taking the run
-/// that is furthest behind (their work differs 1 : 1.6 : 2.2, so no fixed split of three runs
-/// over two threads balances). This thread records each chunk once all three have made it.
-/// Every number is what one thread would compute.
+/// they advance a chunk of control steps at a time on up to three threads (as many as the
+/// machine has cores), each thread taking the run that is furthest behind (their work differs
+/// 1 : 1.6 : 2.2, so no fixed split of three runs over two threads balances). This thread
+/// records each chunk once all three have made it. Every number is what one thread would
+/// compute, whatever the number of threads.
 pub fn simulate_observed(
     scenario: &Scenario,
     traj: &Trajectory<f64>,
     observer: &mut dyn Observer,
 ) -> Result<SimReport, String> {
-    simulate_loops(scenario, traj, observer, |_, l| l)
+    simulate_loops(scenario, traj, observer, threads(), |_, l| l)
 }
 
-/// [`simulate_observed`] with each run's loop passed through `adjust` (with the run's index)
-/// before it starts: the tests' way to break one.
+/// [`simulate_observed`] on `threads` threads, with each run's loop passed through `adjust`
+/// (with the run's index) before it starts: the tests' way to break one.
 fn simulate_loops(
     scenario: &Scenario,
     traj: &Trajectory<f64>,
     observer: &mut dyn Observer,
+    threads: usize,
     adjust: impl Fn(usize, Loop) -> Loop,
 ) -> Result<SimReport, String> {
     let clock = Instant::now();
@@ -755,7 +771,14 @@ fn simulate_loops(
         integration_error: vec![0.0; n],
         diverged_at: None,
     };
-    advance(&schedule, &controller, sim, &mut combiner, observer);
+    advance(
+        &schedule,
+        &controller,
+        sim,
+        &mut combiner,
+        observer,
+        threads,
+    );
     let Combiner {
         mut rec,
         integration_error,
@@ -937,9 +960,9 @@ mod tests {
         // observer must reach the caller with its message, not leave the other thread
         // waiting for ever.
         let (sc, traj) = p1();
-        for broken in 0..3 {
+        for (threads, broken) in (1..=3).flat_map(|t| (0..3).map(move |b| (t, b))) {
             let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                simulate_loops(&sc, &traj, &mut (), |r, mut l| {
+                simulate_loops(&sc, &traj, &mut (), threads, |r, mut l| {
                     if r == broken {
                         // Too short for the arm's state: the run panics at its first step.
                         l.q = vec![0.0; 1];
@@ -948,7 +971,10 @@ mod tests {
                 })
             }));
             let panic = run.expect_err("the broken run panics");
-            assert!(message(panic).contains("out of"), "run {broken}");
+            assert!(
+                message(panic).contains("out of"),
+                "run {broken} on {threads} threads"
+            );
         }
         for at in [0, 1, 3 * CHUNK + 7] {
             let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
@@ -958,6 +984,32 @@ mod tests {
             assert!(message(panic).contains("the observer fails"), "step {at}");
         }
         // Unbroken, the same run completes.
-        assert!(simulate_loops(&sc, &traj, &mut (), |_, l| l).is_ok());
+        assert!(simulate_loops(&sc, &traj, &mut (), 2, |_, l| l).is_ok());
+    }
+
+    #[test]
+    fn every_number_of_threads_gives_the_same_run() {
+        // The schedule decides which thread advances which run when; the record must not
+        // depend on it. A 6-joint URDF arm (three runs of unequal cost) and P1.
+        let ur5e = crate::scenario::load(std::path::Path::new("scenarios/ur5e-six-points.toml"))
+            .expect("shipped scenario loads");
+        let ur5e_traj = crate::plan::plan(&ur5e).expect("plans").trajectory;
+        let (p1, p1_traj) = p1();
+        for (sc, traj) in [(&p1, &p1_traj), (&ur5e, &ur5e_traj)] {
+            let run = |threads| {
+                let mut r = simulate_loops(sc, traj, &mut (), threads, |_, l| l).expect("runs");
+                (r.summary.wall_time_s, r.summary.real_time_factor) = (0.0, 0.0);
+                r
+            };
+            let one = run(1);
+            assert!(one.record.time.len() > 1000, "{}", sc.name);
+            for threads in [2, 3] {
+                assert!(
+                    run(threads) == one,
+                    "{}: {threads} threads differ from one",
+                    sc.name
+                );
+            }
+        }
     }
 }
