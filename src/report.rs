@@ -183,7 +183,7 @@ pub fn plan_report<'a>(name: &'a str, plan: &'a Plan) -> PlanReport<'a> {
 
 /// The human-readable report: summary line, intervals, a table of maxima against the planned
 /// limits with the active ones marked `*` (and the user's limit where the headroom lowers
-/// it), violations, diagnosis.
+/// it), violations, diagnosis (first, when there is no plan).
 pub fn plan_text(name: &str, plan: &Plan) -> String {
     let mut out = String::new();
     let ms = plan.solve_time.as_secs_f64() * 1e3;
@@ -214,6 +214,20 @@ pub fn plan_text(name: &str, plan: &Plan) -> String {
                 plan.iterations
             );
         }
+    }
+    // Without a plan, why comes first; what follows is where the planner stopped.
+    let unplanned = matches!(
+        plan.status,
+        PlanStatus::Infeasible | PlanStatus::MaxIterations
+    );
+    if unplanned {
+        if let Some(d) = &plan.diagnosis {
+            let _ = writeln!(out, "  diagnosis: {d}");
+        }
+        let _ = writeln!(
+            out,
+            "  not a plan: the timing below is where the planner stopped"
+        );
     }
     let h: Vec<String> = plan.intervals.iter().map(|h| format::num(*h)).collect();
     let _ = writeln!(out, "  intervals [s]: {}", h.join(" "));
@@ -305,7 +319,7 @@ pub fn plan_text(name: &str, plan: &Plan) -> String {
             let _ = writeln!(out, "    {}", v.message);
         }
     }
-    if let Some(d) = &plan.diagnosis {
+    if let Some(d) = plan.diagnosis.as_ref().filter(|_| !unplanned) {
         let _ = writeln!(out, "  diagnosis: {d}");
     }
     out

@@ -248,6 +248,12 @@ fn gravity_above_the_torque_limit_at_the_start_is_diagnosed() {
     sc.limits.torque = Some(vec![50.0, 200.0]);
     let p = plan::plan(&sc).unwrap();
     assert_eq!(p.status, PlanStatus::Infeasible);
+    // The text says why first, and that what follows is no plan; the diagnosis once.
+    let text = armcheck::report::plan_text("p2", &p);
+    let lines: Vec<&str> = text.lines().collect();
+    assert!(lines[1].starts_with("  diagnosis: joint 1"), "{text}");
+    assert!(lines[2].contains("not a plan"), "{text}");
+    assert_eq!(text.matches("diagnosis:").count(), 1, "{text}");
     let d = p.diagnosis.expect("an infeasible plan is diagnosed");
     assert!(
         d.contains("joint 1") && d.contains("gravity torque") && d.contains("point 1"),
