@@ -577,6 +577,7 @@ pub fn chain(text: &str, base: Option<&str>, tip: Option<&str>) -> Result<UrdfCh
         base_visuals,
     })
 }
+
 /// What a joint's `<limit>` says, in SI. Velocity and effort: 0 (the pre-1.2 default of an
 /// omitted value) and +inf (URDF 1.2's) set none, anything else must lie in
 /// [`bounds::LIMIT_RANGE`]. Position (not for a continuous joint): lower < upper, each within
@@ -638,8 +639,8 @@ fn joint_limits(
             "leave the joint no motion (a joint that cannot move is a fixed joint)".to_string()
         } else {
             format!(
-                "must both lie within {} {unit} of zero, or both beyond (no limit); a limit on one side only is not supported",
-                num(max)
+                "must both lie within {m} {unit} of zero, or lie below -{m} and above {m} (no limit); a limit on one side only is not supported",
+                m = num(max)
             )
         };
         return Err(err(format!(
