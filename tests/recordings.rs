@@ -710,3 +710,48 @@ fn malformed_collada_meshes_are_stand_ins_not_failures() {
         assert!(meshes.is_empty(), "{what}: a mesh was drawn");
     }
 }
+
+/// Legend rows in the SVG are this far apart (px) at least: its font is 11 px high.
+const LEGEND_ROW_PX: f64 = 12.0;
+
+#[test]
+fn svg_legends_fit_beside_their_panels() {
+    // Every legend row (the text column right of the panels) stands clear of every other and
+    // inside the picture: a 6-joint arm's torque panel has 24 curves, which named one by one
+    // ran into the next panel's legend.
+    for name in ["p3-3r-circle", "ur5e-eight-points", "stanford-five-points"] {
+        let dir = temp_dir(&format!("legend-{name}"));
+        let out = armcheck(&[
+            "run",
+            &format!("scenarios/{name}.toml"),
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert_eq!(out.status.code(), Some(0), "{name}");
+        let svg = std::fs::read_to_string(dir.join(format!("{name}.svg"))).unwrap();
+        let attr = |tag: &str, key: &str| -> f64 {
+            let at = tag.find(&format!("{key}=\"")).unwrap() + key.len() + 2;
+            tag[at..at + tag[at..].find('"').unwrap()].parse().unwrap()
+        };
+        let height = attr(&svg[..svg.find('>').unwrap()], "height");
+        let legend_x = 1000.0 - 190.0 + 28.0;
+        let mut rows: Vec<f64> = svg
+            .split("<text ")
+            .skip(1)
+            .filter(|t| attr(t, "x") == legend_x)
+            .map(|t| attr(t, "y"))
+            .collect();
+        rows.sort_by(f64::total_cmp);
+        assert!(rows.len() >= 6 * 3, "{name}: {} legend rows", rows.len());
+        for w in rows.windows(2) {
+            assert!(
+                w[1] - w[0] >= LEGEND_ROW_PX,
+                "{name}: legend rows at y = {} and {} overlap",
+                w[0],
+                w[1]
+            );
+        }
+        assert!(rows.last().unwrap() + LEGEND_ROW_PX <= height, "{name}");
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}

@@ -135,14 +135,25 @@ fn verdict_markdown(run: &Run) -> String {
     out
 }
 
-/// Joint colours of every plot and 3D view (RGB): one per joint, the SVG's and the viewer's.
-pub const JOINT_RGB: [[u8; 3]; 6] = [
+/// Joint colours of every plot and 3D view (RGB): one per joint, the SVG's and the viewer's,
+/// as many as an arm may have joints ([`crate::bounds::MAX_JOINTS`]).
+pub const JOINT_RGB: [[u8; 3]; crate::bounds::MAX_JOINTS] = [
     [25, 115, 230],
     [230, 120, 20],
     [40, 160, 60],
     [150, 60, 190],
     [140, 90, 40],
     [200, 40, 120],
+    [20, 170, 190],
+    [110, 110, 110],
+    [170, 170, 20],
+    [30, 50, 120],
+    [210, 40, 40],
+    [90, 200, 120],
+    [240, 160, 200],
+    [0, 110, 110],
+    [200, 150, 0],
+    [30, 30, 30],
 ];
 
 /// The files written for one run.

@@ -2,7 +2,8 @@
 //! jerk, torque (feedforward, commanded, applied) and tracking error over time, planned (thin)
 //! against simulated (thick), one colour per joint, limits dashed in the joint's colour and
 //! labelled, the tracking tolerance dashed red, knots as vertical lines (virtual ones dotted),
-//! legends in a column beside each panel.
+//! legends in a column beside each panel: every curve named while that fits, else one row per
+//! joint (its colour and limit) and one per line style; panels grow to fit the longest.
 
 use std::path::Path;
 
@@ -11,17 +12,11 @@ use plotters::prelude::*;
 use crate::record::Recording;
 use crate::simulate::simulation::JointSeries;
 
-const JOINT_COLORS: [RGBColor; 6] = {
-    let c = crate::record::JOINT_RGB;
-    [
-        RGBColor(c[0][0], c[0][1], c[0][2]),
-        RGBColor(c[1][0], c[1][1], c[1][2]),
-        RGBColor(c[2][0], c[2][1], c[2][2]),
-        RGBColor(c[3][0], c[3][1], c[3][2]),
-        RGBColor(c[4][0], c[4][1], c[4][2]),
-        RGBColor(c[5][0], c[5][1], c[5][2]),
-    ]
-};
+/// Joint `j`'s colour.
+fn joint_color(j: usize) -> RGBColor {
+    let [r, g, b] = crate::record::JOINT_RGB[j % crate::record::JOINT_RGB.len()];
+    RGBColor(r, g, b)
+}
 
 /// One curve family of a panel: per joint a series, drawn with this width and opacity, named
 /// `jN <role>` in the legend (dashed when `dashed`).
@@ -44,6 +39,89 @@ struct Panel<'p> {
 
 /// Width of the legend column right of every panel (px).
 const LEGEND_WIDTH: u32 = 190;
+/// Height of the title (px).
+const TITLE_HEIGHT: u32 = 40;
+/// Height of the panels together (px) unless their legends need more.
+const PANELS_HEIGHT: u32 = 1460;
+/// The legend's first row and the distance between rows (px).
+const LEGEND_TOP: u32 = 14;
+const LEGEND_ROW: u32 = 15;
+
+/// A legend row: label, line style, dashed.
+type LegendEntry = (String, ShapeStyle, bool);
+
+/// The legend of `panel`: its limits (and shared tolerance), then its curves. In full, one row per joint and limit
+/// or curve; `compact`, one row per joint (its colour, and its limit if any), one per curve
+/// role (its width, opacity and dash in grey) and one for the limits' dash.
+fn legend(
+    panel: &Panel<'_>,
+    rec: &Recording,
+    joint_unit: &dyn Fn(&str, usize) -> String,
+    compact: bool,
+) -> Vec<LegendEntry> {
+    let color = joint_color;
+    let limit = |j: usize| {
+        panel.limits.as_ref().map(|l| {
+            format!(
+                "±{} {}",
+                crate::format::num(l[j]),
+                joint_unit(panel.unit, j)
+            )
+        })
+    };
+    let shared = panel.shared_limit.map(|(v, what)| {
+        (
+            format!("{what} ±{} {}", crate::format::short(v), panel.unit),
+            RED.mix(0.8).stroke_width(1),
+            true,
+        )
+    });
+    let mut rows = Vec::new();
+    let joints = rec.joint_names.len();
+    if compact {
+        for (j, name) in rec.joint_names.iter().enumerate() {
+            let label = match limit(j) {
+                Some(l) => format!("{name}, limit {l}"),
+                None => name.clone(),
+            };
+            rows.push((label, color(j).stroke_width(2), false));
+        }
+        if panel.limits.is_some() {
+            rows.push(("limits".to_string(), BLACK.mix(0.55).stroke_width(1), true));
+        }
+        rows.extend(shared);
+        for c in &panel.curves {
+            rows.push((
+                c.role.to_string(),
+                BLACK.mix(c.alpha).stroke_width(c.width),
+                c.dashed,
+            ));
+        }
+    } else {
+        for j in (0..joints).filter(|_| panel.limits.is_some()) {
+            rows.push((
+                format!(
+                    "{} limit {}",
+                    rec.joint_names[j],
+                    limit(j).unwrap_or_default()
+                ),
+                color(j).mix(0.55).stroke_width(1),
+                true,
+            ));
+        }
+        rows.extend(shared);
+        for c in &panel.curves {
+            for j in 0..joints {
+                rows.push((
+                    format!("{} {}", rec.joint_names[j], c.role),
+                    color(j).mix(c.alpha).stroke_width(c.width),
+                    c.dashed,
+                ));
+            }
+        }
+    }
+    rows
+}
 
 /// Writes the SVG of `rec` to `path`.
 pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
@@ -132,11 +210,30 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
             unit.to_string()
         }
     };
+    // Every curve named per joint while that fits beside the panel; for many joints (a
+    // 6-axis arm's torque panel has 24 curves) one entry per joint (its colour and limit)
+    // and one per role (its line style) instead; panels grow when even that does not fit.
+    let entries = |n: usize| LEGEND_TOP + LEGEND_ROW * n as u32;
+    let fits = PANELS_HEIGHT / panels.len() as u32;
+    let full: Vec<Vec<LegendEntry>> = panels
+        .iter()
+        .map(|panel| legend(panel, rec, &joint_unit, false))
+        .collect();
+    let legends: Vec<Vec<LegendEntry>> = if full.iter().all(|l| entries(l.len()) <= fits) {
+        full
+    } else {
+        panels
+            .iter()
+            .map(|panel| legend(panel, rec, &joint_unit, true))
+            .collect()
+    };
+    let needed = legends.iter().map(|l| entries(l.len())).max().unwrap_or(0);
+    let height = TITLE_HEIGHT + PANELS_HEIGHT.max(needed * panels.len() as u32);
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (1000, 1500)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, (1000, height)).into_drawing_area();
         root.fill(&WHITE)?;
-        let (title, rest) = root.split_vertically(40);
+        let (title, rest) = root.split_vertically(TITLE_HEIGHT);
         title.titled(
             &format!(
                 "{}: {} T = {} s, {}",
@@ -149,7 +246,7 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
         )?;
         let areas = rest.split_evenly((panels.len(), 1));
         let t_end = sim.time.last().copied().unwrap_or(1.0);
-        for (area, panel) in areas.iter().zip(panels.iter()) {
+        for (p, (area, panel)) in areas.iter().zip(panels.iter()).enumerate() {
             let (plot_area, legend_area) =
                 area.split_horizontally(area.dim_in_pixel().0 - LEGEND_WIDTH);
             let mut lo = f64::INFINITY;
@@ -195,11 +292,10 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
                     chart.draw_series(LineSeries::new(line, BLACK.mix(0.3)))?;
                 }
             }
-            // Limits dashed in the joint's colour, labelled at the right end.
-            let mut legend: Vec<(String, ShapeStyle, bool)> = Vec::new();
+            // Limits dashed in the joint's colour.
             if let Some(l) = &panel.limits {
                 for (j, &v) in l.iter().enumerate() {
-                    let color = JOINT_COLORS[j % JOINT_COLORS.len()].mix(0.55);
+                    let color = joint_color(j).mix(0.55);
                     for y in [v, -v] {
                         chart.draw_series(DashedLineSeries::new(
                             [(0.0, y), (t_end, y)],
@@ -208,19 +304,9 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
                             color.stroke_width(1),
                         ))?;
                     }
-                    legend.push((
-                        format!(
-                            "{} limit ±{} {}",
-                            rec.joint_names[j],
-                            crate::format::num(v),
-                            joint_unit(panel.unit, j)
-                        ),
-                        color.stroke_width(1),
-                        true,
-                    ));
                 }
             }
-            if let Some((v, what)) = panel.shared_limit {
+            if let Some((v, _)) = panel.shared_limit {
                 for y in [v, -v] {
                     chart.draw_series(DashedLineSeries::new(
                         [(0.0, y), (t_end, y)],
@@ -229,18 +315,11 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
                         RED.mix(0.8).stroke_width(1),
                     ))?;
                 }
-                legend.push((
-                    format!("{what} ±{} {}", crate::format::short(v), panel.unit),
-                    RED.mix(0.8).stroke_width(1),
-                    true,
-                ));
             }
             let step = (sim.time.len() / 2000).max(1);
             for c in &panel.curves {
                 for (j, s) in c.series.iter().enumerate() {
-                    let style = JOINT_COLORS[j % JOINT_COLORS.len()]
-                        .mix(c.alpha)
-                        .stroke_width(c.width);
+                    let style = joint_color(j).mix(c.alpha).stroke_width(c.width);
                     let pts: Vec<(f64, f64)> = sim
                         .time
                         .iter()
@@ -254,16 +333,11 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
                     } else {
                         chart.draw_series(LineSeries::new(pts, style))?;
                     }
-                    legend.push((
-                        format!("{} {}", rec.joint_names[j], c.role),
-                        style,
-                        c.dashed,
-                    ));
                 }
             }
             // The legend beside the plot, never over the data.
-            for (i, (label, style, dashed)) in legend.iter().enumerate() {
-                let y = 14 + 15 * i as i32;
+            for (i, (label, style, dashed)) in legends[p].iter().enumerate() {
+                let y = (LEGEND_TOP + LEGEND_ROW * i as u32) as i32;
                 if *dashed {
                     legend_area.draw(&PathElement::new([(4, y), (10, y)], *style))?;
                     legend_area.draw(&PathElement::new([(14, y), (22, y)], *style))?;
