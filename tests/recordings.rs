@@ -409,19 +409,13 @@ fn mcap_files_are_deterministic_but_for_the_named_wall_times() {
     // Two runs of the same scenario: every message identical (channel, sequence, log time,
     // bytes) and the metadata identical once the summary's wall times are removed. A planar
     // arm, and a 6-joint URDF arm (its three runs on two threads, its scene from the URDF).
-    for (name, messages) in [("p2-2r-ten-points", 3_000), ("ur5e-six-points", 3_000)] {
+    for name in ["p2-2r-ten-points", "ur5e-six-points"] {
         let dirs = [
             temp_dir(&format!("det-a-{name}")),
             temp_dir(&format!("det-b-{name}")),
         ];
         for dir in &dirs {
-            let out = armcheck(&[
-                "run",
-                &format!("scenarios/{name}.toml"),
-                "--out",
-                dir.to_str().unwrap(),
-            ]);
-            assert_eq!(out.status.code(), Some(0), "{name}");
+            run_shipped(name, dir);
         }
         let read = |dir: &Path| {
             let bytes = std::fs::read(dir.join(format!("{name}.mcap"))).unwrap();
@@ -446,7 +440,7 @@ fn mcap_files_are_deterministic_but_for_the_named_wall_times() {
             (messages, metadata, without_wall_times(&json))
         };
         let (a, b) = (read(&dirs[0]), read(&dirs[1]));
-        assert!(a.0.len() > messages, "{name}: {} messages", a.0.len());
+        assert!(a.0.len() > 3_000, "{name}: {} messages", a.0.len());
         assert!(a.0 == b.0, "{name}: messages differ between two runs");
         assert_eq!(a.1.len(), 2, "{name}");
         assert_eq!(a.1, b.1, "{name}");
@@ -514,6 +508,22 @@ fn run_in(dir: &Path, scenario: &str) -> std::process::Output {
         "--out",
         dir.to_str().unwrap(),
     ])
+}
+
+/// `armcheck run` of the shipped scenario `name` into `dir`, which must pass.
+fn run_shipped(name: &str, dir: &Path) {
+    let out = armcheck(&[
+        "run",
+        &format!("scenarios/{name}.toml"),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{name}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 /// The real Rerun reader (`rerun rrd verify`) accepts the file.
@@ -721,13 +731,7 @@ fn svg_legends_fit_beside_their_panels() {
     // ran into the next panel's legend.
     for name in ["p3-3r-circle", "ur5e-eight-points", "stanford-five-points"] {
         let dir = temp_dir(&format!("legend-{name}"));
-        let out = armcheck(&[
-            "run",
-            &format!("scenarios/{name}.toml"),
-            "--out",
-            dir.to_str().unwrap(),
-        ]);
-        assert_eq!(out.status.code(), Some(0), "{name}");
+        run_shipped(name, &dir);
         let svg = std::fs::read_to_string(dir.join(format!("{name}.svg"))).unwrap();
         let attr = |tag: &str, key: &str| -> f64 {
             let at = tag.find(&format!("{key}=\"")).unwrap() + key.len() + 2;
