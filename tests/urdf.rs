@@ -553,3 +553,70 @@ fn visuals_out_of_range_are_left_out() {
         assert_eq!(drawn(left_out), 0, "{left_out}");
     }
 }
+
+#[test]
+fn unreadable_urdfs_name_the_line() {
+    // urdf-rs's own messages have no line; armcheck finds where the file goes wrong.
+    // Lines: 1 the XML declaration, 2 <robot>, 3 the base link, 4 link b, 5 the joint.
+    let case = |link_b: &str, joint: &str| {
+        format!(
+            "<link name=\"a\"/>\n<link name=\"b\">{link_b}</link>\n<joint name=\"j\" type=\"revolute\"><parent link=\"a\"/><child link=\"b\"/>{joint}</joint>"
+        )
+    };
+    let limit = "<limit lower=\"-1\" upper=\"1\" effort=\"10\" velocity=\"1\"/>";
+    for (tag, body, line, field, says) in [
+        (
+            "empty-effort",
+            case(LINK, &limit.replace("effort=\"10\"", "effort=\"\"")),
+            5,
+            "joint \"j\"",
+            "<limit> effort=\"\" must be a number",
+        ),
+        (
+            "no-velocity",
+            case(LINK, &limit.replace(" velocity=\"1\"", "")),
+            5,
+            "joint \"j\"",
+            "needs a velocity",
+        ),
+        (
+            "short-axis",
+            case(LINK, &format!("<axis xyz=\"0 1\"/>{limit}")),
+            5,
+            "joint \"j\"",
+            "<axis> xyz=\"0 1\" must be 3 numbers",
+        ),
+        (
+            "mass-unit",
+            case(&LINK.replace("value=\"1\"", "value=\"1kg\""), limit),
+            4,
+            "link \"b\"",
+            "<mass> value=\"1kg\" must be a number",
+        ),
+        (
+            "hinge",
+            case(LINK, limit).replace("type=\"revolute\"", "type=\"hinge\""),
+            5,
+            "joint \"j\"",
+            "type=\"hinge\" is not a URDF joint type",
+        ),
+        (
+            "unclosed",
+            case(LINK, limit).replace("</joint>", "</joint"),
+            6,
+            "",
+            "not well-formed XML",
+        ),
+    ] {
+        let e = urdf_error(tag, &body, "");
+        assert!(
+            e.line == line && e.field == field && e.message.contains(says),
+            "{tag}: {e}"
+        );
+        // The reader's own words are kept.
+        assert!(
+            tag == "unclosed" || e.message.contains("the URDF reader says"),
+            "{tag}: {e}"
+        );
+    }
+}

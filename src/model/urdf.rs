@@ -138,6 +138,115 @@ pub fn element_line(text: &str, tag: &str, name: &str) -> usize {
     0
 }
 
+/// Where a URDF that urdf-rs refuses goes wrong, when it can be told (urdf-rs's messages have
+/// no line): XML that is not well-formed, a numeric attribute that is not the numbers it must
+/// be, a joint type that does not exist, or a `<limit>` without the velocity URDF 1.0 requires.
+/// The first such place in the file, or `None` for the reader's own message.
+fn locate_parse_error(text: &str) -> Option<UrdfError> {
+    let doc = match roxmltree::Document::parse(text) {
+        Ok(doc) => doc,
+        Err(e) => {
+            return Some(UrdfError {
+                line: e.pos().row as usize,
+                element: String::new(),
+                message: format!("not well-formed XML: {e}"),
+            });
+        }
+    };
+    const INERTIA: [(&str, usize); 6] = [
+        ("ixx", 1),
+        ("ixy", 1),
+        ("ixz", 1),
+        ("iyy", 1),
+        ("iyz", 1),
+        ("izz", 1),
+    ];
+    const JOINT_TYPES: [&str; 7] = [
+        "revolute",
+        "continuous",
+        "prismatic",
+        "fixed",
+        "floating",
+        "planar",
+        "spherical",
+    ];
+    let version_1_2 = doc
+        .root_element()
+        .attribute("version")
+        .and_then(|v| v.trim().parse::<f64>().ok())
+        .is_some_and(|v| v >= 1.2);
+    // Simulator extensions may hold elements of the same names that the reader never reads.
+    let read = |n: &roxmltree::Node| {
+        n.is_element()
+            && !n
+                .ancestors()
+                .any(|a| matches!(a.tag_name().name(), "gazebo" | "transmission"))
+    };
+    for node in doc.descendants().filter(read) {
+        let tag = node.tag_name().name();
+        let numbers: &[(&str, usize)] = match tag {
+            "origin" => &[("xyz", 3), ("rpy", 3)],
+            "axis" => &[("xyz", 3)],
+            "limit" => &[("lower", 1), ("upper", 1), ("effort", 1), ("velocity", 1)],
+            "mass" => &[("value", 1)],
+            "inertia" => &INERTIA,
+            "box" => &[("size", 3)],
+            "cylinder" | "capsule" => &[("radius", 1), ("length", 1)],
+            "sphere" => &[("radius", 1)],
+            "mesh" => &[("scale", 3)],
+            "color" => &[("rgba", 4)],
+            _ => &[],
+        };
+        let wrong = numbers.iter().find_map(|&(attr, count)| {
+            let value = node.attribute(attr)?;
+            let parts: Vec<&str> = value.split_whitespace().collect();
+            (parts.len() != count || parts.iter().any(|p| p.parse::<f64>().is_err())).then(|| {
+                let what = if count == 1 {
+                    "a number".to_string()
+                } else {
+                    format!("{count} numbers")
+                };
+                format!("<{tag}> {attr}=\"{value}\" must be {what}")
+            })
+        });
+        let wrong = wrong.or_else(|| match tag {
+            "joint" => {
+                let kind = node.attribute("type").unwrap_or("");
+                (!JOINT_TYPES.contains(&kind)).then(|| {
+                    format!(
+                        "type=\"{kind}\" is not a URDF joint type ({})",
+                        JOINT_TYPES.join(", ")
+                    )
+                })
+            }
+            "limit" if !version_1_2 && node.attribute("velocity").is_none() => {
+                Some("<limit> needs a velocity (URDF before 1.2)".to_string())
+            }
+            _ => None,
+        });
+        if let Some(message) = wrong {
+            // Named after the joint or link it is in.
+            let owner = node
+                .ancestors()
+                .find(|a| matches!(a.tag_name().name(), "joint" | "link"))
+                .map(|a| {
+                    format!(
+                        "{} \"{}\"",
+                        a.tag_name().name(),
+                        a.attribute("name").unwrap_or("")
+                    )
+                })
+                .unwrap_or_default();
+            return Some(UrdfError {
+                line: doc.text_pos_at(node.range().start).row as usize,
+                element: owner,
+                message,
+            });
+        }
+    }
+    None
+}
+
 fn isometry(pose: &urdf_rs::Pose) -> Isometry3<f64> {
     let [x, y, z] = pose.xyz.0;
     let [r, p, yaw] = pose.rpy.0;
@@ -302,7 +411,13 @@ pub fn chain(text: &str, base: Option<&str>, tip: Option<&str>) -> Result<UrdfCh
     };
     let parsed = std::panic::catch_unwind(|| urdf_rs::read_from_string(text))
         .map_err(|_| whole("the URDF reader failed on this file (not a URDF?)".into()))?;
-    let robot = parsed.map_err(|e| whole(format!("not a valid URDF: {e}")))?;
+    let robot = parsed.map_err(|e| match locate_parse_error(text) {
+        Some(mut located) => {
+            located.message = format!("{} (the URDF reader says: {e})", located.message);
+            located
+        }
+        None => whole(format!("not a valid URDF: {e}")),
+    })?;
     let loader = Loader { text, robot };
     let l = &loader;
     if l.robot.links.is_empty() {
