@@ -1042,7 +1042,6 @@ impl Validator<'_> {
             .collect()
     }
 
-    /// One quantity's limits: a number or one per joint, each in [`bounds::LIMIT_RANGE`] (SI).
     /// `[arm] armature`: per joint, kg m² (kg for a prismatic joint), from 0 to
     /// [`bounds::MAX_INERTIA`].
     fn armature(&self, value: &Option<PerJoint>, arm: &Arm) -> Result<Vec<f64>, ScenarioError> {
@@ -1076,6 +1075,7 @@ impl Validator<'_> {
         Ok(values)
     }
 
+    /// One quantity's limits: a number or one per joint, each in [`bounds::LIMIT_RANGE`] (SI).
     fn limit(
         &self,
         quantity: Quantity,

@@ -706,13 +706,11 @@ fn joint_limits(
     j: &urdf_rs::Joint,
     kind: JointKind,
 ) -> Result<UrdfLimits, UrdfError> {
+    use crate::limits::Quantity::{Torque, Velocity};
     let lim = &j.limit;
     let num = crate::format::num;
     let err = |message: String| l.err("joint", &j.name, message);
-    let (rate, force) = match kind {
-        JointKind::Revolute => ("rad/s", "N m"),
-        JointKind::Prismatic => ("m/s", "N"),
-    };
+    let prismatic = kind == JointKind::Prismatic;
     let rate_or_force = |name: &str, v: f64, unit: &str| -> Result<Option<f64>, UrdfError> {
         let [lo, hi] = bounds::LIMIT_RANGE;
         if v == 0.0 || v == f64::INFINITY {
@@ -728,15 +726,11 @@ fn joint_limits(
             )))
         }
     };
-    let velocity = rate_or_force("velocity", lim.velocity, rate)?;
-    let effort = rate_or_force("effort", lim.effort, force)?;
+    let velocity = rate_or_force("velocity", lim.velocity, Velocity.unit_for(prismatic))?;
+    let effort = rate_or_force("effort", lim.effort, Torque.unit_for(prismatic))?;
     let (lower, upper) = (lim.lower, lim.upper);
     let max = bounds::MAX_ANGLE;
-    let unit = if kind == JointKind::Prismatic {
-        "m"
-    } else {
-        "rad"
-    };
+    let unit = if prismatic { "m" } else { "rad" };
     let within = |v: f64| v.abs() <= max;
     let position = if j.joint_type == urdf_rs::JointType::Continuous
         || (lower == 0.0 && upper == 0.0)

@@ -50,16 +50,16 @@ const LEGEND_ROW: u32 = 15;
 /// A legend row: label, line style, dashed.
 type LegendEntry = (String, ShapeStyle, bool);
 
-/// The legend of `panel`: its limits (and shared tolerance), then its curves. In full, one row per joint and limit
-/// or curve; `compact`, one row per joint (its colour, and its limit if any), one per curve
-/// role (its width, opacity and dash in grey) and one for the limits' dash.
+/// The legend of `panel`: its limits (and shared tolerance), then its curves. In full, one
+/// row per joint and limit or curve; `compact`, one row per joint (its colour, and its limit
+/// if any), one per curve role (its width, opacity and dash in grey) and one for the limits'
+/// dash.
 fn legend(
     panel: &Panel<'_>,
     rec: &Recording,
     joint_unit: &dyn Fn(&str, usize) -> String,
     compact: bool,
 ) -> Vec<LegendEntry> {
-    let color = joint_color;
     let limit = |j: usize| {
         panel.limits.as_ref().map(|l| {
             format!(
@@ -84,7 +84,7 @@ fn legend(
                 Some(l) => format!("{name}, limit {l}"),
                 None => name.clone(),
             };
-            rows.push((label, color(j).stroke_width(2), false));
+            rows.push((label, joint_color(j).stroke_width(2), false));
         }
         if panel.limits.is_some() {
             rows.push(("limits".to_string(), BLACK.mix(0.55).stroke_width(1), true));
@@ -105,7 +105,7 @@ fn legend(
                     rec.joint_names[j],
                     limit(j).unwrap_or_default()
                 ),
-                color(j).mix(0.55).stroke_width(1),
+                joint_color(j).mix(0.55).stroke_width(1),
                 true,
             ));
         }
@@ -114,7 +114,7 @@ fn legend(
             for j in 0..joints {
                 rows.push((
                     format!("{} {}", rec.joint_names[j], c.role),
-                    color(j).mix(c.alpha).stroke_width(c.width),
+                    joint_color(j).mix(c.alpha).stroke_width(c.width),
                     c.dashed,
                 ));
             }

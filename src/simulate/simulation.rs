@@ -529,7 +529,7 @@ fn work(
 }
 
 /// Ends the schedule if its thread unwinds (a panic in a run or the observer), so that the
-/// other thread stops waiting for work that will never come; the panic then reaches the
+/// other threads stop waiting for work that will never come; the panic then reaches the
 /// caller ([`advance`]).
 struct EndOnUnwind<'a, 'b> {
     schedule: &'a Mutex<Schedule<'b>>,
