@@ -6,8 +6,9 @@ use std::hint::black_box;
 use std::path::Path;
 use std::time::Instant;
 
-use armcheck::plan::{self, Trajectory};
+use armcheck::plan::{self, Splines};
 use armcheck::scenario;
+use armcheck::trajectory::Trajectory;
 
 const PROBLEMS: [&str; 8] = [
     "p1-2r-three-points",
@@ -60,7 +61,8 @@ fn main() {
             black_box(plan::plan(black_box(&sc)).expect("plans"));
         });
         let problem = plan::Problem::new(&sc);
-        let traj = Trajectory::new(&sc.points, &p.intervals).expect("planned intervals");
+        let splines = Splines::new(&sc.points, &p.intervals).expect("planned intervals");
+        let traj = Trajectory::try_from(&splines).expect("finite");
         let [vmed, _, _] = time(|| {
             black_box(plan::verify(&problem, black_box(&traj)));
         });

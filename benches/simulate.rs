@@ -160,7 +160,7 @@ fn main() {
 /// Wall time (s, median of [`RUNS`]) of the plants alone at k, 2k and 3k substeps, each
 /// stepped through the finest run's applied torques on one thread: the part of a run no
 /// controller, recorder or schedule can remove.
-fn rapier_alone(sc: &scenario::Scenario, traj: &plan::Trajectory<f64>) -> [f64; 3] {
+fn rapier_alone(sc: &scenario::Scenario, traj: &armcheck::trajectory::Trajectory) -> [f64; 3] {
     let report = simulate::simulate(sc, traj).expect("affordable run");
     let applied = &report.record.applied;
     let steps = report.record.time.len();

@@ -81,11 +81,85 @@ pub fn guarded<T>(path: &Path, job: impl FnOnce() -> anyhow::Result<T>) -> anyho
     }
 }
 
+/// One job of a batch: a scenario, and the trajectory file it validates instead of its own
+/// (`--trajectory`), if any.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Job {
+    /// The scenario file.
+    pub scenario: PathBuf,
+    /// The trajectory file given on the command line.
+    pub trajectory: Option<PathBuf>,
+}
+
+impl Job {
+    /// The job of a scenario alone.
+    pub fn scenario(path: &Path) -> Self {
+        Self {
+            scenario: path.to_path_buf(),
+            trajectory: None,
+        }
+    }
+
+    /// What the job is called in tables: the scenario, or the trajectory file it validates.
+    pub fn label(&self) -> String {
+        match &self.trajectory {
+            Some(t) => format!("{} < {}", self.scenario.display(), t.display()),
+            None => self.scenario.display().to_string(),
+        }
+    }
+
+    /// The stem of its output files: the scenario's, with the trajectory file's after it.
+    pub fn stem(&self) -> String {
+        let stem = |p: &Path| {
+            p.file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "scenario".into())
+        };
+        match &self.trajectory {
+            Some(t) => format!("{}--{}", stem(&self.scenario), stem(t)),
+            None => stem(&self.scenario),
+        }
+    }
+}
+
+/// Every trajectory file matching `patterns` (glob patterns, or file names), sorted; an error
+/// names a pattern that matches nothing.
+pub fn expand_trajectories(patterns: &[String]) -> anyhow::Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    for pattern in patterns {
+        if Path::new(pattern).is_file() {
+            files.push(PathBuf::from(pattern));
+            continue;
+        }
+        let matched: Vec<PathBuf> = glob::glob(pattern)
+            .map_err(|e| anyhow::anyhow!("`{pattern}` is not a file name or a glob pattern: {e}"))?
+            .filter_map(Result::ok)
+            .filter(|p| p.is_file())
+            .collect();
+        if matched.is_empty() {
+            anyhow::bail!("no trajectory file matches `{pattern}`");
+        }
+        files.extend(matched);
+    }
+    files.sort();
+    files.dedup();
+    Ok(files)
+}
+
 /// Loads, plans, simulates and checks the scenario at `path`; with `out`, writes
 /// `out`/STEM.json, STEM.mcap, STEM.rrd and STEM.svg, each atomically (the recordings only
 /// when the plan was simulated; the MCAP file streams from the simulation).
 pub fn run_one(path: &Path, out: Option<&Path>) -> anyhow::Result<(Run, serde_json::Value)> {
-    let sc = scenario::load(path)?;
+    run_job(&Job::scenario(path), out)
+}
+
+/// [`run_one`] of a job: its scenario, validating its trajectory file where it has one.
+pub fn run_job(job: &Job, out: Option<&Path>) -> anyhow::Result<(Run, serde_json::Value)> {
+    let path = job.scenario.as_path();
+    let mut sc = scenario::load(path)?;
+    if let Some(t) = &job.trajectory {
+        sc = sc.with_trajectory(t)?;
+    }
     let Some(out) = out else {
         let run = crate::run::run(sc).with_context(|| path.display().to_string())?;
         let value = report::run_report(&run);
@@ -94,10 +168,7 @@ pub fn run_one(path: &Path, out: Option<&Path>) -> anyhow::Result<(Run, serde_js
     // An unusable output directory is an error before the run, not after it.
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create the output directory {}", out.display()))?;
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "scenario".into());
+    let stem = job.stem();
     let (run, recorder) = crate::run::run_observed(sc, |sc, plan| {
         crate::record::Recorder::start(out, &stem, sc, &plan.trajectory)
     })
@@ -114,6 +185,17 @@ pub fn run_one(path: &Path, out: Option<&Path>) -> anyhow::Result<(Run, serde_js
     }
     crate::output::write_atomic(&out.join(format!("{stem}.json")), json.as_bytes())?;
     Ok((run, value))
+}
+
+/// What `run_job` wrote for `job` under `out`, for people.
+pub fn written(out: &Path, job: &Job, simulated: bool) -> String {
+    let stem = out.join(job.stem());
+    let stem = stem.display();
+    if simulated {
+        format!("{stem}.json, {stem}.mcap, {stem}.rrd, {stem}.svg")
+    } else {
+        format!("{stem}.json (not simulated: no recordings)")
+    }
 }
 
 /// One line of the `check` summary.
@@ -171,10 +253,10 @@ impl Row {
     }
 }
 
-/// A finished batch: per scenario, its row or its error, in `files` order.
+/// A finished batch: per job, its row or its error, in `files` order.
 pub struct Batch {
-    /// The scenarios.
-    pub files: Vec<PathBuf>,
+    /// The jobs.
+    pub files: Vec<Job>,
     /// Their outcomes.
     pub results: Vec<Result<Row, String>>,
     /// Worker threads used.
@@ -185,7 +267,7 @@ pub struct Batch {
 
 /// Runs `files` on `jobs` threads (a progress bar on a terminal, a plain line per scenario on
 /// stderr otherwise).
-pub fn check(files: Vec<PathBuf>, out: Option<&Path>, jobs: Option<usize>) -> Batch {
+pub fn check(files: Vec<Job>, out: Option<&Path>, jobs: Option<usize>) -> Batch {
     let clock = std::time::Instant::now();
     let jobs = jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
@@ -206,20 +288,22 @@ pub fn check(files: Vec<PathBuf>, out: Option<&Path>, jobs: Option<usize>) -> Ba
             scope.spawn(|| {
                 loop {
                     let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(path) = files.get(i) else { break };
-                    let result = guarded(path, || run_one(path, out).map(|(run, _)| Row::of(&run)))
-                        .map_err(|e| format!("{e:#}"));
+                    let Some(job) = files.get(i) else { break };
+                    let result = guarded(&job.scenario, || {
+                        run_job(job, out).map(|(run, _)| Row::of(&run))
+                    })
+                    .map_err(|e| format!("{e:#}"));
                     let line = match &result {
                         Ok(r) => format!(
                             "{} {}",
                             if r.as_expected { "ok  " } else { "FAIL" },
-                            path.display()
+                            job.label()
                         ),
                         Err(e) => format!("ERR  {e}"),
                     };
                     match &bar {
                         Some(b) => {
-                            b.set_message(path.display().to_string());
+                            b.set_message(job.label());
                             b.inc(1);
                         }
                         None => eprintln!("{line}"),
@@ -256,13 +340,13 @@ impl Batch {
             "{:<56} {:<15} {:>11} {:>13} {:>10} {:>8} {:>8}  result",
             "scenario", "plan", "T [s]", "max err [rad]", "saturated", "verdict", "expected"
         );
-        for (path, result) in self.files.iter().zip(&self.results) {
+        for (job, result) in self.files.iter().zip(&self.results) {
             match result {
                 Ok(r) => {
                     let _ = writeln!(
                         out,
                         "{:<56} {:<15} {:>11} {:>13} {:>10} {:>8} {:>8}  {}",
-                        path.display().to_string(),
+                        job.label(),
                         r.status,
                         crate::format::num(r.total_time),
                         r.max_error.map_or("-".into(), crate::format::short),
@@ -282,7 +366,7 @@ impl Batch {
                     }
                 }
                 Err(e) => {
-                    let _ = writeln!(out, "{:<56} error: {e}", path.display().to_string());
+                    let _ = writeln!(out, "{:<56} error: {e}", job.label());
                 }
             }
         }

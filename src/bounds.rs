@@ -93,3 +93,13 @@ pub const MAX_NOISE: [f64; 2] = [1.0, 100.0];
 
 /// Largest tracking bound (rad).
 pub const MAX_TRACKING_BOUND: f64 = 1e3;
+
+/// Largest trajectory file read (bytes): a 100 000-point 6-joint CSV with velocities and
+/// accelerations is about 35 MiB.
+pub const MAX_TRAJECTORY_BYTES: u64 = 128 << 20;
+
+/// Most points in a trajectory file.
+pub const MAX_TRAJECTORY_POINTS: usize = 1_000_000;
+
+/// Longest trajectory (s) from its first to its last `time_from_start`.
+pub const MAX_TRAJECTORY_TIME: f64 = 1e5;

@@ -19,7 +19,7 @@ use crate::format;
 use crate::limits::Quantity;
 use crate::plan::{Plan, PlanStatus};
 use crate::settings::FieldError;
-use crate::simulate::SimSummary;
+use crate::simulate::{SimRecord, SimReport, SimSummary};
 use crate::tolerance::LIMIT_REL_TOL;
 
 /// What a check is about.
@@ -43,12 +43,22 @@ pub enum CheckKind {
     Saturation,
     /// A joint's position against its limits.
     PlanPosition,
+    /// A given trajectory's last point is at rest (ros2_control refuses one that is not, unless
+    /// `allow_nonzero_velocity_at_trajectory_end`).
+    EndAtRest,
+    /// ros2_control's path tolerance: a joint's |position error| while the trajectory runs.
+    PathTolerance,
+    /// ros2_control's goal tolerance: a joint's |position error| when the goal is judged.
+    GoalTolerance,
+    /// ros2_control's goal time: the arm within its goal tolerances, stopped, in time.
+    GoalTime,
 }
 
 impl CheckKind {
     /// Every kind, in report order.
-    pub const ALL: [CheckKind; 12] = [
+    pub const ALL: [CheckKind; 16] = [
         CheckKind::PlanStatus,
+        CheckKind::EndAtRest,
         CheckKind::PlanPosition,
         CheckKind::PlanLimit(Quantity::Velocity),
         CheckKind::PlanLimit(Quantity::Acceleration),
@@ -59,6 +69,9 @@ impl CheckKind {
         CheckKind::MaxTrackingError,
         CheckKind::RmsTrackingError,
         CheckKind::FinalError,
+        CheckKind::PathTolerance,
+        CheckKind::GoalTolerance,
+        CheckKind::GoalTime,
         CheckKind::Saturation,
     ];
 
@@ -77,6 +90,10 @@ impl CheckKind {
             CheckKind::RmsTrackingError => "rms tracking error",
             CheckKind::FinalError => "final error",
             CheckKind::Saturation => "saturation",
+            CheckKind::EndAtRest => "end at rest",
+            CheckKind::PathTolerance => "path tolerance",
+            CheckKind::GoalTolerance => "goal tolerance",
+            CheckKind::GoalTime => "goal time",
         }
     }
 
@@ -89,6 +106,9 @@ impl CheckKind {
                 | CheckKind::MaxTrackingError
                 | CheckKind::RmsTrackingError
                 | CheckKind::FinalError
+                | CheckKind::EndAtRest
+                | CheckKind::PathTolerance
+                | CheckKind::GoalTolerance
         )
     }
 }
@@ -251,6 +271,21 @@ pub struct CheckSettings {
     pub expect: Expectation,
     /// Checks that must be among the failed ones when `expect = "fail"`.
     pub expect_failures: Vec<CheckSelector>,
+    /// ros2_control's `constraints.<joint>.trajectory`: per joint, the largest |position
+    /// error| while the trajectory runs (rad or m; 0: not checked; default none).
+    pub path_tolerance: Option<Vec<f64>>,
+    /// ros2_control's `constraints.<joint>.goal`: per joint, the |position error| within which
+    /// the arm must come to the last point (rad or m; 0: not checked; default none).
+    pub goal_tolerance: Option<Vec<f64>>,
+    /// ros2_control's `constraints.goal_time`: how long after the trajectory's end the arm may
+    /// take to be within its goal tolerance (s; 0: until the end of the settle time; default 0).
+    pub goal_time: f64,
+    /// ros2_control's `constraints.stopped_velocity_tolerance`: the |velocity| below which a
+    /// joint counts as stopped at the goal (rad/s or m/s; 0: not checked; default 0.01).
+    pub stopped_velocity_tolerance: f64,
+    /// Whether a given trajectory may end moving (`[trajectory]
+    /// allow_nonzero_velocity_at_trajectory_end`, ros2_control's parameter; default false).
+    pub allow_nonzero_velocity_at_trajectory_end: bool,
 }
 
 impl Default for CheckSettings {
@@ -263,6 +298,11 @@ impl Default for CheckSettings {
             plan_limits: true,
             expect: Expectation::Pass,
             expect_failures: Vec::new(),
+            path_tolerance: None,
+            goal_tolerance: None,
+            goal_time: 0.0,
+            stopped_velocity_tolerance: 0.01,
+            allow_nonzero_velocity_at_trajectory_end: false,
         }
     }
 }
@@ -292,6 +332,50 @@ impl CheckSettings {
                     ),
                 ));
             }
+        }
+        for (field, values) in [
+            ("path_tolerance", &self.path_tolerance),
+            ("goal_tolerance", &self.goal_tolerance),
+        ] {
+            for (j, v) in values.iter().flatten().enumerate() {
+                let v = v / scale;
+                if !(v.is_finite() && (0.0..=max).contains(&v)) {
+                    return Err(FieldError {
+                        index: Some(j),
+                        ..FieldError::new(
+                            field,
+                            format!(
+                                "joint {}: expected a tolerance from 0 (not checked) to {} {unit}, got {}",
+                                j + 1,
+                                format::num(max),
+                                format::num(v)
+                            ),
+                        )
+                    });
+                }
+            }
+        }
+        let max_time = crate::bounds::MAX_SETTLE_TIME;
+        if !(self.goal_time.is_finite() && (0.0..=max_time).contains(&self.goal_time)) {
+            return Err(FieldError::new(
+                "goal_time",
+                format!(
+                    "expected a time from 0 (wait until the end of the settle time) to {} s, got {}",
+                    format::num(max_time),
+                    format::num(self.goal_time)
+                ),
+            ));
+        }
+        let svt = self.stopped_velocity_tolerance / scale;
+        if !(svt.is_finite() && (0.0..=crate::bounds::LIMIT_RANGE[1]).contains(&svt)) {
+            return Err(FieldError::new(
+                "stopped_velocity_tolerance",
+                format!(
+                    "expected a velocity from 0 (not checked) to {} {unit}/s, got {}",
+                    format::num(crate::bounds::LIMIT_RANGE[1]),
+                    format::num(svt)
+                ),
+            ));
         }
         if !self.expect_failures.is_empty() && self.expect == Expectation::Pass {
             return Err(FieldError::new(
@@ -331,8 +415,10 @@ pub enum Simulated<'a> {
     Disabled,
     /// It should have run but did not: the reason.
     NotRun(&'a str),
-    /// It ran.
+    /// It ran (its summary only: no goal checks can be made).
     Ran(&'a SimSummary),
+    /// It ran, and here is every step.
+    Recorded(&'a SimReport),
 }
 
 /// All checks of a run and the verdict.
@@ -356,6 +442,9 @@ pub fn check(cfg: &CheckSettings, plan: &Plan, sim: Simulated) -> Verdict {
     if cfg.plan_limits {
         plan_checks(plan, &mut checks);
     }
+    if plan.status == PlanStatus::Given {
+        end_at_rest_checks(cfg, plan, &mut checks);
+    }
     match sim {
         Simulated::Disabled => {}
         Simulated::NotRun(why) => {
@@ -363,7 +452,8 @@ pub fn check(cfg: &CheckSettings, plan: &Plan, sim: Simulated) -> Verdict {
             c.message = format!("not simulated: {why}");
             checks.push(c);
         }
-        Simulated::Ran(s) => sim_checks(cfg, s, &mut checks),
+        Simulated::Ran(s) => sim_checks(cfg, s, None, plan, &mut checks),
+        Simulated::Recorded(r) => sim_checks(cfg, &r.summary, Some(&r.record), plan, &mut checks),
     }
     let passed = checks.iter().all(|c| c.passed);
     let unmatched_expectations: Vec<String> = match cfg.expect {
@@ -391,7 +481,7 @@ pub fn check(cfg: &CheckSettings, plan: &Plan, sim: Simulated) -> Verdict {
 /// The plan's status, every limit of every joint, the shortest interval.
 fn plan_checks(plan: &Plan, checks: &mut Vec<Check>) {
     let mut status = Check::new(CheckKind::PlanStatus, None, "");
-    status.passed = matches!(plan.status, PlanStatus::Converged | PlanStatus::Fixed);
+    status.passed = plan.status.usable();
     status.message = match (&plan.diagnosis, status.passed) {
         (_, true) => format!("plan {}", plan.status.name()),
         (Some(d), false) => format!("plan {}: {d}", plan.status.name()),
@@ -497,8 +587,15 @@ fn plan_checks(plan: &Plan, checks: &mut Vec<Check>) {
     checks.push(c);
 }
 
-/// The simulation's own checks: it ran finite, tracking per joint, saturation.
-fn sim_checks(cfg: &CheckSettings, s: &SimSummary, checks: &mut Vec<Check>) {
+/// The simulation's own checks: it ran finite, tracking per joint, ros2_control's tolerances,
+/// saturation.
+fn sim_checks(
+    cfg: &CheckSettings,
+    s: &SimSummary,
+    record: Option<&SimRecord>,
+    plan: &Plan,
+    checks: &mut Vec<Check>,
+) {
     let mut c = Check::new(CheckKind::Simulation, None, "s");
     c.value = Some(s.duration);
     match s.diverged_at {
@@ -570,6 +667,7 @@ fn sim_checks(cfg: &CheckSettings, s: &SimSummary, checks: &mut Vec<Check>) {
             ));
         }
     }
+    tolerance_checks(cfg, s, record, plan, checks);
     let mut c = Check::new(CheckKind::Saturation, None, "steps");
     c.value = Some(s.saturated_steps as f64);
     c.limit = Some(0.0);
@@ -620,4 +718,203 @@ fn bound(
         )
     };
     c
+}
+
+/// ros2_control refuses a trajectory whose last point moves: `|v| > FLT_EPSILON` on any joint
+/// (`JointTrajectoryController::validate_trajectory_msg`).
+pub const END_AT_REST_TOLERANCE: f64 = f32::EPSILON as f64;
+
+/// A given trajectory's last velocity, per joint, against ros2_control's test.
+fn end_at_rest_checks(cfg: &CheckSettings, plan: &Plan, checks: &mut Vec<Check>) {
+    let traj = &plan.trajectory;
+    let arm = &plan.problem.arm;
+    let end = traj.duration();
+    for j in 0..traj.num_joints() {
+        let v = traj.sample(j, traj.num_segments() - 1, 1.0).v;
+        let unit = if arm.is_prismatic(j) { "m/s" } else { "rad/s" };
+        let mut c = Check::new(CheckKind::EndAtRest, Some(j + 1), unit);
+        c.value = Some(v.abs());
+        c.limit = Some(END_AT_REST_TOLERANCE);
+        let at_rest = v.abs() <= END_AT_REST_TOLERANCE;
+        c.passed = at_rest || cfg.allow_nonzero_velocity_at_trajectory_end;
+        let name = &arm.joints[j].name;
+        c.message = if at_rest {
+            format!(
+                "joint {} ({name}): at rest at the end (t = {} s)",
+                j + 1,
+                format::time(end)
+            )
+        } else if cfg.allow_nonzero_velocity_at_trajectory_end {
+            format!(
+                "joint {} ({name}): ends moving at {} {unit} (t = {} s), allowed by allow_nonzero_velocity_at_trajectory_end",
+                j + 1,
+                format::num(v),
+                format::time(end)
+            )
+        } else {
+            format!(
+                "joint {} ({name}): the last point's velocity is {} {unit}, not zero: ros2_control refuses such a trajectory unless allow_nonzero_velocity_at_trajectory_end is set",
+                j + 1,
+                format::num(v)
+            )
+        };
+        checks.push(c);
+    }
+}
+
+/// ros2_control's tolerances: path (the tracking error while the trajectory runs), goal (the
+/// error once it has ended, within `goal_time`, every joint stopped).
+fn tolerance_checks(
+    cfg: &CheckSettings,
+    s: &SimSummary,
+    record: Option<&SimRecord>,
+    plan: &Plan,
+    checks: &mut Vec<Check>,
+) {
+    let arm = &plan.problem.arm;
+    let unit = |j: usize| if arm.is_prismatic(j) { "m" } else { "rad" };
+    for (j, &tol) in cfg.path_tolerance.iter().flatten().enumerate() {
+        if tol == 0.0 || j >= s.max_tracking_error.len() {
+            continue;
+        }
+        let e = s.max_tracking_error_at[j];
+        let mut c = Check::new(CheckKind::PathTolerance, Some(j + 1), unit(j));
+        c.value = Some(e.value);
+        c.limit = Some(tol);
+        c.passed = e.value.is_finite() && e.value <= tol;
+        c.message = if e.value.is_finite() {
+            format!(
+                "joint {} ({}): position error {} {} {} path tolerance {} {} while the trajectory runs, at t = {} s",
+                j + 1,
+                arm.joints[j].name,
+                format::short(e.value),
+                unit(j),
+                if c.passed { "<=" } else { ">" },
+                format::short(tol),
+                unit(j),
+                format::time(e.time)
+            )
+        } else {
+            format!(
+                "joint {}: the position error is not finite, so it cannot be shown within the path tolerance",
+                j + 1
+            )
+        };
+        checks.push(c);
+    }
+    let goal: Vec<(usize, f64)> = cfg
+        .goal_tolerance
+        .iter()
+        .flatten()
+        .copied()
+        .enumerate()
+        .filter(|&(_, t)| t > 0.0)
+        .collect();
+    if goal.is_empty() {
+        return;
+    }
+    let end = plan.total_time();
+    let Some(rec) = record else {
+        let mut c = Check::new(CheckKind::GoalTime, None, "s");
+        c.message = "the goal cannot be judged: the run's steps were not kept".into();
+        checks.push(c);
+        return;
+    };
+    let deadline = if cfg.goal_time > 0.0 {
+        end + cfg.goal_time
+    } else {
+        f64::INFINITY
+    };
+    let svt = cfg.stopped_velocity_tolerance;
+    let n = rec.time.len();
+    let within = |k: usize| {
+        goal.iter().all(|&(j, tol)| rec.error[j][k].abs() <= tol)
+            && (svt == 0.0
+                || (0..rec.simulated.len()).all(|j| rec.simulated[j].velocity[k].abs() <= svt))
+    };
+    // The first step at or after the end where every joint is within and stopped, before the
+    // deadline; else the last step before it is where the goal is judged.
+    let steps = (0..n).filter(|&k| rec.time[k] >= end && rec.time[k] <= deadline);
+    let mut judged = None;
+    let mut reached = None;
+    for k in steps {
+        judged = Some(k);
+        if within(k) {
+            reached = Some(k);
+            break;
+        }
+    }
+    let Some(k) = reached.or(judged) else {
+        let mut c = Check::new(CheckKind::GoalTime, None, "s");
+        c.message =
+            "the goal cannot be judged: the run has no step after the trajectory's end".into();
+        checks.push(c);
+        return;
+    };
+    let t = rec.time[k];
+    for &(j, tol) in &goal {
+        let e = rec.error[j][k].abs();
+        let mut c = Check::new(CheckKind::GoalTolerance, Some(j + 1), unit(j));
+        c.value = Some(e);
+        c.limit = Some(tol);
+        c.passed = e.is_finite() && e <= tol;
+        c.message = format!(
+            "joint {} ({}): position error {} {} {} goal tolerance {} {} at t = {} s ({} s after the end)",
+            j + 1,
+            arm.joints[j].name,
+            format::short(e),
+            unit(j),
+            if c.passed { "<=" } else { ">" },
+            format::short(tol),
+            unit(j),
+            format::time(t),
+            format::time(t - end)
+        );
+        checks.push(c);
+    }
+    let mut c = Check::new(CheckKind::GoalTime, None, "s");
+    c.value = Some(t - end);
+    c.limit = (cfg.goal_time > 0.0).then_some(cfg.goal_time);
+    c.passed = reached.is_some();
+    let budget = if cfg.goal_time > 0.0 {
+        format!("goal_time {} s", format::num(cfg.goal_time))
+    } else {
+        "goal_time 0: until the end of the settle time".to_string()
+    };
+    c.message = if reached.is_some() {
+        format!(
+            "the arm was within its goal tolerances and stopped {} s after the trajectory's end ({budget})",
+            format::time(t - end)
+        )
+    } else {
+        let moving = (0..rec.simulated.len())
+            .filter(|&j| svt > 0.0 && rec.simulated[j].velocity[k].abs() > svt)
+            .map(|j| {
+                format!(
+                    "joint {} moving at {} {}/s > stopped_velocity_tolerance {}",
+                    j + 1,
+                    format::short(rec.simulated[j].velocity[k]),
+                    unit(j),
+                    format::short(svt)
+                )
+            });
+        let outside = goal
+            .iter()
+            .filter(|&&(j, tol)| rec.error[j][k].abs() > tol || rec.error[j][k].is_nan())
+            .map(|&(j, tol)| {
+                format!(
+                    "joint {} error {} {} > {}",
+                    j + 1,
+                    format::short(rec.error[j][k]),
+                    unit(j),
+                    format::short(tol)
+                )
+            });
+        format!(
+            "the arm was not within its goal tolerances and stopped by t = {} s ({budget}): {}",
+            format::time(t),
+            outside.chain(moving).collect::<Vec<_>>().join("; ")
+        )
+    };
+    checks.push(c);
 }

@@ -8,7 +8,8 @@ use anyhow::Context;
 use clap::{Parser, Subcommand};
 
 use armcheck::batch::{self, Exit};
-use armcheck::{plan, report, scenario};
+use armcheck::trajectory::export;
+use armcheck::{report, run, scenario};
 
 #[derive(Parser)]
 #[command(
@@ -31,9 +32,18 @@ enum Command {
         /// Print one JSON object per scenario (SI units) instead of the table.
         #[arg(long)]
         json: bool,
+        /// Write the plan as a trajectory_msgs/JointTrajectory (.yaml, as `ros2 topic pub`
+        /// takes it) or CSV (.csv): positions, velocities and accelerations at every knot
+        /// (quintic Hermite under ros2_control reproduces each cubic exactly), its times
+        /// rounded to whole nanoseconds. What is reported is the exported trajectory's check.
+        #[arg(long, value_name = "FILE")]
+        export: Option<PathBuf>,
+        /// Resample the exported plan at this rate (Hz) instead of at its knots.
+        #[arg(long, value_name = "HZ", requires = "export")]
+        export_rate: Option<f64>,
     },
-    /// Plan, simulate in closed loop and check each scenario; write a JSON summary per
-    /// scenario to the output directory.
+    /// Plan (or read), simulate in closed loop and check each scenario; write a JSON summary
+    /// and the recordings per scenario to the output directory.
     Run {
         /// Scenario files (TOML).
         #[arg(required = true)]
@@ -44,6 +54,10 @@ enum Command {
         /// Also print each JSON summary.
         #[arg(long)]
         json: bool,
+        /// Validate these trajectory files (.yaml, .csv, .mcap) with the one scenario's arm,
+        /// limits, simulation and checks, instead of its own path or trajectory.
+        #[arg(long, value_name = "FILE", num_args = 1..)]
+        trajectory: Vec<String>,
     },
     /// Open a recording (.rrd) in the Rerun viewer.
     View {
@@ -61,6 +75,10 @@ enum Command {
         /// Worker threads (default: the available cores).
         #[arg(long)]
         jobs: Option<usize>,
+        /// Validate these trajectory files (names or quoted glob patterns such as
+        /// 'out/*.yaml') with the one scenario given, one row per file.
+        #[arg(long, value_name = "FILE", num_args = 1..)]
+        trajectory: Vec<String>,
     },
 }
 
@@ -81,9 +99,24 @@ fn main() -> ExitCode {
         );
     }
     let code = match cli.command {
-        Command::Plan { scenarios, json } => each(&scenarios, |path| {
+        Command::Plan {
+            scenarios,
+            json,
+            export,
+            export_rate,
+        } => each(&scenarios, |path| {
             let sc = scenario::load(path)?;
-            let p = plan::plan(&sc).with_context(|| path.display().to_string())?;
+            let mut p = run::trajectory(&sc).with_context(|| path.display().to_string())?;
+            if let Some(file) = &export {
+                if scenarios.len() > 1 {
+                    anyhow::bail!("--export writes one plan: give one scenario");
+                }
+                let names: Vec<String> = sc.arm.joints.iter().map(|j| j.name.clone()).collect();
+                let written = export::export(&p.trajectory, &names, file, export_rate)
+                    .with_context(|| format!("{}: not exported", path.display()))?;
+                p.replace_trajectory(written);
+                eprintln!("wrote {}", file.display());
+            }
             if json {
                 let r = report::plan_report(&sc.name, &p);
                 let text = if scenarios.len() == 1 {
@@ -105,26 +138,55 @@ fn main() -> ExitCode {
             scenarios,
             out,
             json,
-        } => each(&scenarios, |path| {
-            let (run, value) = batch::run_one(path, Some(&out))?;
-            if json {
-                println!("{}", serde_json::to_string_pretty(&value)?);
-            } else {
-                print!("{}", report::run_text(&run));
+            trajectory,
+        } => match jobs_of(&scenarios, &trajectory) {
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                Exit::Error
             }
-            Ok(if run.verdict.passed {
-                Exit::Passed
-            } else {
-                Exit::Failed
-            })
-        }),
-        Command::Check { paths, out, jobs } => {
+            Ok(jobs) => each_job(&jobs, |job| {
+                let (run, value) = batch::run_job(job, Some(&out))?;
+                if json {
+                    println!("{}", serde_json::to_string_pretty(&value)?);
+                } else {
+                    print!("{}", report::run_text(&run));
+                    eprintln!("wrote {}", batch::written(&out, job, run.sim.is_some()));
+                }
+                Ok(if run.verdict.passed {
+                    Exit::Passed
+                } else {
+                    Exit::Failed
+                })
+            }),
+        },
+        Command::Check {
+            paths,
+            out,
+            jobs,
+            trajectory,
+        } if !trajectory.is_empty() => match jobs_of(&paths, &trajectory) {
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                Exit::Error
+            }
+            Ok(files) => {
+                let done = batch::check(files, out.as_deref(), jobs);
+                print!("{}", done.table());
+                done.exit()
+            }
+        },
+        Command::Check {
+            paths, out, jobs, ..
+        } => {
             let paths = if paths.is_empty() {
                 vec![PathBuf::from("scenarios")]
             } else {
                 paths
             };
-            let files = batch::discover(&paths);
+            let files: Vec<batch::Job> = batch::discover(&paths)
+                .iter()
+                .map(|p| batch::Job::scenario(p))
+                .collect();
             if files.is_empty() {
                 let shown: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
                 eprintln!("error: no scenario (*.toml) under {}", shown.join(", "));
@@ -138,6 +200,44 @@ fn main() -> ExitCode {
         Command::View { file } => view(&file),
     };
     ExitCode::from(code as u8)
+}
+
+/// The jobs of `scenarios`: each alone, or with `--trajectory`, the one scenario with each
+/// trajectory file.
+fn jobs_of(scenarios: &[PathBuf], trajectory: &[String]) -> anyhow::Result<Vec<batch::Job>> {
+    if trajectory.is_empty() {
+        return Ok(scenarios.iter().map(|p| batch::Job::scenario(p)).collect());
+    }
+    let [scenario] = scenarios else {
+        anyhow::bail!(
+            "--trajectory validates its files with one scenario (the arm, limits, simulation and checks); {} given",
+            scenarios.len()
+        );
+    };
+    if !scenario.is_file() {
+        anyhow::bail!("{}: no such scenario file", scenario.display());
+    }
+    Ok(batch::expand_trajectories(trajectory)?
+        .into_iter()
+        .map(|t| batch::Job {
+            scenario: scenario.clone(),
+            trajectory: Some(t),
+        })
+        .collect())
+}
+
+/// [`each`] over jobs.
+fn each_job(jobs: &[batch::Job], job: impl Fn(&batch::Job) -> anyhow::Result<Exit>) -> Exit {
+    jobs.iter()
+        .map(|j| match batch::guarded(&j.scenario, || job(j)) {
+            Ok(exit) => exit,
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                Exit::Error
+            }
+        })
+        .max()
+        .unwrap_or(Exit::Passed)
 }
 
 /// Runs `job` on every scenario in turn, each guarded (an error or a panic is that scenario's

@@ -16,6 +16,7 @@ use crate::plan::sqp::KktResiduals;
 use crate::plan::{Peak, Plan, PlanStatus, StartReport, Violation};
 use crate::run::Run;
 use crate::tolerance::ACTIVE_REL_TOL;
+use crate::trajectory::{Jump, Origin};
 
 /// The JSON report of one plan.
 #[derive(Serialize)]
@@ -37,7 +38,7 @@ pub struct PlanReport<'a> {
     /// Per joint, the knot accelerations (rad/s²).
     pub knot_accelerations: Vec<Vec<f64>>,
     /// Indices of the virtual knots.
-    pub virtual_knots: [usize; 2],
+    pub virtual_knots: Vec<usize>,
     /// Per-joint maxima (`null` where not finite).
     pub max: PerQuantity<Vec<f64>>,
     /// Where each maximum is (segment, time).
@@ -53,6 +54,11 @@ pub struct PlanReport<'a> {
     pub active: Active,
     /// Limits broken beyond tolerance (or not finite).
     pub violations: &'a [Violation],
+    /// Where the trajectory came from (`planned`, or the file it was read from).
+    pub trajectory: &'a Origin,
+    /// Velocity (order 1) and acceleration (order 2) jumps of the interpolation at knots: the
+    /// next derivative is unbounded there.
+    pub jumps: &'a [Jump],
     /// Why a plan is infeasible or unfinished.
     pub diagnosis: Option<&'a str>,
     /// SQP iterations of the chosen start.
@@ -120,6 +126,9 @@ pub fn is_active(peak: f64, limit: f64) -> bool {
     peak >= limit * (1.0 - ACTIVE_REL_TOL)
 }
 
+/// Plans with more intervals than this print their count and the shortest instead of every one.
+const MAX_INTERVALS_SHOWN: usize = 32;
+
 /// Builds the JSON report.
 pub fn plan_report<'a>(name: &'a str, plan: &'a Plan) -> PlanReport<'a> {
     let traj = &plan.trajectory;
@@ -145,14 +154,10 @@ pub fn plan_report<'a>(name: &'a str, plan: &'a Plan) -> PlanReport<'a> {
         passed: plan.passed(),
         total_time: plan.total_time(),
         intervals: &plan.intervals,
-        knot_times: traj.knot_times(),
-        knots: (0..nj)
-            .map(|j| traj.joint(j).knot_positions().to_vec())
-            .collect(),
-        knot_accelerations: (0..nj)
-            .map(|j| traj.joint(j).knot_accelerations().to_vec())
-            .collect(),
-        virtual_knots: [1, n - 2],
+        knot_times: traj.knot_times().to_vec(),
+        knots: (0..nj).map(|j| traj.knot_positions(j)).collect(),
+        knot_accelerations: (0..nj).map(|j| traj.knot_accelerations(j)).collect(),
+        virtual_knots: (0..n).filter(|&k| traj.is_virtual_knot(k)).collect(),
         max: v
             .max
             .map(|_, peaks| peaks.iter().map(|p| p.value).collect()),
@@ -165,6 +170,8 @@ pub fn plan_report<'a>(name: &'a str, plan: &'a Plan) -> PlanReport<'a> {
             min_interval,
         },
         violations: &v.violations,
+        trajectory: plan.trajectory.origin(),
+        jumps: &v.jumps,
         diagnosis: plan.diagnosis.as_deref(),
         iterations: plan.iterations,
         kkt: plan.kkt,
@@ -196,8 +203,42 @@ pub fn plan_text(name: &str, plan: &Plan) -> String {
         verdict,
         format::num(plan.total_time())
     );
-    match plan.status {
-        PlanStatus::Fixed => {
+    match (plan.status, plan.trajectory.origin()) {
+        (
+            PlanStatus::Given,
+            Origin::File {
+                path,
+                format,
+                points,
+                lead_in,
+            },
+        ) => {
+            let _ = writeln!(
+                out,
+                " ({points} points of {format} {path}{}, read and validated in {ms:.1} ms)",
+                if *lead_in {
+                    ", from rest before its first point"
+                } else {
+                    ""
+                }
+            );
+            let kinds = plan.trajectory.interpolations();
+            let mut counts: Vec<(&str, usize)> = Vec::new();
+            for k in kinds {
+                match counts.iter_mut().find(|(n, _)| *n == k.name()) {
+                    Some((_, c)) => *c += 1,
+                    None => counts.push((k.name(), 1)),
+                }
+            }
+            let counts: Vec<String> = counts.iter().map(|(n, c)| format!("{c} {n}")).collect();
+            let _ = writeln!(
+                out,
+                "  interpolated as ros2_control does: {} segments ({})",
+                kinds.len(),
+                counts.join(", ")
+            );
+        }
+        (PlanStatus::Fixed, _) => {
             let _ = writeln!(out, " (given intervals, validated in {ms:.1} ms)");
         }
         _ => {
@@ -229,8 +270,19 @@ pub fn plan_text(name: &str, plan: &Plan) -> String {
             "  not a plan: the timing below is where the planner stopped"
         );
     }
-    let h: Vec<String> = plan.intervals.iter().map(|h| format::num(*h)).collect();
-    let _ = writeln!(out, "  intervals [s]: {}", h.join(" "));
+    if plan.intervals.len() <= MAX_INTERVALS_SHOWN {
+        let h: Vec<String> = plan.intervals.iter().map(|h| format::num(*h)).collect();
+        let _ = writeln!(out, "  intervals [s]: {}", h.join(" "));
+    } else {
+        let (shortest, i) = plan.verification.shortest_interval;
+        let _ = writeln!(
+            out,
+            "  intervals: {} (shortest {} s, interval {})",
+            plan.intervals.len(),
+            format::num(shortest),
+            i + 1
+        );
+    }
     if let Some(k) = plan.kkt {
         let _ = writeln!(
             out,

@@ -1,15 +1,18 @@
-//! The whole pipeline for one scenario: plan -> simulate -> check.
+//! The whole pipeline for one scenario: trajectory (planned, or read from a file) -> verify ->
+//! simulate -> check.
 
 use crate::check::{self, Simulated, Verdict};
 use crate::plan::{self, Plan, PlanError, PlanStatus};
+use crate::problem::Problem;
 use crate::scenario::Scenario;
 use crate::simulate::{self, Observer, SimReport};
+use crate::trajectory::file::{self, FileError};
 
 /// Everything one scenario produced.
 pub struct Run {
     /// The scenario.
     pub scenario: Scenario,
-    /// Its plan.
+    /// Its plan, or the trajectory it was given, with its verification.
     pub plan: Plan,
     /// The closed-loop simulation of the plan (none if disabled or it could not run).
     pub sim: Option<SimReport>,
@@ -19,19 +22,49 @@ pub struct Run {
     pub verdict: Verdict,
 }
 
-/// Plans, simulates and checks `scenario`.
-pub fn run(scenario: Scenario) -> Result<Run, PlanError> {
+/// Why a scenario produced no trajectory at all (bad data, not an outcome).
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The spline through the via points cannot be evaluated.
+    #[error(transparent)]
+    Plan(#[from] PlanError),
+    /// The trajectory file cannot be used.
+    #[error(transparent)]
+    File(#[from] FileError),
+}
+
+/// The scenario's trajectory: planned through its path, or read from its trajectory file and
+/// validated against its limits as they are (no headroom: that is a planning margin).
+pub fn trajectory(scenario: &Scenario) -> Result<Plan, RunError> {
+    let Some(source) = &scenario.trajectory else {
+        return Ok(plan::plan(scenario)?);
+    };
+    let names: Vec<String> = scenario.arm.joints.iter().map(|j| j.name.clone()).collect();
+    let clock = std::time::Instant::now();
+    let traj = file::read(source, &names)?;
+    let mut problem = Problem::new(scenario);
+    problem.limits = problem.user_limits.clone();
+    problem.torque_headroom = 0.0;
+    problem.min_interval = 0.0;
+    problem.points = Vec::new();
+    let mut plan = Plan::given(problem, traj);
+    plan.solve_time = clock.elapsed();
+    Ok(plan)
+}
+
+/// Plans (or reads), simulates and checks `scenario`.
+pub fn run(scenario: Scenario) -> Result<Run, RunError> {
     run_observed(scenario, |_, _| ()).map(|(run, _)| run)
 }
 
-/// Plans, simulates and checks `scenario`; if the plan is simulated, `observer` makes, from the
-/// scenario and the plan, what sees the simulation's steps as they are made (the recordings),
-/// and it is given back.
+/// Plans (or reads), simulates and checks `scenario`; if the trajectory is simulated,
+/// `observer` makes, from the scenario and the plan, what sees the simulation's steps as they
+/// are made (the recordings), and it is given back.
 pub fn run_observed<O: Observer>(
     scenario: Scenario,
     observer: impl FnOnce(&Scenario, &Plan) -> O,
-) -> Result<(Run, Option<O>), PlanError> {
-    let plan = plan::plan(&scenario)?;
+) -> Result<(Run, Option<O>), RunError> {
+    let plan = trajectory(&scenario)?;
     let mut not_simulated = None;
     let mut sim = None;
     let mut made = None;
@@ -55,7 +88,7 @@ pub fn run_observed<O: Observer>(
         }
     }
     let simulated = match (&sim, &not_simulated) {
-        (Some(s), _) => Simulated::Ran(&s.summary),
+        (Some(s), _) => Simulated::Recorded(s),
         (None, Some(why)) => Simulated::NotRun(why),
         (None, None) => Simulated::Disabled,
     };

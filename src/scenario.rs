@@ -30,6 +30,7 @@ type ArmAndUrdf = (Arm, UrdfLimitsPerJoint, Option<urdf::ArmVisuals>);
 pub use crate::plan::settings::{Objective, PlanSettings};
 use crate::settings::FieldError;
 use crate::simulate::settings::SimSettings;
+use crate::trajectory::file::{Format, TrajectorySource};
 
 /// A validated scenario, in SI units.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -40,8 +41,12 @@ pub struct Scenario {
     pub description: String,
     /// The arm.
     pub arm: Arm,
-    /// Joint-space via points (rad), at least two, each with one angle per joint.
+    /// Joint-space via points (rad), at least two, each with one angle per joint; empty when
+    /// the trajectory comes from a file.
     pub points: Vec<Vec<f64>>,
+    /// The trajectory file to validate instead of planning (`[trajectory]`, or the command
+    /// line's `--trajectory`).
+    pub trajectory: Option<TrajectorySource>,
     /// Per-joint limits, as the user gave them (SI).
     pub limits: Limits,
     /// Per joint, its position limits [lower, upper] (rad or m): the scenario's
@@ -67,6 +72,37 @@ impl Scenario {
     /// Number of joints.
     pub fn num_joints(&self) -> usize {
         self.arm.num_joints()
+    }
+
+    /// The same scenario validating the trajectory file `file` instead of its own path or
+    /// trajectory (the command line's `--trajectory`): the format from the file's extension,
+    /// the scenario's `[trajectory]` mapping, ignore list and topic kept.
+    pub fn with_trajectory(&self, file: &Path) -> Result<Scenario, ScenarioError> {
+        let format = Format::from_path(file).ok_or_else(|| ScenarioError {
+            file: file.to_path_buf(),
+            line: 0,
+            column: 0,
+            field: String::new(),
+            message:
+                "cannot tell the trajectory format from the extension (.yaml, .yml, .csv or .mcap)"
+                    .into(),
+        })?;
+        let mut sc = self.clone();
+        let kept = self.trajectory.clone();
+        sc.trajectory = Some(TrajectorySource {
+            path: file.to_path_buf(),
+            format,
+            topic: kept.as_ref().and_then(|t| t.topic.clone()),
+            index: kept.as_ref().map_or(0, |t| t.index),
+            joints: kept.as_ref().map(|t| t.joints.clone()).unwrap_or_default(),
+            ignore: kept.as_ref().map(|t| t.ignore.clone()).unwrap_or_default(),
+            allow_nonzero_velocity_at_trajectory_end: kept
+                .as_ref()
+                .is_some_and(|t| t.allow_nonzero_velocity_at_trajectory_end),
+        });
+        sc.points.clear();
+        sc.plan = PlanSettings::default();
+        Ok(sc)
     }
 }
 
@@ -127,11 +163,11 @@ struct RawScenario {
     #[serde(default)]
     angle_unit: AngleUnit,
     arm: RawArm,
-    path: RawPath,
+    path: Option<RawPath>,
+    trajectory: Option<RawTrajectory>,
     #[serde(default)]
     limits: RawLimits,
-    #[serde(default)]
-    plan: PlanSettings,
+    plan: Option<PlanSettings>,
     #[serde(default)]
     sim: RawSim,
     #[serde(default)]
@@ -168,6 +204,10 @@ struct RawChecks {
     plan_limits: Option<bool>,
     expect: Option<Expectation>,
     expect_failures: Option<Vec<String>>,
+    path_tolerance: Option<PerJoint>,
+    goal_tolerance: Option<PerJoint>,
+    goal_time: Option<f64>,
+    stopped_velocity_tolerance: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -208,6 +248,22 @@ struct RawLink {
 #[serde(deny_unknown_fields, expecting = "a table with `points`")]
 struct RawPath {
     points: Vec<Vec<f64>>,
+}
+
+/// `[trajectory]`: a trajectory file to validate instead of a path to plan.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, expecting = "a table with `file`")]
+struct RawTrajectory {
+    file: String,
+    format: Option<Format>,
+    topic: Option<String>,
+    index: Option<usize>,
+    #[serde(default)]
+    joints: std::collections::BTreeMap<String, String>,
+    #[serde(default)]
+    ignore: Vec<String>,
+    #[serde(default)]
+    allow_nonzero_velocity_at_trajectory_end: bool,
 }
 
 #[derive(Default, Deserialize)]
@@ -632,45 +688,71 @@ impl Validator<'_> {
             ));
         }
         let n = arm.num_joints();
-        let points = &raw.path.points;
-        if !(2..=bounds::MAX_POINTS).contains(&points.len()) {
-            return Err(self.error(
-                &[Key("path"), Key("points")],
-                format!(
-                    "a path needs from 2 to {} points, got {}",
-                    bounds::MAX_POINTS,
-                    points.len()
-                ),
-            ));
-        }
-        for (k, p) in points.iter().enumerate() {
-            let at = [Key("path"), Key("points"), Index(k)];
-            if p.len() != n {
+        let (raw_points, trajectory): (&[Vec<f64>], _) = match (&raw.path, &raw.trajectory) {
+            (Some(path), None) => (&path.points, None),
+            (None, Some(t)) => {
+                if raw.plan.is_some() {
+                    return Err(self.error(
+                        &[Key("plan")],
+                        "[plan] settings are for planning a [path]; this scenario validates the trajectory in [trajectory], which is not planned".into(),
+                    ));
+                }
+                (&[], Some(self.trajectory_source(t)?))
+            }
+            (Some(_), Some(_)) => {
                 return Err(self.error(
-                    &at,
+                    &[Key("trajectory")],
+                    "give either [path] (via points to plan through) or [trajectory] (a trajectory file to validate), not both".into(),
+                ));
+            }
+            (None, None) => {
+                return Err(self.error(
+                    &[],
+                    "the scenario needs a [path] (via points to plan through) or a [trajectory] (a trajectory file to validate)".into(),
+                ));
+            }
+        };
+        if trajectory.is_none() {
+            let points = raw_points;
+            if !(2..=bounds::MAX_POINTS).contains(&points.len()) {
+                return Err(self.error(
+                    &[Key("path"), Key("points")],
                     format!(
-                        "point {} has {} angles but the arm has {n} joints",
-                        k + 1,
-                        p.len()
+                        "a path needs from 2 to {} points, got {}",
+                        bounds::MAX_POINTS,
+                        points.len()
                     ),
                 ));
             }
-            let max = bounds::MAX_ANGLE / unit;
-            if let Some(j) = p.iter().position(|v| !(v.is_finite() && v.abs() <= max)) {
-                let mut at = at.to_vec();
-                at.push(Index(j));
-                return Err(self.error(
-                    &at,
-                    format!(
-                        "joint {}: expected a finite angle of at most {} {angle} in size, got {}",
-                        j + 1,
-                        format::num(max),
-                        format::num(p[j])
-                    ),
-                ));
+            for (k, p) in points.iter().enumerate() {
+                let at = [Key("path"), Key("points"), Index(k)];
+                if p.len() != n {
+                    return Err(self.error(
+                        &at,
+                        format!(
+                            "point {} has {} angles but the arm has {n} joints",
+                            k + 1,
+                            p.len()
+                        ),
+                    ));
+                }
+                let max = bounds::MAX_ANGLE / unit;
+                if let Some(j) = p.iter().position(|v| !(v.is_finite() && v.abs() <= max)) {
+                    let mut at = at.to_vec();
+                    at.push(Index(j));
+                    return Err(self.error(
+                        &at,
+                        format!(
+                            "joint {}: expected a finite angle of at most {} {angle} in size, got {}",
+                            j + 1,
+                            format::num(max),
+                            format::num(p[j])
+                        ),
+                    ));
+                }
             }
         }
-        let points: Vec<Vec<f64>> = points
+        let points: Vec<Vec<f64>> = raw_points
             .iter()
             .map(|p| p.iter().map(|v| v * unit).collect())
             .collect();
@@ -720,9 +802,11 @@ impl Validator<'_> {
                 ),
             ));
         }
-        let plan = raw.plan;
-        plan.validate(raw.path.points.len())
-            .map_err(|e| self.field_error("plan", e))?;
+        let plan = raw.plan.unwrap_or_default();
+        if trajectory.is_none() {
+            plan.validate(raw_points.len())
+                .map_err(|e| self.field_error("plan", e))?;
+        }
         let sim = self.sim(&raw.sim, n, unit)?;
         sim.validate((angle, unit))
             .map_err(|e| self.field_error("sim", e))?;
@@ -747,7 +831,10 @@ impl Validator<'_> {
                 }
             }
         }
-        let checks = self.checks(&raw.checks, unit, n)?;
+        let mut checks = self.checks(&raw.checks, unit, n)?;
+        checks.allow_nonzero_velocity_at_trajectory_end = trajectory
+            .as_ref()
+            .is_some_and(|t: &TrajectorySource| t.allow_nonzero_velocity_at_trajectory_end);
         checks
             .validate((angle, unit))
             .map_err(|e| self.field_error("checks", e))?;
@@ -756,6 +843,7 @@ impl Validator<'_> {
             description: raw.description,
             arm,
             points,
+            trajectory,
             limits,
             position_limits,
             plan,
@@ -1189,6 +1277,50 @@ impl Validator<'_> {
         })
     }
 
+    /// `[trajectory]`: the file (relative to the scenario's folder) and how to read it.
+    fn trajectory_source(&self, raw: &RawTrajectory) -> Result<TrajectorySource, ScenarioError> {
+        use Step::Key;
+        let at = |k| [Key("trajectory"), Key(k)];
+        if raw.file.is_empty() {
+            return Err(self.error(&at("file"), "expected the path of a trajectory file".into()));
+        }
+        let path = self.path.parent().unwrap_or(Path::new("")).join(&raw.file);
+        let format = match raw.format.or_else(|| Format::from_path(&path)) {
+            Some(f) => f,
+            None => {
+                return Err(self.error(
+                    &at("file"),
+                    format!(
+                        "cannot tell the format of `{}` from its extension (.yaml, .yml, .csv or .mcap): give [trajectory] format = \"yaml\", \"csv\" or \"mcap\"",
+                        raw.file
+                    ),
+                ));
+            }
+        };
+        if format != Format::Mcap {
+            for (key, given) in [
+                ("topic", raw.topic.is_some()),
+                ("index", raw.index.is_some()),
+            ] {
+                if given {
+                    return Err(self.error(
+                        &at(key),
+                        format!("`{key}` chooses a message of a rosbag2 MCAP file; this trajectory is {}", format.name()),
+                    ));
+                }
+            }
+        }
+        Ok(TrajectorySource {
+            path,
+            format,
+            topic: raw.topic.clone(),
+            index: raw.index.unwrap_or(0),
+            joints: raw.joints.clone(),
+            ignore: raw.ignore.clone(),
+            allow_nonzero_velocity_at_trajectory_end: raw.allow_nonzero_velocity_at_trajectory_end,
+        })
+    }
+
     fn checks(&self, raw: &RawChecks, unit: f64, n: usize) -> Result<CheckSettings, ScenarioError> {
         use Step::{Index, Key};
         let d = CheckSettings::default();
@@ -1199,7 +1331,18 @@ impl Validator<'_> {
             expect_failures.push(selector);
         }
         let angle = |v: Option<f64>| v.map(|v| v * unit);
+        let tolerance = |key: &'static str, value: &Option<PerJoint>| {
+            let at = [Key("checks"), Key(key)];
+            let v = self.per_joint(&at, value, n, 0.0, unit)?;
+            Ok::<_, ScenarioError>(value.as_ref().map(|_| v))
+        };
         Ok(CheckSettings {
+            path_tolerance: tolerance("path_tolerance", &raw.path_tolerance)?,
+            goal_tolerance: tolerance("goal_tolerance", &raw.goal_tolerance)?,
+            goal_time: raw.goal_time.unwrap_or(d.goal_time),
+            stopped_velocity_tolerance: angle(raw.stopped_velocity_tolerance)
+                .unwrap_or(d.stopped_velocity_tolerance),
+            allow_nonzero_velocity_at_trajectory_end: false,
             max_tracking_error: angle(raw.max_tracking_error).unwrap_or(d.max_tracking_error),
             rms_tracking_error: angle(raw.rms_tracking_error),
             final_error: angle(raw.final_error).or(d.final_error),

@@ -16,8 +16,9 @@ pub const PLAN_FEASIBILITY_TOL: f64 = 1e-10;
 /// gradient (dimensionless).
 pub const KKT_TOL: f64 = 1e-9;
 
-/// Number of evenly spaced points per segment at which the verifier samples the joint torques
-/// before refining each local maximum.
+/// Most evenly spaced points per segment at which the verifier samples the joint torques
+/// before refining each local maximum (a segment that moves less gets fewer, see
+/// [`TORQUE_SAMPLE_ANGLE`]).
 pub const DENSE_SAMPLES_PER_SEGMENT: usize = 1000;
 
 /// Width, as a fraction of a segment, to which the verifier refines a local torque maximum by
@@ -34,3 +35,24 @@ pub const START_TORQUE_MARGIN: f64 = 0.02;
 
 /// Torque grid per segment used to scale a start to feasibility.
 pub const START_SAMPLES_PER_SEGMENT: usize = 64;
+
+/// A derivative of an interpolated trajectory counts as jumping at a knot when its left and
+/// right limits differ by more than this fraction of the larger (dimensionless). Only where
+/// the interpolation is not continuous by construction (a linear segment's velocity, a cubic
+/// Hermite's acceleration, the start from rest); elsewhere rounding is not a jump.
+pub const CONTINUITY_REL_TOL: f64 = 1e-9;
+
+/// Spacing of the verifier's torque samples in joint motion (rad, or m for a slide): a segment
+/// gets one sample per this much motion of its most-moving joint (see
+/// `verify::torque_samples`), so a planned segment moving a joint a radian the full
+/// [`DENSE_SAMPLES_PER_SEGMENT`].
+pub const TORQUE_SAMPLE_ANGLE: f64 = 1e-3;
+
+/// Fewest torque sample intervals on a segment, however short.
+pub const MIN_TORQUE_SAMPLES: usize = 8;
+
+/// A sampled local torque maximum is refined when it is within this fraction of the joint's
+/// largest sample or of its limit, whichever is lower (dimensionless): refining a lower one
+/// cannot change the reported maximum or a verdict, since a refinement gains far less than
+/// this between samples.
+pub const REFINE_FRACTION: f64 = 0.1;

@@ -6,9 +6,10 @@ use std::path::Path;
 
 use armcheck::limits::Quantity;
 use armcheck::plan::sqp::SqpStatus;
-use armcheck::plan::{self, Plan, PlanStatus, Trajectory};
+use armcheck::plan::{self, Plan, PlanStatus, Splines};
 use armcheck::report;
 use armcheck::scenario::{self, Scenario};
+use armcheck::trajectory::Trajectory;
 
 /// A plan may exceed a limit by this much under the dense re-check (dimensionless).
 const LIMIT_REL_TOL: f64 = 1e-6;
@@ -31,7 +32,7 @@ fn load(name: &str) -> Scenario {
 
 /// Dense maxima of |v|, |a|, |jerk|, |τ| per joint from uniform time samples.
 fn dense_maxima(sc: &Scenario, h: &[f64]) -> [Vec<f64>; 4] {
-    let traj = Trajectory::new(&sc.points, h).unwrap();
+    let traj = Splines::new(&sc.points, h).unwrap();
     let total = traj.duration();
     let n = (1.0 / DENSE_STEP_PER_SECOND) as usize;
     let nj = sc.num_joints();
@@ -111,11 +112,14 @@ fn check_optimum(name: &str, active: &[(usize, usize)]) -> Plan {
 
     // A minimum-time plan has no slack: scaled down uniformly, it breaks a limit.
     let shrunk: Vec<f64> = p.intervals.iter().map(|h| h * SHRINK).collect();
-    let traj = Trajectory::new(&sc.points, &shrunk).unwrap();
+    let traj = Splines::new(&sc.points, &shrunk).unwrap();
     assert!(
-        !plan::verify(&plan::Problem::new(&sc), &traj)
-            .violations
-            .is_empty(),
+        !plan::verify(
+            &plan::Problem::new(&sc),
+            &Trajectory::try_from(&traj).unwrap()
+        )
+        .violations
+        .is_empty(),
         "{name}: {SHRINK} x T is still feasible"
     );
 

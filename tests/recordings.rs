@@ -712,10 +712,11 @@ fn malformed_collada_meshes_are_stand_ins_not_failures() {
             "{what}: {}",
             String::from_utf8_lossy(&out.stderr)
         );
+        // Nothing but the line naming what was written.
+        let stderr = String::from_utf8_lossy(&out.stderr);
         assert!(
-            out.stderr.is_empty(),
-            "{what}: {}",
-            String::from_utf8_lossy(&out.stderr)
+            stderr.lines().all(|l| l.starts_with("wrote ")),
+            "{what}: {stderr}"
         );
         assert!(meshes.is_empty(), "{what}: a mesh was drawn");
     }

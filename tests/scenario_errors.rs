@@ -164,7 +164,11 @@ fn missing_section() {
         "",
     );
     let err = scenario::parse(&text, Path::new("x.toml")).unwrap_err();
-    assert!(err.to_string().contains("missing field `path`"), "{err}");
+    assert!(
+        err.to_string()
+            .contains("the scenario needs a [path] (via points to plan through) or a [trajectory]"),
+        "{err}"
+    );
 }
 
 #[test]

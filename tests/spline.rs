@@ -2,9 +2,10 @@
 //! derivatives, and the published formulation check.
 
 use armcheck::plan::spline::{JointSpline, solve_tridiagonal};
-use armcheck::plan::{Trajectory, verify};
+use armcheck::plan::{Splines, verify};
 use armcheck::scalar::Dual;
 use armcheck::scenario;
+use armcheck::trajectory::Trajectory;
 use nalgebra::{DMatrix, DVector};
 use proptest::prelude::*;
 
@@ -176,8 +177,11 @@ fn bad_intervals_are_errors_not_panics() {
 fn formulation_check_p3_thesis_table_3_10() {
     // problems.md: P3 with the thesis's Table 3.9 intervals gives these maxima (deg units).
     let sc = scenario::load(std::path::Path::new("scenarios/published/p3-thesis.toml")).unwrap();
-    let traj = Trajectory::new(&sc.points, sc.plan.intervals.as_ref().unwrap()).unwrap();
-    let v = verify(&armcheck::plan::Problem::new(&sc), &traj);
+    let traj = Splines::new(&sc.points, sc.plan.intervals.as_ref().unwrap()).unwrap();
+    let v = verify(
+        &armcheck::plan::Problem::new(&sc),
+        &Trajectory::try_from(&traj).unwrap(),
+    );
     let deg = |x: f64| x.to_degrees();
     let expected = [
         (&v.max.velocity, [3.0004, 3.0006, 1.5480]),
@@ -204,8 +208,11 @@ fn formulation_check_p3_thesis_table_3_10() {
 fn dense_torque_maxima_are_bounded_by_the_refined_maxima() {
     // The verifier's refined maximum is at least every sample of a denser grid.
     let sc = scenario::load(std::path::Path::new("scenarios/published/p2-thesis.toml")).unwrap();
-    let traj = Trajectory::new(&sc.points, sc.plan.intervals.as_ref().unwrap()).unwrap();
-    let v = verify(&armcheck::plan::Problem::new(&sc), &traj);
+    let traj = Splines::new(&sc.points, sc.plan.intervals.as_ref().unwrap()).unwrap();
+    let v = verify(
+        &armcheck::plan::Problem::new(&sc),
+        &Trajectory::try_from(&traj).unwrap(),
+    );
     for i in 0..traj.num_segments() {
         for k in 0..=5000 {
             let tau = verify::torque_at(&sc.arm, &traj, i, k as f64 / 5000.0);
@@ -223,8 +230,11 @@ fn dense_torque_maxima_of_six_joint_plans_are_bounded_by_the_refined_maxima() {
     for name in ["puma560-with-its-motors", "ur5e-eight-points"] {
         let path = format!("scenarios/{name}.toml");
         let sc = scenario::load(std::path::Path::new(&path)).unwrap();
-        let traj = armcheck::plan::plan(&sc).unwrap().trajectory;
-        let v = verify(&armcheck::plan::Problem::new(&sc), &traj);
+        // The dense grid on the spline in its own (Lin-Chang-Luh) form, the maxima from the
+        // verifier's piecewise polynomial.
+        let plan = armcheck::plan::plan(&sc).unwrap();
+        let traj = Splines::new(&sc.points, &plan.intervals).unwrap();
+        let v = verify(&armcheck::plan::Problem::new(&sc), &plan.trajectory);
         let n = sc.num_joints();
         for i in 0..traj.num_segments() {
             for k in 0..=2000 {

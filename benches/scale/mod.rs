@@ -10,8 +10,9 @@
 
 use std::path::Path;
 
-use armcheck::plan::{self, Trajectory};
+use armcheck::plan::{self, Splines};
 use armcheck::scenario::{self, Scenario};
+use armcheck::trajectory::Trajectory;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -80,8 +81,11 @@ pub fn path_scenario(joints: usize, points: usize, seed: u64) -> String {
     let mut h = vec![0.5; points + 1];
     h[0] = 1.0;
     h[points] = 1.0;
-    let traj = Trajectory::new(&sc.points, &h).expect("reference timing");
-    let v = plan::verify(&plan::Problem::new(&sc), &traj);
+    let traj = Splines::new(&sc.points, &h).expect("reference timing");
+    let v = plan::verify(
+        &plan::Problem::new(&sc),
+        &Trajectory::try_from(&traj).expect("finite"),
+    );
     let of = |peaks: &[plan::Peak], f: f64| {
         toml_list(&peaks.iter().map(|p| f * p.value).collect::<Vec<_>>())
     };
@@ -135,8 +139,8 @@ fn toml_list(xs: &[f64]) -> String {
 /// The kinds of limit that bind on `plan` (some joint within 1e-6 of its limit).
 pub fn active_kinds(sc: &Scenario, plan: &plan::Plan) -> Vec<&'static str> {
     let problem = plan::Problem::new(sc);
-    let traj = Trajectory::new(&sc.points, &plan.intervals).expect("planned intervals");
-    let v = plan::verify(&problem, &traj);
+    let traj = Splines::new(&sc.points, &plan.intervals).expect("planned intervals");
+    let v = plan::verify(&problem, &Trajectory::try_from(&traj).expect("finite"));
     let mut out = Vec::new();
     for (q, limit) in sc.limits.iter() {
         let Some(limit) = limit else { continue };

@@ -28,16 +28,17 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::format;
-use crate::plan::problem::Problem;
 use crate::plan::spline::SplineError;
+use crate::plan::splines::Splines;
 use crate::plan::sqp::{self, KktResiduals, SqpSettings, SqpStatus};
 use crate::plan::timing::{PositionPoint, Sample, TimingProblem, TrackedPeak, VelocityPoint};
-use crate::plan::trajectory::Trajectory;
-use crate::plan::verify::{self, Verification, torque_peaks};
+use crate::problem::Problem;
 use crate::scenario::{PlanSettings, Scenario};
 use crate::tolerance::{
     KKT_TOL, LIMIT_REL_TOL, PLAN_FEASIBILITY_TOL, START_SAMPLES_PER_SEGMENT, START_TORQUE_MARGIN,
 };
+use crate::trajectory::Trajectory;
+use crate::verify::{self, Verification, torque_peaks};
 
 /// Refinement rounds of the torque sample points before the planner gives up.
 const MAX_REFINEMENT_ROUNDS: usize = 10;
@@ -56,6 +57,8 @@ pub enum PlanStatus {
     MaxIterations,
     /// The scenario fixes the intervals: the plan was validated, not optimised.
     Fixed,
+    /// The trajectory was given (a file), not planned: it was validated.
+    Given,
 }
 
 impl PlanStatus {
@@ -66,6 +69,7 @@ impl PlanStatus {
             PlanStatus::Infeasible => "infeasible",
             PlanStatus::MaxIterations => "max_iterations",
             PlanStatus::Fixed => "fixed",
+            PlanStatus::Given => "given",
         }
     }
 }
@@ -109,8 +113,8 @@ pub struct Plan {
     pub status: PlanStatus,
     /// The intervals (s).
     pub intervals: Vec<f64>,
-    /// The trajectory they give.
-    pub trajectory: Trajectory<f64>,
+    /// The trajectory they give (or the one given).
+    pub trajectory: Trajectory,
     /// The independent re-check.
     pub verification: Verification,
     /// KKT residuals of the chosen start (optimised plans only).
@@ -135,8 +139,45 @@ impl Plan {
 
     /// Whether the plan is usable: converged or fixed, and no limit broken.
     pub fn passed(&self) -> bool {
-        matches!(self.status, PlanStatus::Converged | PlanStatus::Fixed)
-            && self.verification.violations.is_empty()
+        self.status.usable() && self.verification.violations.is_empty()
+    }
+
+    /// The plan with its trajectory replaced by `trajectory` (the exported one, its times
+    /// rounded), re-checked: what is reported is then what was written.
+    pub fn replace_trajectory(&mut self, trajectory: Trajectory) {
+        self.verification = verify::verify(&self.problem, &trajectory);
+        self.intervals = trajectory.intervals().to_vec();
+        self.trajectory = trajectory;
+    }
+
+    /// A trajectory that was given, not planned, validated against `problem` (whose via
+    /// points are the trajectory's knot positions).
+    pub fn given(problem: Problem, trajectory: Trajectory) -> Self {
+        let clock = Instant::now();
+        let verification = verify::verify(&problem, &trajectory);
+        Self {
+            problem,
+            status: PlanStatus::Given,
+            intervals: trajectory.intervals().to_vec(),
+            trajectory,
+            verification,
+            kkt: None,
+            iterations: 0,
+            chosen_start: None,
+            starts: Vec::new(),
+            diagnosis: None,
+            solve_time: clock.elapsed(),
+        }
+    }
+}
+
+impl PlanStatus {
+    /// Whether a trajectory with this status may be executed (converged, fixed or given).
+    pub fn usable(self) -> bool {
+        matches!(
+            self,
+            PlanStatus::Converged | PlanStatus::Fixed | PlanStatus::Given
+        )
     }
 }
 
@@ -179,7 +220,8 @@ fn finished(
     intervals: Vec<f64>,
     outcome: Outcome,
 ) -> Result<Plan, PlanError> {
-    let trajectory = Trajectory::new(&problem.points, &intervals)?;
+    let splines = Splines::new(&problem.points, &intervals)?;
+    let trajectory = Trajectory::try_from(&splines)?;
     let verification = verify::verify(&problem, &trajectory);
     Ok(Plan {
         problem,
@@ -495,7 +537,7 @@ impl Run {
         let (Some(limits), Some(x)) = (&problem.limits.torque, &self.x) else {
             return false;
         };
-        let Ok(traj) = Trajectory::new(&problem.points, x) else {
+        let Ok(traj) = Splines::new(&problem.points, x) else {
             return false;
         };
         let w = PEAK_HALF_WIDTH;
@@ -535,7 +577,7 @@ impl Run {
         let (Some(limits), Some(x)) = (&problem.limits.velocity, &self.x) else {
             return false;
         };
-        let Ok(traj) = Trajectory::new(&problem.points, x) else {
+        let Ok(traj) = Splines::new(&problem.points, x) else {
             return false;
         };
         let mut added = false;
@@ -573,7 +615,7 @@ impl Run {
     /// extremum, as for velocity; returns whether any was added.
     fn track_position_extrema(&mut self, problem: &Problem, fraction: f64) -> bool {
         let Some(x) = &self.x else { return false };
-        let Ok(traj) = Trajectory::new(&problem.points, x) else {
+        let Ok(traj) = Splines::new(&problem.points, x) else {
             return false;
         };
         let mut added = false;
@@ -799,7 +841,7 @@ fn scale_to_feasible(problem: &Problem, shape: &[f64]) -> Option<Start> {
 /// The smallest uniform time-scale factor that makes intervals `h` feasible (may be below 1),
 /// ignoring the torque samples where gravity alone breaks the limit (named in the note).
 fn required_scale(problem: &Problem, h: &[f64]) -> Option<(f64, Option<String>)> {
-    let traj = Trajectory::new(&problem.points, h).ok()?;
+    let traj = Splines::new(&problem.points, h).ok()?;
     let lim = &problem.limits;
     let nj = problem.num_joints();
     let mut c = 0.0_f64;

@@ -27,10 +27,11 @@
 use nalgebra::{DMatrix, DVector};
 
 use crate::model::Arm;
-use crate::plan::problem::Problem;
+use crate::plan::splines::Splines;
 use crate::plan::sqp::Nlp;
-use crate::plan::trajectory::{JointValues, Trajectory};
+use crate::problem::Problem;
 use crate::scalar::{Dual, Real};
+use crate::trajectory::JointValues;
 
 /// What one constraint row bounds.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -315,7 +316,7 @@ impl<'a> TimingProblem<'a> {
     }
 
     /// Fractions at which the tracked peaks currently are, on the trajectory of intervals `h`.
-    pub fn peak_fractions(&self, traj: &Trajectory<f64>) -> Vec<f64> {
+    pub fn peak_fractions(&self, traj: &Splines<f64>) -> Vec<f64> {
         self.peaks
             .iter()
             .map(|p| locate_torque_max(&self.problem.arm, traj, p))
@@ -324,12 +325,7 @@ impl<'a> TimingProblem<'a> {
 
     /// Values of `rows` (indices into [`Self::rows`]) on trajectory `traj`, with the tracked
     /// peaks at `peak_at` (from [`Self::peak_fractions`]).
-    pub fn evaluate<T: Real>(
-        &self,
-        traj: &Trajectory<T>,
-        rows: &[usize],
-        peak_at: &[f64],
-    ) -> Vec<T> {
+    pub fn evaluate<T: Real>(&self, traj: &Splines<T>, rows: &[usize], peak_at: &[f64]) -> Vec<T> {
         let arm = &self.problem.arm;
         let nj = arm.num_joints();
         let one = T::cst(1.0);
@@ -377,8 +373,8 @@ impl<'a> TimingProblem<'a> {
 
     /// The trajectory of intervals `h`; `None` where they give none (an interval not positive
     /// and finite, or a spline system that is singular in floating point).
-    fn trajectory<T: Real>(&self, h: &[T]) -> Option<Trajectory<T>> {
-        Trajectory::new(&self.problem.points, h).ok()
+    fn trajectory<T: Real>(&self, h: &[T]) -> Option<Splines<T>> {
+        Splines::new(&self.problem.points, h).ok()
     }
 }
 
@@ -439,7 +435,7 @@ impl Nlp for TimingProblem<'_> {
 /// The fraction in `peak.bracket` where `peak.sign * τ_joint` is largest: a root of dτ/ds
 /// (derivative by dual numbers) bracketed by the Illinois variant of regula falsi, or the better
 /// end of the bracket when dτ/ds does not change sign there.
-pub fn locate_torque_max(arm: &Arm, traj: &Trajectory<f64>, peak: &TrackedPeak) -> f64 {
+pub fn locate_torque_max(arm: &Arm, traj: &Splines<f64>, peak: &TrackedPeak) -> f64 {
     let nj = arm.num_joints();
     let mut tau: JointValues<Dual> = smallvec::smallvec![Dual::cst(0.0); nj];
     // (sign τ, sign dτ/ds) at s.

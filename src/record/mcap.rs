@@ -37,10 +37,10 @@ use prost::Message;
 
 use crate::model::Arm;
 use crate::output::PendingFile;
-use crate::plan::Trajectory;
 use crate::record::Recording;
 use crate::scenario::Scenario;
 use crate::simulate::{Observer, SimRecord};
+use crate::trajectory::Trajectory;
 
 /// zstd level of the chunks, chosen by measurement on P3 (see the README's recording sizes).
 const ZSTD_LEVEL: u32 = 3;
@@ -387,7 +387,7 @@ fn refill<T: Copy>(dst: &mut Vec<T>, src: &[T]) {
 }
 
 impl<W: Write + Seek> McapWriter<W> {
-    fn new(w: W, scenario: &Scenario, traj: &Trajectory<f64>) -> anyhow::Result<Self> {
+    fn new(w: W, scenario: &Scenario, traj: &Trajectory) -> anyhow::Result<Self> {
         let mut out = WriteOptions::new()
             .compression(Some(Compression::Zstd))
             .compression_level(ZSTD_LEVEL)
@@ -431,11 +431,12 @@ impl<W: Write + Seek> McapWriter<W> {
         }
         .encode_to_vec();
         let knot_times = traj.knot_times();
+        let knot_positions: Vec<Vec<f64>> = (0..n).map(|j| traj.knot_positions(j)).collect();
         let mut knots = VecDeque::new();
         let mut via_tips = Vec::new();
         for (k, &t) in knot_times.iter().enumerate() {
-            let position: Vec<f64> = (0..n).map(|j| traj.joint(j).knot_positions()[k]).collect();
-            let is_virtual = k == 1 || k + 2 == knot_times.len();
+            let position: Vec<f64> = (0..n).map(|j| knot_positions[j][k]).collect();
+            let is_virtual = traj.is_virtual_knot(k);
             if !is_virtual {
                 via_tips.push(scenario.arm.tip_position(&position));
             }
@@ -661,7 +662,7 @@ struct Worker {
 impl Stream {
     /// Starts the MCAP file `path` of `scenario`'s run along `traj` (errors are reported by
     /// [`finish`](Self::finish)).
-    pub fn start(path: &Path, scenario: &Scenario, traj: &Trajectory<f64>) -> Self {
+    pub fn start(path: &Path, scenario: &Scenario, traj: &Trajectory) -> Self {
         let worker = (|| {
             let (file, f) = PendingFile::create(path)?;
             let mut out = McapWriter::new(std::io::BufWriter::new(f), scenario, traj)?;

@@ -10,10 +10,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-use crate::plan::Trajectory;
 use crate::run::Run;
 use crate::scenario::Scenario;
 use crate::simulate::{Observer, SimRecord};
+use crate::trajectory::Trajectory;
 
 /// What a recording is made of: the run's data, borrowed.
 pub struct Recording<'a> {
@@ -46,7 +46,7 @@ pub struct Recording<'a> {
     /// Sum of the link lengths (m), for sizing the drawings.
     pub reach: f64,
     /// The plan.
-    pub trajectory: &'a Trajectory<f64>,
+    pub trajectory: &'a Trajectory,
 }
 
 impl<'a> Recording<'a> {
@@ -66,10 +66,8 @@ impl<'a> Recording<'a> {
                 .iter()
                 .map(|j| j.name.clone())
                 .collect(),
-            knot_times: traj.knot_times(),
-            knot_positions: (0..n)
-                .map(|j| traj.joint(j).knot_positions().to_vec())
-                .collect(),
+            knot_times: traj.knot_times().to_vec(),
+            knot_positions: (0..n).map(|j| traj.knot_positions(j)).collect(),
             sim,
             control_rate: run.scenario.sim.control_rate,
             summary_json,
@@ -87,13 +85,13 @@ impl<'a> Recording<'a> {
         if t > self.trajectory.duration() {
             0.0
         } else {
-            self.trajectory.joint(j).at_time(t).j
+            self.trajectory.joint_at_time(j, t).j
         }
     }
 
     /// Whether knot `k` is virtual.
     pub fn is_virtual(&self, k: usize) -> bool {
-        k == 1 || k + 2 == self.knot_times.len()
+        self.trajectory.is_virtual_knot(k)
     }
 }
 
@@ -178,7 +176,7 @@ pub struct Recorder {
 impl Recorder {
     /// Starts the recordings of `scenario`'s run along `traj` in `dir` (errors are reported by
     /// [`finish`](Self::finish)).
-    pub fn start(dir: &Path, stem: &str, scenario: &Scenario, traj: &Trajectory<f64>) -> Self {
+    pub fn start(dir: &Path, stem: &str, scenario: &Scenario, traj: &Trajectory) -> Self {
         let files = Files {
             mcap: dir.join(format!("{stem}.mcap")),
             rrd: dir.join(format!("{stem}.rrd")),

@@ -29,11 +29,11 @@ use rand_distr::{Distribution, Normal};
 use crate::bounds;
 use crate::format;
 use crate::model::{Arm, Body};
-use crate::plan::{ArmState, Trajectory};
 use crate::scenario::Scenario;
 use crate::simulate::controller::ComputedTorque;
 use crate::simulate::plant::Plant;
 use crate::simulate::settings::SimSettings;
+use crate::trajectory::{ArmState, Trajectory};
 
 /// Position (rad), velocity (rad/s) and acceleration (rad/s²) of one joint at every control step.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -207,7 +207,7 @@ pub fn control_steps(sim: &SimSettings, plan_time: f64) -> Result<usize, String>
 }
 
 /// Runs the closed loop of `scenario` along `traj`.
-pub fn simulate(scenario: &Scenario, traj: &Trajectory<f64>) -> Result<SimReport, String> {
+pub fn simulate(scenario: &Scenario, traj: &Trajectory) -> Result<SimReport, String> {
     simulate_observed(scenario, traj, &mut ())
 }
 
@@ -376,7 +376,7 @@ impl Loop {
 /// The desired states and noise samples of the run, drawn chunk by chunk in step order (one
 /// noise sample per joint and step, the same for every run).
 struct Inputs<'a> {
-    traj: &'a Trajectory<f64>,
+    traj: &'a Trajectory,
     dt: f64,
     steps: usize,
     rng: ChaCha8Rng,
@@ -682,7 +682,7 @@ impl Combiner<'_> {
 /// compute, whatever the number of threads.
 pub fn simulate_observed(
     scenario: &Scenario,
-    traj: &Trajectory<f64>,
+    traj: &Trajectory,
     observer: &mut dyn Observer,
 ) -> Result<SimReport, String> {
     simulate_loops(scenario, traj, observer, threads(), |_, l| l)
@@ -692,7 +692,7 @@ pub fn simulate_observed(
 /// (with the run's index) before it starts: the tests' way to break one.
 fn simulate_loops(
     scenario: &Scenario,
-    traj: &Trajectory<f64>,
+    traj: &Trajectory,
     observer: &mut dyn Observer,
     threads: usize,
     adjust: impl Fn(usize, Loop) -> Loop,
@@ -918,7 +918,7 @@ mod tests {
         }
     }
 
-    fn p1() -> (Scenario, Trajectory<f64>) {
+    fn p1() -> (Scenario, Trajectory) {
         let sc = crate::scenario::load(std::path::Path::new("scenarios/p1-2r-three-points.toml"))
             .expect("shipped scenario loads");
         let traj = crate::plan::plan(&sc).expect("plans").trajectory;

@@ -2,7 +2,7 @@
 //! from a scenario.
 //!
 //! It holds the arm, the via points, the limits *as planned* (the torque limits less the
-//! scenario's headroom) beside the user's own, and the smallest interval. A [`Plan`](super::Plan)
+//! scenario's headroom) beside the user's own, and the smallest interval. A [`Plan`](crate::plan::Plan)
 //! carries the problem it solves, so a report never has to guess which limits a plan was
 //! made and checked against.
 

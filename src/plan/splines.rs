@@ -1,31 +1,21 @@
-//! A multi-joint trajectory: one [`JointSpline`] per joint on a shared knot grid.
+//! The planner's motion: one [`JointSpline`] per joint on a shared knot grid, generic over the
+//! scalar so that the SQP differentiates it. A finished plan leaves the planner as the
+//! piecewise-polynomial [`Trajectory`] (`TryFrom<&Splines<f64>>`), which is all that the later
+//! stages see.
 
 use smallvec::SmallVec;
 
 use crate::plan::spline::{JointSpline, JointState, SplineError, locate};
 use crate::scalar::{Dual, Real};
-
-/// Per-joint values, kept inline (no allocation) for arms of up to 8 joints.
-pub type JointValues<T> = SmallVec<[T; 8]>;
-
-/// Positions (rad), velocities (rad/s) and accelerations (rad/s²) of every joint at one instant.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ArmState<T> {
-    /// Positions.
-    pub q: JointValues<T>,
-    /// Velocities.
-    pub qd: JointValues<T>,
-    /// Accelerations.
-    pub qdd: JointValues<T>,
-}
+use crate::trajectory::{ArmState, Interpolation, Origin, Polynomial, Trajectory};
 
 /// One spline per joint through the scenario's points, sharing the intervals.
 #[derive(Clone, Debug)]
-pub struct Trajectory<T> {
+pub struct Splines<T> {
     joints: Vec<JointSpline<T>>,
 }
 
-impl<T: Real> Trajectory<T> {
+impl<T: Real> Splines<T> {
     /// Builds the splines through `points` (one row of joint angles per point, rad) with the
     /// intervals `h` (s).
     pub fn new(points: &[Vec<f64>], h: &[T]) -> Result<Self, SplineError> {
@@ -65,7 +55,7 @@ impl<T: Real> Trajectory<T> {
     }
 }
 
-impl Trajectory<f64> {
+impl Splines<f64> {
     /// State of every joint on segment `i` at a dual fraction `s` (derivatives along `s`).
     pub fn state_ds(&self, i: usize, s: Dual) -> ArmState<Dual> {
         gather(self.joints.iter().map(|spline| spline.state_ds(i, s)))
@@ -116,4 +106,41 @@ fn gather<S>(states: impl ExactSizeIterator<Item = JointState<S>>) -> ArmState<S
         out.qdd.push(st.a);
     }
     out
+}
+
+impl crate::verify::SegmentStates for Splines<f64> {
+    fn state_at(&self, i: usize, s: f64) -> ArmState<f64> {
+        self.state(i, s)
+    }
+}
+
+impl TryFrom<&Splines<f64>> for Trajectory {
+    type Error = SplineError;
+
+    /// Segment `i` of a joint, `Q(s) = A(1-s)³ + B s³ + (q_{i+1} - B) s + (q_i - A)(1-s)` with
+    /// `A = M_i h²/6`, `B = M_{i+1} h²/6` (see [`crate::plan::spline`]), in powers of `s`:
+    /// `q_i + (q_{i+1} - q_i - 2A - B) s + 3A s² + (B - A) s³`.
+    fn try_from(splines: &Splines<f64>) -> Result<Self, SplineError> {
+        let n = splines.num_joints();
+        let h = splines.intervals().to_vec();
+        let mut poly = Vec::with_capacity(h.len() * n);
+        for (i, &hi) in h.iter().enumerate() {
+            for j in 0..n {
+                let spline = splines.joint(j);
+                let (q, m) = (spline.knot_positions(), spline.knot_accelerations());
+                let a = m[i] * hi * hi / 6.0;
+                let b = m[i + 1] * hi * hi / 6.0;
+                poly.push(Polynomial([
+                    q[i],
+                    q[i + 1] - q[i] - 2.0 * a - b,
+                    3.0 * a,
+                    b - a,
+                    0.0,
+                    0.0,
+                ]));
+            }
+        }
+        let kinds = vec![Interpolation::Spline; h.len()];
+        Trajectory::new(n, h, poly, kinds, Origin::Planned).map_err(|_| SplineError::NotFinite)
+    }
 }

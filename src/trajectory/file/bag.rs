@@ -1,0 +1,159 @@
+//! rosbag2 MCAP files: `trajectory_msgs/msg/JointTrajectory` messages, CDR-encoded (profile
+//! `ros2`, message encoding `cdr`), on a named topic (or the bag's only JointTrajectory
+//! topic); the first message by log time unless an index is given.
+//!
+//! The container is read by the `mcap` crate; the CDR payload (a 4-byte encapsulation header,
+//! little- or big-endian) by `cdr-encoding` (serde, reading from the slice with bounds checks:
+//! a corrupt length is an error, never an allocation of its size).
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use crate::trajectory::file::{FileError, RawPoint, RawTrajectory};
+
+/// The schema name of the messages read.
+pub const SCHEMA: &str = "trajectory_msgs/msg/JointTrajectory";
+
+#[derive(Deserialize)]
+struct Time {
+    _sec: i32,
+    _nanosec: u32,
+}
+
+#[derive(Deserialize)]
+struct Header {
+    _stamp: Time,
+    _frame_id: String,
+}
+
+#[derive(Deserialize)]
+struct Duration {
+    sec: i32,
+    nanosec: u32,
+}
+
+#[derive(Deserialize)]
+struct Point {
+    positions: Vec<f64>,
+    velocities: Vec<f64>,
+    accelerations: Vec<f64>,
+    _effort: Vec<f64>,
+    time_from_start: Duration,
+}
+
+#[derive(Deserialize)]
+struct JointTrajectory {
+    _header: Header,
+    joint_names: Vec<String>,
+    points: Vec<Point>,
+}
+
+/// Parses message `index` on `topic` of a rosbag2 MCAP file.
+pub fn parse(
+    bytes: &[u8],
+    path: &Path,
+    topic: Option<&str>,
+    index: usize,
+) -> Result<RawTrajectory, FileError> {
+    let whole = |m: String| FileError::whole(path, m);
+    let stream =
+        mcap::MessageStream::new(bytes).map_err(|e| whole(format!("not an MCAP file: {e}")))?;
+    let mut topics: Vec<String> = Vec::new();
+    let mut found: Vec<(u64, usize, Vec<u8>)> = Vec::new();
+    for (order, message) in stream.enumerate() {
+        let message = message.map_err(|e| whole(format!("the MCAP file is damaged: {e}")))?;
+        let channel = &message.channel;
+        let is_trajectory = channel.schema.as_ref().is_some_and(|s| s.name == SCHEMA);
+        if is_trajectory && !topics.contains(&channel.topic) {
+            topics.push(channel.topic.clone());
+        }
+        let wanted = match topic {
+            Some(t) => channel.topic == t,
+            None => is_trajectory,
+        };
+        if !wanted {
+            continue;
+        }
+        if topic.is_some() && !is_trajectory {
+            let schema = channel.schema.as_ref().map_or("none", |s| s.name.as_str());
+            return Err(whole(format!(
+                "topic `{}` carries `{schema}` messages, not `{SCHEMA}`",
+                channel.topic
+            )));
+        }
+        if channel.message_encoding != "cdr" {
+            return Err(whole(format!(
+                "topic `{}` is encoded as `{}`; armcheck reads rosbag2's `cdr`",
+                channel.topic, channel.message_encoding
+            )));
+        }
+        found.push((message.log_time, order, message.data.into_owned()));
+    }
+    if topic.is_none() && topics.len() > 1 {
+        return Err(whole(format!(
+            "the bag has {} JointTrajectory topics ({}): name one with [trajectory] topic",
+            topics.len(),
+            topics.join(", ")
+        )));
+    }
+    if found.is_empty() {
+        return Err(whole(match topic {
+            Some(t) if topics.is_empty() => {
+                format!("the bag has no message on topic `{t}` and no `{SCHEMA}` topic")
+            }
+            Some(t) => format!(
+                "the bag has no message on topic `{t}` (its JointTrajectory topics: {})",
+                topics.join(", ")
+            ),
+            None => format!("the bag has no `{SCHEMA}` message"),
+        }));
+    }
+    found.sort_by_key(|(time, order, _)| (*time, *order));
+    let count = found.len();
+    let Some((_, _, data)) = found.into_iter().nth(index) else {
+        return Err(whole(format!(
+            "the topic has {count} messages; index {index} is past them (0-based)"
+        )));
+    };
+    let msg = decode(&data)
+        .map_err(|m| whole(format!("message {index} is not a JointTrajectory: {m}")))?;
+    Ok(RawTrajectory {
+        names: msg.joint_names,
+        names_line: 0,
+        points: msg
+            .points
+            .into_iter()
+            .map(|p| RawPoint {
+                line: 0,
+                time: super::seconds(
+                    i64::from(p.time_from_start.sec),
+                    u64::from(p.time_from_start.nanosec),
+                ),
+                positions: p.positions,
+                velocities: p.velocities,
+                accelerations: p.accelerations,
+            })
+            .collect(),
+    })
+}
+
+/// A CDR payload: the encapsulation header (`00 01` little-endian, `00 00` big-endian, two
+/// option bytes), then the message.
+fn decode(data: &[u8]) -> Result<JointTrajectory, String> {
+    if data.len() < 4 {
+        return Err(format!("{} bytes, shorter than the CDR header", data.len()));
+    }
+    let body = &data[4..];
+    let decoded = match [data[0], data[1]] {
+        [0, 1] => cdr_encoding::from_bytes::<JointTrajectory, byteorder::LittleEndian>(body),
+        [0, 0] => cdr_encoding::from_bytes::<JointTrajectory, byteorder::BigEndian>(body),
+        other => {
+            return Err(format!(
+                "encapsulation {:02x} {:02x} is not plain CDR",
+                other[0], other[1]
+            ));
+        }
+    };
+    decoded.map(|(m, _)| m).map_err(|e| e.to_string())
+}

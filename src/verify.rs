@@ -1,0 +1,642 @@
+//! The independent re-check of a trajectory, planned or given: exact kinematic maxima, dense
+//! torque maxima, violations.
+//!
+//! It works on the piecewise-polynomial [`Trajectory`] alone, whatever made it. Position,
+//! velocity, acceleration and jerk maxima are exact: each segment is a polynomial of degree at
+//! most 5, and the extrema of its derivatives are at the segment's ends or at roots found by
+//! [`Polynomial::max_abs`](crate::trajectory::Polynomial::max_abs). Where the interpolation
+//! makes a derivative jump at a knot ([`Trajectory::jumps`]), the next one is unbounded there:
+//! its maximum is infinite and breaks any finite limit, with the jump's size in the message.
+//!
+//! Torque has no closed form: each segment is sampled at evenly spaced points, as many as its
+//! motion needs ([`torque_samples`]: up to [`DENSE_SAMPLES_PER_SEGMENT`] on a planned segment,
+//! a few on a 1 ms one), and each local maximum of |τ_j| that could matter (within
+//! [`REFINE_FRACTION`] of the joint's sampled maximum or of its limit) is refined by
+//! golden-section search to [`MAXIMISER_TOL`] of the segment. This module does not optimise;
+//! it measures.
+
+use crate::format;
+use crate::limits::{PerQuantity, Quantity};
+use crate::model::Arm;
+use crate::problem::Problem;
+use crate::tolerance::{
+    DENSE_SAMPLES_PER_SEGMENT, LIMIT_REL_TOL, MAXIMISER_TOL, MIN_TORQUE_SAMPLES, REFINE_FRACTION,
+    TORQUE_SAMPLE_ANGLE,
+};
+use crate::trajectory::{ArmState, JointValues, Jump, Trajectory};
+
+/// The largest |value| of one quantity of one joint over the whole plan, and where. A value
+/// that could not be computed (not finite) is NaN here and `null` in JSON, never 0.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Peak {
+    /// The maximum of |value| (SI).
+    pub value: f64,
+    /// Segment (0-based) where it occurs.
+    pub segment: usize,
+    /// Time (s) where it occurs (for jerk, the segment's start).
+    pub time: f64,
+}
+
+/// What a violation is of (in JSON: the quantity's name, or `interval`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Bounded {
+    /// A joint quantity against its limit.
+    Limit(Quantity),
+    /// A knot interval against `min_interval`.
+    Interval,
+    /// A joint position against its lower or upper limit.
+    Position,
+}
+
+impl Bounded {
+    /// Name for messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            Bounded::Limit(q) => q.name(),
+            Bounded::Interval => "interval",
+            Bounded::Position => "position",
+        }
+    }
+
+    /// SI unit.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Bounded::Limit(q) => q.unit(),
+            Bounded::Interval => "s",
+            Bounded::Position => "rad",
+        }
+    }
+}
+
+impl serde::Serialize for Bounded {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+/// A quantity over its limit (or not finite).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Violation {
+    /// Joint (1-based); 0 for an interval.
+    pub joint: usize,
+    /// What.
+    pub quantity: Bounded,
+    /// Its value (SI); NaN (`null`) when it is not finite.
+    pub value: f64,
+    /// The limit (SI).
+    pub limit: f64,
+    /// Segment (0-based).
+    pub segment: usize,
+    /// Start and end time of the segment (s).
+    pub segment_time: [f64; 2],
+    /// Time of the worst point (s).
+    pub time: f64,
+    /// A sentence for people.
+    pub message: String,
+}
+
+/// Per-joint maxima and the violations of a plan.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Verification {
+    /// Per quantity, max |value| per joint (torque: dense, refined).
+    pub max: PerQuantity<Vec<Peak>>,
+    /// The shortest interval (s) and its index (0-based).
+    pub shortest_interval: (f64, usize),
+    /// Per joint, its smallest and largest position over the plan (exact), where the joint
+    /// has position limits; empty when none has.
+    pub position: Vec<Option<[Peak; 2]>>,
+    /// Everything over its limit by more than [`LIMIT_REL_TOL`], or not finite.
+    pub violations: Vec<Violation>,
+    /// Velocity and acceleration jumps of the interpolation (each makes the next derivative
+    /// unbounded at its knot).
+    pub jumps: Vec<Jump>,
+    /// Torque samples evaluated (before refinement), over every segment.
+    pub torque_samples: usize,
+}
+
+/// A local maximum of |τ_j| on one segment.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TorquePeak {
+    /// Joint (0-based).
+    pub joint: usize,
+    /// Segment (0-based).
+    pub segment: usize,
+    /// Fraction of the segment.
+    pub s: f64,
+    /// |τ_j| there (N m).
+    pub value: f64,
+}
+
+/// What the torque finders evaluate: the state of every joint on a segment at a fraction (the
+/// planner's spline and the [`Trajectory`] both are one).
+pub trait SegmentStates {
+    /// The state on segment `i` at fraction `s`.
+    fn state_at(&self, i: usize, s: f64) -> ArmState<f64>;
+}
+
+impl SegmentStates for Trajectory {
+    fn state_at(&self, i: usize, s: f64) -> ArmState<f64> {
+        self.state(i, s)
+    }
+}
+
+/// Joint torques (N m) on segment `i` at fraction `s`.
+pub fn torque_at(arm: &Arm, traj: &impl SegmentStates, i: usize, s: f64) -> JointValues<f64> {
+    let st = traj.state_at(i, s);
+    let mut tau: JointValues<f64> = smallvec::smallvec![0.0; arm.num_joints()];
+    arm.inverse_dynamics(&st.q, &st.qd, &st.qdd, &mut tau);
+    tau
+}
+
+/// Every local maximum of |τ_j| on segment `i`, for every joint, found on `samples` evenly spaced
+/// points and refined by golden-section search.
+pub fn torque_peaks(
+    arm: &Arm,
+    traj: &impl SegmentStates,
+    i: usize,
+    samples: usize,
+) -> Vec<TorquePeak> {
+    let grid: Vec<JointValues<f64>> = (0..=samples)
+        .map(|k| torque_at(arm, traj, i, k as f64 / samples as f64))
+        .collect();
+    let mut peaks = Vec::new();
+    for j in 0..arm.num_joints() {
+        segment_peaks(arm, traj, i, &grid, j, |_| true, &mut peaks);
+    }
+    peaks
+}
+
+/// The local maxima of |τ_j| among `grid` (segment `i`'s samples), refined where `refine` says
+/// (given the sampled value); a torque that is not finite somewhere is the segment's maximum
+/// (NaN), never skipped.
+fn segment_peaks(
+    arm: &Arm,
+    traj: &impl SegmentStates,
+    i: usize,
+    grid: &[JointValues<f64>],
+    j: usize,
+    refine: impl Fn(f64) -> bool,
+    peaks: &mut Vec<TorquePeak>,
+) {
+    let samples = grid.len() - 1;
+    let v = |k: usize| grid[k][j].abs();
+    if let Some(k) = (0..=samples).find(|&k| !v(k).is_finite()) {
+        peaks.push(TorquePeak {
+            joint: j,
+            segment: i,
+            s: k as f64 / samples as f64,
+            value: f64::NAN,
+        });
+        return;
+    }
+    for k in 0..=samples {
+        let left = if k == 0 { f64::NEG_INFINITY } else { v(k - 1) };
+        let right = if k == samples {
+            f64::NEG_INFINITY
+        } else {
+            v(k + 1)
+        };
+        if v(k) >= left && v(k) > right {
+            let x0 = k as f64 / samples as f64;
+            // At an end of the segment the sample itself is the maximum unless |τ| still rises
+            // into the segment: one probe a quarter of the way to the next sample tells.
+            let end_rises = || {
+                let probe = if k == 0 {
+                    0.25 / samples as f64
+                } else {
+                    1.0 - 0.25 / samples as f64
+                };
+                torque_at(arm, traj, i, probe)[j].abs() > v(k)
+            };
+            let interior = k > 0 && k < samples;
+            if !refine(v(k)) || !(interior || end_rises()) {
+                peaks.push(TorquePeak {
+                    joint: j,
+                    segment: i,
+                    s: x0,
+                    value: v(k),
+                });
+                continue;
+            }
+            let lo = (k.saturating_sub(1)) as f64 / samples as f64;
+            let hi = ((k + 1).min(samples)) as f64 / samples as f64;
+            let f = |s: f64| torque_at(arm, traj, i, s)[j].abs();
+            let (s, value) = golden_max(f, lo, hi, x0, v(k));
+            peaks.push(TorquePeak {
+                joint: j,
+                segment: i,
+                s,
+                value,
+            });
+        }
+    }
+}
+
+/// Maximises `f` on [lo, hi] by golden-section search; keeps the incumbent `(x0, f0)` if the
+/// search finds nothing better (a maximum at an end of the bracket).
+fn golden_max(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, x0: f64, f0: f64) -> (f64, f64) {
+    const INV_PHI: f64 = 0.618_033_988_749_894_8;
+    let mut best = (x0, f0);
+    let mut x1 = hi - INV_PHI * (hi - lo);
+    let mut x2 = lo + INV_PHI * (hi - lo);
+    let (mut f1, mut f2) = (f(x1), f(x2));
+    while hi - lo > MAXIMISER_TOL {
+        if f1 > f2 {
+            hi = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = hi - INV_PHI * (hi - lo);
+            f1 = f(x1);
+        } else {
+            lo = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = lo + INV_PHI * (hi - lo);
+            f2 = f(x2);
+        }
+    }
+    for (x, fx) in [(x1, f1), (x2, f2)] {
+        if fx > best.1 {
+            best = (x, fx);
+        }
+    }
+    best
+}
+
+/// How many intervals segment `i` of `traj` is sampled at for torque: one per
+/// [`TORQUE_SAMPLE_ANGLE`] of motion of its most-moving joint, from [`MIN_TORQUE_SAMPLES`] to
+/// [`DENSE_SAMPLES_PER_SEGMENT`]. The motion is the total variation on the segment of the
+/// position, of the velocity times the segment's duration and of the acceleration times its
+/// square (the fraction's polynomial and its first two derivatives, all in rad): what the
+/// torque depends on, made an angle. A planned segment moving a joint a radian gets the dense
+/// grid; a 1 ms segment of a sampled file the fewest, its motion nearly a straight line in
+/// joint space and its torque nearly affine.
+pub fn torque_samples(traj: &Trajectory, i: usize) -> usize {
+    let variation = |p: &crate::trajectory::Polynomial| {
+        let mut prev = p.eval(0.0);
+        let mut total = 0.0;
+        for s in p.derivative().sign_changes().into_iter().chain([1.0]) {
+            let v = p.eval(s);
+            total += (v - prev).abs();
+            prev = v;
+        }
+        total
+    };
+    let motion = (0..traj.num_joints())
+        .map(|j| {
+            let p = traj.polynomial(j, i);
+            let dp = p.derivative();
+            variation(p) + variation(&dp) + variation(&dp.derivative())
+        })
+        .fold(0.0, f64::max);
+    let wanted = motion / TORQUE_SAMPLE_ANGLE;
+    if !wanted.is_finite() {
+        return DENSE_SAMPLES_PER_SEGMENT;
+    }
+    (wanted.ceil() as usize).clamp(MIN_TORQUE_SAMPLES, DENSE_SAMPLES_PER_SEGMENT)
+}
+
+/// Re-checks the trajectory `traj` against `problem`'s limits: maxima of every quantity, jumps,
+/// positions, intervals and every violation. A maximum that is not finite anywhere stays NaN
+/// (a violation), whatever the other samples say; one made unbounded by a jump is infinite.
+pub fn verify(problem: &Problem, traj: &Trajectory) -> Verification {
+    let nj = problem.num_joints();
+    let ns = traj.num_segments();
+    let knots = traj.knot_times();
+    let zero = Peak {
+        value: 0.0,
+        segment: 0,
+        time: 0.0,
+    };
+    let mut max = PerQuantity::from_fn(|_| vec![zero; nj]);
+    let update = |peak: &mut Peak, value: f64, segment: usize, time: f64| {
+        if peak.value.is_nan() || peak.value == f64::INFINITY {
+            return;
+        }
+        if value.is_nan() || value > peak.value {
+            *peak = Peak {
+                value: if value.is_nan() { f64::NAN } else { value },
+                segment,
+                time,
+            };
+        }
+    };
+    for i in 0..ns {
+        let h = traj.intervals()[i];
+        for j in 0..nj {
+            let p = traj.polynomial(j, i);
+            let dv = p.derivative();
+            let da = dv.derivative();
+            let dj = da.derivative();
+            for (quantity, poly, scale) in [
+                (Quantity::Velocity, dv, h),
+                (Quantity::Acceleration, da, h * h),
+                (Quantity::Jerk, dj, h * h * h),
+            ] {
+                let (value, s) = poly.max_abs();
+                update(&mut max[quantity][j], value / scale, i, knots[i] + s * h);
+            }
+        }
+    }
+    // A jump in one derivative makes the next ones unbounded at its knot.
+    for jump in traj.jumps() {
+        let segment = jump.knot.min(ns - 1);
+        let mut unbounded = |quantity: Quantity| {
+            let peak = &mut max[quantity][jump.joint];
+            if !peak.value.is_nan() && peak.value != f64::INFINITY {
+                *peak = Peak {
+                    value: f64::INFINITY,
+                    segment,
+                    time: jump.time,
+                };
+            }
+        };
+        if jump.order == 1 {
+            unbounded(Quantity::Acceleration);
+        }
+        unbounded(Quantity::Jerk);
+    }
+    // Torque: sampled per segment, then the local maxima that could matter refined.
+    let mut grids = Vec::with_capacity(ns);
+    let mut torque_samples_total = 0;
+    let mut sampled_max = vec![0.0f64; nj];
+    for i in 0..ns {
+        let n = torque_samples(traj, i);
+        torque_samples_total += n + 1;
+        let grid: Vec<JointValues<f64>> = (0..=n)
+            .map(|k| torque_at(&problem.arm, traj, i, k as f64 / n as f64))
+            .collect();
+        for tau in &grid {
+            for j in 0..nj {
+                sampled_max[j] = crate::limits::nan_max(sampled_max[j], tau[j].abs());
+            }
+        }
+        grids.push(grid);
+    }
+    let torque_limit = problem.limits.torque.as_ref();
+    let mut peaks = Vec::new();
+    for (i, grid) in grids.iter().enumerate() {
+        for j in 0..nj {
+            let floor = torque_limit.map_or(sampled_max[j], |l| sampled_max[j].min(l[j]))
+                * (1.0 - REFINE_FRACTION);
+            segment_peaks(&problem.arm, traj, i, grid, j, |v| v >= floor, &mut peaks);
+        }
+    }
+    for peak in peaks {
+        update(
+            &mut max.torque[peak.joint],
+            peak.value,
+            peak.segment,
+            traj.time_of(peak.segment, peak.s),
+        );
+    }
+    let mut violations = Vec::new();
+    for (quantity, limit) in problem.limits.iter() {
+        let Some(limit) = limit else { continue };
+        for j in 0..nj {
+            let p = max[quantity][j];
+            if exceeds(p.value, limit[j]) {
+                let mut v = violation(
+                    j + 1,
+                    Bounded::Limit(quantity),
+                    problem.arm.is_prismatic(j),
+                    p,
+                    limit[j],
+                    knots,
+                );
+                if p.value == f64::INFINITY
+                    && let Some(jump) = traj.jumps().iter().find(|x| {
+                        x.joint == j
+                            && x.time == p.time
+                            && (x.order == 1 || quantity == Quantity::Jerk)
+                    })
+                {
+                    v.message = unbounded_message(traj, quantity, jump, limit[j], problem);
+                }
+                violations.push(v);
+            }
+        }
+    }
+    // Positions: exact per segment (the ends and the roots of the velocity).
+    let mut position = Vec::new();
+    for (j, limits) in problem.position.iter().enumerate() {
+        let Some([lo, hi]) = *limits else {
+            position.push(None);
+            continue;
+        };
+        let mut range = [
+            Peak {
+                value: f64::INFINITY,
+                segment: 0,
+                time: 0.0,
+            },
+            Peak {
+                value: f64::NEG_INFINITY,
+                segment: 0,
+                time: 0.0,
+            },
+        ];
+        for i in 0..ns {
+            let [(qmin, smin), (qmax, smax)] = traj.polynomial(j, i).range();
+            for (k, q, s) in [(0, qmin, smin), (1, qmax, smax)] {
+                let better = if k == 0 {
+                    q < range[0].value
+                } else {
+                    q > range[1].value
+                };
+                if q.is_nan() || (better && !range[k].value.is_nan()) {
+                    range[k] = Peak {
+                        value: q,
+                        segment: i,
+                        time: traj.time_of(i, s),
+                    };
+                }
+            }
+        }
+        let tol = LIMIT_REL_TOL * (hi - lo);
+        for (k, bound, over) in [(1, hi, range[1].value - hi), (0, lo, lo - range[0].value)] {
+            // A NaN excess (a position that is not finite) is a violation too.
+            if over.is_nan() || over > tol {
+                let p = range[k];
+                let prismatic = problem.arm.is_prismatic(j);
+                let mut v = violation(j + 1, Bounded::Position, prismatic, p, bound, knots);
+                let side = if k == 1 {
+                    "above its upper"
+                } else {
+                    "below its lower"
+                };
+                let unit = if prismatic { "m" } else { "rad" };
+                v.message = if p.value.is_finite() {
+                    format!(
+                        "joint {}: position {} {unit} is {side} limit {} {unit} by {} {unit} on segment {} (t = {}-{} s, worst at t = {} s)",
+                        j + 1,
+                        format::num(p.value),
+                        format::num(bound),
+                        format::digits(over, 5),
+                        p.segment + 1,
+                        format::time(v.segment_time[0]),
+                        format::time(v.segment_time[1]),
+                        format::time(p.time)
+                    )
+                } else {
+                    format!(
+                        "joint {}: position is not finite on segment {}: it cannot be checked against its limits",
+                        j + 1,
+                        p.segment + 1
+                    )
+                };
+                violations.push(v);
+            }
+        }
+        position.push(Some(range));
+    }
+    let h_min = problem.min_interval;
+    let mut shortest = (f64::INFINITY, 0);
+    for (i, &h) in traj.intervals().iter().enumerate() {
+        if h < shortest.0 {
+            shortest = (h, i);
+        }
+        if h < h_min * (1.0 - LIMIT_REL_TOL) {
+            let p = Peak {
+                value: h,
+                segment: i,
+                time: knots[i],
+            };
+            let mut v = violation(0, Bounded::Interval, false, p, h_min, knots);
+            v.message = format!(
+                "interval {}: {} s is below min_interval {} s (t = {}-{} s)",
+                i + 1,
+                format::num(h),
+                format::num(h_min),
+                format::time(knots[i]),
+                format::time(knots[i + 1])
+            );
+            violations.push(v);
+        }
+    }
+    if position.iter().all(Option::is_none) {
+        position.clear();
+    }
+    Verification {
+        max,
+        shortest_interval: shortest,
+        position,
+        violations,
+        jumps: traj.jumps().to_vec(),
+        torque_samples: torque_samples_total,
+    }
+}
+
+/// The message of a quantity made unbounded by `jump`.
+fn unbounded_message(
+    traj: &Trajectory,
+    quantity: Quantity,
+    jump: &Jump,
+    limit: f64,
+    problem: &Problem,
+) -> String {
+    let prismatic = problem.arm.is_prismatic(jump.joint);
+    let jumped = if jump.order == 1 {
+        Quantity::Velocity
+    } else {
+        Quantity::Acceleration
+    };
+    let where_ = match traj.origin() {
+        crate::trajectory::Origin::File { lead_in, .. } => {
+            let point = jump.knot as i64 - i64::from(*lead_in);
+            if point < 0 {
+                "at the start".to_string()
+            } else {
+                format!("at point {point}")
+            }
+        }
+        crate::trajectory::Origin::Planned => format!("at knot {}", jump.knot),
+    };
+    let cause = if jump.knot == 0 {
+        format!(
+            "the arm starts at rest and the first point has {} {}",
+            jumped.name(),
+            format::num(jump.size)
+        )
+    } else {
+        let left = traj.interpolations()[jump.knot - 1].name();
+        let right = traj
+            .interpolations()
+            .get(jump.knot)
+            .map_or("", |k| k.name());
+        if left == right {
+            format!(
+                "the {left} interpolation is not continuous in {} there",
+                jumped.name()
+            )
+        } else {
+            format!("{left} interpolation meets {right} there")
+        }
+    };
+    format!(
+        "joint {}: {} is unbounded {where_} (t = {} s): the {} jumps by {} {} there ({cause}); it breaks the limit {} {}",
+        jump.joint + 1,
+        quantity.name(),
+        format::time(jump.time),
+        jumped.name(),
+        format::num(jump.size),
+        jumped.unit_for(prismatic),
+        format::num(limit),
+        quantity.unit_for(prismatic),
+    )
+}
+
+/// Whether `value` exceeds `limit` beyond [`LIMIT_REL_TOL`]; a value that is not finite always
+/// does (it cannot be shown to hold).
+pub fn exceeds(value: f64, limit: f64) -> bool {
+    !(value.is_finite() && value <= limit * (1.0 + LIMIT_REL_TOL))
+}
+
+fn violation(
+    joint: usize,
+    quantity: Bounded,
+    prismatic: bool,
+    p: Peak,
+    limit: f64,
+    knots: &[f64],
+) -> Violation {
+    let seg = [knots[p.segment], knots[p.segment + 1]];
+    let unit = match quantity {
+        Bounded::Limit(q) => q.unit_for(prismatic),
+        Bounded::Position if prismatic => "m",
+        _ => quantity.unit(),
+    };
+    let message = if p.value.is_finite() {
+        let over = 100.0 * (p.value / limit - 1.0);
+        format!(
+            "joint {joint}: {} {} {unit} exceeds limit {} {unit} by {} % on segment {} (t = {}-{} s, worst at t = {} s)",
+            quantity.name(),
+            format::num(p.value),
+            format::num(limit),
+            format::digits(over, 5),
+            p.segment + 1,
+            format::time(seg[0]),
+            format::time(seg[1]),
+            format::time(p.time)
+        )
+    } else {
+        format!(
+            "joint {joint}: {} is not finite on segment {} (t = {}-{} s): it cannot be checked against its limit {} {unit}",
+            quantity.name(),
+            p.segment + 1,
+            format::time(seg[0]),
+            format::time(seg[1]),
+            format::num(limit)
+        )
+    };
+    Violation {
+        joint,
+        quantity,
+        value: p.value,
+        limit,
+        segment: p.segment,
+        segment_time: seg,
+        time: p.time,
+        message,
+    }
+}
