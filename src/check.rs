@@ -751,6 +751,12 @@ fn end_at_rest_checks(cfg: &CheckSettings, plan: &Plan, checks: &mut Vec<Check>)
                 format::num(v),
                 format::time(end)
             )
+        } else if traj.interpolations().last() == Some(&crate::trajectory::Interpolation::Linear) {
+            format!(
+                "joint {} ({name}): the last segment is linear and ends moving at {} {unit}: the arm must stop at once at the end (ros2_control takes a last point without velocities, but its velocity jumps to zero there)",
+                j + 1,
+                format::num(v)
+            )
         } else {
             format!(
                 "joint {} ({name}): the last point's velocity is {} {unit}, not zero: ros2_control refuses such a trajectory unless allow_nonzero_velocity_at_trajectory_end is set",

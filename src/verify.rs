@@ -20,7 +20,8 @@ use crate::limits::{PerQuantity, Quantity};
 use crate::model::Arm;
 use crate::problem::Problem;
 use crate::tolerance::{
-    DENSE_SAMPLES_PER_SEGMENT, LIMIT_REL_TOL, MAXIMISER_TOL, MIN_TORQUE_SAMPLES, REFINE_FRACTION,
+    CONTINUITY_REL_TOL, DENSE_SAMPLES_PER_SEGMENT, LIMIT_REL_TOL, MAXIMISER_TOL, MIN_TORQUE_SAMPLES,
+    REFINE_FRACTION,
     TORQUE_SAMPLE_ANGLE,
 };
 use crate::trajectory::{ArmState, JointValues, Jump, Trajectory};
@@ -338,23 +339,15 @@ pub fn verify(problem: &Problem, traj: &Trajectory) -> Verification {
             }
         }
     }
-    // A jump in one derivative makes the next ones unbounded at its knot.
-    for jump in traj.jumps() {
-        let segment = jump.knot.min(ns - 1);
-        let mut unbounded = |quantity: Quantity| {
-            let peak = &mut max[quantity][jump.joint];
-            if !peak.value.is_nan() && peak.value != f64::INFINITY {
-                *peak = Peak {
-                    value: f64::INFINITY,
-                    segment,
-                    time: jump.time,
-                };
-            }
+    // A jump in one derivative makes the next ones unbounded at its knot; a velocity jump
+    // also the torque of every joint its impulse M(q) dv reaches.
+    let unbounded = unbounded(problem, traj);
+    for u in &unbounded {
+        max[u.quantity][u.joint] = Peak {
+            value: f64::INFINITY,
+            segment: u.knot.min(ns - 1),
+            time: u.time,
         };
-        if jump.order == 1 {
-            unbounded(Quantity::Acceleration);
-        }
-        unbounded(Quantity::Jerk);
     }
     // Torque: sampled per segment, then the local maxima that could matter refined.
     let mut grids = Vec::with_capacity(ns);
@@ -383,6 +376,12 @@ pub fn verify(problem: &Problem, traj: &Trajectory) -> Verification {
         }
     }
     for peak in peaks {
+        if unbounded
+            .iter()
+            .any(|u| u.quantity == Quantity::Torque && u.joint == peak.joint)
+        {
+            continue;
+        }
         update(
             &mut max.torque[peak.joint],
             peak.value,
@@ -404,14 +403,11 @@ pub fn verify(problem: &Problem, traj: &Trajectory) -> Verification {
                     limit[j],
                     knots,
                 );
-                if p.value == f64::INFINITY
-                    && let Some(jump) = traj.jumps().iter().find(|x| {
-                        x.joint == j
-                            && x.time == p.time
-                            && (x.order == 1 || quantity == Quantity::Jerk)
-                    })
+                if let Some(u) = unbounded
+                    .iter()
+                    .find(|u| u.quantity == quantity && u.joint == j)
                 {
-                    v.message = unbounded_message(traj, quantity, jump, limit[j], problem);
+                    v.message = u.message(traj, limit[j], problem.arm.is_prismatic(j));
                 }
                 violations.push(v);
             }
@@ -527,63 +523,141 @@ pub fn verify(problem: &Problem, traj: &Trajectory) -> Verification {
     }
 }
 
-/// The message of a quantity made unbounded by `jump`.
-fn unbounded_message(
-    traj: &Trajectory,
+/// A quantity of one joint made unbounded by jumps of the interpolation at knots.
+struct Unbounded {
     quantity: Quantity,
-    jump: &Jump,
-    limit: f64,
-    problem: &Problem,
-) -> String {
-    let prismatic = problem.arm.is_prismatic(jump.joint);
-    let jumped = if jump.order == 1 {
-        Quantity::Velocity
-    } else {
-        Quantity::Acceleration
+    joint: usize,
+    /// Knots where it is unbounded.
+    count: usize,
+    /// The knot of the largest jump (or impulse), its time and size (SI).
+    knot: usize,
+    time: f64,
+    size: f64,
+    /// Order of the derivative that jumps there (1 velocity, 2 acceleration); 0 for the
+    /// torque impulse of a velocity jump.
+    order: u8,
+}
+
+/// Every quantity a jump makes unbounded: acceleration and jerk where the velocity jumps, jerk
+/// where the acceleration does, and torque where a velocity jump's impulse `M(q) dv` reaches
+/// the joint (N m s, beyond rounding of the largest component).
+fn unbounded(problem: &Problem, traj: &Trajectory) -> Vec<Unbounded> {
+    let mut out: Vec<Unbounded> = Vec::new();
+    let mut add = |quantity: Quantity, joint: usize, knot: usize, time: f64, size: f64, order: u8| {
+        match out
+            .iter_mut()
+            .find(|u| u.quantity == quantity && u.joint == joint)
+        {
+            Some(u) => {
+                if u.knot != knot {
+                    u.count += 1;
+                }
+                if size.abs() > u.size.abs() {
+                    (u.knot, u.time, u.size, u.order) = (knot, time, size, order);
+                }
+            }
+            None => out.push(Unbounded {
+                quantity,
+                joint,
+                count: 1,
+                knot,
+                time,
+                size,
+                order,
+            }),
+        }
     };
-    let where_ = match traj.origin() {
-        crate::trajectory::Origin::File { lead_in, .. } => {
-            let point = jump.knot as i64 - i64::from(*lead_in);
-            if point < 0 {
-                "at the start".to_string()
-            } else {
-                format!("at point {point}")
+    let jumps = traj.jumps();
+    for x in jumps {
+        if x.order == 1 {
+            add(Quantity::Acceleration, x.joint, x.knot, x.time, x.size, 1);
+        }
+        add(Quantity::Jerk, x.joint, x.knot, x.time, x.size, x.order);
+    }
+    // Torque impulses, knot by knot (the jumps are in knot order).
+    let n = traj.num_joints();
+    let mut k = 0;
+    while k < jumps.len() {
+        let knot = jumps[k].knot;
+        let mut dv = vec![0.0; n];
+        while k < jumps.len() && jumps[k].knot == knot {
+            if jumps[k].order == 1 {
+                dv[jumps[k].joint] = jumps[k].size;
+            }
+            k += 1;
+        }
+        if dv.iter().all(|&v| v == 0.0) {
+            continue;
+        }
+        let q = traj.state(knot.min(traj.num_segments() - 1), 0.0).q;
+        let impulse = problem.arm.mass_matrix(&q) * nalgebra::DVector::from_vec(dv);
+        let largest = impulse.amax();
+        for (j, &p) in impulse.iter().enumerate() {
+            if p != 0.0 && p.abs() > CONTINUITY_REL_TOL * largest {
+                add(Quantity::Torque, j, knot, traj.knot_times()[knot], p, 0);
             }
         }
-        crate::trajectory::Origin::Planned => format!("at knot {}", jump.knot),
-    };
-    let cause = if jump.knot == 0 {
-        format!(
-            "the arm starts at rest and the first point has {} {}",
-            jumped.name(),
-            format::num(jump.size)
-        )
-    } else {
-        let left = traj.interpolations()[jump.knot - 1].name();
-        let right = traj
-            .interpolations()
-            .get(jump.knot)
-            .map_or("", |k| k.name());
-        if left == right {
+    }
+    out
+}
+
+impl Unbounded {
+    /// The violation's sentence.
+    fn message(&self, traj: &Trajectory, limit: f64, prismatic: bool) -> String {
+        let at = |knot: usize| match traj.origin() {
+            crate::trajectory::Origin::File { lead_in, .. } => {
+                match knot.checked_sub(usize::from(*lead_in)) {
+                    Some(point) => format!("point {point}"),
+                    None => "the start".to_string(),
+                }
+            }
+            crate::trajectory::Origin::Planned => format!("knot {}", knot),
+        };
+        let kinds = traj.interpolations();
+        let cause = if self.knot == 0 {
             format!(
-                "the {left} interpolation is not continuous in {} there",
-                jumped.name()
+                "the arm is at rest before t = 0 and the first segment ({}) starts moving at once",
+                kinds[0].name()
             )
         } else {
-            format!("{left} interpolation meets {right} there")
-        }
-    };
-    format!(
-        "joint {}: {} is unbounded {where_} (t = {} s): the {} jumps by {} {} there ({cause}); it breaks the limit {} {}",
-        jump.joint + 1,
-        quantity.name(),
-        format::time(jump.time),
-        jumped.name(),
-        format::num(jump.size),
-        jumped.unit_for(prismatic),
-        format::num(limit),
-        quantity.unit_for(prismatic),
-    )
+            let left = kinds[self.knot - 1].name();
+            let right = kinds.get(self.knot).map_or("", |k| k.name());
+            if left == right {
+                format!("{left} interpolation")
+            } else {
+                format!("{left} interpolation meets {right}")
+            }
+        };
+        let (what, unit) = match self.order {
+            0 => (
+                "the velocity jumps there; the largest impulse M(q) dv the jumps need".to_string(),
+                if prismatic { "N s" } else { "N m s" },
+            ),
+            1 => (
+                "the velocity jumps there; the largest jump".to_string(),
+                Quantity::Velocity.unit_for(prismatic),
+            ),
+            _ => (
+                "the acceleration jumps there; the largest jump".to_string(),
+                Quantity::Acceleration.unit_for(prismatic),
+            ),
+        };
+        let points = if self.count == 1 {
+            "1 point".to_string()
+        } else {
+            format!("{} points", self.count)
+        };
+        format!(
+            "joint {}: {} is unbounded at {points} ({what}, {} {unit}, is at {} (t = {} s): {cause}); it breaks the limit {} {}",
+            self.joint + 1,
+            self.quantity.name(),
+            format::num(self.size),
+            at(self.knot),
+            format::time(self.time),
+            format::num(limit),
+            self.quantity.unit_for(prismatic),
+        )
+    }
 }
 
 /// Whether `value` exceeds `limit` beyond [`LIMIT_REL_TOL`]; a value that is not finite always

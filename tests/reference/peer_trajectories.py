@@ -415,6 +415,8 @@ def make(out_dir):
     emit("ruckig-switches", times, [s[0] for s in pva], [s[1] for s in pva], [s[2] for s in pva])
     # The same switches, positions only: ros2_control interpolates linearly.
     emit("ruckig-positions-only", times, [s[0] for s in pva], None, None, formats=("yaml", "csv"))
+    # Positions and velocities: cubic Hermite, its acceleration jumping at the points.
+    emit("ruckig-cubic", times, [s[0] for s in pva], [s[1] for s in pva], None, formats=("yaml", "csv"))
     # TOPP-RA's spline at its gridpoints and between, at 100 Hz.
     traj = toppra_motion()
     total = float(traj.duration)
