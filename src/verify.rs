@@ -20,9 +20,8 @@ use crate::limits::{PerQuantity, Quantity};
 use crate::model::Arm;
 use crate::problem::Problem;
 use crate::tolerance::{
-    CONTINUITY_REL_TOL, DENSE_SAMPLES_PER_SEGMENT, LIMIT_REL_TOL, MAXIMISER_TOL, MIN_TORQUE_SAMPLES,
-    REFINE_FRACTION,
-    TORQUE_SAMPLE_ANGLE,
+    CONTINUITY_REL_TOL, DENSE_SAMPLES_PER_SEGMENT, LIMIT_REL_TOL, MAXIMISER_TOL,
+    MIN_TORQUE_SAMPLES, REFINE_FRACTION, TORQUE_SAMPLE_ANGLE,
 };
 use crate::trajectory::{ArmState, JointValues, Jump, Trajectory};
 
@@ -543,8 +542,8 @@ struct Unbounded {
 /// the joint (N m s, beyond rounding of the largest component).
 fn unbounded(problem: &Problem, traj: &Trajectory) -> Vec<Unbounded> {
     let mut out: Vec<Unbounded> = Vec::new();
-    let mut add = |quantity: Quantity, joint: usize, knot: usize, time: f64, size: f64, order: u8| {
-        match out
+    let mut add =
+        |quantity: Quantity, joint: usize, knot: usize, time: f64, size: f64, order: u8| match out
             .iter_mut()
             .find(|u| u.quantity == quantity && u.joint == joint)
         {
@@ -565,8 +564,7 @@ fn unbounded(problem: &Problem, traj: &Trajectory) -> Vec<Unbounded> {
                 size,
                 order,
             }),
-        }
-    };
+        };
     let jumps = traj.jumps();
     for x in jumps {
         if x.order == 1 {

@@ -130,14 +130,17 @@ impl TryFrom<&Splines<f64>> for Trajectory {
                 let (q, m) = (spline.knot_positions(), spline.knot_accelerations());
                 let a = m[i] * hi * hi / 6.0;
                 let b = m[i + 1] * hi * hi / 6.0;
-                poly.push(Polynomial([
-                    q[i],
-                    q[i + 1] - q[i] - 2.0 * a - b,
-                    3.0 * a,
-                    b - a,
-                    0.0,
-                    0.0,
-                ]));
+                // The virtual knots are defined so that the ends are at rest: q_1 - q_0 = B on
+                // the first segment, q_{n-1} - q_{n-2} = -A on the last. Their velocities are
+                // written as the zeros they are, not as the rounding of those differences.
+                let c1 = if i == 0 {
+                    0.0
+                } else if i + 1 == h.len() {
+                    -3.0 * a
+                } else {
+                    q[i + 1] - q[i] - 2.0 * a - b
+                };
+                poly.push(Polynomial([q[i], c1, 3.0 * a, b - a, 0.0, 0.0]));
             }
         }
         let kinds = vec![Interpolation::Spline; h.len()];

@@ -71,7 +71,9 @@ impl Interpolation {
     }
 }
 
-/// A derivative that is discontinuous at a knot, so that the next one is unbounded there.
+/// A derivative that is discontinuous at a knot, so that the next one is unbounded there: its
+/// left and right limits differ by more than [`CONTINUITY_REL_TOL`] of the joint's largest
+/// |value| of it at any knot.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Jump {
     /// Joint (0-based).
@@ -206,6 +208,18 @@ impl Trajectory {
     fn find_jumps(&self) -> Vec<Jump> {
         use Interpolation::{Cubic, Linear, Spline};
         let mut jumps = Vec::new();
+        // Per joint, the largest |velocity| and |acceleration| at any knot (either side): a
+        // jump counts when it is beyond rounding of the joint's own motion.
+        let mut scales = vec![[0.0f64; 2]; self.num_joints];
+        for k in 0..self.num_segments() {
+            for (j, scale) in scales.iter_mut().enumerate() {
+                for s in [0.0, 1.0] {
+                    let x = self.sample(j, k, s);
+                    scale[0] = scale[0].max(x.v.abs());
+                    scale[1] = scale[1].max(x.a.abs());
+                }
+            }
+        }
         for k in 0..self.num_segments() {
             let right_kind = self.kinds[k];
             let (may_v, may_a) = if k == 0 {
@@ -222,6 +236,7 @@ impl Trajectory {
                 continue;
             }
             for j in 0..self.num_joints {
+                let [v_scale, a_scale] = scales[j];
                 let right = self.sample(j, k, 0.0);
                 let left = if k == 0 {
                     JointSample {
@@ -233,12 +248,12 @@ impl Trajectory {
                 } else {
                     self.sample(j, k - 1, 1.0)
                 };
-                for (order, may, l, r) in
-                    [(1u8, may_v, left.v, right.v), (2u8, may_a, left.a, right.a)]
-                {
+                for (order, may, l, r, scale) in [
+                    (1u8, may_v, left.v, right.v, v_scale),
+                    (2u8, may_a, left.a, right.a, a_scale),
+                ] {
                     let size = r - l;
-                    if may && size != 0.0 && size.abs() > CONTINUITY_REL_TOL * l.abs().max(r.abs())
-                    {
+                    if may && size != 0.0 && size.abs() > CONTINUITY_REL_TOL * scale {
                         jumps.push(Jump {
                             joint: j,
                             knot: k,

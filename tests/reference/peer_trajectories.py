@@ -107,7 +107,8 @@ def segments(points):
 
 
 def sample(points, times):
-    """q, v, a of every joint at each time (clamped to the trajectory's span)."""
+    """q, v, a of every joint at each time (clamped to the trajectory's span): the segment's
+    polynomial in t - t_i and its derivatives, by Horner's rule."""
     segs = segments(points)
     starts = np.array([s[0] for s in segs])
     out = {"q": [], "v": [], "a": []}
@@ -117,14 +118,48 @@ def sample(points, times):
         tau = min(max(t - ta, 0.0), T)
         qs, vs, as_ = [], [], []
         for c in coeffs:
-            p = np.polynomial.Polynomial(c)
-            qs.append(float(p(tau)))
-            vs.append(float(p.deriv(1)(tau)))
-            as_.append(float(p.deriv(2)(tau)))
+            q = v = a = 0.0
+            for k in range(5, -1, -1):
+                q = q * tau + c[k]
+            for k in range(5, 0, -1):
+                v = v * tau + k * c[k]
+            for k in range(5, 1, -1):
+                a = a * tau + k * (k - 1) * c[k]
+            qs.append(float(q))
+            vs.append(float(v))
+            as_.append(float(a))
         out["q"].append(qs)
         out["v"].append(vs)
         out["a"].append(as_)
     return out
+
+
+def derivative(c, order):
+    """Coefficients (lowest first) of the order-th derivative of sum c[k] tau^k."""
+    out = list(c)
+    for _ in range(order):
+        out = [k * out[k] for k in range(1, len(out))] or [0.0]
+    return out
+
+
+def horner(c, x):
+    y = 0.0
+    for a in reversed(c):
+        y = y * x + a
+    return y
+
+
+def extremum_candidates(f, T):
+    """0, T and the real roots of f' inside (0, T) (numpy's companion-matrix roots)."""
+    df = derivative(f, 1)
+    while len(df) > 1 and df[-1] == 0.0:
+        df = df[:-1]
+    cands = [0.0, T]
+    if len(df) >= 2:
+        for r in np.roots(df[::-1]):
+            if abs(r.imag) < 1e-9 * max(1.0, T) and 0.0 < r.real < T:
+                cands.append(r.real)
+    return cands
 
 
 def maxima(points):
@@ -135,40 +170,39 @@ def maxima(points):
     best = {"velocity": [0.0] * n, "acceleration": [0.0] * n, "jerk": [0.0] * n}
     for (_, T, _, coeffs) in segs:
         for j, c in enumerate(coeffs):
-            p = np.polynomial.Polynomial(c)
             for order, name in [(1, "velocity"), (2, "acceleration"), (3, "jerk")]:
-                f = p.deriv(order)
-                cands = [0.0, T]
-                df = f.deriv(1)
-                if df.degree() >= 1 and np.any(df.coef != 0.0):
-                    for r in df.roots():
-                        if abs(r.imag) < 1e-9 * max(1.0, T) and 0.0 < r.real < T:
-                            cands.append(r.real)
-                best[name][j] = max(best[name][j], max(abs(float(f(x))) for x in cands))
-    # Jumps at knots (the start from rest included): the next derivative is unbounded.
+                f = derivative(c, order)
+                value = max(abs(horner(f, x)) for x in extremum_candidates(f, T))
+                best[name][j] = max(best[name][j], value)
+    # Jumps at knots (the start from rest included): the next derivative is unbounded. A jump
+    # counts beyond 1e-9 of the joint's largest |value| at any knot.
+    scale_v = [0.0] * n
+    scale_a = [0.0] * n
+    for (_, T, _, coeffs) in segs:
+        for j, c in enumerate(coeffs):
+            for x in (0.0, T):
+                scale_v[j] = max(scale_v[j], abs(horner(derivative(c, 1), x)))
+                scale_a[j] = max(scale_a[j], abs(horner(derivative(c, 2), x)))
     prev = None
     for (ta, T, kind, coeffs) in segs:
         for j, c in enumerate(coeffs):
-            p = np.polynomial.Polynomial(c)
             if prev is None:
                 left_v, left_a = 0.0, 0.0
             else:
-                pp = np.polynomial.Polynomial(prev[3][j])
-                left_v, left_a = float(pp.deriv(1)(prev[1])), float(pp.deriv(2)(prev[1]))
-            dv = float(p.deriv(1)(0.0)) - left_v
-            da = float(p.deriv(2)(0.0)) - left_a
-            scale_v = max(abs(left_v), abs(float(p.deriv(1)(0.0))))
-            scale_a = max(abs(left_a), abs(float(p.deriv(2)(0.0))))
+                pc, pT = prev[3][j], prev[1]
+                left_v, left_a = horner(derivative(pc, 1), pT), horner(derivative(pc, 2), pT)
+            dv = horner(derivative(c, 1), 0.0) - left_v
+            da = horner(derivative(c, 2), 0.0) - left_a
             # Hermite interpolation matches the derivatives it is given at both ends: only a
             # side that does not (linear: velocity; linear or cubic: acceleration), or the
             # start from rest, can jump.
             kinds = {kind} if prev is None else {kind, prev[2]}
             may_v = prev is None or "linear" in kinds
             may_a = prev is None or bool(kinds & {"linear", "cubic"})
-            if may_v and abs(dv) > 1e-9 * scale_v and dv != 0.0:
+            if may_v and dv != 0.0 and abs(dv) > 1e-9 * scale_v[j]:
                 best["acceleration"][j] = math.inf
                 best["jerk"][j] = math.inf
-            if may_a and abs(da) > 1e-9 * scale_a and da != 0.0:
+            if may_a and da != 0.0 and abs(da) > 1e-9 * scale_a[j]:
                 best["jerk"][j] = math.inf
         prev = (ta, T, kind, coeffs)
     return best
@@ -301,7 +335,9 @@ def write_yaml(path, names, times, q, v, a):
     }
     with open(path, "w") as f:
         # ros2cli's message_to_yaml: yaml.dump of the fields in order, then `---`.
-        f.write(yaml.dump(msg, allow_unicode=True, width=sys.maxsize, sort_keys=False))
+        # libyaml's emitter where PyYAML has it: the same text, faster.
+        dumper = getattr(yaml, "CDumper", yaml.Dumper)
+        f.write(yaml.dump(msg, Dumper=dumper, allow_unicode=True, width=1 << 30, sort_keys=False))
         f.write("---\n")
 
 
@@ -433,7 +469,18 @@ def make(out_dir):
     emit("toppra-100hz", times, q, v, a)
     reference["_peer_limits"] = {"velocity": V_MAX, "acceleration": A_MAX, "jerk": J_MAX}
     with open(os.path.join(out_dir, "reference.json"), "w") as f:
-        json.dump(reference, f, indent=1)
+        json.dump(finite_or_null(reference), f, indent=1)
+
+
+def finite_or_null(x):
+    """JSON has no infinity: an unbounded maximum is null, as in armcheck's reports."""
+    if isinstance(x, dict):
+        return {k: finite_or_null(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [finite_or_null(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
 
 
 def main():
@@ -442,7 +489,7 @@ def main():
         make(sys.argv[2])
     elif cmd == "maxima":
         with open(sys.argv[2]) as f:
-            print(json.dumps(maxima(json.load(f))))
+            print(json.dumps(finite_or_null(maxima(json.load(f)))))
     elif cmd == "sample":
         with open(sys.argv[2]) as f:
             points = json.load(f)

@@ -57,6 +57,11 @@ pub fn parse(
     index: usize,
 ) -> Result<RawTrajectory, FileError> {
     let whole = |m: String| FileError::whole(path, m);
+    if !bytes.starts_with(b"\x89MCAP0\r\n") {
+        return Err(whole(
+            "not an MCAP file (it does not start with MCAP's magic bytes); a rosbag2 directory's .db3 (SQLite) bags are not read: convert them with `ros2 bag convert` to the mcap storage".into(),
+        ));
+    }
     let stream =
         mcap::MessageStream::new(bytes).map_err(|e| whole(format!("not an MCAP file: {e}")))?;
     let mut topics: Vec<String> = Vec::new();
