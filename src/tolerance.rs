@@ -49,7 +49,7 @@ pub const CONTINUITY_REL_TOL: f64 = 1e-9;
 pub const TORQUE_SAMPLE_ANGLE: f64 = 1e-3;
 
 /// Fewest torque sample intervals on a segment, however short.
-pub const MIN_TORQUE_SAMPLES: usize = 8;
+pub const MIN_TORQUE_SAMPLES: usize = 4;
 
 /// A sampled local torque maximum is refined when it is within this fraction of the joint's
 /// largest sample or of its limit, whichever is lower (dimensionless): refining a lower one

@@ -197,38 +197,60 @@ fn segment_peaks(
             v(k + 1)
         };
         if v(k) >= left && v(k) > right {
-            let x0 = k as f64 / samples as f64;
-            // At an end of the segment the sample itself is the maximum unless |τ| still rises
-            // into the segment: one probe a quarter of the way to the next sample tells.
-            let end_rises = || {
-                let probe = if k == 0 {
-                    0.25 / samples as f64
-                } else {
-                    1.0 - 0.25 / samples as f64
-                };
-                torque_at(arm, traj, i, probe)[j].abs() > v(k)
-            };
-            let interior = k > 0 && k < samples;
-            if !refine(v(k)) || !(interior || end_rises()) {
-                peaks.push(TorquePeak {
+            peaks.push(if refine(v(k)) {
+                refine_peak(arm, traj, i, samples, k, j, v(k))
+            } else {
+                TorquePeak {
                     joint: j,
                     segment: i,
-                    s: x0,
+                    s: k as f64 / samples as f64,
                     value: v(k),
-                });
-                continue;
-            }
-            let lo = (k.saturating_sub(1)) as f64 / samples as f64;
-            let hi = ((k + 1).min(samples)) as f64 / samples as f64;
-            let f = |s: f64| torque_at(arm, traj, i, s)[j].abs();
-            let (s, value) = golden_max(f, lo, hi, x0, v(k));
-            peaks.push(TorquePeak {
-                joint: j,
-                segment: i,
-                s,
-                value,
+                }
             });
         }
+    }
+}
+
+/// The local maximum of |τ_j| around sample `k` (value `vk`) of segment `i`'s `samples`
+/// intervals, refined by golden-section search between its neighbours. At an end of the
+/// segment the sample itself is the maximum unless |τ| still rises into the segment: one probe
+/// a quarter of the way to the next sample tells, and only then is it refined.
+fn refine_peak(
+    arm: &Arm,
+    traj: &impl SegmentStates,
+    i: usize,
+    samples: usize,
+    k: usize,
+    j: usize,
+    vk: f64,
+) -> TorquePeak {
+    let x0 = k as f64 / samples as f64;
+    let interior = k > 0 && k < samples;
+    let end_rises = || {
+        let probe = if k == 0 {
+            0.25 / samples as f64
+        } else {
+            1.0 - 0.25 / samples as f64
+        };
+        torque_at(arm, traj, i, probe)[j].abs() > vk
+    };
+    if !(interior || end_rises()) {
+        return TorquePeak {
+            joint: j,
+            segment: i,
+            s: x0,
+            value: vk,
+        };
+    }
+    let lo = (k.saturating_sub(1)) as f64 / samples as f64;
+    let hi = ((k + 1).min(samples)) as f64 / samples as f64;
+    let f = |s: f64| torque_at(arm, traj, i, s)[j].abs();
+    let (s, value) = golden_max(f, lo, hi, x0, vk);
+    TorquePeak {
+        joint: j,
+        segment: i,
+        s,
+        value,
     }
 }
 
@@ -263,7 +285,7 @@ fn golden_max(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, x0: f64, f0: f64
     best
 }
 
-/// How many intervals segment `i` of `traj` is sampled at for torque: one per
+/// How many intervals a segment is sampled at for torque, given its `motion`: one per
 /// [`TORQUE_SAMPLE_ANGLE`] of motion of its most-moving joint, from [`MIN_TORQUE_SAMPLES`] to
 /// [`DENSE_SAMPLES_PER_SEGMENT`]. The motion is the total variation on the segment of the
 /// position, of the velocity times the segment's duration and of the acceleration times its
@@ -271,29 +293,91 @@ fn golden_max(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, x0: f64, f0: f64
 /// torque depends on, made an angle. A planned segment moving a joint a radian gets the dense
 /// grid; a 1 ms segment of a sampled file the fewest, its motion nearly a straight line in
 /// joint space and its torque nearly affine.
-pub fn torque_samples(traj: &Trajectory, i: usize) -> usize {
-    let variation = |p: &crate::trajectory::Polynomial| {
-        let mut prev = p.eval(0.0);
-        let mut total = 0.0;
-        for s in p.derivative().sign_changes().into_iter().chain([1.0]) {
-            let v = p.eval(s);
-            total += (v - prev).abs();
-            prev = v;
-        }
-        total
-    };
-    let motion = (0..traj.num_joints())
-        .map(|j| {
-            let p = traj.polynomial(j, i);
-            let dp = p.derivative();
-            variation(p) + variation(&dp) + variation(&dp.derivative())
-        })
-        .fold(0.0, f64::max);
+pub fn torque_samples(motion: f64) -> usize {
     let wanted = motion / TORQUE_SAMPLE_ANGLE;
     if !wanted.is_finite() {
         return DENSE_SAMPLES_PER_SEGMENT;
     }
     (wanted.ceil() as usize).clamp(MIN_TORQUE_SAMPLES, DENSE_SAMPLES_PER_SEGMENT)
+}
+
+/// One joint's motion on one segment: its polynomial and first three derivatives (in the
+/// fraction), each with the roots of the next, which place all their extrema.
+struct SegmentMotion {
+    p: [crate::trajectory::Polynomial; 4],
+    roots: [crate::trajectory::polynomial::Roots; 4],
+}
+
+impl SegmentMotion {
+    fn new(p: &crate::trajectory::Polynomial) -> Self {
+        let d1 = p.derivative();
+        let d2 = d1.derivative();
+        let d3 = d2.derivative();
+        let roots = [
+            d1.sign_changes(),
+            d2.sign_changes(),
+            d3.sign_changes(),
+            d3.derivative().sign_changes(),
+        ];
+        Self {
+            p: [*p, d1, d2, d3],
+            roots,
+        }
+    }
+
+    /// The candidates of derivative `d`'s extrema: the ends and the roots of the next.
+    fn candidates(&self, d: usize) -> impl Iterator<Item = f64> + '_ {
+        [0.0, 1.0].into_iter().chain(self.roots[d])
+    }
+
+    /// max |derivative d| and where (NaN where not finite).
+    fn max_abs(&self, d: usize) -> (f64, f64) {
+        let f = &self.p[d];
+        if !f.is_finite() {
+            return (f64::NAN, 0.0);
+        }
+        let mut best = (f.eval(0.0).abs(), 0.0);
+        for s in self.candidates(d) {
+            let v = f.eval(s).abs();
+            if v > best.0 {
+                best = (v, s);
+            }
+        }
+        best
+    }
+
+    /// Total variation of derivative `d` over the segment.
+    fn variation(&self, d: usize) -> f64 {
+        let f = &self.p[d];
+        let mut prev = f.eval(0.0);
+        let mut total = 0.0;
+        for s in self.roots[d].into_iter().chain([1.0]) {
+            let v = f.eval(s);
+            total += (v - prev).abs();
+            prev = v;
+        }
+        total
+    }
+
+    /// The position's [(min, at), (max, at)].
+    fn range(&self) -> [(f64, f64); 2] {
+        let f = &self.p[0];
+        if !f.is_finite() {
+            return [(f64::NAN, 0.0), (f64::NAN, 0.0)];
+        }
+        let v0 = f.eval(0.0);
+        let (mut lo, mut hi) = ((v0, 0.0), (v0, 0.0));
+        for s in self.candidates(0) {
+            let v = f.eval(s);
+            if v < lo.0 {
+                lo = (v, s);
+            }
+            if v > hi.0 {
+                hi = (v, s);
+            }
+        }
+        [lo, hi]
+    }
 }
 
 /// Re-checks the trajectory `traj` against `problem`'s limits: maxima of every quantity, jumps,
@@ -321,22 +405,32 @@ pub fn verify(problem: &Problem, traj: &Trajectory) -> Verification {
             };
         }
     };
+    // Kinematics, exact, and each segment's motion (its torque sample count); position
+    // ranges where a joint has limits.
+    let limited: Vec<bool> = (0..nj)
+        .map(|j| problem.position.get(j).is_some_and(Option::is_some))
+        .collect();
+    let mut ranges: Vec<Vec<[(f64, f64); 2]>> = vec![Vec::new(); nj];
+    let mut samples = Vec::with_capacity(ns);
     for i in 0..ns {
         let h = traj.intervals()[i];
+        let mut motion = 0.0f64;
         for j in 0..nj {
-            let p = traj.polynomial(j, i);
-            let dv = p.derivative();
-            let da = dv.derivative();
-            let dj = da.derivative();
-            for (quantity, poly, scale) in [
-                (Quantity::Velocity, dv, h),
-                (Quantity::Acceleration, da, h * h),
-                (Quantity::Jerk, dj, h * h * h),
+            let m = SegmentMotion::new(traj.polynomial(j, i));
+            for (d, quantity, scale) in [
+                (1, Quantity::Velocity, h),
+                (2, Quantity::Acceleration, h * h),
+                (3, Quantity::Jerk, h * h * h),
             ] {
-                let (value, s) = poly.max_abs();
+                let (value, s) = m.max_abs(d);
                 update(&mut max[quantity][j], value / scale, i, knots[i] + s * h);
             }
+            motion = motion.max(m.variation(0) + m.variation(1) + m.variation(2));
+            if limited[j] {
+                ranges[j].push(m.range());
+            }
         }
+        samples.push(torque_samples(motion));
     }
     // A jump in one derivative makes the next ones unbounded at its knot; a velocity jump
     // also the torque of every joint its impulse M(q) dv reaches.
@@ -348,30 +442,80 @@ pub fn verify(problem: &Problem, traj: &Trajectory) -> Verification {
             time: u.time,
         };
     }
-    // Torque: sampled per segment, then the local maxima that could matter refined.
-    let mut grids = Vec::with_capacity(ns);
+    // Torque: sampled per segment; every local maximum that could matter (within
+    // REFINE_FRACTION of the joint's largest sample so far, or of its limit) is kept, and once
+    // the largest samples are known, those still within it are refined.
+    let torque_limit = problem.limits.torque.as_ref();
+    let floor = |j: usize, sampled: f64| {
+        torque_limit.map_or(sampled, |l| sampled.min(l[j])) * (1.0 - REFINE_FRACTION)
+    };
     let mut torque_samples_total = 0;
     let mut sampled_max = vec![0.0f64; nj];
-    for i in 0..ns {
-        let n = torque_samples(traj, i);
-        torque_samples_total += n + 1;
-        let grid: Vec<JointValues<f64>> = (0..=n)
-            .map(|k| torque_at(&problem.arm, traj, i, k as f64 / n as f64))
-            .collect();
-        for tau in &grid {
-            for j in 0..nj {
-                sampled_max[j] = crate::limits::nan_max(sampled_max[j], tau[j].abs());
+    let mut peaks = Vec::new();
+    // Where the state is continuous (no jump at the knot), a segment's first sample is the
+    // previous one's last, and a local maximum there is judged on both sides of the knot.
+    let mut jump_at = vec![false; ns + 1];
+    for x in traj.jumps() {
+        jump_at[x.knot] = true;
+    }
+    // (segment, sample, intervals, joint, value)
+    let mut candidates: Vec<(usize, usize, usize, usize, f64)> = Vec::new();
+    let mut grid: Vec<JointValues<f64>> = Vec::new();
+    let mut previous: Vec<JointValues<f64>> = Vec::new();
+    for (i, &n) in samples.iter().enumerate() {
+        let shared = i > 0 && !jump_at[i] && !previous.is_empty();
+        std::mem::swap(&mut grid, &mut previous);
+        grid.clear();
+        let first = if shared {
+            grid.push(previous[previous.len() - 1].clone());
+            1
+        } else {
+            0
+        };
+        torque_samples_total += n + 1 - first;
+        grid.extend((first..=n).map(|k| torque_at(&problem.arm, traj, i, k as f64 / n as f64)));
+        // The knot after this segment: its sample belongs to the next segment when shared.
+        let last = if i + 1 < ns && !jump_at[i + 1] {
+            n - 1
+        } else {
+            n
+        };
+        for j in 0..nj {
+            let v = |k: usize| grid[k][j].abs();
+            if let Some(k) = (0..=n).find(|&k| !v(k).is_finite()) {
+                // Not finite somewhere: the segment's maximum, never skipped.
+                peaks.push(TorquePeak {
+                    joint: j,
+                    segment: i,
+                    s: k as f64 / n as f64,
+                    value: f64::NAN,
+                });
+                continue;
+            }
+            for k in 0..=n {
+                sampled_max[j] = sampled_max[j].max(v(k));
+            }
+            let keep = floor(j, sampled_max[j]);
+            for k in 0..=last {
+                let left = match k {
+                    0 if shared => previous[previous.len() - 2][j].abs(),
+                    0 => f64::NEG_INFINITY,
+                    _ => v(k - 1),
+                };
+                let right = if k == n { f64::NEG_INFINITY } else { v(k + 1) };
+                if v(k) >= left && v(k) > right && v(k) >= keep {
+                    if k == 0 && shared {
+                        // The maximum may lie on either side of the knot.
+                        candidates.push((i - 1, samples[i - 1], samples[i - 1], j, v(k)));
+                    }
+                    candidates.push((i, k, n, j, v(k)));
+                }
             }
         }
-        grids.push(grid);
     }
-    let torque_limit = problem.limits.torque.as_ref();
-    let mut peaks = Vec::new();
-    for (i, grid) in grids.iter().enumerate() {
-        for j in 0..nj {
-            let floor = torque_limit.map_or(sampled_max[j], |l| sampled_max[j].min(l[j]))
-                * (1.0 - REFINE_FRACTION);
-            segment_peaks(&problem.arm, traj, i, grid, j, |v| v >= floor, &mut peaks);
+    for (i, k, n, j, value) in candidates {
+        if value >= floor(j, sampled_max[j]) {
+            peaks.push(refine_peak(&problem.arm, traj, i, n, k, j, value));
         }
     }
     for peak in peaks {
@@ -431,8 +575,7 @@ pub fn verify(problem: &Problem, traj: &Trajectory) -> Verification {
                 time: 0.0,
             },
         ];
-        for i in 0..ns {
-            let [(qmin, smin), (qmax, smax)] = traj.polynomial(j, i).range();
+        for (i, &[(qmin, smin), (qmax, smax)]) in ranges[j].iter().enumerate() {
             for (k, q, s) in [(0, qmin, smin), (1, qmax, smax)] {
                 let better = if k == 0 {
                     q < range[0].value

@@ -191,6 +191,11 @@ pub struct PlanError(#[from] pub SplineError);
 /// made and verified against the reduced torque limits (see [`Problem`]).
 pub fn plan(scenario: &Scenario) -> Result<Plan, PlanError> {
     let clock = Instant::now();
+    // A scenario whose trajectory comes from a file has no path to plan through
+    // (`run::trajectory` reads it instead).
+    if scenario.points.len() < 2 {
+        return Err(PlanError(SplineError::TooFewPoints(scenario.points.len())));
+    }
     let problem = Problem::new(scenario);
     let settings = &scenario.plan;
     let mut plan = match &settings.intervals {

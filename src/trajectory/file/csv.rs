@@ -22,7 +22,7 @@ enum Field {
 pub fn parse(bytes: &[u8], path: &Path) -> Result<RawTrajectory, FileError> {
     let mut reader = ::csv::ReaderBuilder::new()
         .has_headers(true)
-        .trim(::csv::Trim::All)
+        .trim(::csv::Trim::Headers)
         .flexible(false)
         .from_reader(bytes);
     let located = |e: &::csv::Error| {
@@ -111,9 +111,11 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<RawTrajectory, FileError> {
     }
     let nj = names.len();
     let mut points = Vec::new();
-    let mut record = ::csv::StringRecord::new();
+    // Rows as bytes: each cell is checked as UTF-8 and trimmed on its own (a whole-record
+    // StringRecord with Trim::All costs a third of the read).
+    let mut record = ::csv::ByteRecord::new();
     loop {
-        match reader.read_record(&mut record) {
+        match reader.read_byte_record(&mut record) {
             Ok(false) => break,
             Ok(true) => {}
             Err(e) => return Err(located(&e)),
@@ -138,7 +140,12 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<RawTrajectory, FileError> {
             message,
         };
         let number = |c: usize| -> Result<Option<f64>, FileError> {
-            let cell = &record[c];
+            let cell = std::str::from_utf8(record[c].trim_ascii()).map_err(|_| {
+                at(
+                    c,
+                    format!("column `{}`: the cell is not UTF-8 text", &header[c]),
+                )
+            })?;
             if cell.is_empty() {
                 return Ok(None);
             }
