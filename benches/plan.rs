@@ -60,7 +60,7 @@ fn main() {
         let [med, lo, hi] = time(|| {
             black_box(plan::plan(black_box(&sc)).expect("plans"));
         });
-        let problem = plan::Problem::new(&sc);
+        let problem = sc.problem();
         let splines = Splines::new(&sc.points, &p.intervals).expect("planned intervals");
         let traj = Trajectory::try_from(&splines).expect("finite");
         let [vmed, _, _] = time(|| {

@@ -1,5 +1,5 @@
 //! The planning problem: what the planner, the verifier and every report work on, built once
-//! from a scenario.
+//! from a scenario (`Scenario::problem`); it knows nothing of scenario files.
 //!
 //! It holds the arm, the via points, the limits *as planned* (the torque limits less the
 //! scenario's headroom) beside the user's own, and the smallest interval. A [`Plan`](crate::plan::Plan)
@@ -8,7 +8,6 @@
 
 use crate::limits::{Limits, Quantity};
 use crate::model::Arm;
-use crate::scenario::Scenario;
 
 /// One minimum-time planning problem (SI units).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -32,22 +31,30 @@ pub struct Problem {
 }
 
 impl Problem {
-    /// The problem of `scenario`.
-    pub fn new(scenario: &Scenario) -> Self {
-        let user_limits = scenario.limits.clone();
-        let keep = 1.0 - scenario.plan.torque_headroom;
+    /// The problem of an arm through `points` under the user's `limits`, with a fraction
+    /// `torque_headroom` of every torque limit kept for the feedback (the scenario's
+    /// `Scenario::problem` builds it).
+    pub fn new(
+        arm: Arm,
+        points: Vec<Vec<f64>>,
+        user_limits: Limits,
+        position: Vec<Option<[f64; 2]>>,
+        torque_headroom: f64,
+        min_interval: f64,
+    ) -> Self {
+        let keep = 1.0 - torque_headroom;
         let mut limits = user_limits.clone();
         if let Some(t) = &mut limits.torque {
             t.iter_mut().for_each(|v| *v *= keep);
         }
         Self {
-            arm: scenario.arm.clone(),
-            points: scenario.points.clone(),
+            arm,
+            points,
             limits,
             user_limits,
-            torque_headroom: scenario.plan.torque_headroom,
-            min_interval: scenario.plan.min_interval,
-            position: scenario.position_limits.clone(),
+            torque_headroom,
+            min_interval,
+            position,
         }
     }
 

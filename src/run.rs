@@ -3,7 +3,6 @@
 
 use crate::check::{self, Simulated, Verdict};
 use crate::plan::{self, Plan, PlanError, PlanStatus};
-use crate::problem::Problem;
 use crate::scenario::Scenario;
 use crate::simulate::{self, Observer, SimReport};
 use crate::trajectory::file::{self, FileError};
@@ -42,7 +41,7 @@ pub fn trajectory(scenario: &Scenario) -> Result<Plan, RunError> {
     let names: Vec<String> = scenario.arm.joints.iter().map(|j| j.name.clone()).collect();
     let clock = std::time::Instant::now();
     let traj = file::read(source, &names)?;
-    let mut problem = Problem::new(scenario);
+    let mut problem = scenario.problem();
     problem.limits = problem.user_limits.clone();
     problem.torque_headroom = 0.0;
     problem.min_interval = 0.0;

@@ -25,7 +25,7 @@ fn check_jacobian_with(file: &str, h: &[f64], positions: &[PositionPoint]) {
     let samples: Vec<Sample> = (0..ns)
         .flat_map(|segment| [0.13, 0.5, 0.91].map(|s| Sample { segment, s }))
         .collect();
-    let planning = armcheck::plan::Problem::new(&sc);
+    let planning = sc.problem();
     let problem = TimingProblem::new(&planning, samples, vec![]).with_position_points(positions);
     let rows: Vec<usize> = (0..problem.rows.len()).collect();
     let jac = problem.jacobian(h, &rows);

@@ -114,12 +114,9 @@ fn check_optimum(name: &str, active: &[(usize, usize)]) -> Plan {
     let shrunk: Vec<f64> = p.intervals.iter().map(|h| h * SHRINK).collect();
     let traj = Splines::new(&sc.points, &shrunk).unwrap();
     assert!(
-        !plan::verify(
-            &plan::Problem::new(&sc),
-            &Trajectory::try_from(&traj).unwrap()
-        )
-        .violations
-        .is_empty(),
+        !plan::verify(&sc.problem(), &Trajectory::try_from(&traj).unwrap())
+            .violations
+            .is_empty(),
         "{name}: {SHRINK} x T is still feasible"
     );
 

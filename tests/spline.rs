@@ -178,10 +178,7 @@ fn formulation_check_p3_thesis_table_3_10() {
     // problems.md: P3 with the thesis's Table 3.9 intervals gives these maxima (deg units).
     let sc = scenario::load(std::path::Path::new("scenarios/published/p3-thesis.toml")).unwrap();
     let traj = Splines::new(&sc.points, sc.plan.intervals.as_ref().unwrap()).unwrap();
-    let v = verify(
-        &armcheck::plan::Problem::new(&sc),
-        &Trajectory::try_from(&traj).unwrap(),
-    );
+    let v = verify(&sc.problem(), &Trajectory::try_from(&traj).unwrap());
     let deg = |x: f64| x.to_degrees();
     let expected = [
         (&v.max.velocity, [3.0004, 3.0006, 1.5480]),
@@ -209,10 +206,7 @@ fn dense_torque_maxima_are_bounded_by_the_refined_maxima() {
     // The verifier's refined maximum is at least every sample of a denser grid.
     let sc = scenario::load(std::path::Path::new("scenarios/published/p2-thesis.toml")).unwrap();
     let traj = Splines::new(&sc.points, sc.plan.intervals.as_ref().unwrap()).unwrap();
-    let v = verify(
-        &armcheck::plan::Problem::new(&sc),
-        &Trajectory::try_from(&traj).unwrap(),
-    );
+    let v = verify(&sc.problem(), &Trajectory::try_from(&traj).unwrap());
     for i in 0..traj.num_segments() {
         for k in 0..=5000 {
             let tau = verify::torque_at(&sc.arm, &traj, i, k as f64 / 5000.0);
@@ -234,7 +228,7 @@ fn dense_torque_maxima_of_six_joint_plans_are_bounded_by_the_refined_maxima() {
         // verifier's piecewise polynomial.
         let plan = armcheck::plan::plan(&sc).unwrap();
         let traj = Splines::new(&sc.points, &plan.intervals).unwrap();
-        let v = verify(&armcheck::plan::Problem::new(&sc), &plan.trajectory);
+        let v = verify(&sc.problem(), &plan.trajectory);
         let n = sc.num_joints();
         for i in 0..traj.num_segments() {
             for k in 0..=2000 {

@@ -98,7 +98,9 @@ fn pinocchio_agrees_on_every_shipped_arm() {
         for other in plans {
             let sc = scenario::load(&other).unwrap();
             // Planned, or a given trajectory read from its file.
-            let Ok(p) = armcheck::run::trajectory(&sc) else { continue };
+            let Ok(p) = armcheck::run::trajectory(&sc) else {
+                continue;
+            };
             let traj = p.trajectory;
             for i in 0..=40 {
                 let st = traj.at_time(traj.duration() * i as f64 / 40.0);

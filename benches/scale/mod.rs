@@ -82,10 +82,7 @@ pub fn path_scenario(joints: usize, points: usize, seed: u64) -> String {
     h[0] = 1.0;
     h[points] = 1.0;
     let traj = Splines::new(&sc.points, &h).expect("reference timing");
-    let v = plan::verify(
-        &plan::Problem::new(&sc),
-        &Trajectory::try_from(&traj).expect("finite"),
-    );
+    let v = plan::verify(&sc.problem(), &Trajectory::try_from(&traj).expect("finite"));
     let of = |peaks: &[plan::Peak], f: f64| {
         toml_list(&peaks.iter().map(|p| f * p.value).collect::<Vec<_>>())
     };
@@ -138,7 +135,7 @@ fn toml_list(xs: &[f64]) -> String {
 
 /// The kinds of limit that bind on `plan` (some joint within 1e-6 of its limit).
 pub fn active_kinds(sc: &Scenario, plan: &plan::Plan) -> Vec<&'static str> {
-    let problem = plan::Problem::new(sc);
+    let problem = sc.problem();
     let traj = Splines::new(&sc.points, &plan.intervals).expect("planned intervals");
     let v = plan::verify(&problem, &Trajectory::try_from(&traj).expect("finite"));
     let mut out = Vec::new();

@@ -16,7 +16,7 @@ pub mod timing;
 pub use crate::problem::Problem;
 pub use crate::trajectory::{ArmState, Trajectory};
 pub use crate::verify::{self, Bounded, Peak, Verification, Violation, verify};
-pub use planner::{Plan, PlanError, PlanStatus, StartReport, plan, plan_from};
+pub use planner::{Plan, PlanError, PlanStatus, Planning, StartReport, plan, plan_from};
 pub use spline::{JointSpline, JointState, SplineError};
 pub use splines::Splines;
 pub use timing::{Row, RowKind, Sample, TimingProblem, TrackedPeak};

@@ -28,12 +28,12 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::format;
+use crate::plan::settings::PlanSettings;
 use crate::plan::spline::SplineError;
 use crate::plan::splines::Splines;
 use crate::plan::sqp::{self, KktResiduals, SqpSettings, SqpStatus};
 use crate::plan::timing::{PositionPoint, Sample, TimingProblem, TrackedPeak, VelocityPoint};
 use crate::problem::Problem;
-use crate::scenario::{PlanSettings, Scenario};
 use crate::tolerance::{
     KKT_TOL, LIMIT_REL_TOL, PLAN_FEASIBILITY_TOL, START_SAMPLES_PER_SEGMENT, START_TORQUE_MARGIN,
 };
@@ -187,17 +187,28 @@ impl PlanStatus {
 #[error("the spline through the via points cannot be evaluated: {0}")]
 pub struct PlanError(#[from] pub SplineError);
 
+/// What the planner needs of a scenario: its problem and its `[plan]` settings (the scenario
+/// loader's `Scenario` is one; the planner knows nothing of files).
+pub trait Planning {
+    /// The problem to plan.
+    fn problem(&self) -> Problem;
+    /// The planner's settings.
+    fn plan_settings(&self) -> &PlanSettings;
+    /// Number of via points (at least 2 for a path to plan through).
+    fn num_points(&self) -> usize;
+}
+
 /// Plans (or, with fixed intervals, validates) `scenario`. With a torque headroom, the plan is
 /// made and verified against the reduced torque limits (see [`Problem`]).
-pub fn plan(scenario: &Scenario) -> Result<Plan, PlanError> {
+pub fn plan(scenario: &impl Planning) -> Result<Plan, PlanError> {
     let clock = Instant::now();
     // A scenario whose trajectory comes from a file has no path to plan through
     // (`run::trajectory` reads it instead).
-    if scenario.points.len() < 2 {
-        return Err(PlanError(SplineError::TooFewPoints(scenario.points.len())));
+    if scenario.num_points() < 2 {
+        return Err(PlanError(SplineError::TooFewPoints(scenario.num_points())));
     }
-    let problem = Problem::new(scenario);
-    let settings = &scenario.plan;
+    let problem = scenario.problem();
+    let settings = scenario.plan_settings();
     let mut plan = match &settings.intervals {
         Some(h) => finished(problem, PlanStatus::Fixed, h.clone(), Outcome::default())?,
         None => {
@@ -246,9 +257,12 @@ fn finished(
 /// Plans `scenario` from the given starting interval vectors instead of its own starts (each
 /// is scaled to feasibility like any start, then explored and, if the best, polished): for
 /// testing the optimiser from bad starts. Every start's outcome is in [`Plan::starts`].
-pub fn plan_from(scenario: &Scenario, starts: &[Vec<f64>]) -> Result<Plan, PlanError> {
+pub fn plan_from(scenario: &impl Planning, starts: &[Vec<f64>]) -> Result<Plan, PlanError> {
     let clock = Instant::now();
-    let problem = Problem::new(scenario);
+    if scenario.num_points() < 2 {
+        return Err(PlanError(SplineError::TooFewPoints(scenario.num_points())));
+    }
+    let problem = scenario.problem();
     let n = problem.num_intervals();
     if starts.is_empty() || starts.iter().any(|h| h.len() != n) {
         return Err(PlanError(SplineError::IntervalCount {
@@ -261,7 +275,7 @@ pub fn plan_from(scenario: &Scenario, starts: &[Vec<f64>]) -> Result<Plan, PlanE
         .enumerate()
         .map(|(i, h)| (format!("given {}", i + 1), h.clone()))
         .collect();
-    let mut plan = optimise(problem, &scenario.plan, shapes, clock)?;
+    let mut plan = optimise(problem, scenario.plan_settings(), shapes, clock)?;
     plan.solve_time = clock.elapsed();
     Ok(plan)
 }

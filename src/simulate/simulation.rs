@@ -29,7 +29,6 @@ use rand_distr::{Distribution, Normal};
 use crate::bounds;
 use crate::format;
 use crate::model::{Arm, Body};
-use crate::scenario::Scenario;
 use crate::simulate::controller::ComputedTorque;
 use crate::simulate::plant::Plant;
 use crate::simulate::settings::SimSettings;
@@ -206,8 +205,20 @@ pub fn control_steps(sim: &SimSettings, plan_time: f64) -> Result<usize, String>
     Ok(steps as usize)
 }
 
+/// What the closed loop needs of a scenario: the controller's model, the `[sim]` settings
+/// (the plant is the model with their mismatch) and the actuators' torque limits (the scenario
+/// loader's `Scenario` is one; the closed loop knows nothing of files).
+pub trait Simulating {
+    /// The arm as modelled (the controller's; the plant's before the mismatch).
+    fn model(&self) -> &Arm;
+    /// The simulation settings.
+    fn sim_settings(&self) -> &SimSettings;
+    /// Per joint, where the actuators saturate (N m, or N), if limited.
+    fn torque_limits(&self) -> Option<&[f64]>;
+}
+
 /// Runs the closed loop of `scenario` along `traj`.
-pub fn simulate(scenario: &Scenario, traj: &Trajectory) -> Result<SimReport, String> {
+pub fn simulate(scenario: &impl Simulating, traj: &Trajectory) -> Result<SimReport, String> {
     simulate_observed(scenario, traj, &mut ())
 }
 
@@ -681,7 +692,7 @@ impl Combiner<'_> {
 /// records each chunk once all three have made it. Every number is what one thread would
 /// compute, whatever the number of threads.
 pub fn simulate_observed(
-    scenario: &Scenario,
+    scenario: &impl Simulating,
     traj: &Trajectory,
     observer: &mut dyn Observer,
 ) -> Result<SimReport, String> {
@@ -691,15 +702,15 @@ pub fn simulate_observed(
 /// [`simulate_observed`] on `threads` threads, with each run's loop passed through `adjust`
 /// (with the run's index) before it starts: the tests' way to break one.
 fn simulate_loops(
-    scenario: &Scenario,
+    scenario: &impl Simulating,
     traj: &Trajectory,
     observer: &mut dyn Observer,
     threads: usize,
     adjust: impl Fn(usize, Loop) -> Loop,
 ) -> Result<SimReport, String> {
     let clock = Instant::now();
-    let sim = &scenario.sim;
-    let model = &scenario.arm;
+    let sim = scenario.sim_settings();
+    let model = scenario.model();
     let n = model.num_joints();
     let dt = 1.0 / sim.control_rate;
     let plan_time = traj.duration();
@@ -724,7 +735,7 @@ fn simulate_loops(
         model,
         sim.natural_frequency,
         sim.damping_ratio,
-        scenario.limits.torque.as_deref(),
+        scenario.torque_limits(),
     );
     // The same run at k, 2k and 3k substeps.
     let k = sim.substeps;
@@ -918,7 +929,7 @@ mod tests {
         }
     }
 
-    fn p1() -> (Scenario, Trajectory) {
+    fn p1() -> (crate::scenario::Scenario, Trajectory) {
         let sc = crate::scenario::load(std::path::Path::new("scenarios/p1-2r-three-points.toml"))
             .expect("shipped scenario loads");
         let traj = crate::plan::plan(&sc).expect("plans").trajectory;

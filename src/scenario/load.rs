@@ -1,17 +1,9 @@
-//! Scenario files: what the user asks armcheck to plan and check, read from TOML.
-//!
-//! A scenario names an arm (a planar chain of revolute joints in `[arm] links`, or a serial
-//! chain from a URDF file in `[arm] urdf`), joint-space via points, optional per-joint limits
-//! (defaulting to the URDF's) and the plan settings. Angles in the file are in the file's `angle_unit`
-//! (`"rad"`, the default, or `"deg"`); everything returned from here is SI (rad, s, N m). Every
-//! table rejects unknown keys, so a typo fails loudly. Errors name the file, line, column and
-//! field at fault ([`ScenarioError`]); this module never panics on bad input.
-//!
-//! See the README for the format; `scenarios/` has one file per benchmark problem and per
-//! shipped arm.
+//! Scenario files: TOML, validated table by table into a [`Scenario`]. Every table rejects
+//! unknown keys, so a typo fails loudly; errors name the file, line, column and field at fault
+//! ([`ScenarioError`]); this module never panics on bad input.
 
 use std::fmt;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::Deserialize;
 
@@ -21,120 +13,16 @@ use crate::format;
 use crate::limits::{Limits, Quantity};
 use crate::model::urdf::{self, UrdfLimits};
 use crate::model::{Arm, Link};
+use crate::scenario::{PlanSettings, Scenario, ScenarioError};
+use crate::settings::FieldError;
+use crate::simulate::settings::SimSettings;
+use crate::trajectory::file::{Format, TrajectorySource};
 
 /// Per joint, what its URDF says of its limits (empty for a planar arm).
 type UrdfLimitsPerJoint = Vec<UrdfLimits>;
 
 /// An arm with what its URDF says of limits and visuals (empty and `None` for a planar arm).
 type ArmAndUrdf = (Arm, UrdfLimitsPerJoint, Option<urdf::ArmVisuals>);
-pub use crate::plan::settings::{Objective, PlanSettings};
-use crate::settings::FieldError;
-use crate::simulate::settings::SimSettings;
-use crate::trajectory::file::{Format, TrajectorySource};
-
-/// A validated scenario, in SI units.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
-pub struct Scenario {
-    /// Display name (the file stem unless the file gives `name`).
-    pub name: String,
-    /// Free text from the file.
-    pub description: String,
-    /// The arm.
-    pub arm: Arm,
-    /// Joint-space via points (rad), at least two, each with one angle per joint; empty when
-    /// the trajectory comes from a file.
-    pub points: Vec<Vec<f64>>,
-    /// The trajectory file to validate instead of planning (`[trajectory]`, or the command
-    /// line's `--trajectory`).
-    pub trajectory: Option<TrajectorySource>,
-    /// Per-joint limits, as the user gave them (SI).
-    pub limits: Limits,
-    /// Per joint, its position limits [lower, upper] (rad or m): the scenario's
-    /// `[limits] position`, else the URDF's; empty when no joint has any.
-    pub position_limits: Vec<Option<[f64; 2]>>,
-    /// Planner settings.
-    pub plan: PlanSettings,
-    /// Simulation settings.
-    pub sim: SimSettings,
-    /// Checks of a run.
-    pub checks: CheckSettings,
-    /// The file's angle unit (`rad` or `deg`): what its angles were given in.
-    pub angle_unit: &'static str,
-    /// The file's text, as read (recorded with the run).
-    #[serde(skip)]
-    pub source: String,
-    /// A URDF arm's visual geometry, for the recordings.
-    #[serde(skip)]
-    pub visuals: Option<urdf::ArmVisuals>,
-}
-
-impl Scenario {
-    /// Number of joints.
-    pub fn num_joints(&self) -> usize {
-        self.arm.num_joints()
-    }
-
-    /// The same scenario validating the trajectory file `file` instead of its own path or
-    /// trajectory (the command line's `--trajectory`): the format from the file's extension,
-    /// the scenario's `[trajectory]` mapping, ignore list and topic kept.
-    pub fn with_trajectory(&self, file: &Path) -> Result<Scenario, ScenarioError> {
-        let format = Format::from_path(file).ok_or_else(|| ScenarioError {
-            file: file.to_path_buf(),
-            line: 0,
-            column: 0,
-            field: String::new(),
-            message:
-                "cannot tell the trajectory format from the extension (.yaml, .yml, .csv or .mcap)"
-                    .into(),
-        })?;
-        let mut sc = self.clone();
-        let kept = self.trajectory.clone();
-        sc.trajectory = Some(TrajectorySource {
-            path: file.to_path_buf(),
-            format,
-            topic: kept.as_ref().and_then(|t| t.topic.clone()),
-            index: kept.as_ref().map_or(0, |t| t.index),
-            joints: kept.as_ref().map(|t| t.joints.clone()).unwrap_or_default(),
-            ignore: kept.as_ref().map(|t| t.ignore.clone()).unwrap_or_default(),
-            allow_nonzero_velocity_at_trajectory_end: kept
-                .as_ref()
-                .is_some_and(|t| t.allow_nonzero_velocity_at_trajectory_end),
-        });
-        sc.points.clear();
-        sc.plan = PlanSettings::default();
-        Ok(sc)
-    }
-}
-
-/// A scenario that cannot be used: where (file, line, column, field) and why.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ScenarioError {
-    /// The file.
-    pub file: PathBuf,
-    /// 1-based line, 0 when unknown (I/O errors).
-    pub line: usize,
-    /// 1-based column, 0 when unknown.
-    pub column: usize,
-    /// Dotted path of the field at fault (`arm.links[1].mass`), empty for the whole file.
-    pub field: String,
-    /// What is wrong.
-    pub message: String,
-}
-
-impl fmt::Display for ScenarioError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}", self.file.display())?;
-        if self.line > 0 {
-            write!(f, ":{}:{}", self.line, self.column)?;
-        }
-        if !self.field.is_empty() {
-            write!(f, ": field `{}`", self.field)?;
-        }
-        write!(f, ": {}", self.message)
-    }
-}
-
-impl std::error::Error for ScenarioError {}
 
 /// Angle unit of a scenario file.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
