@@ -103,3 +103,7 @@ pub const MAX_TRAJECTORY_POINTS: usize = 1_000_000;
 
 /// Longest trajectory (s) from its first to its last `time_from_start`.
 pub const MAX_TRAJECTORY_TIME: f64 = 1e5;
+
+/// Largest decompressed chunk of a rosbag2 MCAP file read (bytes); rosbag2 and the MCAP
+/// writers chunk at 1-4 MiB.
+pub const MAX_BAG_CHUNK_BYTES: u64 = 256 << 20;

@@ -104,36 +104,40 @@ fn main() -> ExitCode {
             json,
             export,
             export_rate,
-        } => each(&scenarios, |path| {
-            let sc = scenario::load(path)?;
-            let mut p = run::trajectory(&sc).with_context(|| path.display().to_string())?;
-            if let Some(file) = &export {
-                if scenarios.len() > 1 {
-                    anyhow::bail!("--export writes one plan: give one scenario");
+        } => each(
+            &scenarios,
+            |p| p.as_path(),
+            |path| {
+                let sc = scenario::load(path)?;
+                let mut p = run::trajectory(&sc).with_context(|| path.display().to_string())?;
+                if let Some(file) = &export {
+                    if scenarios.len() > 1 {
+                        anyhow::bail!("--export writes one plan: give one scenario");
+                    }
+                    let names: Vec<String> = sc.arm.joints.iter().map(|j| j.name.clone()).collect();
+                    let written = export::export(&p.trajectory, &names, file, export_rate)
+                        .with_context(|| format!("{}: not exported", path.display()))?;
+                    p.replace_trajectory(written);
+                    eprintln!("wrote {}", file.display());
                 }
-                let names: Vec<String> = sc.arm.joints.iter().map(|j| j.name.clone()).collect();
-                let written = export::export(&p.trajectory, &names, file, export_rate)
-                    .with_context(|| format!("{}: not exported", path.display()))?;
-                p.replace_trajectory(written);
-                eprintln!("wrote {}", file.display());
-            }
-            if json {
-                let r = report::plan_report(&sc.name, &p);
-                let text = if scenarios.len() == 1 {
-                    serde_json::to_string_pretty(&r)?
+                if json {
+                    let r = report::plan_report(&sc.name, &p);
+                    let text = if scenarios.len() == 1 {
+                        serde_json::to_string_pretty(&r)?
+                    } else {
+                        serde_json::to_string(&r)?
+                    };
+                    println!("{text}");
                 } else {
-                    serde_json::to_string(&r)?
-                };
-                println!("{text}");
-            } else {
-                print!("{}", report::plan_text(&sc.name, &p));
-            }
-            Ok(if p.passed() {
-                Exit::Passed
-            } else {
-                Exit::Failed
-            })
-        }),
+                    print!("{}", report::plan_text(&sc.name, &p));
+                }
+                Ok(if p.passed() {
+                    Exit::Passed
+                } else {
+                    Exit::Failed
+                })
+            },
+        ),
         Command::Run {
             scenarios,
             out,
@@ -144,20 +148,24 @@ fn main() -> ExitCode {
                 eprintln!("error: {e:#}");
                 Exit::Error
             }
-            Ok(jobs) => each_job(&jobs, |job| {
-                let (run, value) = batch::run_job(job, Some(&out))?;
-                if json {
-                    println!("{}", serde_json::to_string_pretty(&value)?);
-                } else {
-                    print!("{}", report::run_text(&run));
-                    eprintln!("wrote {}", batch::written(&out, job, run.sim.is_some()));
-                }
-                Ok(if run.verdict.passed {
-                    Exit::Passed
-                } else {
-                    Exit::Failed
-                })
-            }),
+            Ok(jobs) => each(
+                &jobs,
+                |j| j.scenario.as_path(),
+                |job| {
+                    let (run, value) = batch::run_job(job, Some(&out))?;
+                    if json {
+                        println!("{}", serde_json::to_string_pretty(&value)?);
+                    } else {
+                        print!("{}", report::run_text(&run));
+                        eprintln!("wrote {}", batch::written(&out, job, run.sim.is_some()));
+                    }
+                    Ok(if run.verdict.passed {
+                        Exit::Passed
+                    } else {
+                        Exit::Failed
+                    })
+                },
+            ),
         },
         Command::Check {
             paths,
@@ -226,26 +234,16 @@ fn jobs_of(scenarios: &[PathBuf], trajectory: &[String]) -> anyhow::Result<Vec<b
         .collect())
 }
 
-/// [`each`] over jobs.
-fn each_job(jobs: &[batch::Job], job: impl Fn(&batch::Job) -> anyhow::Result<Exit>) -> Exit {
-    jobs.iter()
-        .map(|j| match batch::guarded(&j.scenario, || job(j)) {
-            Ok(exit) => exit,
-            Err(e) => {
-                eprintln!("error: {e:#}");
-                Exit::Error
-            }
-        })
-        .max()
-        .unwrap_or(Exit::Passed)
-}
-
-/// Runs `job` on every scenario in turn, each guarded (an error or a panic is that scenario's
-/// error, the others still run); the worst outcome is the exit code.
-fn each(paths: &[PathBuf], job: impl Fn(&Path) -> anyhow::Result<Exit>) -> Exit {
-    paths
+/// Runs `job` on every item in turn, each guarded (an error or a panic is that item's error,
+/// the others still run); the worst outcome is the exit code.
+fn each<T>(
+    items: &[T],
+    path: impl Fn(&T) -> &Path,
+    job: impl Fn(&T) -> anyhow::Result<Exit>,
+) -> Exit {
+    items
         .iter()
-        .map(|path| match batch::guarded(path, || job(path)) {
+        .map(|item| match batch::guarded(path(item), || job(item)) {
             Ok(exit) => exit,
             Err(e) => {
                 eprintln!("error: {e:#}");

@@ -180,13 +180,8 @@ fn segment_peaks(
 ) {
     let samples = grid.len() - 1;
     let v = |k: usize| grid[k][j].abs();
-    if let Some(k) = (0..=samples).find(|&k| !v(k).is_finite()) {
-        peaks.push(TorquePeak {
-            joint: j,
-            segment: i,
-            s: k as f64 / samples as f64,
-            value: f64::NAN,
-        });
+    if let Some(peak) = not_finite(grid, i, j) {
+        peaks.push(peak);
         return;
     }
     for k in 0..=samples {
@@ -209,6 +204,19 @@ fn segment_peaks(
             });
         }
     }
+}
+
+/// Where joint `j`'s torque among segment `i`'s samples `grid` is first not finite: then it is
+/// the segment's maximum (NaN), never skipped.
+fn not_finite(grid: &[JointValues<f64>], i: usize, j: usize) -> Option<TorquePeak> {
+    let samples = grid.len() - 1;
+    let k = (0..=samples).find(|&k| !grid[k][j].is_finite())?;
+    Some(TorquePeak {
+        joint: j,
+        segment: i,
+        s: k as f64 / samples as f64,
+        value: f64::NAN,
+    })
 }
 
 /// The local maximum of |τ_j| around sample `k` (value `vk`) of segment `i`'s `samples`
@@ -482,14 +490,8 @@ pub fn verify(problem: &Problem, traj: &Trajectory) -> Verification {
         };
         for j in 0..nj {
             let v = |k: usize| grid[k][j].abs();
-            if let Some(k) = (0..=n).find(|&k| !v(k).is_finite()) {
-                // Not finite somewhere: the segment's maximum, never skipped.
-                peaks.push(TorquePeak {
-                    joint: j,
-                    segment: i,
-                    s: k as f64 / n as f64,
-                    value: f64::NAN,
-                });
+            if let Some(peak) = not_finite(&grid, i, j) {
+                peaks.push(peak);
                 continue;
             }
             for k in 0..=n {

@@ -312,14 +312,15 @@ def toppra_motion():
 # Writers
 
 
-def write_yaml(path, names, times, q, v, a):
-    import yaml
+def message(names, times, q, v, a):
+    """A trajectory_msgs/JointTrajectory as a dict of its fields, in order (an empty array is
+    a field not given)."""
 
     def duration(t):
         ns = int(round(t * 1e9))
         return {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000}
 
-    msg = {
+    return {
         "header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": ""},
         "joint_names": list(names),
         "points": [
@@ -333,11 +334,16 @@ def write_yaml(path, names, times, q, v, a):
             for k in range(len(times))
         ],
     }
+
+
+def write_yaml(path, names, times, q, v, a):
+    import yaml
+
     with open(path, "w") as f:
-        # ros2cli's message_to_yaml: yaml.dump of the fields in order, then `---`.
-        # libyaml's emitter where PyYAML has it: the same text, faster.
+        # ros2cli's message_to_yaml: yaml.dump of the fields in order, then `---`; libyaml's
+        # emitter where PyYAML has it: the same text, faster.
         dumper = getattr(yaml, "CDumper", yaml.Dumper)
-        f.write(yaml.dump(msg, Dumper=dumper, allow_unicode=True, width=1 << 30, sort_keys=False))
+        f.write(yaml.dump(message(names, times, q, v, a), Dumper=dumper, allow_unicode=True, width=1 << 30, sort_keys=False))
         f.write("---\n")
 
 
@@ -391,23 +397,7 @@ def write_bag(path, names, times, q, v, a, topic="/joint_trajectory_controller/j
     with open(path, "wb") as f:
         w = Writer(f)
         schema = w.register_msgdef("trajectory_msgs/msg/JointTrajectory", MSGDEF)
-        msg = {
-            "header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": ""},
-            "joint_names": list(names),
-            "points": [
-                {
-                    "positions": [float(x) for x in q[k]],
-                    "velocities": [] if v is None else [float(x) for x in v[k]],
-                    "accelerations": [] if a is None else [float(x) for x in a[k]],
-                    "effort": [],
-                    "time_from_start": {
-                        "sec": int(round(t * 1e9)) // 1_000_000_000,
-                        "nanosec": int(round(t * 1e9)) % 1_000_000_000,
-                    },
-                }
-                for k, t in enumerate(times)
-            ],
-        }
+        msg = message(names, times, q, v, a)
         w.write_message(topic=topic, schema=schema, message=msg, log_time=0, publish_time=0)
         w.finish()
 

@@ -62,6 +62,7 @@ pub fn parse(
             "not an MCAP file (it does not start with MCAP's magic bytes); a rosbag2 directory's .db3 (SQLite) bags are not read: convert them with `ros2 bag convert` to the mcap storage".into(),
         ));
     }
+    check_chunks(bytes).map_err(whole)?;
     let stream =
         mcap::MessageStream::new(bytes).map_err(|e| whole(format!("not an MCAP file: {e}")))?;
     let mut topics: Vec<String> = Vec::new();
@@ -141,6 +142,73 @@ pub fn parse(
             })
             .collect(),
     })
+}
+
+/// Every chunk of the file, decompressed within its declared size (at most
+/// [`MAX_BAG_CHUNK_BYTES`](crate::bounds::MAX_BAG_CHUNK_BYTES)), holds whole records: the mcap
+/// reader allocates a chunk's declared size, and then each record's declared length, before it
+/// reads them, so a damaged or hostile size would be an allocation of it (a flipped byte asked
+/// for 3.9e18 bytes and aborted the process). Checked here first, so that it never is.
+fn check_chunks(bytes: &[u8]) -> Result<(), String> {
+    use std::io::Read;
+    let reader =
+        mcap::read::LinearReader::new(bytes).map_err(|e| format!("not an MCAP file: {e}"))?;
+    for record in reader {
+        let record = record.map_err(|e| format!("the MCAP file is damaged: {e}"))?;
+        let mcap::records::Record::Chunk { header, data } = record else {
+            continue;
+        };
+        let size = header.uncompressed_size;
+        if size > crate::bounds::MAX_BAG_CHUNK_BYTES {
+            return Err(format!(
+                "the MCAP file is damaged or too large: a chunk says it holds {size} bytes, more than the {} armcheck reads",
+                crate::bounds::MAX_BAG_CHUNK_BYTES
+            ));
+        }
+        let damaged =
+            |e: String| format!("the MCAP file is damaged: a chunk does not decompress ({e})");
+        let body: Vec<u8> = match header.compression.as_str() {
+            "" => data.into_owned(),
+            "zstd" => {
+                zstd::bulk::decompress(&data, size as usize).map_err(|e| damaged(e.to_string()))?
+            }
+            "lz4" => {
+                let mut out = Vec::new();
+                lz4::Decoder::new(&data[..])
+                    .map_err(|e| damaged(e.to_string()))?
+                    .take(size + 1)
+                    .read_to_end(&mut out)
+                    .map_err(|e| damaged(e.to_string()))?;
+                out
+            }
+            other => {
+                return Err(format!(
+                    "a chunk is compressed as `{other}`, which armcheck does not read (zstd, lz4 or none)"
+                ));
+            }
+        };
+        if body.len() as u64 != size {
+            return Err(format!(
+                "the MCAP file is damaged: a chunk holds {} bytes, not the {size} it says",
+                body.len()
+            ));
+        }
+        // Each record: an opcode, a little-endian u64 length, that many bytes.
+        let mut rest = &body[..];
+        while !rest.is_empty() {
+            let len = rest
+                .get(1..9)
+                .map(|b| u64::from_le_bytes(b.try_into().unwrap_or([0xff; 8])))
+                .ok_or("the MCAP file is damaged: a chunk ends inside a record's header")?;
+            if len > (rest.len() - 9) as u64 {
+                return Err(format!(
+                    "the MCAP file is damaged: a record in a chunk says it is {len} bytes long, past the chunk's end"
+                ));
+            }
+            rest = &rest[9 + len as usize..];
+        }
+    }
+    Ok(())
 }
 
 /// A CDR payload: the encapsulation header (`00 01` little-endian, `00 00` big-endian, two
