@@ -12,6 +12,9 @@ use plotters::prelude::*;
 use crate::record::Recording;
 use crate::simulate::simulation::JointSeries;
 
+/// Most knots drawn as vertical lines in a panel.
+const MAX_KNOT_LINES: usize = 64;
+
 /// Joint `j`'s colour.
 fn joint_color(j: usize) -> RGBColor {
     let [r, g, b] = crate::record::JOINT_RGB[j % crate::record::JOINT_RGB.len()];
@@ -283,8 +286,14 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
                 .y_desc(format!("{} [{}]", panel.name, axis_unit(panel.unit)))
                 .light_line_style(WHITE)
                 .draw()?;
-            // Knots: real ones solid, virtual ones dotted.
-            for (k, &t) in rec.knot_times.iter().enumerate() {
+            // Knots: real ones solid, virtual ones dotted; none for a trajectory of many points
+            // (a sampled file's thousands of lines would fill the panel).
+            let knots = if rec.knot_times.len() <= MAX_KNOT_LINES {
+                &rec.knot_times[..]
+            } else {
+                &[]
+            };
+            for (k, &t) in knots.iter().enumerate() {
                 let line = [(t, lo - pad), (t, hi + pad)];
                 if rec.is_virtual(k) {
                     chart.draw_series(DashedLineSeries::new(line, 2, 3, BLACK.mix(0.45).into()))?;
