@@ -616,21 +616,31 @@ fn sim_checks(
         }
     }
     checks.push(c);
+    // A slide's errors are in m, a revolute joint's in rad.
+    let unit = |j: usize| {
+        if plan.problem.arm.is_prismatic(j) {
+            "m"
+        } else {
+            "rad"
+        }
+    };
     let uncertainty = |j: usize| {
         s.integration_error.get(j).map_or(String::new(), |u| {
-            format!(" (integration error {} rad)", format::short(*u))
+            format!(" (integration error {} {})", format::short(*u), unit(j))
         })
     };
     for j in 0..s.max_tracking_error.len() {
         let e = s.max_tracking_error_at[j];
+        let u = unit(j);
         checks.push(bound(
             CheckKind::MaxTrackingError,
             j,
+            u,
             e.value,
             cfg.max_tracking_error,
             |value, rel, limit| {
                 format!(
-                    "joint {}: tracking error {value} rad {rel} {limit} rad at t = {} s{}",
+                    "joint {}: tracking error {value} {u} {rel} {limit} {u} at t = {} s{}",
                     j + 1,
                     format::time(e.time),
                     uncertainty(j)
@@ -641,11 +651,12 @@ fn sim_checks(
             checks.push(bound(
                 CheckKind::RmsTrackingError,
                 j,
+                u,
                 s.rms_tracking_error[j],
                 limit,
                 |value, rel, limit| {
                     format!(
-                        "joint {}: RMS tracking error {value} rad {rel} {limit} rad",
+                        "joint {}: RMS tracking error {value} {u} {rel} {limit} {u}",
                         j + 1
                     )
                 },
@@ -655,11 +666,12 @@ fn sim_checks(
             checks.push(bound(
                 CheckKind::FinalError,
                 j,
+                u,
                 s.final_error[j],
                 limit,
                 |value, rel, limit| {
                     format!(
-                        "joint {}: error {value} rad {rel} {limit} rad at the end of the settle time (t = {} s)",
+                        "joint {}: error {value} {u} {rel} {limit} {u} at the end of the settle time (t = {} s)",
                         j + 1,
                         format::time(s.duration)
                     )
@@ -689,15 +701,17 @@ fn sim_checks(
     checks.push(c);
 }
 
-/// A measured figure (rad) against its bound: passes only when finite and within it.
+/// A measured figure (rad, or m for a slide: `unit`) against its bound: passes only when finite
+/// and within it.
 fn bound(
     kind: CheckKind,
     j: usize,
+    unit: &'static str,
     value: f64,
     limit: f64,
     message: impl Fn(String, &str, String) -> String,
 ) -> Check {
-    let mut c = Check::new(kind, Some(j + 1), "rad");
+    let mut c = Check::new(kind, Some(j + 1), unit);
     c.value = Some(value);
     c.limit = Some(limit);
     c.passed = value.is_finite() && value <= limit;
@@ -706,7 +720,7 @@ fn bound(
         message(format::short(value), rel, format::short(limit))
     } else {
         format!(
-            "joint {}: {} is not finite ({}), so it cannot be shown within {} rad",
+            "joint {}: {} is not finite ({}), so it cannot be shown within {} {unit}",
             j + 1,
             match kind {
                 CheckKind::RmsTrackingError => "the RMS tracking error",

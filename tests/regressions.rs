@@ -365,3 +365,25 @@ fn a_twenty_point_path_converges_rather_than_stalling_on_a_blown_up_hessian() {
     );
     assert!(p.verification.violations.is_empty());
 }
+
+#[test]
+fn a_slides_tracking_and_final_errors_are_in_metres() {
+    // Was: the Stanford arm's boom (joint 3, prismatic) had its tracking and final errors in
+    // rad, beside its other checks in m.
+    let sc = scenario::load(Path::new("scenarios/stanford-five-points.toml")).unwrap();
+    let r = run::run(sc).unwrap();
+    for kind in [
+        check::CheckKind::MaxTrackingError,
+        check::CheckKind::FinalError,
+    ] {
+        for c in r.verdict.checks.iter().filter(|c| c.kind == kind) {
+            let (unit, word) = if c.joint == Some(3) {
+                ("m", " m ")
+            } else {
+                ("rad", " rad ")
+            };
+            assert_eq!(c.unit, unit, "{}", c.message);
+            assert!(c.message.contains(word), "{}", c.message);
+        }
+    }
+}
