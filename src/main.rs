@@ -99,6 +99,13 @@ fn main() -> ExitCode {
         );
     }
     let code = match cli.command {
+        // One plan to a file: refused before anything is planned.
+        Command::Plan {
+            scenarios, export, ..
+        } if export.is_some() && scenarios.len() > 1 => {
+            eprintln!("error: --export writes one plan: give one scenario");
+            Exit::Error
+        }
         Command::Plan {
             scenarios,
             json,
@@ -111,9 +118,6 @@ fn main() -> ExitCode {
                 let sc = scenario::load(path)?;
                 let mut p = run::trajectory(&sc).with_context(|| path.display().to_string())?;
                 if let Some(file) = &export {
-                    if scenarios.len() > 1 {
-                        anyhow::bail!("--export writes one plan: give one scenario");
-                    }
                     let names: Vec<String> = sc.arm.joints.iter().map(|j| j.name.clone()).collect();
                     let written = export::export(&p.trajectory, &names, file, export_rate)
                         .with_context(|| format!("{}: not exported", path.display()))?;

@@ -161,21 +161,19 @@ pub fn torque_peaks(
         .collect();
     let mut peaks = Vec::new();
     for j in 0..arm.num_joints() {
-        segment_peaks(arm, traj, i, &grid, j, |_| true, &mut peaks);
+        segment_peaks(arm, traj, i, &grid, j, &mut peaks);
     }
     peaks
 }
 
-/// The local maxima of |τ_j| among `grid` (segment `i`'s samples), refined where `refine` says
-/// (given the sampled value); a torque that is not finite somewhere is the segment's maximum
-/// (NaN), never skipped.
+/// The local maxima of |τ_j| among `grid` (segment `i`'s samples), each refined; a torque that
+/// is not finite somewhere is the segment's maximum (NaN), never skipped.
 fn segment_peaks(
     arm: &Arm,
     traj: &impl SegmentStates,
     i: usize,
     grid: &[JointValues<f64>],
     j: usize,
-    refine: impl Fn(f64) -> bool,
     peaks: &mut Vec<TorquePeak>,
 ) {
     let samples = grid.len() - 1;
@@ -192,16 +190,7 @@ fn segment_peaks(
             v(k + 1)
         };
         if v(k) >= left && v(k) > right {
-            peaks.push(if refine(v(k)) {
-                refine_peak(arm, traj, i, samples, k, j, v(k))
-            } else {
-                TorquePeak {
-                    joint: j,
-                    segment: i,
-                    s: k as f64 / samples as f64,
-                    value: v(k),
-                }
-            });
+            peaks.push(refine_peak(arm, traj, i, samples, k, j, v(k)));
         }
     }
 }
@@ -333,58 +322,19 @@ impl SegmentMotion {
         }
     }
 
-    /// The candidates of derivative `d`'s extrema: the ends and the roots of the next.
-    fn candidates(&self, d: usize) -> impl Iterator<Item = f64> + '_ {
-        [0.0, 1.0].into_iter().chain(self.roots[d])
-    }
-
     /// max |derivative d| and where (NaN where not finite).
     fn max_abs(&self, d: usize) -> (f64, f64) {
-        let f = &self.p[d];
-        if !f.is_finite() {
-            return (f64::NAN, 0.0);
-        }
-        let mut best = (f.eval(0.0).abs(), 0.0);
-        for s in self.candidates(d) {
-            let v = f.eval(s).abs();
-            if v > best.0 {
-                best = (v, s);
-            }
-        }
-        best
+        self.p[d].max_abs_given(self.roots[d])
     }
 
     /// Total variation of derivative `d` over the segment.
     fn variation(&self, d: usize) -> f64 {
-        let f = &self.p[d];
-        let mut prev = f.eval(0.0);
-        let mut total = 0.0;
-        for s in self.roots[d].into_iter().chain([1.0]) {
-            let v = f.eval(s);
-            total += (v - prev).abs();
-            prev = v;
-        }
-        total
+        self.p[d].variation_given(self.roots[d])
     }
 
     /// The position's [(min, at), (max, at)].
     fn range(&self) -> [(f64, f64); 2] {
-        let f = &self.p[0];
-        if !f.is_finite() {
-            return [(f64::NAN, 0.0), (f64::NAN, 0.0)];
-        }
-        let v0 = f.eval(0.0);
-        let (mut lo, mut hi) = ((v0, 0.0), (v0, 0.0));
-        for s in self.candidates(0) {
-            let v = f.eval(s);
-            if v < lo.0 {
-                lo = (v, s);
-            }
-            if v > hi.0 {
-                hi = (v, s);
-            }
-        }
-        [lo, hi]
+        self.p[0].range_given(self.roots[0])
     }
 }
 

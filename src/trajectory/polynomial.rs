@@ -59,32 +59,38 @@ impl Polynomial {
     /// The largest |value| on [0, 1] and where: at an end or at a root of the derivative.
     /// A polynomial that is not finite gives NaN.
     pub fn max_abs(&self) -> (f64, f64) {
+        self.max_abs_given(self.derivative().sign_changes())
+    }
+
+    /// [`max_abs`](Self::max_abs) given the sign changes of the derivative (when the caller
+    /// has them already).
+    pub fn max_abs_given(&self, turns: Roots) -> (f64, f64) {
         if !self.is_finite() {
             return (f64::NAN, 0.0);
         }
         let mut best = (self.eval(0.0).abs(), 0.0);
-        let mut consider = |s: f64| {
+        for s in std::iter::once(1.0).chain(turns) {
             let v = self.eval(s).abs();
             if v > best.0 {
                 best = (v, s);
             }
-        };
-        consider(1.0);
-        for s in self.derivative().sign_changes() {
-            consider(s);
         }
         best
     }
 
     /// The smallest and the largest value on [0, 1], each with where: `[(min, s), (max, s)]`.
     pub fn range(&self) -> [(f64, f64); 2] {
+        self.range_given(self.derivative().sign_changes())
+    }
+
+    /// [`range`](Self::range) given the sign changes of the derivative.
+    pub fn range_given(&self, turns: Roots) -> [(f64, f64); 2] {
         if !self.is_finite() {
             return [(f64::NAN, 0.0), (f64::NAN, 0.0)];
         }
         let v0 = self.eval(0.0);
-        let mut lo = (v0, 0.0);
-        let mut hi = (v0, 0.0);
-        let mut consider = |s: f64| {
+        let (mut lo, mut hi) = ((v0, 0.0), (v0, 0.0));
+        for s in std::iter::once(1.0).chain(turns) {
             let v = self.eval(s);
             if v < lo.0 {
                 lo = (v, s);
@@ -92,12 +98,21 @@ impl Polynomial {
             if v > hi.0 {
                 hi = (v, s);
             }
-        };
-        consider(1.0);
-        for s in self.derivative().sign_changes() {
-            consider(s);
         }
         [lo, hi]
+    }
+
+    /// The total variation on [0, 1] (the sum of |changes| between turning points), given the
+    /// sign changes of the derivative.
+    pub fn variation_given(&self, turns: Roots) -> f64 {
+        let mut prev = self.eval(0.0);
+        let mut total = 0.0;
+        for s in turns.into_iter().chain([1.0]) {
+            let v = self.eval(s);
+            total += (v - prev).abs();
+            prev = v;
+        }
+        total
     }
 }
 

@@ -63,8 +63,9 @@ struct Point {
     velocities: Vec<f64>,
     #[serde(default)]
     accelerations: Vec<f64>,
-    #[serde(default)]
-    effort: Vec<f64>,
+    /// Accepted and not used: armcheck computes the torques the motion needs.
+    #[serde(default, rename = "effort")]
+    _effort: IgnoredAny,
     time_from_start: Duration,
 }
 
@@ -142,7 +143,6 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<RawTrajectory, FileError> {
             let line = p.referenced.line() as usize;
             let p = p.value;
             let d = &p.time_from_start;
-            let _ = p.effort;
             RawPoint {
                 line,
                 time: super::seconds(d.sec, d.nanosec),
