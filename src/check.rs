@@ -128,12 +128,15 @@ impl Serialize for CheckKind {
 /// One check.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Check {
-    /// Kind and joint as one name: `plan torque joint 1`, `saturation`.
+    /// Kind and joint as one name: `plan torque shoulder_lift_joint` (the joint's name),
+    /// `saturation`.
     pub name: String,
     /// What it is about.
     pub kind: CheckKind,
     /// Joint (1-based), for per-joint checks.
     pub joint: Option<usize>,
+    /// The joint's name (the URDF's; `j1`, `j2`, ... for a planar arm), for per-joint checks.
+    pub joint_name: Option<String>,
     /// Measured value (SI); `null` in JSON where there is no number, or NaN where the value
     /// could not be computed (then the check fails).
     pub value: Option<f64>,
@@ -157,6 +160,7 @@ impl Check {
             name,
             kind,
             joint,
+            joint_name: None,
             value: None,
             limit: None,
             unit,
@@ -181,28 +185,49 @@ pub struct CheckSelector {
 pub const PLAN_LIMITS: &str = "plan limits";
 
 impl CheckSelector {
-    /// Parses a name; the error lists the valid ones.
-    pub fn parse(text: &str, num_joints: usize) -> Result<Self, String> {
+    /// Parses a name: a kind, optionally followed by `joint N` (1-based) or by the joint's
+    /// name (`names`, base first); the error lists the valid ones.
+    pub fn parse(text: &str, names: &[String]) -> Result<Self, String> {
+        let num_joints = names.len();
         let words: Vec<&str> = text.split_whitespace().collect();
         let normal = words.join(" ").to_lowercase();
-        let (base, joint) = match normal.rsplit_once(" joint ") {
-            Some((base, j)) => match j.parse::<usize>() {
-                Ok(j) if (1..=num_joints).contains(&j) => (base.to_string(), Some(j)),
+        let kind_of = |base: &str| {
+            if base == PLAN_LIMITS {
+                Some(None)
+            } else {
+                CheckKind::ALL
+                    .iter()
+                    .find(|k| k.name() == base)
+                    .map(|&k| Some(k))
+            }
+        };
+        let by_name = words.split_last().and_then(|(last, rest)| {
+            let j = names.iter().position(|n| n == last)?;
+            let kind = kind_of(&rest.join(" ").to_lowercase())?;
+            Some((kind, j + 1))
+        });
+        let (kind, joint, base) = match (normal.rsplit_once(" joint "), by_name) {
+            (_, Some((kind, j))) => (kind, Some(j), text.to_string()),
+            (Some((base, j)), None) => match j.parse::<usize>() {
+                Ok(j) if (1..=num_joints).contains(&j) => match kind_of(base) {
+                    Some(kind) => (kind, Some(j), base.to_string()),
+                    None => {
+                        return Err(format!("`{text}` names no check; {}", Self::valid_names()));
+                    }
+                },
                 _ => {
                     return Err(format!(
-                        "`{text}`: the joint must be a number from 1 to {num_joints}"
+                        "`{text}`: the joint must be a number from 1 to {num_joints} or one of the joints' names ({})",
+                        names.join(", ")
                     ));
                 }
             },
-            None => (normal.clone(), None),
-        };
-        let kind = if base == PLAN_LIMITS {
-            None
-        } else {
-            match CheckKind::ALL.iter().find(|k| k.name() == base) {
-                Some(&k) => Some(k),
-                None => return Err(format!("`{text}` names no check; {}", Self::valid_names())),
-            }
+            (None, None) => match kind_of(&normal) {
+                Some(kind) => (kind, None, normal.clone()),
+                None => {
+                    return Err(format!("`{text}` names no check; {}", Self::valid_names()));
+                }
+            },
         };
         if joint.is_some() && kind.is_some_and(|k| !k.per_joint()) {
             return Err(format!(
@@ -219,7 +244,7 @@ impl CheckSelector {
             .map(|n| format!("`{n}`"))
             .collect();
         format!(
-            "valid names are {}, each per-joint one optionally followed by `joint N`",
+            "valid names are {}, each per-joint one optionally followed by `joint N` or the joint's name",
             names.join(", ")
         )
     }
@@ -455,6 +480,13 @@ pub fn check(cfg: &CheckSettings, plan: &Plan, sim: Simulated) -> Verdict {
         Simulated::Ran(s) => sim_checks(cfg, s, None, plan, &mut checks),
         Simulated::Recorded(r) => sim_checks(cfg, &r.summary, Some(&r.record), plan, &mut checks),
     }
+    // Per-joint checks are named after their joint.
+    for c in &mut checks {
+        if let Some(joint) = c.joint.and_then(|j| plan.problem.arm.joints.get(j - 1)) {
+            c.name = format!("{} {}", c.kind, joint.name);
+            c.joint_name = Some(joint.name.clone());
+        }
+    }
     let passed = checks.iter().all(|c| c.passed);
     let unmatched_expectations: Vec<String> = match cfg.expect {
         Expectation::Pass => Vec::new(),
@@ -480,6 +512,7 @@ pub fn check(cfg: &CheckSettings, plan: &Plan, sim: Simulated) -> Verdict {
 
 /// The plan's status, every limit of every joint, the shortest interval.
 fn plan_checks(plan: &Plan, checks: &mut Vec<Check>) {
+    let jname = |j: usize| plan.problem.arm.joints[j].name.as_str();
     let mut status = Check::new(CheckKind::PlanStatus, None, "");
     status.passed = plan.status.usable();
     status.message = match (&plan.diagnosis, status.passed) {
@@ -488,6 +521,10 @@ fn plan_checks(plan: &Plan, checks: &mut Vec<Check>) {
         (None, false) => format!("plan {}", plan.status.name()),
     };
     checks.push(status);
+    // Without a plan, the timing the planner stopped at is not checked against limits.
+    if !plan.status.usable() {
+        return;
+    }
     let problem = &plan.problem;
     let v = &plan.verification;
     for quantity in Quantity::ALL {
@@ -516,8 +553,8 @@ fn plan_checks(plan: &Plan, checks: &mut Vec<Check>) {
                 }) {
                     Some(x) => format!("{}{user}", x.message),
                     None => format!(
-                        "joint {}: {} {} {unit} <= {} {unit}{user}, at t = {} s",
-                        j + 1,
+                        "{}: {} {} {unit} <= {} {unit}{user}, at t = {} s",
+                        jname(j),
                         quantity.name(),
                         format::num(peak.value),
                         format::num(limit),
@@ -554,8 +591,8 @@ fn plan_checks(plan: &Plan, checks: &mut Vec<Check>) {
         c.passed = failed.is_empty() && min.value.is_finite() && max.value.is_finite();
         c.message = if failed.is_empty() {
             format!(
-                "joint {}: position from {} to {} {unit}, within [{}, {}] {unit}",
-                j + 1,
+                "{}: position from {} to {} {unit}, within [{}, {}] {unit}",
+                jname(j),
                 format::num(min.value),
                 format::num(max.value),
                 format::num(*lo),
@@ -596,6 +633,7 @@ fn sim_checks(
     plan: &Plan,
     checks: &mut Vec<Check>,
 ) {
+    let jname = |j: usize| plan.problem.arm.joints[j].name.as_str();
     let mut c = Check::new(CheckKind::Simulation, None, "s");
     c.value = Some(s.duration);
     match s.diverged_at {
@@ -635,13 +673,14 @@ fn sim_checks(
         checks.push(bound(
             CheckKind::MaxTrackingError,
             j,
+            jname(j),
             u,
             e.value,
             cfg.max_tracking_error,
             |value, rel, limit| {
                 format!(
-                    "joint {}: tracking error {value} {u} {rel} {limit} {u} at t = {} s{}",
-                    j + 1,
+                    "{}: tracking error {value} {u} {rel} {limit} {u} at t = {} s{}",
+                    jname(j),
                     format::time(e.time),
                     uncertainty(j)
                 )
@@ -651,13 +690,14 @@ fn sim_checks(
             checks.push(bound(
                 CheckKind::RmsTrackingError,
                 j,
+                jname(j),
                 u,
                 s.rms_tracking_error[j],
                 limit,
                 |value, rel, limit| {
                     format!(
-                        "joint {}: RMS tracking error {value} {u} {rel} {limit} {u}",
-                        j + 1
+                        "{}: RMS tracking error {value} {u} {rel} {limit} {u}",
+                        jname(j)
                     )
                 },
             ));
@@ -666,13 +706,14 @@ fn sim_checks(
             checks.push(bound(
                 CheckKind::FinalError,
                 j,
+                jname(j),
                 u,
                 s.final_error[j],
                 limit,
                 |value, rel, limit| {
                     format!(
-                        "joint {}: error {value} {u} {rel} {limit} {u} at the end of the settle time (t = {} s)",
-                        j + 1,
+                        "{}: error {value} {u} {rel} {limit} {u} at the end of the settle time (t = {} s)",
+                        jname(j),
                         format::time(s.duration)
                     )
                 },
@@ -706,6 +747,7 @@ fn sim_checks(
 fn bound(
     kind: CheckKind,
     j: usize,
+    name: &str,
     unit: &'static str,
     value: f64,
     limit: f64,
@@ -720,8 +762,7 @@ fn bound(
         message(format::short(value), rel, format::short(limit))
     } else {
         format!(
-            "joint {}: {} is not finite ({}), so it cannot be shown within {} {unit}",
-            j + 1,
+            "{name}: {} is not finite ({}), so it cannot be shown within {} {unit}",
             match kind {
                 CheckKind::RmsTrackingError => "the RMS tracking error",
                 CheckKind::FinalError => "the final error",
@@ -754,27 +795,23 @@ fn end_at_rest_checks(cfg: &CheckSettings, plan: &Plan, checks: &mut Vec<Check>)
         let name = &arm.joints[j].name;
         c.message = if at_rest {
             format!(
-                "joint {} ({name}): at rest at the end (t = {} s)",
-                j + 1,
+                "{name}: at rest at the end (t = {} s)",
                 format::time(end)
             )
         } else if cfg.allow_nonzero_velocity_at_trajectory_end {
             format!(
-                "joint {} ({name}): ends moving at {} {unit} (t = {} s), allowed by allow_nonzero_velocity_at_trajectory_end",
-                j + 1,
+                "{name}: ends moving at {} {unit} (t = {} s), allowed by allow_nonzero_velocity_at_trajectory_end",
                 format::num(v),
                 format::time(end)
             )
         } else if traj.interpolations().last() == Some(&crate::trajectory::Interpolation::Linear) {
             format!(
-                "joint {} ({name}): the last segment is linear and ends moving at {} {unit}: the arm must stop at once at the end (ros2_control takes a last point without velocities, but its velocity jumps to zero there)",
-                j + 1,
+                "{name}: the last segment is linear and ends moving at {} {unit}: the arm must stop at once at the end (ros2_control takes a last point without velocities, but its velocity jumps to zero there)",
                 format::num(v)
             )
         } else {
             format!(
-                "joint {} ({name}): the last point's velocity is {} {unit}, not zero: ros2_control refuses such a trajectory unless allow_nonzero_velocity_at_trajectory_end is set",
-                j + 1,
+                "{name}: the last point's velocity is {} {unit}, not zero: ros2_control refuses such a trajectory unless allow_nonzero_velocity_at_trajectory_end is set",
                 format::num(v)
             )
         };
@@ -792,6 +829,7 @@ fn tolerance_checks(
     checks: &mut Vec<Check>,
 ) {
     let arm = &plan.problem.arm;
+    let jname = |j: usize| arm.joints[j].name.as_str();
     let unit = |j: usize| if arm.is_prismatic(j) { "m" } else { "rad" };
     for (j, &tol) in cfg.path_tolerance.iter().flatten().enumerate() {
         if tol == 0.0 || j >= s.max_tracking_error.len() {
@@ -804,8 +842,7 @@ fn tolerance_checks(
         c.passed = e.value.is_finite() && e.value <= tol;
         c.message = if e.value.is_finite() {
             format!(
-                "joint {} ({}): position error {} {} {} path tolerance {} {} while the trajectory runs, at t = {} s",
-                j + 1,
+                "{}: position error {} {} {} path tolerance {} {} while the trajectory runs, at t = {} s",
                 arm.joints[j].name,
                 format::short(e.value),
                 unit(j),
@@ -816,8 +853,8 @@ fn tolerance_checks(
             )
         } else {
             format!(
-                "joint {}: the position error is not finite, so it cannot be shown within the path tolerance",
-                j + 1
+                "{}: the position error is not finite, so it cannot be shown within the path tolerance",
+                jname(j)
             )
         };
         checks.push(c);
@@ -879,8 +916,7 @@ fn tolerance_checks(
         c.limit = Some(tol);
         c.passed = e.is_finite() && e <= tol;
         c.message = format!(
-            "joint {} ({}): position error {} {} {} goal tolerance {} {} at t = {} s ({} s after the end)",
-            j + 1,
+            "{}: position error {} {} {} goal tolerance {} {} at t = {} s ({} s after the end)",
             arm.joints[j].name,
             format::short(e),
             unit(j),
@@ -911,8 +947,8 @@ fn tolerance_checks(
             .filter(|&j| svt > 0.0 && rec.simulated[j].velocity[k].abs() > svt)
             .map(|j| {
                 format!(
-                    "joint {} moving at {} {}/s > stopped_velocity_tolerance {}",
-                    j + 1,
+                    "{} moving at {} {}/s > stopped_velocity_tolerance {}",
+                    jname(j),
                     format::short(rec.simulated[j].velocity[k]),
                     unit(j),
                     format::short(svt)
@@ -923,8 +959,8 @@ fn tolerance_checks(
             .filter(|&&(j, tol)| rec.error[j][k].abs() > tol || rec.error[j][k].is_nan())
             .map(|&(j, tol)| {
                 format!(
-                    "joint {} error {} {} > {}",
-                    j + 1,
+                    "{} error {} {} > {}",
+                    jname(j),
                     format::short(rec.error[j][k]),
                     unit(j),
                     format::short(tol)

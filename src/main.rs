@@ -116,6 +116,9 @@ fn main() -> ExitCode {
             |p| p.as_path(),
             |path| {
                 let sc = scenario::load(path)?;
+                for note in &sc.notes {
+                    eprintln!("note: {}: {note}", path.display());
+                }
                 let mut p = run::trajectory(&sc).with_context(|| path.display().to_string())?;
                 if let Some(file) = &export {
                     let names: Vec<String> = sc.arm.joints.iter().map(|j| j.name.clone()).collect();
@@ -125,7 +128,7 @@ fn main() -> ExitCode {
                     eprintln!("wrote {}", file.display());
                 }
                 if json {
-                    let r = report::plan_report(&sc.name, &p);
+                    let r = report::plan_report(&sc.name, &p, &sc.notes);
                     let text = if scenarios.len() == 1 {
                         serde_json::to_string_pretty(&r)?
                     } else {
@@ -157,6 +160,9 @@ fn main() -> ExitCode {
                 |j| j.scenario.as_path(),
                 |job| {
                     let (run, value) = batch::run_job(job, Some(&out))?;
+                    for note in &run.scenario.notes {
+                        eprintln!("note: {}: {note}", job.scenario.display());
+                    }
                     if json {
                         println!("{}", serde_json::to_string_pretty(&value)?);
                     } else {

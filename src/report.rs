@@ -27,9 +27,15 @@ pub struct PlanReport<'a> {
     pub status: &'static str,
     /// Whether the plan is usable (converged or fixed, no violation).
     pub passed: bool,
-    /// T (s).
-    pub total_time: f64,
-    /// Intervals (s).
+    /// The joints' names, base first: what `joint` (1-based) indices count.
+    pub joints: Vec<&'a str>,
+    /// What loading the scenario decided that a user should know (joints locked or ignored,
+    /// meshes not found, URDF dynamics applied).
+    pub notes: &'a [String],
+    /// T (s); absent without a plan (infeasible, not converged).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub total_time: Option<f64>,
+    /// Intervals (s); without a plan, where the planner stopped.
     pub intervals: &'a [f64],
     /// Knot times (s).
     pub knot_times: Vec<f64>,
@@ -39,10 +45,12 @@ pub struct PlanReport<'a> {
     pub knot_accelerations: Vec<Vec<f64>>,
     /// Indices of the virtual knots.
     pub virtual_knots: Vec<usize>,
-    /// Per-joint maxima (`null` where not finite).
-    pub max: PerQuantity<Vec<f64>>,
-    /// Where each maximum is (segment, time).
-    pub max_at: &'a PerQuantity<Vec<Peak>>,
+    /// Per-joint maxima (`null` where not finite); absent without a plan.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max: Option<PerQuantity<Vec<f64>>>,
+    /// Where each maximum is (segment, time); absent without a plan.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_at: Option<&'a PerQuantity<Vec<Peak>>>,
     /// The limits planned and verified against (SI; torque less the headroom), `null` where
     /// unlimited.
     pub limits: &'a Limits,
@@ -50,9 +58,11 @@ pub struct PlanReport<'a> {
     pub user_limits: &'a Limits,
     /// Fraction of every torque limit kept for the feedback.
     pub torque_headroom: f64,
-    /// Per quantity, the joints (1-based) whose maximum is at its planned limit.
-    pub active: Active,
-    /// Limits broken beyond tolerance (or not finite).
+    /// Per quantity, the joints (1-based) whose maximum is at its planned limit; absent
+    /// without a plan.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub active: Option<Active>,
+    /// Limits broken beyond tolerance (or not finite); empty without a plan.
     pub violations: &'a [Violation],
     /// Where the trajectory came from (`planned`, or the file it was read from).
     pub trajectory: &'a Origin,
@@ -129,8 +139,10 @@ pub fn is_active(peak: f64, limit: f64) -> bool {
 /// Plans with more intervals than this print their count and the shortest instead of every one.
 const MAX_INTERVALS_SHOWN: usize = 32;
 
-/// Builds the JSON report.
-pub fn plan_report<'a>(name: &'a str, plan: &'a Plan) -> PlanReport<'a> {
+/// Builds the JSON report; `notes` are the scenario's. Without a plan (infeasible, not
+/// converged) the figures of the timing the planner stopped at are left out: no T, maxima,
+/// active limits or violations, only the diagnosis.
+pub fn plan_report<'a>(name: &'a str, plan: &'a Plan, notes: &'a [String]) -> PlanReport<'a> {
     let traj = &plan.trajectory;
     let problem = &plan.problem;
     let nj = problem.num_joints();
@@ -148,28 +160,32 @@ pub fn plan_report<'a>(name: &'a str, plan: &'a Plan) -> PlanReport<'a> {
         .filter(|&i| plan.intervals[i] <= h_min * (1.0 + ACTIVE_REL_TOL))
         .map(|i| i + 1)
         .collect();
+    let planned = plan.status.usable();
     PlanReport {
         scenario: name,
         status: plan.status.name(),
         passed: plan.passed(),
-        total_time: plan.total_time(),
+        joints: problem.arm.joints.iter().map(|j| j.name.as_str()).collect(),
+        notes,
+        total_time: planned.then(|| plan.total_time()),
         intervals: &plan.intervals,
         knot_times: traj.knot_times().to_vec(),
         knots: (0..nj).map(|j| traj.knot_positions(j)).collect(),
         knot_accelerations: (0..nj).map(|j| traj.knot_accelerations(j)).collect(),
         virtual_knots: (0..n).filter(|&k| traj.is_virtual_knot(k)).collect(),
-        max: v
-            .max
-            .map(|_, peaks| peaks.iter().map(|p| p.value).collect()),
-        max_at: &v.max,
+        max: planned.then(|| {
+            v.max
+                .map(|_, peaks| peaks.iter().map(|p| p.value).collect())
+        }),
+        max_at: planned.then_some(&v.max),
         limits: &problem.limits,
         user_limits: &problem.user_limits,
         torque_headroom: problem.torque_headroom,
-        active: Active {
+        active: planned.then_some(Active {
             joints,
             min_interval,
-        },
-        violations: &v.violations,
+        }),
+        violations: if planned { &v.violations } else { &[] },
         trajectory: plan.trajectory.origin(),
         jumps: &v.jumps,
         diagnosis: plan.diagnosis.as_deref(),
@@ -178,12 +194,16 @@ pub fn plan_report<'a>(name: &'a str, plan: &'a Plan) -> PlanReport<'a> {
         chosen_start: plan.chosen_start,
         starts: &plan.starts,
         min_interval: h_min,
-        position: problem
-            .position
-            .iter()
-            .zip(&v.position)
-            .map(|(l, r)| position_report(*l, *r))
-            .collect(),
+        position: if planned {
+            problem
+                .position
+                .iter()
+                .zip(&v.position)
+                .map(|(l, r)| position_report(*l, *r))
+                .collect()
+        } else {
+            Vec::new()
+        },
         solve_time_s: plan.solve_time.as_secs_f64(),
     }
 }
@@ -195,14 +215,10 @@ pub fn plan_text(name: &str, plan: &Plan) -> String {
     let mut out = String::new();
     let ms = plan.solve_time.as_secs_f64() * 1e3;
     let verdict = if plan.passed() { "ok" } else { "FAILED" };
-    let _ = write!(
-        out,
-        "{}: {} ({}), T = {} s",
-        name,
-        plan.status.name(),
-        verdict,
-        format::num(plan.total_time())
-    );
+    let _ = write!(out, "{}: {} ({})", name, plan.status.name(), verdict);
+    if plan.status.usable() {
+        let _ = write!(out, ", T = {} s", format::num(plan.total_time()));
+    }
     match (plan.status, plan.trajectory.origin()) {
         (
             PlanStatus::Given,
@@ -301,9 +317,11 @@ pub fn plan_text(name: &str, plan: &Plan) -> String {
             format::num(100.0 * problem.torque_headroom)
         );
     }
+    let names: Vec<&str> = problem.arm.joints.iter().map(|j| j.name.as_str()).collect();
+    let w = names.iter().map(|n| n.len()).max().unwrap_or(0).max(5) + 1;
     let _ = writeln!(
         out,
-        "  {:<6}{:<14}{:>16}  {:>22}  {:<8}where",
+        "  {:<w$}{:<14}{:>16}  {:>22}  {:<8}where",
         "joint", "quantity", "max |value|", "limit", "unit"
     );
     for (j, (l, r)) in problem
@@ -322,8 +340,8 @@ pub fn plan_text(name: &str, plan: &Plan) -> String {
             let mark = if pr.active.contains(&side) { "*" } else { " " };
             let _ = writeln!(
                 out,
-                "  {:<6}{:<14}{:>15}{mark}  {:>22}  {:<8}segment {}, t = {} s",
-                j + 1,
+                "  {:<w$}{:<14}{:>15}{mark}  {:>22}  {:<8}segment {}, t = {} s",
+                names[j],
                 name,
                 format::num(peak.value),
                 format::num(limit),
@@ -351,8 +369,8 @@ pub fn plan_text(name: &str, plan: &Plan) -> String {
             };
             let _ = writeln!(
                 out,
-                "  {:<6}{:<14}{:>15}{mark}  {:>22}  {:<8}segment {}, t = {} s",
-                j + 1,
+                "  {:<w$}{:<14}{:>15}{mark}  {:>22}  {:<8}segment {}, t = {} s",
+                names[j],
                 quantity.name(),
                 format::num(p.value),
                 lim,
@@ -381,7 +399,7 @@ pub fn plan_text(name: &str, plan: &Plan) -> String {
 /// `passed` (every check), `expected`, `unmatched_expectations` and `as_expected`.
 /// Deterministic except `solve_time_s`, `sim.wall_time_s` and `sim.real_time_factor`.
 pub fn run_report(run: &Run) -> serde_json::Value {
-    let report = plan_report(&run.scenario.name, &run.plan);
+    let report = plan_report(&run.scenario.name, &run.plan, &run.scenario.notes);
     let mut v = serde_json::to_value(report).unwrap_or(serde_json::Value::Null);
     let Some(obj) = v.as_object_mut() else {
         return v;
@@ -433,6 +451,15 @@ pub fn run_text(run: &Run) -> String {
                 .collect::<Vec<_>>()
                 .join(" ")
         };
+        let names: Vec<&str> = run
+            .plan
+            .problem
+            .arm
+            .joints
+            .iter()
+            .map(|j| j.name.as_str())
+            .collect();
+        let _ = writeln!(out, "    joints:                     {}", names.join(" "));
         let rows = [
             ("max |tracking error| [rad]", &s.max_tracking_error),
             ("integration error    [rad]", &s.integration_error),

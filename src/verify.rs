@@ -79,6 +79,8 @@ impl serde::Serialize for Bounded {
 pub struct Violation {
     /// Joint (1-based); 0 for an interval.
     pub joint: usize,
+    /// The joint's name; empty for an interval.
+    pub joint_name: String,
     /// What.
     pub quantity: Bounded,
     /// Its value (SI); NaN (`null`) when it is not finite.
@@ -492,6 +494,7 @@ pub fn verify(problem: &Problem, traj: &Trajectory) -> Verification {
             if exceeds(p.value, limit[j]) {
                 let mut v = violation(
                     j + 1,
+                    &problem.arm.joints[j].name,
                     Bounded::Limit(quantity),
                     problem.arm.is_prismatic(j),
                     p,
@@ -502,7 +505,12 @@ pub fn verify(problem: &Problem, traj: &Trajectory) -> Verification {
                     .iter()
                     .find(|u| u.quantity == quantity && u.joint == j)
                 {
-                    v.message = u.message(traj, limit[j], problem.arm.is_prismatic(j));
+                    v.message = u.message(
+                        traj,
+                        &problem.arm.joints[j].name,
+                        limit[j],
+                        problem.arm.is_prismatic(j),
+                    );
                 }
                 violations.push(v);
             }
@@ -549,7 +557,8 @@ pub fn verify(problem: &Problem, traj: &Trajectory) -> Verification {
             if over.is_nan() || over > tol {
                 let p = range[k];
                 let prismatic = problem.arm.is_prismatic(j);
-                let mut v = violation(j + 1, Bounded::Position, prismatic, p, bound, knots);
+                let name = &problem.arm.joints[j].name;
+                let mut v = violation(j + 1, name, Bounded::Position, prismatic, p, bound, knots);
                 let side = if k == 1 {
                     "above its upper"
                 } else {
@@ -558,8 +567,7 @@ pub fn verify(problem: &Problem, traj: &Trajectory) -> Verification {
                 let unit = if prismatic { "m" } else { "rad" };
                 v.message = if p.value.is_finite() {
                     format!(
-                        "joint {}: position {} {unit} is {side} limit {} {unit} by {} {unit} on segment {} (t = {}-{} s, worst at t = {} s)",
-                        j + 1,
+                        "{name}: position {} {unit} is {side} limit {} {unit} by {} {unit} on segment {} (t = {}-{} s, worst at t = {} s)",
                         format::num(p.value),
                         format::num(bound),
                         format::digits(over, 5),
@@ -570,8 +578,7 @@ pub fn verify(problem: &Problem, traj: &Trajectory) -> Verification {
                     )
                 } else {
                     format!(
-                        "joint {}: position is not finite on segment {}: it cannot be checked against its limits",
-                        j + 1,
+                        "{name}: position is not finite on segment {}: it cannot be checked against its limits",
                         p.segment + 1
                     )
                 };
@@ -592,7 +599,7 @@ pub fn verify(problem: &Problem, traj: &Trajectory) -> Verification {
                 segment: i,
                 time: knots[i],
             };
-            let mut v = violation(0, Bounded::Interval, false, p, h_min, knots);
+            let mut v = violation(0, "", Bounded::Interval, false, p, h_min, knots);
             v.message = format!(
                 "interval {}: {} s is below min_interval {} s (t = {}-{} s)",
                 i + 1,
@@ -696,7 +703,7 @@ fn unbounded(problem: &Problem, traj: &Trajectory) -> Vec<Unbounded> {
 
 impl Unbounded {
     /// The violation's sentence.
-    fn message(&self, traj: &Trajectory, limit: f64, prismatic: bool) -> String {
+    fn message(&self, traj: &Trajectory, name: &str, limit: f64, prismatic: bool) -> String {
         let at = |knot: usize| match traj.origin() {
             crate::trajectory::Origin::File { lead_in, .. } => {
                 match knot.checked_sub(usize::from(*lead_in)) {
@@ -741,8 +748,7 @@ impl Unbounded {
             format!("{} points", self.count)
         };
         format!(
-            "joint {}: {} is unbounded at {points} ({what}, {} {unit}, is at {} (t = {} s): {cause}); it breaks the limit {} {}",
-            self.joint + 1,
+            "{name}: {} is unbounded at {points} ({what}, {} {unit}, is at {} (t = {} s): {cause}); it breaks the limit {} {}",
             self.quantity.name(),
             format::num(self.size),
             at(self.knot),
@@ -761,6 +767,7 @@ pub fn exceeds(value: f64, limit: f64) -> bool {
 
 fn violation(
     joint: usize,
+    name: &str,
     quantity: Bounded,
     prismatic: bool,
     p: Peak,
@@ -776,7 +783,7 @@ fn violation(
     let message = if p.value.is_finite() {
         let over = 100.0 * (p.value / limit - 1.0);
         format!(
-            "joint {joint}: {} {} {unit} exceeds limit {} {unit} by {} % on segment {} (t = {}-{} s, worst at t = {} s)",
+            "{name}: {} {} {unit} exceeds limit {} {unit} by {} % on segment {} (t = {}-{} s, worst at t = {} s)",
             quantity.name(),
             format::num(p.value),
             format::num(limit),
@@ -788,7 +795,7 @@ fn violation(
         )
     } else {
         format!(
-            "joint {joint}: {} is not finite on segment {} (t = {}-{} s): it cannot be checked against its limit {} {unit}",
+            "{name}: {} is not finite on segment {} (t = {}-{} s): it cannot be checked against its limit {} {unit}",
             quantity.name(),
             p.segment + 1,
             format::time(seg[0]),
@@ -798,6 +805,7 @@ fn violation(
     };
     Violation {
         joint,
+        joint_name: name.to_string(),
         quantity,
         value: p.value,
         limit,

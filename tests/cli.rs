@@ -79,7 +79,7 @@ fn published_plans_exit_1_naming_their_violations() {
         assert!(found, "{name}: {}", v["violations"]);
         let (_, text, _) = armcheck(&["plan", &format!("scenarios/published/{name}.toml")]);
         assert!(
-            text.contains(&format!("joint {joint}: {quantity}")) && text.contains("exceeds limit"),
+            text.contains(&format!("j{joint}: {quantity}")) && text.contains("exceeds limit"),
             "{text}"
         );
     }
@@ -165,7 +165,7 @@ fn run_exits_1_when_a_check_fails() {
         dir.to_str().unwrap(),
     ]);
     assert_eq!(code, 1);
-    assert!(stdout.contains("[FAIL] joint 1: torque 503.2"), "{stdout}");
+    assert!(stdout.contains("[FAIL] j1: torque 503.2"), "{stdout}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

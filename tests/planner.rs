@@ -252,12 +252,12 @@ fn gravity_above_the_torque_limit_at_the_start_is_diagnosed() {
     // The text says why first, and that what follows is no plan; the diagnosis once.
     let text = armcheck::report::plan_text("p2", &p);
     let lines: Vec<&str> = text.lines().collect();
-    assert!(lines[1].starts_with("  diagnosis: joint 1"), "{text}");
+    assert!(lines[1].starts_with("  diagnosis: j1: "), "{text}");
     assert!(lines[2].contains("not a plan"), "{text}");
     assert_eq!(text.matches("diagnosis:").count(), 1, "{text}");
     let d = p.diagnosis.expect("an infeasible plan is diagnosed");
     assert!(
-        d.contains("joint 1") && d.contains("gravity torque") && d.contains("point 1"),
+        d.starts_with("j1: ") && d.contains("gravity torque") && d.contains("point 1"),
         "{d}"
     );
 }
@@ -281,7 +281,7 @@ fn fixed_interval_below_min_interval_is_a_violation() {
 fn planning_is_deterministic() {
     let sc = load("p1-2r-three-points-point-mass");
     let strip = |p: &Plan| {
-        let mut v = serde_json::to_value(report::plan_report(&sc.name, p)).unwrap();
+        let mut v = serde_json::to_value(report::plan_report(&sc.name, p, &sc.notes)).unwrap();
         v.as_object_mut().unwrap().remove("solve_time_s");
         serde_json::to_string(&v).unwrap()
     };

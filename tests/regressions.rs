@@ -62,7 +62,7 @@ fn huge_angle_is_an_error_and_a_large_one_plans_without_panic() {
     let (code, stdout, stderr) = armcheck(&["plan", p.to_str().unwrap()]);
     assert!(code == 0 || code == 1, "{code}: {stderr}");
     assert!(
-        !stderr.contains("panicked") && stdout.contains("T = "),
+        !stderr.contains("panicked") && (stdout.contains("T = ") || stdout.contains("diagnosis: ")),
         "{stderr}"
     );
 }

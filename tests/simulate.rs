@@ -72,10 +72,10 @@ fn full_torque_plans_track_and_report_their_saturation() {
 #[test]
 fn published_plans_fail_naming_the_violated_limit() {
     let cases = [
-        ("p1-thesis", "joint 2: jerk"),
-        ("p2-thesis", "joint 1: torque"),
-        ("p2-bianco-piazzi", "joint 1: torque"),
-        ("p3-thesis", "joint 1: velocity"),
+        ("p1-thesis", "j2: jerk"),
+        ("p2-thesis", "j1: torque"),
+        ("p2-bianco-piazzi", "j1: torque"),
+        ("p3-thesis", "j1: velocity"),
         ("p3-lu-alcpso", "jerk"),
     ];
     for (name, fragment) in cases {
@@ -137,7 +137,7 @@ fn mismatch_scenarios_behave_as_declared() {
         .unwrap()
         .message;
     assert!(
-        msg.starts_with("joint ") && msg.contains("rad > 0.001 rad at t = "),
+        (msg.starts_with("j1: ") || msg.starts_with("j2: ")) && msg.contains("rad > 0.001 rad at t = "),
         "{msg}"
     );
 }

@@ -173,7 +173,7 @@ fn ruckig_at_its_switch_times_holds_its_limits_and_fails_one_set_5_percent_below
     assert_eq!(violations[0]["quantity"], "jerk");
     let message = violations[0]["message"].as_str().unwrap();
     assert!(
-        message.starts_with("joint 2: jerk ") && message.contains("by 5.26"),
+        message.starts_with("joint2: jerk ") && message.contains("by 5.26"),
         "{message}"
     );
 }
@@ -234,7 +234,7 @@ fn a_positions_only_trajectory_has_unbounded_acceleration_at_its_points() {
         .map(|v| v["message"].as_str().unwrap())
         .collect();
     assert!(
-        m.iter().any(|m| m.starts_with("joint 1: acceleration is unbounded at ")
+        m.iter().any(|m| m.starts_with("joint1: acceleration is unbounded at ")
             && m.contains(" points (the velocity jumps there; the largest jump, 0.6833333 rad/s, is at point 34 (t = 5.6083 s): linear interpolation)")),
         "{m:?}"
     );

@@ -70,7 +70,7 @@ fn pinocchio_agrees_on_every_shipped_arm() {
         // The P3 twin plans from TOML: its arm is loaded from the URDF here.
         let mut arm = if urdf.ends_with("p3-3r.urdf") {
             let text = std::fs::read_to_string(format!("scenarios/arms/{urdf}")).unwrap();
-            armcheck::model::urdf::chain(&text, None, None).unwrap().arm
+            armcheck::model::urdf::chain(&text, &Default::default()).unwrap().arm
         } else {
             sc.arm.clone()
         };
@@ -248,8 +248,8 @@ fn unsupported_urdf_elements_are_errors_naming_element_and_line() {
         "",
     );
     assert!(e.message.contains("branches") && e.line == 3, "{e}");
-    // With tip_link on one branch, the other moving branch is still an error: not serial.
-    let e = urdf_error(
+    // With tip_link on one branch, the other one hangs off the base: ignored, and said so.
+    let path = write_case(
         "branch-tip",
         &format!(
             "{three}\n{}\n{}",
@@ -258,7 +258,13 @@ fn unsupported_urdf_elements_are_errors_naming_element_and_line() {
         ),
         "tip_link = \"b\"",
     );
-    assert!(e.field.contains("joint \"j2\"") && e.line == 7, "{e}");
+    let sc = scenario::load(&path).unwrap();
+    assert_eq!(sc.num_joints(), 1);
+    assert!(
+        sc.notes.iter().any(|n| n.contains("\"j2\"") && n.contains("base")),
+        "{:?}",
+        sc.notes
+    );
     let missing = format!("{links}\n{}", joint("j", "revolute", "nowhere", ""));
     let e = urdf_error("missing", &missing, "");
     assert!(e.message.contains("\"nowhere\"") && e.line == 5, "{e}");
@@ -531,7 +537,7 @@ fn visuals_out_of_range_are_left_out() {
         )
     };
     let drawn = |geometry: &str| {
-        armcheck::model::urdf::chain(&visual(geometry), None, None)
+        armcheck::model::urdf::chain(&visual(geometry), &Default::default())
             .unwrap()
             .visuals[0]
             .len()

@@ -34,6 +34,7 @@ use smallvec::SmallVec;
 
 use crate::scalar::Real;
 
+pub mod package;
 pub mod urdf;
 
 /// One rigid link of a planar chain (SI units): the `[arm] links` form of a chain.

@@ -62,43 +62,36 @@ pub struct Visual {
     pub rgba: Option<[f64; 4]>,
 }
 
-/// What the recordings draw of a URDF arm: every body's visuals and the folder mesh files are
-/// looked up in.
+/// What the recordings draw of a URDF arm: every body's visuals and where their mesh files
+/// are.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ArmVisuals {
     /// Per joint, its body's visuals in the body's frame.
     pub bodies: Vec<Vec<Visual>>,
     /// The base's visuals, in the base frame.
     pub base: Vec<Visual>,
-    /// The URDF file's folder.
-    pub dir: std::path::PathBuf,
+    /// Each mesh file name of the URDF that was found, and where
+    /// ([`crate::model::package`]).
+    pub meshes: std::collections::BTreeMap<String, std::path::PathBuf>,
 }
 
 impl ArmVisuals {
-    /// The file a mesh `filename` of the URDF names, if it is there: a path relative to the
-    /// URDF's folder, a `file://` path, or a `package://NAME/rest` found as `rest` in the URDF's
-    /// folder or one of its two parents.
+    /// The file a mesh `filename` of the URDF names, if it was found.
     pub fn mesh_file(&self, filename: &str) -> Option<std::path::PathBuf> {
-        let candidates: Vec<std::path::PathBuf> =
-            if let Some(rest) = filename.strip_prefix("package://") {
-                let rest = rest.split_once('/').map_or("", |(_, r)| r);
-                let mut dirs = vec![self.dir.clone()];
-                if let Some(p) = self.dir.parent() {
-                    dirs.push(p.to_path_buf());
-                    if let Some(pp) = p.parent() {
-                        dirs.push(pp.to_path_buf());
-                    }
-                }
-                dirs.into_iter().map(|d| d.join(rest)).collect()
-            } else if let Some(abs) = filename.strip_prefix("file://") {
-                vec![std::path::PathBuf::from(abs)]
-            } else {
-                vec![self.dir.join(filename)]
-            };
-        candidates.into_iter().find(|p| {
-            std::fs::metadata(p)
-                .is_ok_and(|m| m.is_file() && m.len() <= crate::bounds::MAX_MESH_BYTES)
-        })
+        self.meshes.get(filename).cloned()
+    }
+
+    /// Every mesh file name the visuals use, in order.
+    pub fn mesh_names(bodies: &[Vec<Visual>], base: &[Visual]) -> Vec<String> {
+        bodies
+            .iter()
+            .flatten()
+            .chain(base)
+            .filter_map(|v| match &v.shape {
+                Shape::Mesh(f, _) => Some(f.clone()),
+                _ => None,
+            })
+            .collect()
     }
 }
 
@@ -113,6 +106,12 @@ pub struct UrdfChain {
     pub visuals: Vec<Vec<Visual>>,
     /// Visuals of the base and the links fixed to it, in the base frame.
     pub base_visuals: Vec<Visual>,
+    /// Per joint, its `<dynamics>` damping (N m s/rad or N s/m) and friction (N m or N).
+    pub dynamics: Vec<[f64; 2]>,
+    /// The moving joints off the chain, locked.
+    pub locked: Vec<LockedJoint>,
+    /// What was locked, folded and ignored, for people.
+    pub notes: Vec<String>,
 }
 
 /// The 1-based line of the `<tag ... name="name"` element in `text`, 0 if not found.
@@ -286,6 +285,43 @@ impl Loader<'_> {
         self.robot.joints.iter().find(|j| j.child.link == link)
     }
 
+    /// A joint's origin, checked: finite, offsets within a link's longest.
+    fn origin(&self, j: &urdf_rs::Joint) -> Result<Isometry3<f64>, UrdfError> {
+        let o = &j.origin;
+        let ok = o.xyz.0.iter().chain(&o.rpy.0).all(|v| v.is_finite())
+            && o.xyz.0.iter().all(|v| v.abs() <= bounds::LINK_LENGTH[1]);
+        if !ok {
+            return Err(self.err(
+                "joint",
+                &j.name,
+                format!(
+                    "<origin> needs finite values, offsets of at most {} m",
+                    crate::format::num(bounds::LINK_LENGTH[1])
+                ),
+            ));
+        }
+        Ok(isometry(o))
+    }
+
+    /// Whether a moving joint lies anywhere below `link` (bounded: a hostile file may loop).
+    fn moves_below(&self, link: &str) -> bool {
+        let mut stack = vec![link.to_string()];
+        let mut seen = 0;
+        while let Some(at) = stack.pop() {
+            seen += 1;
+            if seen > self.robot.links.len() {
+                return false;
+            }
+            for j in self.children(&at) {
+                if j.joint_type != urdf_rs::JointType::Fixed {
+                    return true;
+                }
+                stack.push(j.child.link.clone());
+            }
+        }
+        false
+    }
+
     /// A link's mass properties in its own frame, checked.
     fn mass(&self, link: &urdf_rs::Link) -> Result<Body, UrdfError> {
         let inertial = &link.inertial;
@@ -381,29 +417,12 @@ impl Loader<'_> {
             })
             .collect()
     }
-
-    /// The links fixed (through fixed joints only) to `link`, each with its pose in `link`'s
-    /// frame, `link` itself first.
-    fn fixed_subtree(&self, link: &str) -> Vec<(&urdf_rs::Link, Isometry3<f64>)> {
-        let mut out = Vec::new();
-        let mut stack = vec![(link.to_string(), Isometry3::identity())];
-        while let Some((name, pose)) = stack.pop() {
-            if let Some(l) = self.link(&name) {
-                out.push((l, pose));
-            }
-            for j in self.children(&name) {
-                if j.joint_type == urdf_rs::JointType::Fixed {
-                    stack.push((j.child.link.clone(), pose * isometry(&j.origin)));
-                }
-            }
-        }
-        out
-    }
 }
 
-/// The chain of the URDF `text` from `base` to `tip` (link names; defaults as in the module
+/// The chain of the URDF `text` cut as `options` say (defaults as in the module
 /// documentation).
-pub fn chain(text: &str, base: Option<&str>, tip: Option<&str>) -> Result<UrdfChain, UrdfError> {
+pub fn chain(text: &str, options: &ChainOptions) -> Result<UrdfChain, UrdfError> {
+    let (base, tip) = (options.base.as_deref(), options.tip.as_deref());
     let whole = |message: String| UrdfError {
         line: 0,
         element: String::new(),
@@ -508,36 +527,39 @@ pub fn chain(text: &str, base: Option<&str>, tip: Option<&str>) -> Result<UrdfCh
             path.reverse();
         }
         None => {
+            // Onward along the one child whose subtree has a moving joint; fixed leaves fold.
             let mut at = base.clone();
             loop {
-                let moving: Vec<&urdf_rs::Joint> = l.children(&at).collect();
-                let next = match moving.as_slice() {
-                    [] => break,
+                let onward: Vec<&urdf_rs::Joint> = l
+                    .children(&at)
+                    .filter(|j| j.joint_type != urdf_rs::JointType::Fixed || l.moves_below(&j.child.link))
+                    .collect();
+                let next = match onward.as_slice() {
+                    // Nothing moves below: on along a lone child, or the one child that has
+                    // children of its own (fixed leaves beside it fold).
+                    [] => {
+                        let all: Vec<&urdf_rs::Joint> = l.children(&at).collect();
+                        let deeper: Vec<&urdf_rs::Joint> = all
+                            .iter()
+                            .copied()
+                            .filter(|j| l.children(&j.child.link).next().is_some())
+                            .collect();
+                        match (all.as_slice(), deeper.as_slice()) {
+                            ([one], _) | (_, [one]) => *one,
+                            _ => break,
+                        }
+                    }
                     [one] => *one,
                     many => {
-                        // Several children: the chain continues only if all but one are fixed
-                        // leaves hanging off it (folded in below).
-                        let onward: Vec<&&urdf_rs::Joint> = many
-                            .iter()
-                            .filter(|j| {
-                                j.joint_type != urdf_rs::JointType::Fixed
-                                    || l.children(&j.child.link).next().is_some()
-                            })
-                            .collect();
-                        match onward.as_slice() {
-                            [one] => **one,
-                            [] => break,
-                            _ => {
-                                return Err(l.err(
-                                    "link",
-                                    &at,
-                                    format!(
-                                        "the tree branches here (joints {}); name the chain's end with `tip_link`",
-                                        many.iter().map(|j| format!("\"{}\"", j.name)).collect::<Vec<_>>().join(", ")
-                                    ),
-                                ));
-                            }
-                        }
+                        return Err(l.err(
+                            "link",
+                            &at,
+                            format!(
+                                "the tree branches here into {} parts that move (joints {}); name the chain's end with `tip_link` (\"{at}\" keeps them all, locked, as payload)",
+                                many.len(),
+                                many.iter().map(|j| format!("\"{}\"", j.name)).collect::<Vec<_>>().join(", ")
+                            ),
+                        ));
                     }
                 };
                 if path.len() > l.robot.joints.len() {
@@ -548,7 +570,7 @@ pub fn chain(text: &str, base: Option<&str>, tip: Option<&str>) -> Result<UrdfCh
             }
         }
     }
-    // Every joint on the path, and every moving joint hanging off it, must be one we model.
+    // Every joint on the path must be one we model.
     for j in &path {
         use urdf_rs::JointType as T;
         match j.joint_type {
@@ -558,7 +580,7 @@ pub fn chain(text: &str, base: Option<&str>, tip: Option<&str>) -> Result<UrdfCh
                     "joint",
                     &j.name,
                     format!(
-                        "type {:?} is not supported (revolute, continuous, prismatic and fixed joints are)",
+                        "type {:?} is not supported on the chain (revolute, continuous, prismatic and fixed joints are)",
                         j.joint_type
                     )
                     .to_lowercase(),
@@ -566,69 +588,48 @@ pub fn chain(text: &str, base: Option<&str>, tip: Option<&str>) -> Result<UrdfCh
             }
         }
         if j.mimic.is_some() {
-            return Err(l.err("joint", &j.name, "mimic joints are not supported".into()));
-        }
-        let origin_ok = j
-            .origin
-            .xyz
-            .0
-            .iter()
-            .chain(&j.origin.rpy.0)
-            .all(|v| v.is_finite())
-            && j.origin
-                .xyz
-                .0
-                .iter()
-                .all(|v| v.abs() <= bounds::LINK_LENGTH[1]);
-        if !origin_ok {
             return Err(l.err(
                 "joint",
                 &j.name,
-                format!(
-                    "<origin> needs finite values, offsets of at most {} m",
-                    crate::format::num(bounds::LINK_LENGTH[1])
-                ),
+                "mimic joints are not supported on the chain".into(),
             ));
         }
     }
-    let on_path = |name: &str| path.iter().any(|j| j.name == name);
-    for j in &path {
-        for side in l.children(&j.parent.link) {
-            if !on_path(&side.name) && side.joint_type != urdf_rs::JointType::Fixed {
-                return Err(l.err(
-                    "joint",
-                    &side.name,
-                    format!(
-                        "moves a branch off the chain at link \"{}\": a branching tree is not a serial chain (choose base_link and tip_link on one branch)",
-                        j.parent.link
-                    ),
-                ));
-            }
-        }
-    }
-    let actuated = path
+    let actuated: Vec<&urdf_rs::Joint> = path
         .iter()
+        .copied()
         .filter(|j| j.joint_type != urdf_rs::JointType::Fixed)
-        .count();
-    if !(1..=bounds::MAX_JOINTS).contains(&actuated) {
+        .collect();
+    if !(1..=bounds::MAX_JOINTS).contains(&actuated.len()) {
         return Err(whole(format!(
-            "the chain from \"{base}\" needs from 1 to {} revolute, continuous or prismatic joints, has {actuated}",
-            bounds::MAX_JOINTS
+            "the chain from \"{base}\" needs from 1 to {} revolute, continuous or prismatic joints, has {}",
+            bounds::MAX_JOINTS,
+            actuated.len()
         )));
     }
+    let tip_link = path.last().map_or(base.clone(), |j| j.child.link.clone());
+    let folder = Folder {
+        l,
+        chain: actuated.iter().map(|j| j.name.as_str()).collect(),
+        tip: &tip_link,
+        options,
+    };
+    for (name, _) in &options.locked {
+        folder.check_lock_request(name, &base)?;
+    }
 
-    // Walk the path: `pending` is the frame reached since the last moving joint's body.
+    // The base and what hangs off it carry no dynamics; their visuals are drawn.
+    let base_segment = folder.segment(&base, Place::Base)?;
+    let mut locked = base_segment.locked;
+    let base_visuals = base_segment.visuals;
     let mut joints: Vec<Joint> = Vec::new();
     let mut limits = Vec::new();
     let mut visuals: Vec<Vec<Visual>> = Vec::new();
-    let mut base_visuals = Vec::new();
+    let mut dynamics = Vec::new();
+    // `pending`: the frame reached since the last moving joint's body (fixed joints on the path).
     let mut pending = Isometry3::identity();
-    // The base and what is fixed to it carry no dynamics; their visuals are drawn.
-    for (link, pose) in l.fixed_subtree(&base) {
-        base_visuals.extend(l.visuals(link, &pose));
-    }
     for j in &path {
-        let origin = pending * isometry(&j.origin);
+        let origin = pending * l.origin(j)?;
         if j.joint_type == urdf_rs::JointType::Fixed {
             pending = origin;
             continue;
@@ -652,16 +653,14 @@ pub fn chain(text: &str, base: Option<&str>, tip: Option<&str>) -> Result<UrdfCh
         } else {
             JointKind::Revolute
         };
-        // The body: the child link and everything fixed to it (not the chain's next joint).
-        let mut body = Body::NONE;
-        let mut body_visuals = Vec::new();
-        for (link, pose) in l.fixed_subtree(&j.child.link) {
-            body = body.with(&l.mass(link)?, &pose);
-            body_visuals.extend(l.visuals(link, &pose));
-        }
+        // The body: the child link and everything that moves with it (fixed links, locked
+        // branches, what lies past the tip), not the chain's next joint.
+        let segment = folder.segment(&j.child.link, Place::Body(joints.len()))?;
+        let mut body = segment.body;
         // Symmetric up to the rounding of the rotations; make it exactly so.
         let inertia = matrix(body.inertia);
         body.inertia = array((inertia + inertia.transpose()) * 0.5);
+        locked.extend(segment.locked);
         let rotation = origin.rotation.to_rotation_matrix().into_inner();
         let rotation = (rotation != Matrix3::identity()).then(|| array(rotation));
         joints.push(Joint {
@@ -673,24 +672,445 @@ pub fn chain(text: &str, base: Option<&str>, tip: Option<&str>) -> Result<UrdfCh
             body,
             armature: 0.0,
         });
-        visuals.push(body_visuals);
+        visuals.push(segment.visuals);
         limits.push(joint_limits(l, j, kind)?);
+        dynamics.push(joint_dynamics(l, j)?);
         pending = Isometry3::identity();
     }
     // Links fixed beyond the last moving joint were folded into its body; the tip is where
     // the path ends.
     let tip = pending.translation.vector.into();
+    let arm = Arm {
+        joints,
+        tip,
+        gravity: [0.0, 0.0, -9.81],
+        planar: None,
+    };
+    let notes = lock_notes(&arm, &locked, &tip_link, options.beyond_tip);
     Ok(UrdfChain {
-        arm: Arm {
-            joints,
-            tip,
-            gravity: [0.0, 0.0, -9.81],
-            planar: None,
-        },
+        arm,
         limits,
         visuals,
         base_visuals,
+        dynamics,
+        locked,
+        notes,
     })
+}
+
+/// How bodies behind moving joints past the tip enter the chain (`[arm] beyond_tip`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BeyondTip {
+    /// Locked at their stated position and folded rigidly into the last body (a gripper's
+    /// fingers are payload).
+    #[default]
+    Fold,
+    /// Left out of the dynamics (drawn, carrying no mass).
+    Ignore,
+}
+
+/// How the chain is cut from the tree.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ChainOptions {
+    /// The chain's first link (default: the tree's root).
+    pub base: Option<String>,
+    /// The chain's last link (default: the end of the one branch with moving joints).
+    pub tip: Option<String>,
+    /// Positions of joints off the chain, by name, in the file's unit: revolute and continuous
+    /// joints' times `angle` (rad per unit), prismatic joints' in m. Unnamed ones are locked at
+    /// zero, or at the nearer position limit when zero is outside them.
+    pub locked: Vec<(String, f64)>,
+    /// Radians per unit of the locked angles.
+    pub angle: f64,
+    /// Bodies past the tip: folded or ignored.
+    pub beyond_tip: BeyondTip,
+}
+
+impl Default for ChainOptions {
+    /// The whole tree's one chain, nothing locked by name, angles in rad, bodies past the tip
+    /// folded.
+    fn default() -> Self {
+        Self {
+            base: None,
+            tip: None,
+            locked: Vec::new(),
+            angle: 1.0,
+            beyond_tip: BeyondTip::Fold,
+        }
+    }
+}
+
+/// Where a locked joint is, which decides what becomes of the bodies behind it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Place {
+    /// Hanging off the base or a link fixed to it: it cannot change the chain's dynamics, so
+    /// its bodies are drawn only.
+    Base,
+    /// Off the chain at the body of chain joint `k` (0-based), before the tip: folded there.
+    Body(usize),
+}
+
+/// A moving joint off the chain, locked.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct LockedJoint {
+    /// The URDF joint's name.
+    pub name: String,
+    /// Its locked position (rad or m; 0 for a floating, planar or spherical joint: its
+    /// origin).
+    pub position: f64,
+    /// Whether it slides (its position is in m).
+    pub prismatic: bool,
+    /// Off the base, or at which chain joint's body.
+    pub place: Place,
+    /// Whether it lies past the tip link.
+    pub past_tip: bool,
+    /// The mass behind it (kg): folded into the body at `place`, or ignored (off the base;
+    /// past the tip with `beyond_tip = "ignore"`).
+    pub mass: f64,
+    /// Whether that mass is in the dynamics.
+    pub folded: bool,
+    /// The locked joint it lies behind, if any (whose mass then includes this one's).
+    pub behind: Option<String>,
+}
+
+/// What one walk of the tree gathers: the mass and visuals of everything that moves with one
+/// body.
+struct Segment {
+    body: Body,
+    visuals: Vec<Visual>,
+    locked: Vec<LockedJoint>,
+}
+
+/// Walks the tree off the chain, locking what moves there.
+struct Folder<'a, 'b> {
+    l: &'a Loader<'b>,
+    /// The chain's moving joints.
+    chain: Vec<&'a str>,
+    tip: &'a str,
+    options: &'a ChainOptions,
+}
+
+impl Folder<'_, '_> {
+    /// A `[arm] locked` entry must name a moving joint off the chain, below the base.
+    fn check_lock_request(&self, name: &str, base: &str) -> Result<(), UrdfError> {
+        let l = self.l;
+        let Some(j) = l.robot.joints.iter().find(|j| j.name == name) else {
+            return Err(UrdfError {
+                line: 0,
+                element: String::new(),
+                message: format!("`locked` names joint \"{name}\", which the URDF does not have"),
+            });
+        };
+        use urdf_rs::JointType as T;
+        let why = if self.chain.contains(&name) {
+            Some("is a joint of the chain: it moves, it cannot be locked".to_string())
+        } else if matches!(
+            j.joint_type,
+            T::Fixed | T::Floating | T::Planar | T::Spherical
+        ) {
+            Some(format!(
+                "is a {} joint: only revolute, continuous and prismatic joints take a locked position",
+                format!("{:?}", j.joint_type).to_lowercase()
+            ))
+        } else if let Some(m) = &j.mimic {
+            Some(format!(
+                "mimics joint \"{}\": lock that one (this one follows it)",
+                m.joint
+            ))
+        } else if !self.below(&j.parent.link, base) {
+            Some(format!(
+                "is not below base_link \"{base}\": nothing there moves with the chain"
+            ))
+        } else {
+            None
+        };
+        match why {
+            Some(why) => Err(l.err("joint", name, format!("`locked`: this joint {why}"))),
+            None => Ok(()),
+        }
+    }
+
+    /// Whether `link` is `base` or below it.
+    fn below(&self, link: &str, base: &str) -> bool {
+        let mut at = link.to_string();
+        for _ in 0..=self.l.robot.joints.len() {
+            if at == base {
+                return true;
+            }
+            match self.l.parent_joint(&at) {
+                Some(j) => at = j.parent.link.clone(),
+                None => return false,
+            }
+        }
+        false
+    }
+
+    /// The position joint `j` (off the chain) is locked at, in SI.
+    fn lock_position(&self, j: &urdf_rs::Joint) -> Result<f64, UrdfError> {
+        use urdf_rs::JointType as T;
+        if matches!(j.joint_type, T::Floating | T::Planar | T::Spherical) {
+            return Ok(0.0);
+        }
+        if let Some(m) = &j.mimic {
+            let Some(master) = self.l.robot.joints.iter().find(|o| o.name == m.joint) else {
+                return Err(self.l.err(
+                    "joint",
+                    &j.name,
+                    format!("mimics joint \"{}\", which the URDF does not have", m.joint),
+                ));
+            };
+            if self.chain.contains(&master.name.as_str()) || master.mimic.is_some() {
+                return Err(self.l.err(
+                    "joint",
+                    &j.name,
+                    format!(
+                        "off the chain, it mimics joint \"{}\" (a chain joint or another mimic joint): its bodies would move with that joint, which a serial chain cannot model",
+                        master.name
+                    ),
+                ));
+            }
+            let value = self.lock_position(master)? * m.multiplier.unwrap_or(1.0)
+                + m.offset.unwrap_or(0.0);
+            return finite_lock(self.l, j, value);
+        }
+        let prismatic = j.joint_type == T::Prismatic;
+        let given = self
+            .options
+            .locked
+            .iter()
+            .find(|(name, _)| *name == j.name)
+            .map(|(_, v)| if prismatic { *v } else { v * self.options.angle });
+        let limits = joint_limits(
+            self.l,
+            j,
+            if prismatic {
+                JointKind::Prismatic
+            } else {
+                JointKind::Revolute
+            },
+        )?;
+        let value = match (given, limits.position) {
+            (Some(v), Some([lo, hi])) if !(lo..=hi).contains(&v) => {
+                return Err(self.l.err(
+                    "joint",
+                    &j.name,
+                    format!(
+                        "`locked` puts it at {} {}, outside its position limits [{}, {}]",
+                        crate::format::num(v),
+                        if prismatic { "m" } else { "rad" },
+                        crate::format::num(lo),
+                        crate::format::num(hi)
+                    ),
+                ));
+            }
+            (Some(v), _) => v,
+            (None, Some([lo, hi])) => 0.0f64.clamp(lo, hi),
+            (None, None) => 0.0,
+        };
+        finite_lock(self.l, j, value)
+    }
+
+    /// Everything that moves with `start`'s link: the links reached through any joint but the
+    /// chain's moving ones, moving joints locked. `place` says whose body that is.
+    fn segment(&self, start: &str, place: Place) -> Result<Segment, UrdfError> {
+        let l = self.l;
+        let mut out = Segment {
+            body: Body::NONE,
+            visuals: Vec::new(),
+            locked: Vec::new(),
+        };
+        // (link, pose in the start's frame, past the tip, carries mass, locked ancestors)
+        let mut stack = vec![(
+            start.to_string(),
+            Isometry3::identity(),
+            start == self.tip,
+            place != Place::Base,
+            Vec::<usize>::new(),
+        )];
+        let mut visited = 0usize;
+        while let Some((name, pose, past_tip, massive, under)) = stack.pop() {
+            visited += 1;
+            if visited > l.robot.links.len() {
+                return Err(l.err("link", &name, "the joints form a cycle".into()));
+            }
+            let Some(link) = l.link(&name) else { continue };
+            let mass = l.mass(link)?;
+            if massive {
+                out.body = out.body.with(&mass, &pose);
+            }
+            for &k in &under {
+                out.locked[k].mass += mass.mass;
+            }
+            out.visuals.extend(l.visuals(link, &pose));
+            for j in l.children(&name) {
+                if self.chain.contains(&j.name.as_str()) {
+                    continue;
+                }
+                let child_past_tip = past_tip || j.child.link == self.tip;
+                let mut origin = pose * l.origin(j)?;
+                if j.joint_type == urdf_rs::JointType::Fixed {
+                    stack.push((j.child.link.clone(), origin, child_past_tip, massive, under.clone()));
+                    continue;
+                }
+                let position = self.lock_position(j)?;
+                let prismatic = j.joint_type == urdf_rs::JointType::Prismatic;
+                let axis = Vector3::from(j.axis.xyz.0);
+                let norm = axis.norm();
+                if position != 0.0 {
+                    if !(norm.is_finite() && norm > 1e-9) {
+                        return Err(l.err(
+                            "joint",
+                            &j.name,
+                            "<axis> must be a finite, non-zero vector".into(),
+                        ));
+                    }
+                    let axis = axis / norm;
+                    origin *= if prismatic {
+                        Isometry3::from_parts(
+                            Translation3::from(axis * position),
+                            UnitQuaternion::identity(),
+                        )
+                    } else {
+                        Isometry3::rotation(axis * position)
+                    };
+                }
+                // Past the tip it folds unless asked otherwise; off the base it never does.
+                let folds = massive && !(past_tip && self.options.beyond_tip == BeyondTip::Ignore);
+                let mut inner = under.clone();
+                inner.push(out.locked.len());
+                out.locked.push(LockedJoint {
+                    name: j.name.clone(),
+                    position,
+                    prismatic,
+                    place,
+                    past_tip,
+                    mass: 0.0,
+                    folded: folds,
+                    behind: under.last().map(|&k| out.locked[k].name.clone()),
+                });
+                stack.push((j.child.link.clone(), origin, past_tip, folds, inner));
+            }
+        }
+        Ok(out)
+    }
+}
+
+fn finite_lock(l: &Loader<'_>, j: &urdf_rs::Joint, value: f64) -> Result<f64, UrdfError> {
+    if value.is_finite() && value.abs() <= bounds::MAX_ANGLE {
+        Ok(value)
+    } else {
+        Err(l.err(
+            "joint",
+            &j.name,
+            format!(
+                "its locked position {} must be finite and within {} of zero",
+                crate::format::num(value),
+                crate::format::num(bounds::MAX_ANGLE)
+            ),
+        ))
+    }
+}
+
+/// The notes a user reads about what was locked, folded and ignored.
+fn lock_notes(arm: &Arm, locked: &[LockedJoint], tip: &str, beyond: BeyondTip) -> Vec<String> {
+    let num = crate::format::num;
+    let list = |items: &[&LockedJoint]| {
+        items
+            .iter()
+            .map(|j| {
+                format!(
+                    "\"{}\" at {} {} ({} kg behind it)",
+                    j.name,
+                    num(j.position),
+                    if j.prismatic { "m" } else { "rad" },
+                    num(j.mass)
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let body_of = |place: Place| match place {
+        Place::Body(k) => format!("joint \"{}\"'s body", arm.joints[k].name),
+        Place::Base => "the base".into(),
+    };
+    let mut notes = Vec::new();
+    let base: Vec<&LockedJoint> = locked.iter().filter(|j| j.place == Place::Base).collect();
+    if !base.is_empty() {
+        notes.push(format!(
+            "{} moving joint(s) hang off the base or a link fixed to it and cannot change the chain's dynamics: ignored (drawn locked): {}",
+            base.len(),
+            list(&base)
+        ));
+    }
+    let branch: Vec<&LockedJoint> = locked
+        .iter()
+        .filter(|j| j.place != Place::Base && !j.past_tip)
+        .collect();
+    for place in dedup_places(&branch) {
+        let here: Vec<&LockedJoint> = branch.iter().copied().filter(|j| j.place == place).collect();
+        notes.push(format!(
+            "locked {} joint(s) branching off the chain, folded as rigid mass into {}: {} (set their positions with [arm] locked)",
+            here.len(),
+            body_of(place),
+            list(&here)
+        ));
+    }
+    let past: Vec<&LockedJoint> = locked.iter().filter(|j| j.past_tip).collect();
+    if !past.is_empty() {
+        // The outermost joints' masses include the inner ones'.
+        let total: f64 = past.iter().filter(|j| j.behind.is_none()).map(|j| j.mass).sum();
+        let what = match beyond {
+            BeyondTip::Fold => format!(
+                "locked and folded rigidly into {} ({} kg in all; beyond_tip = \"ignore\" leaves it out)",
+                body_of(past[0].place),
+                num(total)
+            ),
+            BeyondTip::Ignore => format!(
+                "ignored by beyond_tip = \"ignore\" ({} kg left out of the dynamics)",
+                num(total)
+            ),
+        };
+        notes.push(format!(
+            "{} moving joint(s) past the tip link \"{tip}\", {what}: {}",
+            past.len(),
+            list(&past)
+        ));
+    }
+    notes
+}
+
+fn dedup_places(items: &[&LockedJoint]) -> Vec<Place> {
+    let mut places: Vec<Place> = Vec::new();
+    for j in items {
+        if !places.contains(&j.place) {
+            places.push(j.place);
+        }
+    }
+    places
+}
+
+/// What a joint's `<dynamics>` says: viscous damping (N m s/rad, N s/m) and Coulomb friction
+/// (N m, N), each 0 where it says none; negative or non-finite values are errors.
+fn joint_dynamics(l: &Loader<'_>, j: &urdf_rs::Joint) -> Result<[f64; 2], UrdfError> {
+    let Some(d) = &j.dynamics else {
+        return Ok([0.0, 0.0]);
+    };
+    for (name, v) in [("damping", d.damping), ("friction", d.friction)] {
+        if !(v.is_finite() && (0.0..=bounds::MAX_FRICTION).contains(&v)) {
+            return Err(l.err(
+                "joint",
+                &j.name,
+                format!(
+                    "<dynamics> {name} {} must be from 0 to {}",
+                    crate::format::num(v),
+                    crate::format::num(bounds::MAX_FRICTION)
+                ),
+            ));
+        }
+    }
+    Ok([d.damping, d.friction])
 }
 
 /// What a joint's `<limit>` says, in SI. Velocity and effort: 0 (the pre-1.2 default of an

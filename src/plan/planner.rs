@@ -730,8 +730,8 @@ fn endpoint_gravity_check(problem: &Problem) -> Option<String> {
     [1, m].into_iter().find_map(|index| {
         let &(j, g, lim) = held_over_limit(problem, index - 1).first()?;
         Some(format!(
-            "joint {}: holding point {index} (where the motion {} at rest) takes a gravity torque of {} N m, above its {}limit {} N m; no timing can {} there",
-            j + 1,
+            "{}: holding point {index} (where the motion {} at rest) takes a gravity torque of {} N m, above its {}limit {} N m; no timing can {} there",
+            problem.arm.joints[j].name,
             if index == 1 { "starts" } else { "ends" },
             format::num(g),
             if problem.torque_headroom > 0.0 {
@@ -754,8 +754,8 @@ fn via_point_gravity(problem: &Problem) -> Vec<String> {
     for k in 1..m - 1 {
         for (j, g, lim) in held_over_limit(problem, k) {
             notes.push(format!(
-                "joint {}: holding via point {} takes a gravity torque of {} N m, above the limit {} N m, so the arm can only pass there while accelerating (no slow timing exists)",
-                j + 1,
+                "{}: holding via point {} takes a gravity torque of {} N m, above the limit {} N m, so the arm can only pass there while accelerating (no slow timing exists)",
+                problem.arm.joints[j].name,
                 k + 1,
                 format::num(g),
                 format::num(lim)
@@ -921,8 +921,8 @@ fn required_scale(problem: &Problem, h: &[f64]) -> Option<(f64, Option<String>)>
         }
         if let Some((ratio, j, i, t)) = worst {
             note = Some(format!(
-                "joint {}: along a start's path the gravity torque alone reaches {} % of the limit {} N m (segment {}, t = {} s of that start): no slower timing of that path holds it, so the start began infeasible",
-                j + 1,
+                "{}: along a start's path the gravity torque alone reaches {} % of the limit {} N m (segment {}, t = {} s of that start): no slower timing of that path holds it, so the start began infeasible",
+                problem.arm.joints[j].name,
                 format::digits(100.0 * ratio, 5),
                 format::num(tl[j]),
                 i + 1,

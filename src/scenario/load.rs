@@ -21,8 +21,16 @@ use crate::trajectory::file::{Format, TrajectorySource};
 /// Per joint, what its URDF says of its limits (empty for a planar arm).
 type UrdfLimitsPerJoint = Vec<UrdfLimits>;
 
-/// An arm with what its URDF says of limits and visuals (empty and `None` for a planar arm).
-type ArmAndUrdf = (Arm, UrdfLimitsPerJoint, Option<urdf::ArmVisuals>);
+/// An arm with what its URDF says of limits, visuals and joint dynamics, and the notes of its
+/// loading (empty and `None` for a planar arm).
+struct LoadedArm {
+    arm: Arm,
+    limits: UrdfLimitsPerJoint,
+    visuals: Option<urdf::ArmVisuals>,
+    /// Per joint, the URDF's `<dynamics>` damping and friction.
+    dynamics: Vec<[f64; 2]>,
+    notes: Vec<String>,
+}
 
 /// Angle unit of a scenario file.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
@@ -80,6 +88,7 @@ struct RawSim {
     velocity_noise: Option<f64>,
     initial_offset: Option<PerJoint>,
     seed: Option<u64>,
+    urdf_dynamics: Option<bool>,
 }
 
 #[derive(Default, Deserialize)]
@@ -110,6 +119,9 @@ struct RawArm {
     urdf: Option<String>,
     base_link: Option<String>,
     tip_link: Option<String>,
+    packages: Option<Vec<String>>,
+    locked: Option<std::collections::BTreeMap<String, f64>>,
+    beyond_tip: Option<urdf::BeyondTip>,
 }
 
 /// Gravity: a magnitude along -y (planar links) or -z (URDF), or a vector in the base frame.
@@ -559,7 +571,13 @@ impl Validator<'_> {
             AngleUnit::Rad => "rad",
             AngleUnit::Deg => "deg",
         };
-        let (mut arm, urdf_limits, visuals) = self.arm(&raw.arm)?;
+        let LoadedArm {
+            mut arm,
+            limits: urdf_limits,
+            visuals,
+            dynamics: urdf_dynamics,
+            mut notes,
+        } = self.arm(&raw.arm, unit)?;
         let armature = self.armature(&raw.arm.armature, &arm)?;
         for (joint, a) in arm.joints.iter_mut().zip(armature) {
             joint.armature = a;
@@ -695,9 +713,46 @@ impl Validator<'_> {
             plan.validate(raw_points.len())
                 .map_err(|e| self.field_error("plan", e))?;
         }
-        let sim = self.sim(&raw.sim, n, unit)?;
+        let mut sim = self.sim(&raw.sim, n, unit)?;
         sim.validate((angle, unit))
             .map_err(|e| self.field_error("sim", e))?;
+        // The URDF's joint damping and friction act in the plant, on top of [sim]'s.
+        let applied: Vec<String> = arm
+            .joints
+            .iter()
+            .zip(&urdf_dynamics)
+            .filter(|(_, d)| d[0] != 0.0 || d[1] != 0.0)
+            .map(|(j, [damping, friction])| {
+                let (rate, force) = if j.kind == crate::model::JointKind::Prismatic {
+                    ("N s/m", "N")
+                } else {
+                    ("N m s/rad", "N m")
+                };
+                format!(
+                    "{} damping {} {rate}, friction {} {force}",
+                    j.name,
+                    format::num(*damping),
+                    format::num(*friction)
+                )
+            })
+            .collect();
+        if !applied.is_empty() {
+            if raw.sim.urdf_dynamics.unwrap_or(true) {
+                for (j, [damping, friction]) in urdf_dynamics.iter().enumerate() {
+                    sim.viscous_friction[j] += damping;
+                    sim.coulomb_friction[j] += friction;
+                }
+                notes.push(format!(
+                    "the URDF's joint <dynamics> act in the plant (on top of [sim]'s friction; the controller and planner do not model them, a mismatch; [sim] urdf_dynamics = false leaves them out): {}",
+                    applied.join("; ")
+                ));
+            } else {
+                notes.push(format!(
+                    "the URDF's joint <dynamics> are left out ([sim] urdf_dynamics = false): {}",
+                    applied.join("; ")
+                ));
+            }
+        }
         // A run that cannot be afforded is refused now where its length is known already.
         if sim.enabled {
             let settle_steps = sim.settle_time * sim.control_rate;
@@ -719,7 +774,8 @@ impl Validator<'_> {
                 }
             }
         }
-        let mut checks = self.checks(&raw.checks, unit, n)?;
+        let names: Vec<String> = arm.joints.iter().map(|j| j.name.clone()).collect();
+        let mut checks = self.checks(&raw.checks, unit, &names)?;
         checks.allow_nonzero_velocity_at_trajectory_end = trajectory
             .as_ref()
             .is_some_and(|t: &TrajectorySource| t.allow_nonzero_velocity_at_trajectory_end);
@@ -740,20 +796,27 @@ impl Validator<'_> {
             angle_unit: angle,
             source: self.text.to_string(),
             visuals,
+            notes,
         })
     }
 
     /// The arm, from `links` or `urdf` (exactly one), with the URDF's limits if it has any.
-    fn arm(&self, raw: &RawArm) -> Result<ArmAndUrdf, ScenarioError> {
+    fn arm(&self, raw: &RawArm, unit: f64) -> Result<LoadedArm, ScenarioError> {
         use Step::Key;
         match (&raw.links, &raw.urdf) {
             (Some(links), None) => {
-                for (key, given) in [("base_link", &raw.base_link), ("tip_link", &raw.tip_link)] {
-                    if given.is_some() {
+                for (key, given) in [
+                    ("base_link", raw.base_link.is_some()),
+                    ("tip_link", raw.tip_link.is_some()),
+                    ("packages", raw.packages.is_some()),
+                    ("locked", raw.locked.is_some()),
+                    ("beyond_tip", raw.beyond_tip.is_some()),
+                ] {
+                    if given {
                         return Err(self.error(
                             &[Key("arm"), Key(key)],
                             format!(
-                                "`{key}` chooses a chain of a URDF; this arm is given by `links`"
+                                "`{key}` is for a chain of a URDF; this arm is given by `links`"
                             ),
                         ));
                     }
@@ -768,9 +831,15 @@ impl Validator<'_> {
                         ));
                     }
                 };
-                Ok((self.planar_arm(links, gravity)?, Vec::new(), None))
+                Ok(LoadedArm {
+                    arm: self.planar_arm(links, gravity)?,
+                    limits: Vec::new(),
+                    visuals: None,
+                    dynamics: Vec::new(),
+                    notes: Vec::new(),
+                })
             }
-            (None, Some(file)) => self.urdf_arm(raw, file),
+            (None, Some(file)) => self.urdf_arm(raw, file, unit),
             (Some(_), Some(_)) => Err(self.error(
                 &[Key("arm"), Key("urdf")],
                 "give the arm either as `links` or as `urdf`, not both".into(),
@@ -783,9 +852,10 @@ impl Validator<'_> {
     }
 
     /// The chain of the URDF file `file` (relative to the scenario's folder).
-    fn urdf_arm(&self, raw: &RawArm, file: &str) -> Result<ArmAndUrdf, ScenarioError> {
+    fn urdf_arm(&self, raw: &RawArm, file: &str, unit: f64) -> Result<LoadedArm, ScenarioError> {
         use Step::Key;
-        let path = self.path.parent().unwrap_or(Path::new("")).join(file);
+        let here = self.path.parent().unwrap_or(Path::new(""));
+        let path = here.join(file);
         let whole = |message: String| ScenarioError {
             file: path.clone(),
             line: 0,
@@ -815,16 +885,31 @@ impl Validator<'_> {
                 e.utf8_error().valid_up_to()
             ))
         })?;
-        let chain =
-            urdf::chain(&text, raw.base_link.as_deref(), raw.tip_link.as_deref()).map_err(|e| {
-                ScenarioError {
-                    file: path.clone(),
-                    line: e.line,
-                    column: usize::from(e.line > 0),
-                    field: e.element,
-                    message: e.message,
-                }
-            })?;
+        let options = urdf::ChainOptions {
+            base: raw.base_link.clone(),
+            tip: raw.tip_link.clone(),
+            locked: raw
+                .locked
+                .iter()
+                .flatten()
+                .map(|(k, v)| (k.clone(), *v))
+                .collect(),
+            angle: unit,
+            beyond_tip: raw.beyond_tip.unwrap_or_default(),
+        };
+        let chain = urdf::chain(&text, &options).map_err(|e| {
+            // A `locked` entry the URDF refuses is the scenario's field at fault.
+            if e.message.starts_with("`locked`") && e.line == 0 {
+                return self.error(&[Key("arm"), Key("locked")], e.message.clone());
+            }
+            ScenarioError {
+                file: path.clone(),
+                line: e.line,
+                column: usize::from(e.line > 0),
+                field: e.element,
+                message: e.message,
+            }
+        })?;
         let mut arm = chain.arm;
         arm.gravity = match raw.gravity {
             None => [0.0, 0.0, -9.81],
@@ -842,12 +927,30 @@ impl Validator<'_> {
             ));
         }
         self.check_inertia(&arm, &[Key("arm"), Key("urdf")])?;
+        let packages: Vec<std::path::PathBuf> = raw
+            .packages
+            .iter()
+            .flatten()
+            .map(|p| here.join(p))
+            .collect();
+        let search =
+            crate::model::package::PackagePath::new(packages, path.parent().unwrap_or(Path::new("")));
+        let names = urdf::ArmVisuals::mesh_names(&chain.visuals, &chain.base_visuals);
+        let (meshes, mesh_notes) = search.resolve_all(names.iter().map(String::as_str));
+        let mut notes = chain.notes;
+        notes.extend(mesh_notes);
         let visuals = urdf::ArmVisuals {
             bodies: chain.visuals,
             base: chain.base_visuals,
-            dir: path.parent().unwrap_or(Path::new("")).to_path_buf(),
+            meshes,
         };
-        Ok((arm, chain.limits, Some(visuals)))
+        Ok(LoadedArm {
+            arm,
+            limits: chain.limits,
+            visuals: Some(visuals),
+            dynamics: chain.dynamics,
+            notes,
+        })
     }
 
     /// A planar arm: every link within [`crate::bounds`], its centre of mass on the link.
@@ -1209,12 +1312,18 @@ impl Validator<'_> {
         })
     }
 
-    fn checks(&self, raw: &RawChecks, unit: f64, n: usize) -> Result<CheckSettings, ScenarioError> {
+    fn checks(
+        &self,
+        raw: &RawChecks,
+        unit: f64,
+        names: &[String],
+    ) -> Result<CheckSettings, ScenarioError> {
         use Step::{Index, Key};
+        let n = names.len();
         let d = CheckSettings::default();
         let mut expect_failures = Vec::new();
         for (i, name) in raw.expect_failures.iter().flatten().enumerate() {
-            let selector = CheckSelector::parse(name, n)
+            let selector = CheckSelector::parse(name, names)
                 .map_err(|m| self.error(&[Key("checks"), Key("expect_failures"), Index(i)], m))?;
             expect_failures.push(selector);
         }

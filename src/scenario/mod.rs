@@ -62,6 +62,9 @@ pub struct Scenario {
     /// A URDF arm's visual geometry, for the recordings.
     #[serde(skip)]
     pub visuals: Option<urdf::ArmVisuals>,
+    /// What loading decided that a user should know: joints locked or ignored, meshes not
+    /// found, URDF joint dynamics applied.
+    pub notes: Vec<String>,
 }
 
 impl Scenario {

@@ -27,6 +27,8 @@ pub struct Plant {
     multibody: MultibodyIndex,
     /// Per joint, its body's id in the multibody.
     links: Vec<usize>,
+    /// Per joint, the viscous damping Rapier applies implicitly (N m s/rad, N s/m).
+    damping: Vec<f64>,
     /// Per joint, its axis in its body's frame and whether it slides.
     axes: Vec<(Vector, JointKind)>,
 }
@@ -148,6 +150,7 @@ impl Plant {
             bodies,
             multibody,
             links,
+            damping: vec![0.0; arm.num_joints()],
             axes,
         };
         plant.set_state(q, qd);
@@ -170,6 +173,10 @@ impl Plant {
             .get_multibody_mut(self.multibody)
             .expect("the multibody exists");
         mb.damping_mut().fill(0.0);
+        for (j, &id) in self.links.iter().enumerate() {
+            let dof = mb.link(id).expect("link").assembly_id();
+            mb.damping_mut()[dof] = self.damping[j];
+        }
         let mut disp = vec![0.0; mb.ndofs()];
         let mut vel = vec![0.0; mb.ndofs()];
         for (j, &id) in self.links.iter().enumerate() {
@@ -203,6 +210,22 @@ impl Plant {
             };
             q[j] = link.joint().coords()[coordinate];
             qd[j] = mb.joint_velocity(link)[0];
+        }
+    }
+
+    /// Sets each joint's viscous damping (N m s/rad; N s/m for a prismatic joint): a torque
+    /// `-d q̇` that Rapier integrates implicitly (it adds `dt d` to the mass matrix's diagonal),
+    /// so it is stable however large `d` is against the body's inertia.
+    pub fn set_damping(&mut self, damping: &[f64]) {
+        self.damping.copy_from_slice(damping);
+        let mb = self
+            .world
+            .multibody_joints
+            .get_multibody_mut(self.multibody)
+            .expect("the multibody exists");
+        for (j, &id) in self.links.iter().enumerate() {
+            let dof = mb.link(id).expect("link").assembly_id();
+            mb.damping_mut()[dof] = damping[j];
         }
     }
 

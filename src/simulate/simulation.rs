@@ -233,6 +233,8 @@ struct Loop {
     commanded: Vec<f64>,
     applied: Vec<f64>,
     torque: Vec<f64>,
+    /// Per joint, the friction as damping at this step (N m s/rad, N s/m).
+    damping: Vec<f64>,
     /// Whether the loop has stopped: it advances no further.
     stopped: bool,
 }
@@ -319,6 +321,11 @@ const CHUNK: usize = 128;
 /// How many chunks a run may be ahead of the last recorded one (bounds the memory held).
 const LOOKAHEAD: usize = 4;
 
+/// Below this speed (rad/s, m/s) Coulomb friction acts as viscous stiction: the damping
+/// `f / COULOMB_VELOCITY` holds a joint whose applied torque is under `f` creeping at most
+/// `COULOMB_VELOCITY` times that torque's fraction of `f`.
+pub const COULOMB_VELOCITY: f64 = 1e-4;
+
 impl Loop {
     /// Advances this run through `inputs` (one control step each) and returns what it did
     /// at each. It stops at the first step whose state or torque is not finite: that step is
@@ -357,14 +364,24 @@ impl Loop {
                 &mut self.commanded,
                 &mut self.applied,
             );
-            // Friction in the plant opposes its true velocity.
+            // Friction in the plant opposes its true velocity, as damping Rapier integrates
+            // implicitly: viscous `c`, and Coulomb `f` as the damping `f / max(|q̇|, v_s)`
+            // (`f sign q̇` above [`COULOMB_VELOCITY`], a stiff viscous stiction below it). An
+            // explicit `f sign q̇` on a light link flips its velocity every step: stiction then
+            // rings, or the run diverges (URDF wrists with 1 N m of friction on 1e-4 kg m²).
+            let mut friction = false;
             for j in 0..n {
-                let coulomb = if self.qd[j] == 0.0 {
-                    0.0
+                let (c, f) = (sim.viscous_friction[j], sim.coulomb_friction[j]);
+                self.damping[j] = c + if f > 0.0 {
+                    f / self.qd[j].abs().max(COULOMB_VELOCITY)
                 } else {
-                    sim.coulomb_friction[j] * self.qd[j].signum()
+                    0.0
                 };
-                self.torque[j] = self.applied[j] - sim.viscous_friction[j] * self.qd[j] - coulomb;
+                friction |= self.damping[j] != 0.0;
+                self.torque[j] = self.applied[j] - self.damping[j] * self.qd[j];
+            }
+            if friction {
+                self.plant.set_damping(&self.damping);
             }
             steps.push(
                 &self.q,
@@ -378,7 +395,7 @@ impl Loop {
                 self.stopped = true;
                 return steps;
             }
-            self.plant.step(&self.torque);
+            self.plant.step(&self.applied);
         }
         steps
     }
@@ -729,6 +746,7 @@ fn simulate_loops(
         commanded: vec![0.0; n],
         applied: vec![0.0; n],
         torque: vec![0.0; n],
+        damping: vec![0.0; n],
         stopped: false,
     };
     let controller = ComputedTorque::new(
