@@ -794,10 +794,7 @@ fn end_at_rest_checks(cfg: &CheckSettings, plan: &Plan, checks: &mut Vec<Check>)
         c.passed = at_rest || cfg.allow_nonzero_velocity_at_trajectory_end;
         let name = &arm.joints[j].name;
         c.message = if at_rest {
-            format!(
-                "{name}: at rest at the end (t = {} s)",
-                format::time(end)
-            )
+            format!("{name}: at rest at the end (t = {} s)", format::time(end))
         } else if cfg.allow_nonzero_velocity_at_trajectory_end {
             format!(
                 "{name}: ends moving at {} {unit} (t = {} s), allowed by allow_nonzero_velocity_at_trajectory_end",

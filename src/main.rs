@@ -128,7 +128,7 @@ fn main() -> ExitCode {
                     eprintln!("wrote {}", file.display());
                 }
                 if json {
-                    let r = report::plan_report(&sc.name, &p, &sc.notes);
+                    let r = report::plan_report(&sc.name, &p, &sc.notes, &sc.locked);
                     let text = if scenarios.len() == 1 {
                         serde_json::to_string_pretty(&r)?
                     } else {

@@ -32,6 +32,11 @@ pub struct PlanReport<'a> {
     /// What loading the scenario decided that a user should know (joints locked or ignored,
     /// meshes not found, URDF dynamics applied).
     pub notes: &'a [String],
+    /// A URDF arm's moving joints off the chain, locked: name, position, where (`base`, or
+    /// `{"body": k}`: folded into chain joint k's body, 0-based), whether past the tip, the mass
+    /// behind each (kg) and whether it is in the dynamics.
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    pub locked: &'a [crate::model::urdf::LockedJoint],
     /// T (s); absent without a plan (infeasible, not converged).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub total_time: Option<f64>,
@@ -139,10 +144,15 @@ pub fn is_active(peak: f64, limit: f64) -> bool {
 /// Plans with more intervals than this print their count and the shortest instead of every one.
 const MAX_INTERVALS_SHOWN: usize = 32;
 
-/// Builds the JSON report; `notes` are the scenario's. Without a plan (infeasible, not
+/// Builds the JSON report; `notes` and `locked` are the scenario's. Without a plan (infeasible, not
 /// converged) the figures of the timing the planner stopped at are left out: no T, maxima,
 /// active limits or violations, only the diagnosis.
-pub fn plan_report<'a>(name: &'a str, plan: &'a Plan, notes: &'a [String]) -> PlanReport<'a> {
+pub fn plan_report<'a>(
+    name: &'a str,
+    plan: &'a Plan,
+    notes: &'a [String],
+    locked: &'a [crate::model::urdf::LockedJoint],
+) -> PlanReport<'a> {
     let traj = &plan.trajectory;
     let problem = &plan.problem;
     let nj = problem.num_joints();
@@ -167,6 +177,7 @@ pub fn plan_report<'a>(name: &'a str, plan: &'a Plan, notes: &'a [String]) -> Pl
         passed: plan.passed(),
         joints: problem.arm.joints.iter().map(|j| j.name.as_str()).collect(),
         notes,
+        locked,
         total_time: planned.then(|| plan.total_time()),
         intervals: &plan.intervals,
         knot_times: traj.knot_times().to_vec(),
@@ -399,7 +410,12 @@ pub fn plan_text(name: &str, plan: &Plan) -> String {
 /// `passed` (every check), `expected`, `unmatched_expectations` and `as_expected`.
 /// Deterministic except `solve_time_s`, `sim.wall_time_s` and `sim.real_time_factor`.
 pub fn run_report(run: &Run) -> serde_json::Value {
-    let report = plan_report(&run.scenario.name, &run.plan, &run.scenario.notes);
+    let report = plan_report(
+        &run.scenario.name,
+        &run.plan,
+        &run.scenario.notes,
+        &run.scenario.locked,
+    );
     let mut v = serde_json::to_value(report).unwrap_or(serde_json::Value::Null);
     let Some(obj) = v.as_object_mut() else {
         return v;

@@ -281,7 +281,8 @@ fn fixed_interval_below_min_interval_is_a_violation() {
 fn planning_is_deterministic() {
     let sc = load("p1-2r-three-points-point-mass");
     let strip = |p: &Plan| {
-        let mut v = serde_json::to_value(report::plan_report(&sc.name, p, &sc.notes)).unwrap();
+        let mut v =
+            serde_json::to_value(report::plan_report(&sc.name, p, &sc.notes, &sc.locked)).unwrap();
         v.as_object_mut().unwrap().remove("solve_time_s");
         serde_json::to_string(&v).unwrap()
     };

@@ -119,7 +119,9 @@ fn gravity_compensation_holds_every_shipped_urdf_arm_still() {
 /// P3's arm from its URDF (its scenario plans from TOML).
 fn p3_from_urdf() -> Arm {
     let text = std::fs::read_to_string("scenarios/arms/p3-3r.urdf").unwrap();
-    armcheck::model::urdf::chain(&text, &Default::default()).unwrap().arm
+    armcheck::model::urdf::chain(&text, &Default::default())
+        .unwrap()
+        .arm
 }
 
 #[test]

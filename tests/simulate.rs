@@ -137,7 +137,8 @@ fn mismatch_scenarios_behave_as_declared() {
         .unwrap()
         .message;
     assert!(
-        (msg.starts_with("j1: ") || msg.starts_with("j2: ")) && msg.contains("rad > 0.001 rad at t = "),
+        (msg.starts_with("j1: ") || msg.starts_with("j2: "))
+            && msg.contains("rad > 0.001 rad at t = "),
         "{msg}"
     );
 }

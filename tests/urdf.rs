@@ -70,7 +70,9 @@ fn pinocchio_agrees_on_every_shipped_arm() {
         // The P3 twin plans from TOML: its arm is loaded from the URDF here.
         let mut arm = if urdf.ends_with("p3-3r.urdf") {
             let text = std::fs::read_to_string(format!("scenarios/arms/{urdf}")).unwrap();
-            armcheck::model::urdf::chain(&text, &Default::default()).unwrap().arm
+            armcheck::model::urdf::chain(&text, &Default::default())
+                .unwrap()
+                .arm
         } else {
             sc.arm.clone()
         };
@@ -261,7 +263,9 @@ fn unsupported_urdf_elements_are_errors_naming_element_and_line() {
     let sc = scenario::load(&path).unwrap();
     assert_eq!(sc.num_joints(), 1);
     assert!(
-        sc.notes.iter().any(|n| n.contains("\"j2\"") && n.contains("base")),
+        sc.notes
+            .iter()
+            .any(|n| n.contains("\"j2\"") && n.contains("base")),
         "{:?}",
         sc.notes
     );

@@ -532,7 +532,9 @@ pub fn chain(text: &str, options: &ChainOptions) -> Result<UrdfChain, UrdfError>
             loop {
                 let onward: Vec<&urdf_rs::Joint> = l
                     .children(&at)
-                    .filter(|j| j.joint_type != urdf_rs::JointType::Fixed || l.moves_below(&j.child.link))
+                    .filter(|j| {
+                        j.joint_type != urdf_rs::JointType::Fixed || l.moves_below(&j.child.link)
+                    })
                     .collect();
                 let next = match onward.as_slice() {
                     // Nothing moves below: on along a lone child, or the one child that has
@@ -871,8 +873,8 @@ impl Folder<'_, '_> {
                     ),
                 ));
             }
-            let value = self.lock_position(master)? * m.multiplier.unwrap_or(1.0)
-                + m.offset.unwrap_or(0.0);
+            let value =
+                self.lock_position(master)? * m.multiplier.unwrap_or(1.0) + m.offset.unwrap_or(0.0);
             return finite_lock(self.l, j, value);
         }
         let prismatic = j.joint_type == T::Prismatic;
@@ -881,7 +883,13 @@ impl Folder<'_, '_> {
             .locked
             .iter()
             .find(|(name, _)| *name == j.name)
-            .map(|(_, v)| if prismatic { *v } else { v * self.options.angle });
+            .map(|(_, v)| {
+                if prismatic {
+                    *v
+                } else {
+                    v * self.options.angle
+                }
+            });
         let limits = joint_limits(
             self.l,
             j,
@@ -951,7 +959,13 @@ impl Folder<'_, '_> {
                 let child_past_tip = past_tip || j.child.link == self.tip;
                 let mut origin = pose * l.origin(j)?;
                 if j.joint_type == urdf_rs::JointType::Fixed {
-                    stack.push((j.child.link.clone(), origin, child_past_tip, massive, under.clone()));
+                    stack.push((
+                        j.child.link.clone(),
+                        origin,
+                        child_past_tip,
+                        massive,
+                        under.clone(),
+                    ));
                     continue;
                 }
                 let position = self.lock_position(j)?;
@@ -1016,16 +1030,25 @@ fn finite_lock(l: &Loader<'_>, j: &urdf_rs::Joint, value: f64) -> Result<f64, Ur
 /// The notes a user reads about what was locked, folded and ignored.
 fn lock_notes(arm: &Arm, locked: &[LockedJoint], tip: &str, beyond: BeyondTip) -> Vec<String> {
     let num = crate::format::num;
+    // The outermost joints, each with its mass (which includes what lies behind it) and the
+    // count of locked joints behind it.
     let list = |items: &[&LockedJoint]| {
         items
             .iter()
+            .filter(|j| j.behind.is_none())
             .map(|j| {
+                let inner = behind_count(locked, &j.name);
                 format!(
-                    "\"{}\" at {} {} ({} kg behind it)",
+                    "\"{}\" at {} {} ({} kg{})",
                     j.name,
                     num(j.position),
                     if j.prismatic { "m" } else { "rad" },
-                    num(j.mass)
+                    num(j.mass),
+                    match inner {
+                        0 => String::new(),
+                        1 => ", with 1 more locked joint behind it".into(),
+                        k => format!(", with {k} more locked joints behind it"),
+                    }
                 )
             })
             .collect::<Vec<_>>()
@@ -1049,7 +1072,11 @@ fn lock_notes(arm: &Arm, locked: &[LockedJoint], tip: &str, beyond: BeyondTip) -
         .filter(|j| j.place != Place::Base && !j.past_tip)
         .collect();
     for place in dedup_places(&branch) {
-        let here: Vec<&LockedJoint> = branch.iter().copied().filter(|j| j.place == place).collect();
+        let here: Vec<&LockedJoint> = branch
+            .iter()
+            .copied()
+            .filter(|j| j.place == place)
+            .collect();
         notes.push(format!(
             "locked {} joint(s) branching off the chain, folded as rigid mass into {}: {} (set their positions with [arm] locked)",
             here.len(),
@@ -1060,7 +1087,11 @@ fn lock_notes(arm: &Arm, locked: &[LockedJoint], tip: &str, beyond: BeyondTip) -
     let past: Vec<&LockedJoint> = locked.iter().filter(|j| j.past_tip).collect();
     if !past.is_empty() {
         // The outermost joints' masses include the inner ones'.
-        let total: f64 = past.iter().filter(|j| j.behind.is_none()).map(|j| j.mass).sum();
+        let total: f64 = past
+            .iter()
+            .filter(|j| j.behind.is_none())
+            .map(|j| j.mass)
+            .sum();
         let what = match beyond {
             BeyondTip::Fold => format!(
                 "locked and folded rigidly into {} ({} kg in all; beyond_tip = \"ignore\" leaves it out)",
@@ -1079,6 +1110,15 @@ fn lock_notes(arm: &Arm, locked: &[LockedJoint], tip: &str, beyond: BeyondTip) -
         ));
     }
     notes
+}
+
+/// How many locked joints lie behind the locked joint `name`, at any depth.
+fn behind_count(locked: &[LockedJoint], name: &str) -> usize {
+    locked
+        .iter()
+        .filter(|j| j.behind.as_deref() == Some(name))
+        .map(|j| 1 + behind_count(locked, &j.name))
+        .sum()
 }
 
 fn dedup_places(items: &[&LockedJoint]) -> Vec<Place> {

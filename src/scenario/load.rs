@@ -29,6 +29,8 @@ struct LoadedArm {
     visuals: Option<urdf::ArmVisuals>,
     /// Per joint, the URDF's `<dynamics>` damping and friction.
     dynamics: Vec<[f64; 2]>,
+    /// The URDF's moving joints off the chain, locked.
+    locked: Vec<urdf::LockedJoint>,
     notes: Vec<String>,
 }
 
@@ -576,6 +578,7 @@ impl Validator<'_> {
             limits: urdf_limits,
             visuals,
             dynamics: urdf_dynamics,
+            locked,
             mut notes,
         } = self.arm(&raw.arm, unit)?;
         let armature = self.armature(&raw.arm.armature, &arm)?;
@@ -728,12 +731,14 @@ impl Validator<'_> {
                 } else {
                     ("N m s/rad", "N m")
                 };
-                format!(
-                    "{} damping {} {rate}, friction {} {force}",
-                    j.name,
-                    format::num(*damping),
-                    format::num(*friction)
-                )
+                let mut parts = Vec::new();
+                if *damping != 0.0 {
+                    parts.push(format!("damping {} {rate}", format::num(*damping)));
+                }
+                if *friction != 0.0 {
+                    parts.push(format!("friction {} {force}", format::num(*friction)));
+                }
+                format!("{} {}", j.name, parts.join(", "))
             })
             .collect();
         if !applied.is_empty() {
@@ -796,6 +801,7 @@ impl Validator<'_> {
             angle_unit: angle,
             source: self.text.to_string(),
             visuals,
+            locked,
             notes,
         })
     }
@@ -836,6 +842,7 @@ impl Validator<'_> {
                     limits: Vec::new(),
                     visuals: None,
                     dynamics: Vec::new(),
+                    locked: Vec::new(),
                     notes: Vec::new(),
                 })
             }
@@ -933,8 +940,10 @@ impl Validator<'_> {
             .flatten()
             .map(|p| here.join(p))
             .collect();
-        let search =
-            crate::model::package::PackagePath::new(packages, path.parent().unwrap_or(Path::new("")));
+        let search = crate::model::package::PackagePath::new(
+            packages,
+            path.parent().unwrap_or(Path::new("")),
+        );
         let names = urdf::ArmVisuals::mesh_names(&chain.visuals, &chain.base_visuals);
         let (meshes, mesh_notes) = search.resolve_all(names.iter().map(String::as_str));
         let mut notes = chain.notes;
@@ -949,6 +958,7 @@ impl Validator<'_> {
             limits: chain.limits,
             visuals: Some(visuals),
             dynamics: chain.dynamics,
+            locked: chain.locked,
             notes,
         })
     }

@@ -62,6 +62,9 @@ pub struct Scenario {
     /// A URDF arm's visual geometry, for the recordings.
     #[serde(skip)]
     pub visuals: Option<urdf::ArmVisuals>,
+    /// A URDF arm's moving joints off the chain, locked (and whether their bodies are folded
+    /// into it).
+    pub locked: Vec<urdf::LockedJoint>,
     /// What loading decided that a user should know: joints locked or ignored, meshes not
     /// found, URDF joint dynamics applied.
     pub notes: Vec<String>,

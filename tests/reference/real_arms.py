@@ -25,6 +25,18 @@ import pinocchio as pin
 # The package's share folder: cmeel installs it under the virtualenv's site-packages.
 SHARE = pathlib.Path(pin.__file__).resolve().parents[4] / "share" / "example-robot-data" / "robots"
 
+# Where a joint's via points are centred instead of the middle of its range (rad): Baxter's
+# shoulder held out level takes more than its 50 N m.
+CENTRE = {"baxter": {"left_s1": -1.5, "left_e1": 2.0}}
+
+# Arms whose URDF damping and friction computed torque (which does not model them) cannot track
+# through within 1 mrad: run without them here; tests/real_arms.rs shows one failing with them.
+NO_URDF_DYNAMICS = {"baxter", "tiago", "xarm7", "z1"}
+NO_URDF_DYNAMICS_TOML = """
+[sim]
+urdf_dynamics = false  # its joints' friction is beyond what computed torque tracks through
+"""
+
 # name: (URDF below SHARE, base_link, tip_link, maker)
 ARMS = {
     "panda": ("panda_description/urdf/panda.urdf", "panda_link0", "panda_hand", "Franka Emika"),
@@ -82,17 +94,39 @@ def chain(name):
     names = [j.get("name") for j in on_path]
     locked = {n: locked_position(joints, j) for n, j in joints.items()
               if j.get("type") in MOVING and n not in names}
+    root = ET.parse(urdf).getroot()
+    mass = {l.get("name"): float(l.find("inertial/mass").get("value"))
+            if l.find("inertial/mass") is not None else 0.0 for l in root.findall("link")}
+    children = {}
+    for j in joints.values():
+        children.setdefault(j.find("parent").get("link"), []).append(j)
+
+    def walk(link, moved, skip):
+        """(link, behind a moving joint) for `link` and below, not through joints in `skip`."""
+        out = [(link, moved)]
+        for j in children.get(link, []):
+            if j.get("name") not in skip:
+                out += walk(j.find("child").get("link"), moved or j.get("type") != "fixed", skip)
+        return out
+    # The fingers: what lies past the tip behind a moving joint.
+    past_tip_mass = sum(mass[k] for k, moved in walk(tip, False, set()) if moved)
+    # The moving joints hanging off the base (or what is fixed to it), beside the chain.
+    base_links = [k for k, _ in walk(base, False, set(names)) ]
+    base_locked = sorted(j.get("name") for k in base_links for j in children.get(k, [])
+                         if j.get("type") in MOVING and j.get("name") not in names)
     return {"name": name, "maker": maker, "urdf": str(urdf), "base": base, "tip": tip,
-            "joints": names, "limits": [position_limits(j) for j in on_path], "locked": locked}
+            "joints": names, "limits": [position_limits(j) for j in on_path], "locked": locked,
+            "past_tip_mass": past_tip_mass, "base_locked": base_locked}
 
 
 def via_points(c):
     """Three points around the middle of each joint's range (or zero), at most 0.5 rad away."""
     points = [[], [], []]
-    for lim in c["limits"]:
+    centre = CENTRE.get(c["name"], {})
+    for name, lim in zip(c["joints"], c["limits"]):
         lo, hi = lim if lim else (-np.pi, np.pi)
         w = min(0.5, 0.2 * (hi - lo))
-        mid = min(max(0.0, lo + 0.3 * (hi - lo)), hi - 0.3 * (hi - lo))
+        mid = centre.get(name, min(max(0.0, lo + 0.3 * (hi - lo)), hi - 0.3 * (hi - lo)))
         for p, k in zip(points, (0.0, 1.0, -0.6)):
             p.append(round(mid + k * w, 6))
     return points
@@ -121,7 +155,10 @@ points = [
 [limits]
 acceleration = 4.0  # rad/s^2
 jerk = 40.0         # rad/s^3
-''')
+
+[plan]
+torque_headroom = 0.2  # of each URDF effort limit, kept for the feedback
+{"" if c["name"] not in NO_URDF_DYNAMICS else NO_URDF_DYNAMICS_TOML}''')
         arms.append(c)
     (out / "arms.json").write_text(json.dumps(arms, indent=1))
 
@@ -141,22 +178,42 @@ def configuration(model, values):
     return q
 
 
+def model_of(c):
+    """Pinocchio's model of the whole URDF, and the locked positions by its joint names. A joint
+    named as a link (SO-100's "gripper") makes Pinocchio's frame lookup ambiguous: such joints
+    are renamed in a copy of the file first (no chain joint is)."""
+    tree_ = ET.parse(c["urdf"])
+    root = tree_.getroot()
+    links = {l.get("name") for l in root.findall("link")}
+    renamed = {}
+    for j in root.iter("joint"):
+        if j.get("name") in links:
+            renamed[j.get("name")] = j.get("name") + "__joint"
+            j.set("name", renamed[j.get("name")])
+    for m in root.iter("mimic"):
+        m.set("joint", renamed.get(m.get("joint"), m.get("joint")))
+    assert not set(renamed) & set(c["joints"])
+    xml = ET.tostring(root, encoding="unicode")
+    model = pin.buildModelFromXML(xml)
+    return model, {renamed.get(k, k): v for k, v in c["locked"].items()}
+
+
 def compare(cases_file, tol):
     cases = json.load(open(cases_file))
     worst_all = 0.0
     for case in cases:
         c = chain(case["arm"])
-        full = pin.buildModelFromUrdf(c["urdf"])
+        full, locked = model_of(c)
         keep = set(c["joints"])
         lock_ids = [i for i in range(1, full.njoints) if full.names[i] not in keep]
-        q_ref = configuration(full, c["locked"])
+        q_ref = configuration(full, locked)
         model = pin.buildReducedModel(full, lock_ids, q_ref)
         names = list(model.names)[1:]
         assert sorted(names) == sorted(c["joints"]), (names, c["joints"])
         data = model.createData()
         # armcheck's gravity is in the base link's frame; Pinocchio's in the world's.
         pin.framesForwardKinematics(model, data, pin.neutral(model))
-        r_base = data.oMf[model.getFrameId(c["base"])].rotation
+        r_base = data.oMf[model.getFrameId(c["base"], pin.BODY)].rotation
         model.gravity.linear = r_base @ np.array(case["gravity"])
         order = [case["joints"].index(n) for n in names]
         worst = 0.0
