@@ -225,6 +225,15 @@ impl CheckSelector {
             (None, None) => match kind_of(&normal) {
                 Some(kind) => (kind, None, normal.clone()),
                 None => {
+                    // A kind and a word that is no joint's name.
+                    if let Some((last, rest)) = words.split_last()
+                        && kind_of(&rest.join(" ").to_lowercase()).is_some()
+                    {
+                        return Err(format!(
+                            "`{text}`: `{last}` is not a joint of this arm (its joints are {}; or say `joint N`)",
+                            names.join(", ")
+                        ));
+                    }
                     return Err(format!("`{text}` names no check; {}", Self::valid_names()));
                 }
             },

@@ -553,11 +553,18 @@ pub fn chain(text: &str, options: &ChainOptions) -> Result<UrdfChain, UrdfError>
                     }
                     [one] => *one,
                     many => {
+                        let advice = if path.is_empty() {
+                            "name the chain's end with `tip_link` (the other branches are then locked and, hanging off the base, ignored)".to_string()
+                        } else {
+                            format!(
+                                "name the chain's end with `tip_link` (tip_link = \"{at}\" keeps them all, locked, as payload)"
+                            )
+                        };
                         return Err(l.err(
                             "link",
                             &at,
                             format!(
-                                "the tree branches here into {} parts that move (joints {}); name the chain's end with `tip_link` (\"{at}\" keeps them all, locked, as payload)",
+                                "the tree branches here into {} parts that move (joints {}); {advice}",
                                 many.len(),
                                 many.iter().map(|j| format!("\"{}\"", j.name)).collect::<Vec<_>>().join(", ")
                             ),
