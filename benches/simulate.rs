@@ -6,6 +6,9 @@
 //! `armcheck check scenarios/`. Run with `cargo bench --bench simulate`; prints medians over
 //! repeated runs in this process.
 
+#[path = "../tests/common/venv.rs"]
+mod venv;
+
 use std::path::Path;
 use std::time::Instant;
 
@@ -16,6 +19,50 @@ const RUNS: usize = 9;
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
+}
+
+/// The closed loop of the scenario at `path`: its median real-time factor over [`RUNS`] runs,
+/// and the ceilings Rapier alone sets for three designs: the three runs of the error estimate
+/// (k, 2k, 3k substeps), two runs (k, 2k: an extrapolation without its own error estimate) and
+/// one run (no extrapolation at all), each shared perfectly over this machine's threads.
+fn closed_loop(name: &str, path: &Path) {
+    let sc = scenario::load(path).expect("scenario loads");
+    let traj = plan::plan(&sc).expect("scenario plans").trajectory;
+    let mut times = Vec::new();
+    let mut duration = 0.0;
+    for _ in 0..RUNS {
+        let clock = Instant::now();
+        let report = simulate::simulate(&sc, &traj).expect("affordable run");
+        times.push(clock.elapsed().as_secs_f64());
+        duration = report.summary.duration;
+    }
+    let wall = median(times);
+    let rapier = rapier_alone(&sc, &traj);
+    println!(
+        "  {name:<22} simulated {duration:7.3} s ({} control steps x ({} + {} + {}) substeps, extrapolated) in {:8.2} ms: {:6.1}x real time",
+        report_steps(duration, sc.sim.control_rate),
+        sc.sim.substeps,
+        2 * sc.sim.substeps,
+        3 * sc.sim.substeps,
+        wall * 1e3,
+        duration / wall
+    );
+    // No thread can finish before the longest run, nor all of them before their sum shared
+    // evenly.
+    let threads = simulate::threads() as f64;
+    let three = (rapier.iter().sum::<f64>() / threads).max(rapier[2]);
+    let two = ((rapier[0] + rapier[1]) / threads).max(rapier[1]);
+    let one = rapier[0];
+    println!(
+        "  {:<22} Rapier alone, replaying the run's torques: {:.2} + {:.2} + {:.2} ms, so no schedule on {threads} thread(s) beats {:.1}x real time (two runs: {:.1}x, one: {:.1}x)",
+        "",
+        rapier[0] * 1e3,
+        rapier[1] * 1e3,
+        rapier[2] * 1e3,
+        duration / three,
+        duration / two,
+        duration / one
+    );
 }
 
 fn main() {
@@ -29,40 +76,32 @@ fn main() {
         "stanford-five-points",
     ] {
         let path = format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-        let sc = scenario::load(Path::new(&path)).expect("shipped scenario loads");
-        let traj = plan::plan(&sc).expect("shipped scenario plans").trajectory;
-        let mut times = Vec::new();
-        let mut duration = 0.0;
-        for _ in 0..RUNS {
-            let clock = Instant::now();
-            let report = simulate::simulate(&sc, &traj).expect("affordable run");
-            times.push(clock.elapsed().as_secs_f64());
-            duration = report.summary.duration;
+        closed_loop(name, Path::new(&path));
+    }
+    // 7-joint arms as published (example-robot-data in the test virtualenv, as tests/real_arms.rs
+    // reads them), when it is there.
+    let arms = std::env::temp_dir().join(format!("armcheck-bench-arms-{}", std::process::id()));
+    let made = std::process::Command::new(venv::venv().join("bin/python"))
+        .args([
+            concat!(env!("CARGO_MANIFEST_DIR"), "/tests/reference/real_arms.py"),
+            "scenarios",
+            arms.to_str().expect("a UTF-8 temporary folder"),
+        ])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if made {
+        for name in ["panda", "xarm7", "tiago"] {
+            closed_loop(
+                &format!("{name} (7 joints)"),
+                &arms.join(format!("{name}.toml")),
+            );
         }
-        let wall = median(times);
-        let rapier = rapier_alone(&sc, &traj);
+    } else {
         println!(
-            "  {name:<22} simulated {duration:7.3} s ({} control steps x ({} + {} + {}) substeps, extrapolated) in {:8.2} ms: {:6.1}x real time",
-            report_steps(duration, sc.sim.control_rate),
-            sc.sim.substeps,
-            2 * sc.sim.substeps,
-            3 * sc.sim.substeps,
-            wall * 1e3,
-            duration / wall
-        );
-        // No thread can finish before the longest run, nor all of them before their sum
-        // shared evenly.
-        let threads = simulate::threads();
-        let bound = (rapier.iter().sum::<f64>() / threads as f64).max(rapier[2]);
-        println!(
-            "  {:<22} Rapier alone, replaying the run's torques: {:.2} + {:.2} + {:.2} ms, so no schedule on {threads} thread(s) beats {:.1}x real time",
-            "",
-            rapier[0] * 1e3,
-            rapier[1] * 1e3,
-            rapier[2] * 1e3,
-            duration / bound
+            "  (7-joint arms skipped: no example-robot-data in the test virtualenv; bash .ci/setup-readers)"
         );
     }
+    let _ = std::fs::remove_dir_all(&arms);
     // Recordings of P3: what writing them adds to the run, as `armcheck run` does it (the
     // MCAP file streams from the simulation on its own thread; the Rerun file and the plot
     // follow it), against the same run without recordings, interleaved in this process.
