@@ -14,7 +14,7 @@ use std::sync::OnceLock;
 
 use armcheck::model::urdf::Place;
 use armcheck::scenario;
-use common::{armcheck, python, temp_dir, venv};
+use common::{armcheck, python, python_ok, temp_dir, venv};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -180,16 +180,9 @@ fn pinocchio_reduced_models_give_the_planned_torques() {
     }
     let file = dir.join("cases.json");
     std::fs::write(&file, serde_json::to_string(&cases).unwrap()).unwrap();
-    let out = python(
+    let stdout = python_ok(
         "tests/reference/real_arms.py",
         &["compare", file.to_str().unwrap(), &RNEA_REL_TOL.to_string()],
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    println!("{stdout}");
-    assert!(
-        out.status.success(),
-        "{stdout}{}",
-        String::from_utf8_lossy(&out.stderr)
     );
     assert_eq!(
         stdout.lines().filter(|l| l.contains("states")).count(),

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use armcheck::model::{Arm, JointKind};
 use armcheck::{plan, scenario};
-use common::{armcheck, python, temp_dir};
+use common::{armcheck, python_ok, temp_dir};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -121,16 +121,9 @@ fn pinocchio_agrees_on_every_shipped_arm() {
     let dir = temp_dir("pinocchio");
     let file = dir.join("cases.json");
     std::fs::write(&file, serde_json::to_string(&cases).unwrap()).unwrap();
-    let out = python(
+    let stdout = python_ok(
         "tests/reference/pinocchio_dynamics.py",
         &[file.to_str().unwrap(), &PINOCCHIO_REL_TOL.to_string()],
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    println!("{stdout}");
-    assert!(
-        out.status.success(),
-        "{stdout}{}",
-        String::from_utf8_lossy(&out.stderr)
     );
     assert_eq!(
         stdout.lines().filter(|l| l.contains("states")).count(),

@@ -44,5 +44,19 @@ pub fn python(script: &str, args: &[&str]) -> std::process::Output {
         .expect("python runs")
 }
 
+/// [`python`] that must succeed: prints and returns its stdout (the reference's report), and
+/// fails the test with both streams otherwise.
+pub fn python_ok(script: &str, args: &[&str]) -> String {
+    let out = python(script, args);
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    println!("{stdout}");
+    assert!(
+        out.status.success(),
+        "{script}: {stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
 mod venv;
 pub use venv::venv;
