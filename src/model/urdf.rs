@@ -11,6 +11,8 @@
 //! `<dynamics>`, `<safety_controller>`, `<calibration>`, transmissions and anything beyond
 //! the tip.
 
+use std::collections::HashMap;
+
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use crate::bounds;
@@ -258,6 +260,12 @@ fn isometry(pose: &urdf_rs::Pose) -> Isometry3<f64> {
 struct Loader<'a> {
     text: &'a str,
     robot: urdf_rs::Robot,
+    /// Index of each link by name (the first of a name).
+    links: HashMap<String, usize>,
+    /// Indices of the joints whose parent is each link, in file order.
+    children: HashMap<String, Vec<usize>>,
+    /// Index of the (first) joint whose child is each link.
+    parents: HashMap<String, usize>,
 }
 
 impl Loader<'_> {
@@ -270,19 +278,20 @@ impl Loader<'_> {
     }
 
     fn link(&self, name: &str) -> Option<&urdf_rs::Link> {
-        self.robot.links.iter().find(|l| l.name == name)
+        self.links.get(name).map(|&i| &self.robot.links[i])
     }
 
-    /// The joints whose parent is `link`.
+    /// The joints whose parent is `link`, in file order.
     fn children(&self, link: &str) -> impl Iterator<Item = &urdf_rs::Joint> {
-        self.robot
-            .joints
-            .iter()
-            .filter(move |j| j.parent.link == link)
+        self.children
+            .get(link)
+            .into_iter()
+            .flatten()
+            .map(|&i| &self.robot.joints[i])
     }
 
     fn parent_joint(&self, link: &str) -> Option<&urdf_rs::Joint> {
-        self.robot.joints.iter().find(|j| j.child.link == link)
+        self.parents.get(link).map(|&i| &self.robot.joints[i])
     }
 
     /// A joint's origin, checked: finite, offsets within a link's longest.
@@ -437,34 +446,44 @@ pub fn chain(text: &str, options: &ChainOptions) -> Result<UrdfChain, UrdfError>
         }
         None => whole(format!("not a valid URDF: {e}")),
     })?;
-    let loader = Loader { text, robot };
-    let l = &loader;
-    if l.robot.links.is_empty() {
+    // Every lookup below is by name: index the tree once (a 4 MiB file holds tens of
+    // thousands of elements, and a scan per lookup would be quadratic).
+    let err = |tag: &str, name: &str, message: String| UrdfError {
+        line: element_line(text, tag, name),
+        element: format!("{tag} \"{name}\""),
+        message,
+    };
+    if robot.links.is_empty() {
         return Err(whole("the URDF has no <link>".into()));
     }
-    for (i, link) in l.robot.links.iter().enumerate() {
-        if l.robot.links[..i].iter().any(|o| o.name == link.name) {
-            return Err(l.err("link", &link.name, "a second link of this name".into()));
+    let mut links = HashMap::new();
+    for (i, link) in robot.links.iter().enumerate() {
+        if links.insert(link.name.clone(), i).is_some() {
+            return Err(err("link", &link.name, "a second link of this name".into()));
         }
     }
-    for (i, joint) in l.robot.joints.iter().enumerate() {
-        if l.robot.joints[..i].iter().any(|o| o.name == joint.name) {
-            return Err(l.err("joint", &joint.name, "a second joint of this name".into()));
+    let mut joint_names = std::collections::HashSet::new();
+    let mut parents: HashMap<String, usize> = HashMap::new();
+    let mut children: HashMap<String, Vec<usize>> = HashMap::new();
+    for (i, joint) in robot.joints.iter().enumerate() {
+        if !joint_names.insert(joint.name.as_str()) {
+            return Err(err(
+                "joint",
+                &joint.name,
+                "a second joint of this name".into(),
+            ));
         }
         for end in [&joint.parent.link, &joint.child.link] {
-            if l.link(end).is_none() {
-                return Err(l.err(
+            if !links.contains_key(end) {
+                return Err(err(
                     "joint",
                     &joint.name,
                     format!("names link \"{end}\", which the URDF does not define"),
                 ));
             }
         }
-        if l.robot.joints[..i]
-            .iter()
-            .any(|o| o.child.link == joint.child.link)
-        {
-            return Err(l.err(
+        if parents.insert(joint.child.link.clone(), i).is_some() {
+            return Err(err(
                 "joint",
                 &joint.name,
                 format!(
@@ -473,7 +492,19 @@ pub fn chain(text: &str, options: &ChainOptions) -> Result<UrdfChain, UrdfError>
                 ),
             ));
         }
+        children
+            .entry(joint.parent.link.clone())
+            .or_default()
+            .push(i);
     }
+    let loader = Loader {
+        text,
+        robot,
+        links,
+        children,
+        parents,
+    };
+    let l = &loader;
     let base = match base {
         Some(b) => {
             if l.link(b).is_none() {
@@ -1039,12 +1070,13 @@ fn lock_notes(arm: &Arm, locked: &[LockedJoint], tip: &str, beyond: BeyondTip) -
     let num = crate::format::num;
     // The outermost joints, each with its mass (which includes what lies behind it) and the
     // count of locked joints behind it.
+    let behind = behind_counts(locked);
     let list = |items: &[&LockedJoint]| {
         items
             .iter()
             .filter(|j| j.behind.is_none())
             .map(|j| {
-                let inner = behind_count(locked, &j.name);
+                let inner = behind[j.name.as_str()];
                 format!(
                     "\"{}\" at {} {} ({} kg{})",
                     j.name,
@@ -1119,13 +1151,24 @@ fn lock_notes(arm: &Arm, locked: &[LockedJoint], tip: &str, beyond: BeyondTip) -
     notes
 }
 
-/// How many locked joints lie behind the locked joint `name`, at any depth.
-fn behind_count(locked: &[LockedJoint], name: &str) -> usize {
-    locked
+/// Per locked joint, how many locked joints lie behind it at any depth. A joint is recorded
+/// after the one it lies behind, so one pass from the end adds each into its enclosing one.
+fn behind_counts(locked: &[LockedJoint]) -> HashMap<&str, usize> {
+    let index: HashMap<&str, usize> = locked
         .iter()
-        .filter(|j| j.behind.as_deref() == Some(name))
-        .map(|j| 1 + behind_count(locked, &j.name))
-        .sum()
+        .enumerate()
+        .map(|(i, j)| (j.name.as_str(), i))
+        .collect();
+    let mut count = vec![0usize; locked.len()];
+    for i in (0..locked.len()).rev() {
+        if let Some(&outer) = locked[i].behind.as_deref().and_then(|b| index.get(b)) {
+            count[outer] += 1 + count[i];
+        }
+    }
+    index
+        .into_iter()
+        .map(|(name, i)| (name, count[i]))
+        .collect()
 }
 
 fn dedup_places(items: &[&LockedJoint]) -> Vec<Place> {
