@@ -220,7 +220,7 @@ fn armature_out_of_range_or_of_the_wrong_length() {
         &edit("gravity = 9.81", "gravity = 9.81\narmature = [0.5, -1.0]"),
         6,
         "arm.armature[1]",
-        "joint 2 armature must be from 0 to 1e+9 kg m^2",
+        "joint 2 (j2) armature must be from 0 to 1e+9 kg m^2",
     );
     expect_error(
         &edit(

@@ -432,3 +432,51 @@ fn an_unplanned_run_reports_no_timing_and_no_limit_checks() {
     let (_, text, _) = common::armcheck(&["plan", path.to_str().unwrap()]);
     assert!(!text.lines().next().unwrap().contains("T = "), "{text}");
 }
+
+#[test]
+fn hostile_tree_options_are_located_errors() {
+    for (extra, field) in [
+        ("locked = { jb = nan }", "arm.locked"),
+        ("locked = { jb = inf }", "arm.locked"),
+        ("locked = { jb = \"up\" }", "arm.locked"),
+        ("locked = [1.0]", "arm.locked"),
+        ("packages = [1]", "arm.packages"),
+        ("packages = \"here\"", "arm.packages"),
+        ("beyond_tip = 1", "arm.beyond_tip"),
+    ] {
+        let path = case(
+            "hostile-options",
+            &tree(),
+            &format!("tip_link = \"l2\"\n{extra}"),
+            2,
+        );
+        let e = scenario::load(&path).unwrap_err();
+        assert!(e.line > 0, "{extra}: {e}");
+        assert!(
+            e.field.contains(field) || e.field.contains("joint \"jb\""),
+            "{extra}: {e}"
+        );
+    }
+    let path = case("hostile-sim", &tree(), "tip_link = \"l2\"", 2);
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(
+        &path,
+        text.replace("enabled = false", "urdf_dynamics = \"yes\""),
+    )
+    .unwrap();
+    let e = scenario::load(&path).unwrap_err();
+    assert!(e.field.contains("sim.urdf_dynamics") && e.line > 0, "{e}");
+    // The URDF's own <dynamics>: negative or not a number is an error naming the joint.
+    for bad in ["damping=\"-1\"", "friction=\"nan\"", "damping=\"1e300\""] {
+        let body = tree().replace(
+            "<axis xyz=\"0 1 0\"/>",
+            &format!("<axis xyz=\"0 1 0\"/><dynamics {bad}/>"),
+        );
+        let e =
+            scenario::load(&case("hostile-dynamics", &body, "tip_link = \"l2\"", 2)).unwrap_err();
+        assert!(
+            e.field.contains("joint \"j2\"") && e.message.contains("<dynamics>"),
+            "{bad}: {e}"
+        );
+    }
+}

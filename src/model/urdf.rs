@@ -867,7 +867,14 @@ impl Folder<'_, '_> {
             None
         };
         match why {
-            Some(why) => Err(l.err("joint", name, format!("`locked`: this joint {why}"))),
+            Some(why) => Err(UrdfError {
+                line: 0,
+                element: String::new(),
+                message: format!(
+                    "`locked`: joint \"{name}\" (line {} of the URDF) {why}",
+                    element_line(l.text, "joint", name)
+                ),
+            }),
             None => Ok(()),
         }
     }
@@ -937,19 +944,31 @@ impl Folder<'_, '_> {
                 JointKind::Revolute
             },
         )?;
+        // A position the scenario gives that cannot be is the scenario's error (line 0: the
+        // loader puts it at `[arm] locked`).
+        let scenario_error = |message: String| UrdfError {
+            line: 0,
+            element: String::new(),
+            message,
+        };
+        let unit = if prismatic { "m" } else { "rad" };
         let value = match (given, limits.position) {
+            (Some(v), _) if !(v.is_finite() && v.abs() <= bounds::MAX_ANGLE) => {
+                return Err(scenario_error(format!(
+                    "`locked` puts joint \"{}\" at {} {unit}: a position must be finite and within {} of zero",
+                    j.name,
+                    crate::format::num(v),
+                    crate::format::num(bounds::MAX_ANGLE)
+                )));
+            }
             (Some(v), Some([lo, hi])) if !(lo..=hi).contains(&v) => {
-                return Err(self.l.err(
-                    "joint",
-                    &j.name,
-                    format!(
-                        "`locked` puts it at {} {}, outside its position limits [{}, {}]",
-                        crate::format::num(v),
-                        if prismatic { "m" } else { "rad" },
-                        crate::format::num(lo),
-                        crate::format::num(hi)
-                    ),
-                ));
+                return Err(scenario_error(format!(
+                    "`locked` puts joint \"{}\" at {} {unit}, outside its position limits [{}, {}]",
+                    j.name,
+                    crate::format::num(v),
+                    crate::format::num(lo),
+                    crate::format::num(hi)
+                )));
             }
             (Some(v), _) => v,
             (None, Some([lo, hi])) => 0.0f64.clamp(lo, hi),

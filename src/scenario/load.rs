@@ -652,8 +652,9 @@ impl Validator<'_> {
                     return Err(self.error(
                         &at,
                         format!(
-                            "joint {}: expected a finite angle of at most {} {angle} in size, got {}",
+                            "joint {} ({}): expected a finite angle of at most {} {angle} in size, got {}",
                             j + 1,
+                            arm.joints[j].name,
                             format::num(max),
                             format::num(p[j])
                         ),
@@ -702,9 +703,10 @@ impl Validator<'_> {
             return Err(self.error(
                 &[Key("path"), Key("points"), Index(k), Index(j)],
                 format!(
-                    "point {} puts joint {} at {}, outside its position limits [{}, {}]: no timing can reach it",
+                    "point {} puts joint {} ({}) at {}, outside its position limits [{}, {}]: no timing can reach it",
                     k + 1,
                     j + 1,
+                    arm.joints[j].name,
                     format::num(points[k][j] / scale),
                     format::num(lo / scale),
                     format::num(hi / scale)
@@ -1119,8 +1121,9 @@ impl Validator<'_> {
                     Err(self.error(
                         &at,
                         format!(
-                            "joint {} position limits must be finite with lower < upper, each of at most {} {angle} in size, got [{}, {}]",
+                            "joint {} ({}) position limits must be finite with lower < upper, each of at most {} {angle} in size, got [{}, {}]",
                             j + 1,
+                            arm.joints[j].name,
                             format::num(max / scale),
                             format::num(lo / scale),
                             format::num(hi / scale)
@@ -1154,8 +1157,9 @@ impl Validator<'_> {
             return Err(self.error(
                 &at,
                 format!(
-                    "joint {} armature must be from 0 to {} {unit} (a drive's reflected inertia), got {}",
+                    "joint {} ({}) armature must be from 0 to {} {unit} (a drive's reflected inertia), got {}",
                     j + 1,
+                    arm.joints[j].name,
                     format::num(max),
                     format::num(values[j])
                 ),
