@@ -480,3 +480,25 @@ fn hostile_tree_options_are_located_errors() {
         );
     }
 }
+
+#[test]
+fn urdf_options_on_a_planar_arm_are_errors() {
+    let e =
+        scenario::load(&p1("planar-urdf-option", "[sim]\nurdf_dynamics = false\n")).unwrap_err();
+    assert!(
+        e.field.contains("sim.urdf_dynamics") && e.message.contains("URDF"),
+        "{e}"
+    );
+    let path = p1("planar-locked", "");
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(
+        &path,
+        text.replace("gravity = 0.0", "gravity = 0.0\nlocked = { j1 = 0.0 }"),
+    )
+    .unwrap();
+    let e = scenario::load(&path).unwrap_err();
+    assert!(
+        e.field.contains("arm.locked") && e.message.contains("URDF"),
+        "{e}"
+    );
+}

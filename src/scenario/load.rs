@@ -718,6 +718,12 @@ impl Validator<'_> {
             plan.validate(raw_points.len())
                 .map_err(|e| self.field_error("plan", e))?;
         }
+        if arm.planar.is_some() && raw.sim.urdf_dynamics.is_some() {
+            return Err(self.error(
+                &[Key("sim"), Key("urdf_dynamics")],
+                "`urdf_dynamics` is for an arm from a URDF; this arm is given by `links` (its friction is [sim]'s viscous_friction and coulomb_friction)".into(),
+            ));
+        }
         let mut sim = self.sim(&raw.sim, n, unit)?;
         sim.validate((angle, unit))
             .map_err(|e| self.field_error("sim", e))?;
