@@ -217,6 +217,16 @@ pub struct Row {
     pub as_expected: bool,
     /// Messages of the failed checks, and of expected failures that matched none.
     pub failures: Vec<String>,
+    /// The scenario's name.
+    pub name: String,
+    /// Every check.
+    pub checks: Vec<crate::check::Check>,
+    /// Expected failures that matched no failed check.
+    pub unmatched_expectations: Vec<String>,
+    /// What was written, for people (set by the caller that wrote it).
+    pub written: Option<String>,
+    /// Wall time of the job (s): the one figure that differs between identical runs.
+    pub seconds: f64,
 }
 
 impl Row {
@@ -249,6 +259,11 @@ impl Row {
             expected: v.expected,
             as_expected: v.as_expected,
             failures,
+            name: run.scenario.name.clone(),
+            checks: v.checks.clone(),
+            unmatched_expectations: v.unmatched_expectations.clone(),
+            written: None,
+            seconds: 0.0,
         }
     }
 }
@@ -289,8 +304,17 @@ pub fn check(files: Vec<Job>, out: Option<&Path>, jobs: Option<usize>) -> Batch 
                 loop {
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(job) = files.get(i) else { break };
+                    let started = std::time::Instant::now();
                     let result = guarded(&job.scenario, || {
-                        run_job(job, out).map(|(run, _)| Row::of(&run))
+                        run_job(job, out).map(|(run, _)| {
+                            let mut row = Row::of(&run);
+                            row.written = out.map(|o| written(o, job, run.sim.is_some()));
+                            row
+                        })
+                    })
+                    .map(|mut row| {
+                        row.seconds = started.elapsed().as_secs_f64();
+                        row
                     })
                     .map_err(|e| format!("{e:#}"));
                     let line = match &result {

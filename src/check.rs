@@ -146,6 +146,10 @@ pub struct Check {
     pub unit: &'static str,
     /// Whether it holds.
     pub passed: bool,
+    /// Whether it fails as the scenario declares: it failed, and the scenario expects to fail
+    /// (`expect = "fail"`; `expect_failures` then says which failures must be among them).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub declared: bool,
     /// A sentence for people.
     pub message: String,
 }
@@ -165,6 +169,7 @@ impl Check {
             limit: None,
             unit,
             passed: false,
+            declared: false,
             message: String::new(),
         }
     }
@@ -494,6 +499,11 @@ pub fn check(cfg: &CheckSettings, plan: &Plan, sim: Simulated) -> Verdict {
         if let Some(joint) = c.joint.and_then(|j| plan.problem.arm.joints.get(j - 1)) {
             c.name = format!("{} {}", c.kind, joint.name);
             c.joint_name = Some(joint.name.clone());
+        }
+    }
+    if cfg.expect == Expectation::Fail {
+        for c in checks.iter_mut().filter(|c| !c.passed) {
+            c.declared = true;
         }
     }
     let passed = checks.iter().all(|c| c.passed);

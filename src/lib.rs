@@ -22,6 +22,7 @@ pub mod batch;
 pub mod bounds;
 pub mod check;
 pub mod format;
+pub mod junit;
 pub mod limits;
 pub mod model;
 pub mod output;

@@ -58,6 +58,9 @@ enum Command {
         /// limits, simulation and checks, instead of its own path or trajectory.
         #[arg(long, value_name = "FILE", num_args = 1..)]
         trajectory: Vec<String>,
+        /// Also write a JUnit XML report (one testsuite per scenario, one testcase per check).
+        #[arg(long, value_name = "FILE")]
+        junit: Option<PathBuf>,
     },
     /// Open a recording (.rrd) in the Rerun viewer.
     View {
@@ -79,6 +82,9 @@ enum Command {
         /// 'out/*.yaml') with the one scenario given, one row per file.
         #[arg(long, value_name = "FILE", num_args = 1..)]
         trajectory: Vec<String>,
+        /// Also write a JUnit XML report (one testsuite per scenario, one testcase per check).
+        #[arg(long, value_name = "FILE")]
+        junit: Option<PathBuf>,
     },
 }
 
@@ -150,38 +156,59 @@ fn main() -> ExitCode {
             out,
             json,
             trajectory,
+            junit,
         } => match jobs_of(&scenarios, &trajectory) {
             Err(e) => {
                 eprintln!("error: {e:#}");
                 Exit::Error
             }
-            Ok(jobs) => each(
-                &jobs,
-                |j| j.scenario.as_path(),
-                |job| {
-                    let (run, value) = batch::run_job(job, Some(&out))?;
-                    for note in &run.scenario.notes {
-                        eprintln!("note: {}: {note}", job.scenario.display());
+            Ok(jobs) => {
+                let mut exit = Exit::Passed;
+                let mut outcomes = Vec::with_capacity(jobs.len());
+                for job in &jobs {
+                    let started = std::time::Instant::now();
+                    let outcome = batch::guarded(&job.scenario, || {
+                        let (run, value) = batch::run_job(job, Some(&out))?;
+                        for note in &run.scenario.notes {
+                            eprintln!("note: {}: {note}", job.scenario.display());
+                        }
+                        let written = batch::written(&out, job, run.sim.is_some());
+                        if json {
+                            println!("{}", serde_json::to_string_pretty(&value)?);
+                        } else {
+                            print!("{}", report::run_text(&run));
+                            eprintln!("wrote {written}");
+                        }
+                        let mut row = batch::Row::of(&run);
+                        row.written = Some(written);
+                        Ok(row)
+                    });
+                    match outcome {
+                        Ok(mut row) => {
+                            row.seconds = started.elapsed().as_secs_f64();
+                            exit = exit.max(if row.passed {
+                                Exit::Passed
+                            } else {
+                                Exit::Failed
+                            });
+                            outcomes.push(Ok(row));
+                        }
+                        Err(e) => {
+                            eprintln!("error: {e:#}");
+                            exit = Exit::Error;
+                            outcomes.push(Err(format!("{e:#}")));
+                        }
                     }
-                    if json {
-                        println!("{}", serde_json::to_string_pretty(&value)?);
-                    } else {
-                        print!("{}", report::run_text(&run));
-                        eprintln!("wrote {}", batch::written(&out, job, run.sim.is_some()));
-                    }
-                    Ok(if run.verdict.passed {
-                        Exit::Passed
-                    } else {
-                        Exit::Failed
-                    })
-                },
-            ),
+                }
+                exit.max(write_junit(junit.as_deref(), jobs.iter().zip(&outcomes)))
+            }
         },
         Command::Check {
             paths,
             out,
             jobs,
             trajectory,
+            junit,
         } if !trajectory.is_empty() => match jobs_of(&paths, &trajectory) {
             Err(e) => {
                 eprintln!("error: {e:#}");
@@ -190,11 +217,18 @@ fn main() -> ExitCode {
             Ok(files) => {
                 let done = batch::check(files, out.as_deref(), jobs);
                 print!("{}", done.table());
-                done.exit()
+                done.exit().max(write_junit(
+                    junit.as_deref(),
+                    done.files.iter().zip(&done.results),
+                ))
             }
         },
         Command::Check {
-            paths, out, jobs, ..
+            paths,
+            out,
+            jobs,
+            junit,
+            ..
         } => {
             let paths = if paths.is_empty() {
                 vec![PathBuf::from("scenarios")]
@@ -212,12 +246,36 @@ fn main() -> ExitCode {
             } else {
                 let done = batch::check(files, out.as_deref(), jobs);
                 print!("{}", done.table());
-                done.exit()
+                done.exit().max(write_junit(
+                    junit.as_deref(),
+                    done.files.iter().zip(&done.results),
+                ))
             }
         }
         Command::View { file } => view(&file),
     };
     ExitCode::from(code as u8)
+}
+
+/// Writes the JUnit report of `outcomes` to `path`, if given: `Exit::Error` (and a message)
+/// when it cannot be written.
+fn write_junit<'a>(
+    path: Option<&Path>,
+    outcomes: impl IntoIterator<Item = (&'a batch::Job, &'a Result<batch::Row, String>)>,
+) -> Exit {
+    let Some(path) = path else {
+        return Exit::Passed;
+    };
+    match armcheck::junit::write(&armcheck::junit::report(outcomes), path) {
+        Ok(()) => {
+            eprintln!("wrote {}", path.display());
+            Exit::Passed
+        }
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            Exit::Error
+        }
+    }
 }
 
 /// The jobs of `scenarios`: each alone, or with `--trajectory`, the one scenario with each
