@@ -430,3 +430,101 @@ impl Batch {
         }
     }
 }
+
+/// One shard of a batch (`check --partition`), with cargo-nextest's semantics: `hash:K/N`
+/// takes the jobs whose stable hash of their key (the scenario's path relative to the path it
+/// was found under, `/`-separated, with ` < TRAJECTORY` for a trajectory job) is `K - 1`
+/// modulo N, so a job's shard never changes when others are added or removed; `count:K/N`
+/// takes every N-th job of the sorted list from the K-th. Either way the N shards are
+/// disjoint and together run every job.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Partition {
+    /// By hash (else by count).
+    pub hash: bool,
+    /// K, 1-based.
+    pub shard: u64,
+    /// N.
+    pub total: u64,
+}
+
+impl std::str::FromStr for Partition {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        let usage =
+            "expected hash:K/N or count:K/N with 1 <= K <= N (as cargo-nextest's --partition)";
+        let (kind, rest) = text
+            .split_once(':')
+            .ok_or_else(|| format!("`{text}`: {usage}"))?;
+        let hash = match kind {
+            "hash" => true,
+            "count" => false,
+            _ => return Err(format!("`{text}`: unknown kind `{kind}`; {usage}")),
+        };
+        let (k, n) = rest
+            .split_once('/')
+            .ok_or_else(|| format!("`{text}`: {usage}"))?;
+        let number = |s: &str| {
+            s.parse::<u64>()
+                .map_err(|_| format!("`{text}`: `{s}` is not a whole number; {usage}"))
+        };
+        let (shard, total) = (number(k)?, number(n)?);
+        if !(1..=total).contains(&shard) {
+            return Err(format!("`{text}`: shard {shard} of {total}; {usage}"));
+        }
+        Ok(Self { hash, shard, total })
+    }
+}
+
+impl Partition {
+    /// Which of `keys` (in the batch's order) this shard runs.
+    pub fn select(&self, keys: &[String]) -> Vec<bool> {
+        if self.hash {
+            keys.iter()
+                .map(|k| stable_hash(k) % self.total == self.shard - 1)
+                .collect()
+        } else {
+            let mut order: Vec<usize> = (0..keys.len()).collect();
+            order.sort_by(|&a, &b| keys[a].cmp(&keys[b]));
+            let mut chosen = vec![false; keys.len()];
+            for (rank, &i) in order.iter().enumerate() {
+                chosen[i] = rank as u64 % self.total == self.shard - 1;
+            }
+            chosen
+        }
+    }
+}
+
+/// FNV-1a (64 bit) of `text`'s bytes: fixed by its definition, so a shard's membership is the
+/// same on every machine and with every build.
+pub fn stable_hash(text: &str) -> u64 {
+    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// A job's partition key: its scenario's path relative to the one of `roots` it lies under
+/// (its file name when a root is the file itself), `/`-separated; a trajectory job adds
+/// ` < ` and the trajectory file's path as given.
+pub fn partition_key(job: &Job, roots: &[PathBuf]) -> String {
+    let relative = roots
+        .iter()
+        .find_map(|r| {
+            if r == &job.scenario {
+                job.scenario.file_name().map(PathBuf::from)
+            } else {
+                job.scenario.strip_prefix(r).ok().map(Path::to_path_buf)
+            }
+        })
+        .unwrap_or_else(|| job.scenario.clone());
+    let mut key = relative
+        .components()
+        .map(|c| c.as_os_str().to_string_lossy().into_owned())
+        .collect::<Vec<_>>()
+        .join("/");
+    if let Some(t) = &job.trajectory {
+        key.push_str(" < ");
+        key.push_str(&t.to_string_lossy());
+    }
+    key
+}

@@ -85,6 +85,10 @@ enum Command {
         /// Also write a JUnit XML report (one testsuite per scenario, one testcase per check).
         #[arg(long, value_name = "FILE")]
         junit: Option<PathBuf>,
+        /// Run one shard of the scenarios: `hash:K/N` (stable: a scenario's shard never changes
+        /// when others are added) or `count:K/N` (every N-th of the sorted list), 1 <= K <= N.
+        #[arg(long, value_name = "KIND:K/N")]
+        partition: Option<batch::Partition>,
     },
 }
 
@@ -209,12 +213,14 @@ fn main() -> ExitCode {
             jobs,
             trajectory,
             junit,
+            partition,
         } if !trajectory.is_empty() => match jobs_of(&paths, &trajectory) {
             Err(e) => {
                 eprintln!("error: {e:#}");
                 Exit::Error
             }
             Ok(files) => {
+                let files = shard(files, &paths, partition);
                 let done = batch::check(files, out.as_deref(), jobs);
                 print!("{}", done.table());
                 done.exit().max(write_junit(
@@ -228,6 +234,7 @@ fn main() -> ExitCode {
             out,
             jobs,
             junit,
+            partition,
             ..
         } => {
             let paths = if paths.is_empty() {
@@ -244,6 +251,7 @@ fn main() -> ExitCode {
                 eprintln!("error: no scenario (*.toml) under {}", shown.join(", "));
                 Exit::Error
             } else {
+                let files = shard(files, &paths, partition);
                 let done = batch::check(files, out.as_deref(), jobs);
                 print!("{}", done.table());
                 done.exit().max(write_junit(
@@ -255,6 +263,36 @@ fn main() -> ExitCode {
         Command::View { file } => view(&file),
     };
     ExitCode::from(code as u8)
+}
+
+/// The jobs of `partition`'s shard (all without one), saying on stderr how many of how many.
+fn shard(
+    files: Vec<batch::Job>,
+    roots: &[PathBuf],
+    partition: Option<batch::Partition>,
+) -> Vec<batch::Job> {
+    let Some(p) = partition else {
+        return files;
+    };
+    let keys: Vec<String> = files
+        .iter()
+        .map(|j| batch::partition_key(j, roots))
+        .collect();
+    let chosen = p.select(&keys);
+    let all = files.len();
+    let kept: Vec<batch::Job> = files
+        .into_iter()
+        .zip(chosen)
+        .filter_map(|(j, c)| c.then_some(j))
+        .collect();
+    eprintln!(
+        "shard {}/{} by {}: {} of {all} scenarios",
+        p.shard,
+        p.total,
+        if p.hash { "hash" } else { "count" },
+        kept.len()
+    );
+    kept
 }
 
 /// Writes the JUnit report of `outcomes` to `path`, if given: `Exit::Error` (and a message)
