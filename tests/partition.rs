@@ -103,7 +103,10 @@ fn the_key_is_the_path_below_its_root_and_the_hash_is_fnv1a() {
         partition_key(&job, &[Path::new("/ci/scenarios").to_path_buf()]),
         "sub/x.toml"
     );
-    assert_eq!(partition_key(&job, &[job.scenario.clone()]), "x.toml");
+    assert_eq!(
+        partition_key(&job, std::slice::from_ref(&job.scenario)),
+        "x.toml"
+    );
     let p: Partition = "hash:2/5".parse().unwrap();
     assert_eq!((p.hash, p.shard, p.total), (true, 2, 5));
 }
