@@ -215,35 +215,22 @@ pub struct Row {
     pub expected: Expectation,
     /// Whether the verdict is the declared one.
     pub as_expected: bool,
-    /// Messages of the failed checks, and of expected failures that matched none.
-    pub failures: Vec<String>,
     /// The scenario's name.
     pub name: String,
     /// Every check.
     pub checks: Vec<crate::check::Check>,
     /// Expected failures that matched no failed check.
     pub unmatched_expectations: Vec<String>,
-    /// What was written, for people (set by the caller that wrote it).
+    /// What was written, for people.
     pub written: Option<String>,
     /// Wall time of the job (s): the one figure that differs between identical runs.
     pub seconds: f64,
 }
 
 impl Row {
-    /// The row of `run`.
-    pub fn of(run: &Run) -> Self {
+    /// The row of `job`'s `run`, begun at `started`, its outputs written under `out` if given.
+    pub fn of(run: &Run, job: &Job, out: Option<&Path>, started: std::time::Instant) -> Self {
         let v = &run.verdict;
-        let mut failures: Vec<String> = v
-            .checks
-            .iter()
-            .filter(|c| !c.passed)
-            .map(|c| c.message.clone())
-            .collect();
-        failures.extend(
-            v.unmatched_expectations
-                .iter()
-                .map(|n| format!("expected failure `{n}` matched no failed check")),
-        );
         Self {
             status: run.plan.status.name(),
             total_time: run.plan.total_time(),
@@ -258,13 +245,26 @@ impl Row {
             passed: v.passed,
             expected: v.expected,
             as_expected: v.as_expected,
-            failures,
             name: run.scenario.name.clone(),
             checks: v.checks.clone(),
             unmatched_expectations: v.unmatched_expectations.clone(),
-            written: None,
-            seconds: 0.0,
+            written: out.map(|o| written(o, job, run.sim.is_some())),
+            seconds: started.elapsed().as_secs_f64(),
         }
+    }
+
+    /// Messages of the failed checks, and of expected failures that matched none.
+    pub fn failures(&self) -> impl Iterator<Item = String> + '_ {
+        let failed = self
+            .checks
+            .iter()
+            .filter(|c| !c.passed)
+            .map(|c| c.message.clone());
+        let unmatched = self
+            .unmatched_expectations
+            .iter()
+            .map(|n| format!("expected failure `{n}` matched no failed check"));
+        failed.chain(unmatched)
     }
 }
 
@@ -306,15 +306,7 @@ pub fn check(files: Vec<Job>, out: Option<&Path>, jobs: Option<usize>) -> Batch 
                     let Some(job) = files.get(i) else { break };
                     let started = std::time::Instant::now();
                     let result = guarded(&job.scenario, || {
-                        run_job(job, out).map(|(run, _)| {
-                            let mut row = Row::of(&run);
-                            row.written = out.map(|o| written(o, job, run.sim.is_some()));
-                            row
-                        })
-                    })
-                    .map(|mut row| {
-                        row.seconds = started.elapsed().as_secs_f64();
-                        row
+                        run_job(job, out).map(|(run, _)| Row::of(&run, job, out, started))
                     })
                     .map_err(|e| format!("{e:#}"));
                     let line = match &result {
@@ -384,7 +376,7 @@ impl Batch {
                         }
                     );
                     if !r.as_expected {
-                        for m in &r.failures {
+                        for m in r.failures() {
                             let _ = writeln!(out, "    {m}");
                         }
                     }

@@ -176,20 +176,17 @@ fn main() -> ExitCode {
                         for note in &run.scenario.notes {
                             eprintln!("note: {}: {note}", job.scenario.display());
                         }
-                        let written = batch::written(&out, job, run.sim.is_some());
+                        let row = batch::Row::of(&run, job, Some(&out), started);
                         if json {
                             println!("{}", serde_json::to_string_pretty(&value)?);
                         } else {
                             print!("{}", report::run_text(&run));
-                            eprintln!("wrote {written}");
+                            eprintln!("wrote {}", row.written.as_deref().unwrap_or_default());
                         }
-                        let mut row = batch::Row::of(&run);
-                        row.written = Some(written);
                         Ok(row)
                     });
                     match outcome {
-                        Ok(mut row) => {
-                            row.seconds = started.elapsed().as_secs_f64();
+                        Ok(row) => {
                             exit = exit.max(if row.passed {
                                 Exit::Passed
                             } else {

@@ -27,8 +27,6 @@ pub struct Plant {
     multibody: MultibodyIndex,
     /// Per joint, its body's id in the multibody.
     links: Vec<usize>,
-    /// Per joint, the viscous damping Rapier applies implicitly (N m s/rad, N s/m).
-    damping: Vec<f64>,
     /// Per joint, its axis in its body's frame and whether it slides.
     axes: Vec<(Vector, JointKind)>,
 }
@@ -150,9 +148,10 @@ impl Plant {
             bodies,
             multibody,
             links,
-            damping: vec![0.0; arm.num_joints()],
             axes,
         };
+        // Rapier gives every joint a default damping: none, until the run sets its friction.
+        plant.set_damping(&vec![0.0; arm.num_joints()]);
         plant.set_state(q, qd);
         plant
     }
@@ -172,11 +171,6 @@ impl Plant {
             .multibody_joints
             .get_multibody_mut(self.multibody)
             .expect("the multibody exists");
-        mb.damping_mut().fill(0.0);
-        for (j, &id) in self.links.iter().enumerate() {
-            let dof = mb.link(id).expect("link").assembly_id();
-            mb.damping_mut()[dof] = self.damping[j];
-        }
         let mut disp = vec![0.0; mb.ndofs()];
         let mut vel = vec![0.0; mb.ndofs()];
         for (j, &id) in self.links.iter().enumerate() {
@@ -217,7 +211,6 @@ impl Plant {
     /// `-d q̇` that Rapier integrates implicitly (it adds `dt d` to the mass matrix's diagonal),
     /// so it is stable however large `d` is against the body's inertia.
     pub fn set_damping(&mut self, damping: &[f64]) {
-        self.damping.copy_from_slice(damping);
         let mb = self
             .world
             .multibody_joints
