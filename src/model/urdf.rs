@@ -294,6 +294,27 @@ impl Loader<'_> {
         self.parents.get(link).map(|&i| &self.robot.joints[i])
     }
 
+    /// A joint's unit axis, checked: finite and not zero; a unit coordinate axis is kept as
+    /// written (the dynamics take its two-component rotation).
+    fn axis(&self, j: &urdf_rs::Joint) -> Result<[f64; 3], UrdfError> {
+        let raw = j.axis.xyz.0;
+        let norm = Vector3::from(raw).norm();
+        if !(norm.is_finite() && norm > 1e-9) {
+            return Err(self.err(
+                "joint",
+                &j.name,
+                "<axis> must be a finite, non-zero vector".into(),
+            ));
+        }
+        Ok(
+            if raw.iter().filter(|&&v| v != 0.0).count() == 1 && norm == 1.0 {
+                raw
+            } else {
+                (Vector3::from(raw) / norm).into()
+            },
+        )
+    }
+
     /// A joint's origin, checked: finite, offsets within a link's longest.
     fn origin(&self, j: &urdf_rs::Joint) -> Result<Isometry3<f64>, UrdfError> {
         let o = &j.origin;
@@ -674,20 +695,7 @@ pub fn chain(text: &str, options: &ChainOptions) -> Result<UrdfChain, UrdfError>
             pending = origin;
             continue;
         }
-        let raw = j.axis.xyz.0;
-        let norm = Vector3::from(raw).norm();
-        if !(norm.is_finite() && norm > 1e-9) {
-            return Err(l.err(
-                "joint",
-                &j.name,
-                "<axis> must be a finite, non-zero vector".into(),
-            ));
-        }
-        let axis: [f64; 3] = if raw.iter().filter(|&&v| v != 0.0).count() == 1 && norm == 1.0 {
-            raw
-        } else {
-            (Vector3::from(raw) / norm).into()
-        };
+        let axis = l.axis(j)?;
         let kind = if j.joint_type == urdf_rs::JointType::Prismatic {
             JointKind::Prismatic
         } else {
@@ -1027,17 +1035,8 @@ impl Folder<'_, '_> {
                 }
                 let position = self.lock_position(j)?;
                 let prismatic = j.joint_type == urdf_rs::JointType::Prismatic;
-                let axis = Vector3::from(j.axis.xyz.0);
-                let norm = axis.norm();
                 if position != 0.0 {
-                    if !(norm.is_finite() && norm > 1e-9) {
-                        return Err(l.err(
-                            "joint",
-                            &j.name,
-                            "<axis> must be a finite, non-zero vector".into(),
-                        ));
-                    }
-                    let axis = axis / norm;
+                    let axis = Vector3::from(l.axis(j)?);
                     origin *= if prismatic {
                         Isometry3::from_parts(
                             Translation3::from(axis * position),
