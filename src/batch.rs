@@ -15,6 +15,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use anyhow::Context;
 
 use crate::check::Expectation;
+pub use crate::partition::{Partition, stable_hash};
 use crate::report;
 use crate::run::Run;
 use crate::scenario;
@@ -89,6 +90,10 @@ pub struct Job {
     pub scenario: PathBuf,
     /// The trajectory file given on the command line.
     pub trajectory: Option<PathBuf>,
+    /// The Monte Carlo sample to replay instead of the nominal run (`run --sample I`).
+    pub sample: Option<usize>,
+    /// The shard of the Monte Carlo samples to run (`run --partition`).
+    pub samples: Option<Partition>,
 }
 
 impl Job {
@@ -97,6 +102,8 @@ impl Job {
         Self {
             scenario: path.to_path_buf(),
             trajectory: None,
+            sample: None,
+            samples: None,
         }
     }
 
@@ -115,9 +122,14 @@ impl Job {
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "scenario".into())
         };
-        match &self.trajectory {
+        let base = match &self.trajectory {
             Some(t) => format!("{}--{}", stem(&self.scenario), stem(t)),
             None => stem(&self.scenario),
+        };
+        match (self.sample, self.samples) {
+            (Some(i), _) => format!("{base}--sample-{i}"),
+            (None, Some(p)) if p.total > 1 => format!("{base}--shard-{}-of-{}", p.shard, p.total),
+            _ => base,
         }
     }
 }
@@ -160,6 +172,39 @@ pub fn run_job(job: &Job, out: Option<&Path>) -> anyhow::Result<(Run, serde_json
     if let Some(t) = &job.trajectory {
         sc = sc.with_trajectory(t)?;
     }
+    if job.sample.is_some() || job.samples.is_some() {
+        let flag = if job.sample.is_some() {
+            "--sample"
+        } else {
+            "--partition"
+        };
+        let Some(mc) = sc.montecarlo.as_mut() else {
+            anyhow::bail!(
+                "{}: {flag} is for a Monte Carlo study, and this scenario has no [montecarlo] table",
+                path.display()
+            );
+        };
+        mc.partition = job.samples;
+        if let Some(i) = job.sample {
+            if i >= mc.samples {
+                anyhow::bail!(
+                    "{}: --sample {i}: the study has samples 0 to {}",
+                    path.display(),
+                    mc.samples - 1
+                );
+            }
+            let (parameters, sim) = mc.draw(i);
+            sc.notes.push(format!(
+                "Monte Carlo sample {i} of {} (seed {}), in place of the nominal run; its [sim] settings: {}",
+                mc.samples,
+                mc.seed,
+                parameters.toml_lines().join("; ")
+            ));
+            sc.sim = sim;
+            sc.montecarlo = None;
+            sc.name = format!("{} sample {i}", sc.name);
+        }
+    }
     let Some(out) = out else {
         let run = crate::run::run(sc).with_context(|| path.display().to_string())?;
         let value = report::run_report(&run);
@@ -183,16 +228,27 @@ pub fn run_job(job: &Job, out: Option<&Path>) -> anyhow::Result<(Run, serde_json
             .finish(&rec)
             .with_context(|| format!("{}: recordings not written", path.display()))?;
     }
+    if let Some(study) = run.study.as_ref().filter(|s| !s.samples.is_empty()) {
+        let svg =
+            crate::record::plot::study_svg(&run.scenario.name, study, &report::study_context(&run))
+                .map_err(|e| anyhow::anyhow!("{}: the study's figure: {e}", path.display()))?;
+        crate::output::write_atomic(&out.join(format!("{stem}-montecarlo.svg")), svg.as_bytes())?;
+    }
     crate::output::write_atomic(&out.join(format!("{stem}.json")), json.as_bytes())?;
     Ok((run, value))
 }
 
 /// What `run_job` wrote for `job` under `out`, for people.
-pub fn written(out: &Path, job: &Job, simulated: bool) -> String {
+pub fn written(out: &Path, job: &Job, simulated: bool, study: bool) -> String {
     let stem = out.join(job.stem());
     let stem = stem.display();
     if simulated {
-        format!("{stem}.json, {stem}.mcap, {stem}.rrd, {stem}.svg")
+        let study = if study {
+            format!(", {stem}-montecarlo.svg")
+        } else {
+            String::new()
+        };
+        format!("{stem}.json, {stem}.mcap, {stem}.rrd, {stem}.svg{study}")
     } else {
         format!("{stem}.json (not simulated: no recordings)")
     }
@@ -248,7 +304,10 @@ impl Row {
             name: run.scenario.name.clone(),
             checks: v.checks.clone(),
             unmatched_expectations: v.unmatched_expectations.clone(),
-            written: out.map(|o| written(o, job, run.sim.is_some())),
+            written: out.map(|o| {
+                let study = run.study.as_ref().is_some_and(|s| !s.samples.is_empty());
+                written(o, job, run.sim.is_some(), study)
+            }),
             seconds: started.elapsed().as_secs_f64(),
         }
     }
@@ -421,78 +480,6 @@ impl Batch {
             _ => Exit::Passed,
         }
     }
-}
-
-/// One shard of a batch (`check --partition`), with cargo-nextest's semantics: `hash:K/N`
-/// takes the jobs whose stable hash of their key (the scenario's path relative to the path it
-/// was found under, `/`-separated, with ` < TRAJECTORY` for a trajectory job) is `K - 1`
-/// modulo N, so a job's shard never changes when others are added or removed; `count:K/N`
-/// takes every N-th job of the sorted list from the K-th. Either way the N shards are
-/// disjoint and together run every job.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Partition {
-    /// By hash (else by count).
-    pub hash: bool,
-    /// K, 1-based.
-    pub shard: u64,
-    /// N.
-    pub total: u64,
-}
-
-impl std::str::FromStr for Partition {
-    type Err = String;
-
-    fn from_str(text: &str) -> Result<Self, String> {
-        let usage =
-            "expected hash:K/N or count:K/N with 1 <= K <= N (as cargo-nextest's --partition)";
-        let (kind, rest) = text
-            .split_once(':')
-            .ok_or_else(|| format!("`{text}`: {usage}"))?;
-        let hash = match kind {
-            "hash" => true,
-            "count" => false,
-            _ => return Err(format!("`{text}`: unknown kind `{kind}`; {usage}")),
-        };
-        let (k, n) = rest
-            .split_once('/')
-            .ok_or_else(|| format!("`{text}`: {usage}"))?;
-        let number = |s: &str| {
-            s.parse::<u64>()
-                .map_err(|_| format!("`{text}`: `{s}` is not a whole number; {usage}"))
-        };
-        let (shard, total) = (number(k)?, number(n)?);
-        if !(1..=total).contains(&shard) {
-            return Err(format!("`{text}`: shard {shard} of {total}; {usage}"));
-        }
-        Ok(Self { hash, shard, total })
-    }
-}
-
-impl Partition {
-    /// Which of `keys` (in the batch's order) this shard runs.
-    pub fn select(&self, keys: &[String]) -> Vec<bool> {
-        if self.hash {
-            keys.iter()
-                .map(|k| stable_hash(k) % self.total == self.shard - 1)
-                .collect()
-        } else {
-            let mut order: Vec<usize> = (0..keys.len()).collect();
-            order.sort_by(|&a, &b| keys[a].cmp(&keys[b]));
-            let mut chosen = vec![false; keys.len()];
-            for (rank, &i) in order.iter().enumerate() {
-                chosen[i] = rank as u64 % self.total == self.shard - 1;
-            }
-            chosen
-        }
-    }
-}
-
-/// FNV-1a (64 bit) of `text`'s bytes: fixed by its definition, so a shard's membership is the
-/// same on every machine and with every build.
-pub fn stable_hash(text: &str) -> u64 {
-    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
 }
 
 /// A job's partition key: its scenario's path relative to the one of `roots` it lies under

@@ -91,6 +91,12 @@ pub const MAX_FRICTION: f64 = 1e6;
 /// Largest standard deviation of the angle noise (rad) and of the velocity noise (rad/s).
 pub const MAX_NOISE: [f64; 2] = [1.0, 100.0];
 
+/// Longest sensor-to-actuator latency (control steps): a second at 1 kHz.
+pub const MAX_DELAY: usize = 1000;
+
+/// Most Monte Carlo samples of a scenario (each a closed-loop run).
+pub const MAX_SAMPLES: usize = 100_000;
+
 /// Largest tracking bound (rad).
 pub const MAX_TRACKING_BOUND: f64 = 1e3;
 

@@ -13,7 +13,8 @@
 
 use std::fmt;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
 
 use crate::format;
 use crate::limits::Quantity;
@@ -52,11 +53,16 @@ pub enum CheckKind {
     GoalTolerance,
     /// ros2_control's goal time: the arm within its goal tolerances, stopped, in time.
     GoalTime,
+    /// A Monte Carlo study's failure rate: its 95 % upper confidence bound against
+    /// `max_failure_rate`.
+    FailureRate,
+    /// A Monte Carlo study: a quantile of a joint's max tracking error over the samples.
+    TrackingQuantile,
 }
 
 impl CheckKind {
     /// Every kind, in report order.
-    pub const ALL: [CheckKind; 16] = [
+    pub const ALL: [CheckKind; 18] = [
         CheckKind::PlanStatus,
         CheckKind::EndAtRest,
         CheckKind::PlanPosition,
@@ -73,6 +79,8 @@ impl CheckKind {
         CheckKind::GoalTolerance,
         CheckKind::GoalTime,
         CheckKind::Saturation,
+        CheckKind::FailureRate,
+        CheckKind::TrackingQuantile,
     ];
 
     /// The name used in reports and in `expect_failures`.
@@ -94,6 +102,8 @@ impl CheckKind {
             CheckKind::PathTolerance => "path tolerance",
             CheckKind::GoalTolerance => "goal tolerance",
             CheckKind::GoalTime => "goal time",
+            CheckKind::FailureRate => "failure rate",
+            CheckKind::TrackingQuantile => "tracking quantile",
         }
     }
 
@@ -109,6 +119,7 @@ impl CheckKind {
                 | CheckKind::EndAtRest
                 | CheckKind::PathTolerance
                 | CheckKind::GoalTolerance
+                | CheckKind::TrackingQuantile
         )
     }
 }
@@ -125,8 +136,19 @@ impl Serialize for CheckKind {
     }
 }
 
+/// Read back by name (`armcheck merge` reads the reports it combines).
+impl<'de> Deserialize<'de> for CheckKind {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        CheckKind::ALL
+            .into_iter()
+            .find(|k| k.name() == name)
+            .ok_or_else(|| serde::de::Error::custom(format!("`{name}` is no check's kind")))
+    }
+}
+
 /// One check.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Check {
     /// Kind and joint as one name: `plan torque shoulder_lift_joint` (the joint's name),
     /// `saturation`.
@@ -143,19 +165,20 @@ pub struct Check {
     /// Limit (SI), where there is one.
     pub limit: Option<f64>,
     /// Unit of `value` and `limit`.
-    pub unit: &'static str,
+    pub unit: Cow<'static, str>,
     /// Whether it holds.
     pub passed: bool,
     /// Whether it fails as the scenario declares: it failed, and the scenario expects to fail
     /// (`expect = "fail"`; `expect_failures` then says which failures must be among them).
-    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub declared: bool,
     /// A sentence for people.
     pub message: String,
 }
 
 impl Check {
-    fn new(kind: CheckKind, joint: Option<usize>, unit: &'static str) -> Self {
+    /// A check of `kind` (of joint `joint`, 1-based), not yet passed, with no value.
+    pub fn new(kind: CheckKind, joint: Option<usize>, unit: &'static str) -> Self {
         let name = match joint {
             Some(j) => format!("{kind} joint {j}"),
             None => kind.name().to_string(),
@@ -167,7 +190,7 @@ impl Check {
             joint_name: None,
             value: None,
             limit: None,
-            unit,
+            unit: Cow::Borrowed(unit),
             passed: false,
             declared: false,
             message: String::new(),
@@ -475,8 +498,9 @@ pub struct Verdict {
     pub as_expected: bool,
 }
 
-/// Checks a plan and its simulation against `cfg`.
-pub fn check(cfg: &CheckSettings, plan: &Plan, sim: Simulated) -> Verdict {
+/// Checks a plan and its simulation against `cfg`; `more` are further checks of the same run
+/// (a Monte Carlo study's), which join the verdict.
+pub fn check(cfg: &CheckSettings, plan: &Plan, sim: Simulated, more: Vec<Check>) -> Verdict {
     let mut checks = Vec::new();
     if cfg.plan_limits {
         plan_checks(plan, &mut checks);
@@ -494,36 +518,63 @@ pub fn check(cfg: &CheckSettings, plan: &Plan, sim: Simulated) -> Verdict {
         Simulated::Ran(s) => sim_checks(cfg, s, None, plan, &mut checks),
         Simulated::Recorded(r) => sim_checks(cfg, &r.summary, Some(&r.record), plan, &mut checks),
     }
-    // Per-joint checks are named after their joint.
-    for c in &mut checks {
-        if let Some(joint) = c.joint.and_then(|j| plan.problem.arm.joints.get(j - 1)) {
-            c.name = format!("{} {}", c.kind, joint.name);
-            c.joint_name = Some(joint.name.clone());
+    checks.extend(more);
+    name_joints(&mut checks, &plan.problem.arm.joint_names());
+    verdict(checks, cfg.expect, &cfg.expect_failures)
+}
+
+/// A closed-loop run's own checks (what `check` adds for a recorded simulation), named after
+/// their joints: what decides whether a Monte Carlo sample fails.
+pub fn simulation_checks(cfg: &CheckSettings, plan: &Plan, report: &SimReport) -> Vec<Check> {
+    let mut checks = Vec::new();
+    sim_checks(
+        cfg,
+        &report.summary,
+        Some(&report.record),
+        plan,
+        &mut checks,
+    );
+    name_joints(&mut checks, &plan.problem.arm.joint_names());
+    checks
+}
+
+/// Names per-joint checks after their joint (`names`, base first).
+pub fn name_joints(checks: &mut [Check], names: &[String]) {
+    for c in checks {
+        if let Some(name) = c.joint.and_then(|j| names.get(j - 1)) {
+            c.name = format!("{} {name}", c.kind);
+            c.joint_name = Some(name.clone());
         }
     }
-    if cfg.expect == Expectation::Fail {
-        for c in checks.iter_mut().filter(|c| !c.passed) {
-            c.declared = true;
-        }
+}
+
+/// The verdict of `checks` for a scenario that expects `expect` (and, failing, the failures
+/// `expect_failures` name among them).
+pub fn verdict(
+    mut checks: Vec<Check>,
+    expect: Expectation,
+    expect_failures: &[CheckSelector],
+) -> Verdict {
+    for c in checks.iter_mut() {
+        c.declared = expect == Expectation::Fail && !c.passed;
     }
     let passed = checks.iter().all(|c| c.passed);
-    let unmatched_expectations: Vec<String> = match cfg.expect {
+    let unmatched_expectations: Vec<String> = match expect {
         Expectation::Pass => Vec::new(),
-        Expectation::Fail => cfg
-            .expect_failures
+        Expectation::Fail => expect_failures
             .iter()
             .filter(|sel| !checks.iter().any(|c| !c.passed && sel.matches(c)))
             .map(|sel| sel.to_string())
             .collect(),
     };
-    let as_expected = match cfg.expect {
+    let as_expected = match expect {
         Expectation::Pass => passed,
         Expectation::Fail => !passed && unmatched_expectations.is_empty(),
     };
     Verdict {
         checks,
         passed,
-        expected: cfg.expect,
+        expected: expect,
         unmatched_expectations,
         as_expected,
     }

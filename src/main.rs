@@ -61,6 +61,33 @@ enum Command {
         /// Also write a JUnit XML report (one testsuite per scenario, one testcase per check).
         #[arg(long, value_name = "FILE")]
         junit: Option<PathBuf>,
+        /// Replay sample I of the scenario's Monte Carlo study (its [sim] parameters, in place
+        /// of the nominal run) and write its recordings.
+        #[arg(long, value_name = "I", conflicts_with = "partition")]
+        sample: Option<usize>,
+        /// Run one shard of the Monte Carlo samples: `hash:K/N` or `count:K/N`; combine the
+        /// shards' JSON reports with `armcheck merge`.
+        #[arg(long, value_name = "KIND:K/N")]
+        partition: Option<batch::Partition>,
+    },
+    /// Combine the JSON reports of a Monte Carlo study's shards (`run --partition`) into the
+    /// report one machine gives, and judge the study's checks.
+    Merge {
+        /// The shards' JSON reports.
+        #[arg(required = true)]
+        reports: Vec<PathBuf>,
+        /// Write the merged JSON report here.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+        /// Print the merged JSON report instead of the text.
+        #[arg(long)]
+        json: bool,
+        /// Also write a JUnit XML report of the merged checks.
+        #[arg(long, value_name = "FILE")]
+        junit: Option<PathBuf>,
+        /// Write the study's figure (SVG) here.
+        #[arg(long, value_name = "FILE")]
+        svg: Option<PathBuf>,
     },
     /// Open a recording (.rrd) in the Rerun viewer.
     View {
@@ -161,12 +188,18 @@ fn main() -> ExitCode {
             json,
             trajectory,
             junit,
+            sample,
+            partition,
         } => match jobs_of(&scenarios, &trajectory) {
             Err(e) => {
                 eprintln!("error: {e:#}");
                 Exit::Error
             }
-            Ok(jobs) => {
+            Ok(mut jobs) => {
+                for job in &mut jobs {
+                    job.sample = sample;
+                    job.samples = partition;
+                }
                 let mut exit = Exit::Passed;
                 let mut outcomes = Vec::with_capacity(jobs.len());
                 for job in &jobs {
@@ -257,6 +290,19 @@ fn main() -> ExitCode {
                 ))
             }
         }
+        Command::Merge {
+            reports,
+            out,
+            json,
+            junit,
+            svg,
+        } => merge(
+            &reports,
+            out.as_deref(),
+            json,
+            junit.as_deref(),
+            svg.as_deref(),
+        ),
         Command::View { file } => view(&file),
     };
     ExitCode::from(code as u8)
@@ -331,8 +377,8 @@ fn jobs_of(scenarios: &[PathBuf], trajectory: &[String]) -> anyhow::Result<Vec<b
     Ok(batch::expand_trajectories(trajectory)?
         .into_iter()
         .map(|t| batch::Job {
-            scenario: scenario.clone(),
             trajectory: Some(t),
+            ..batch::Job::scenario(scenario)
         })
         .collect())
 }
@@ -355,6 +401,143 @@ fn each<T>(
         })
         .max()
         .unwrap_or(Exit::Passed)
+}
+
+/// Largest shard report `merge` reads (bytes): a study at the sample bound writes about 60 MB.
+const MAX_REPORT_BYTES: u64 = 1 << 30;
+
+/// `armcheck merge REPORTS...`: the shards' reports combined; the merged report's verdict is
+/// the exit code.
+fn merge(
+    reports: &[PathBuf],
+    out: Option<&Path>,
+    json: bool,
+    junit: Option<&Path>,
+    svg: Option<&Path>,
+) -> Exit {
+    let mut files = Vec::with_capacity(reports.len());
+    for path in reports {
+        let text = std::fs::metadata(path)
+            .map_err(|e| e.to_string())
+            .and_then(|m| {
+                if m.len() > MAX_REPORT_BYTES {
+                    Err(format!(
+                        "{} bytes, more than the {MAX_REPORT_BYTES} a report may have",
+                        m.len()
+                    ))
+                } else {
+                    std::fs::read_to_string(path).map_err(|e| e.to_string())
+                }
+            });
+        match text {
+            Ok(t) => files.push((path.clone(), t)),
+            Err(e) => {
+                eprintln!("error: {}: cannot read the report: {e}", path.display());
+                return Exit::Error;
+            }
+        }
+    }
+    let merged = match armcheck::montecarlo::report::merge(&files) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Exit::Error;
+        }
+    };
+    let ctx = &merged.context;
+    let name = merged.report["name"]
+        .as_str()
+        .unwrap_or("scenario")
+        .to_string();
+    let text = serde_json::to_string_pretty(&merged.report).unwrap_or_default();
+    if let Some(file) = out {
+        if let Err(e) = armcheck::output::write_atomic(file, text.as_bytes()) {
+            eprintln!("error: {}: {e:#}", file.display());
+            return Exit::Error;
+        }
+        eprintln!("wrote {}", file.display());
+    }
+    if let Some(file) = svg {
+        let study = armcheck::montecarlo::Study {
+            settings: merged.settings.clone(),
+            partition: None,
+            samples: merged.samples.clone(),
+            summary: merged.summary.clone(),
+            why_none: None,
+            wall_time_s: 0.0,
+        };
+        let written = armcheck::record::plot::study_svg(&name, &study, ctx)
+            .map_err(|e| anyhow::anyhow!("{e}"))
+            .and_then(|s| armcheck::output::write_atomic(file, s.as_bytes()));
+        if let Err(e) = written {
+            eprintln!("error: {}: {e:#}", file.display());
+            return Exit::Error;
+        }
+        eprintln!("wrote {}", file.display());
+    }
+    let v = &merged.verdict;
+    if json {
+        println!("{text}");
+    } else {
+        let mut t = format!("{name}: {} shard report(s) merged\n", merged.shards);
+        let units: Vec<&str> = ctx.units.iter().map(String::as_str).collect();
+        t.push_str(&armcheck::montecarlo::study::text(
+            &merged.settings,
+            &merged.summary,
+            &units,
+            None,
+            &ctx.replay,
+        ));
+        t.push_str("  checks:\n");
+        for c in &v.checks {
+            t.push_str(&format!(
+                "    [{}] {}\n",
+                if c.passed { "ok" } else { "FAIL" },
+                c.message
+            ));
+        }
+        for n in &v.unmatched_expectations {
+            t.push_str(&format!(
+                "  expected failure `{n}` matched no failed check\n"
+            ));
+        }
+        t.push_str(&format!(
+            "  verdict: {} (expected {}){}\n",
+            if v.passed { "pass" } else { "fail" },
+            v.expected.name(),
+            if v.as_expected {
+                ""
+            } else {
+                ": NOT AS EXPECTED"
+            }
+        ));
+        print!("{t}");
+    }
+    let row = batch::Row {
+        status: merged.report["status"]
+            .as_str()
+            .and_then(armcheck::plan::PlanStatus::from_name)
+            .map_or("unknown", |s| s.name()),
+        total_time: merged.report["total_time"].as_f64().unwrap_or(f64::NAN),
+        max_error: merged
+            .summary
+            .joints
+            .iter()
+            .map(|j| j.max_tracking_error.max)
+            .reduce(armcheck::limits::nan_max),
+        saturated: Some(merged.summary.saturated > 0),
+        passed: v.passed,
+        expected: v.expected,
+        as_expected: v.as_expected,
+        name,
+        checks: v.checks.clone(),
+        unmatched_expectations: v.unmatched_expectations.clone(),
+        written: out.map(|f| f.display().to_string()),
+        seconds: 0.0,
+    };
+    let job = batch::Job::scenario(Path::new(&ctx.scenario));
+    let exit = if v.passed { Exit::Passed } else { Exit::Failed };
+    exit.max(write_junit(junit, [(&job, &Ok(row))]))
 }
 
 /// `armcheck view FILE`: the Rerun viewer on PATH, or how to get a matching one.

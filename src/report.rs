@@ -443,7 +443,52 @@ pub fn run_report(run: &Run) -> serde_json::Value {
         "as_expected",
         Ok(serde_json::Value::Bool(run.verdict.as_expected)),
     );
+    if let Some(study) = &run.study {
+        put(
+            "montecarlo",
+            Ok(crate::montecarlo::report::section(
+                study,
+                study_context(run),
+            )),
+        );
+    }
     v
+}
+
+/// What a study's section says of its scenario.
+pub fn study_context(run: &Run) -> crate::montecarlo::report::Context {
+    let sc = &run.scenario;
+    crate::montecarlo::report::Context {
+        scenario: sc.path.display().to_string(),
+        source_hash: format!("{:016x}", crate::partition::stable_hash(&sc.source)),
+        joints: sc.arm.joints.iter().map(|j| j.name.clone()).collect(),
+        units: (0..sc.num_joints())
+            .map(|j| if sc.arm.is_prismatic(j) { "m" } else { "rad" }.to_string())
+            .collect(),
+        expect: sc.checks.expect,
+        expect_failures: sc
+            .checks
+            .expect_failures
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+        max_tracking_error: sc.checks.max_tracking_error,
+        replay: replay_command(&sc.path),
+    }
+}
+
+/// The command that replays a sample of the study in `path`, the index after it.
+pub fn replay_command(path: &std::path::Path) -> String {
+    let shown = path.display().to_string();
+    let quoted = if shown
+        .chars()
+        .all(|c| c.is_ascii_alphanumeric() || "/._-+".contains(c))
+    {
+        shown
+    } else {
+        format!("'{}'", shown.replace('\'', "'\\''"))
+    };
+    format!("armcheck run {quoted} --sample")
 }
 
 /// The human-readable report of a run: the plan's, then the simulation and every check.
@@ -485,6 +530,37 @@ pub fn run_text(run: &Run) -> String {
         ];
         for (label, values) in rows {
             let _ = writeln!(out, "    {label}: {}", fmt(values));
+        }
+    }
+    if let Some(study) = &run.study {
+        let units: Vec<&str> = (0..run.scenario.num_joints())
+            .map(|j| {
+                if run.scenario.arm.is_prismatic(j) {
+                    "m"
+                } else {
+                    "rad"
+                }
+            })
+            .collect();
+        out.push_str(&crate::montecarlo::study::text(
+            &study.settings,
+            &study.summary,
+            &units,
+            study
+                .partition
+                .filter(|_| study.is_shard())
+                .map(|p| p.to_string())
+                .as_deref(),
+            &replay_command(&run.scenario.path),
+        ));
+        if let Some(why) = &study.why_none {
+            let _ = writeln!(out, "    no sample ran: {why}");
+        }
+        if study.is_shard() {
+            let _ = writeln!(
+                out,
+                "    this is one shard: its checks are made by `armcheck merge` of every shard's JSON report"
+            );
         }
     }
     let _ = writeln!(out, "  checks:");

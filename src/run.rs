@@ -2,6 +2,7 @@
 //! simulate -> check.
 
 use crate::check::{self, Simulated, Verdict};
+use crate::montecarlo::{self, Study};
 use crate::plan::{self, Plan, PlanError, PlanStatus};
 use crate::scenario::Scenario;
 use crate::simulate::{self, Observer, SimReport};
@@ -17,6 +18,8 @@ pub struct Run {
     pub sim: Option<SimReport>,
     /// Why the simulation did not run although the scenario asks for it.
     pub not_simulated: Option<String>,
+    /// The Monte Carlo study of the closed loop, if the scenario has one.
+    pub study: Option<Study>,
     /// The checks and verdict.
     pub verdict: Verdict,
 }
@@ -91,15 +94,84 @@ pub fn run_observed<O: Observer>(
         (None, Some(why)) => Simulated::NotRun(why),
         (None, None) => Simulated::Disabled,
     };
-    let verdict = check::check(&scenario.checks, &plan, simulated);
+    let study = scenario.montecarlo.as_ref().map(|mc| {
+        study(
+            &scenario,
+            mc,
+            &plan,
+            sim.is_some(),
+            not_simulated.as_deref(),
+        )
+    });
+    let more = study.as_ref().map_or(Vec::new(), |s| {
+        if s.is_shard() {
+            // A shard's study is judged when the shards are merged.
+            return Vec::new();
+        }
+        let units: Vec<&'static str> = (0..scenario.num_joints())
+            .map(|j| {
+                if scenario.arm.is_prismatic(j) {
+                    "m"
+                } else {
+                    "rad"
+                }
+            })
+            .collect();
+        montecarlo::study::checks(
+            &s.settings,
+            &s.summary,
+            &s.samples,
+            &units,
+            s.why_none.as_deref(),
+        )
+    });
+    let verdict = check::check(&scenario.checks, &plan, simulated, more);
     Ok((
         Run {
             scenario,
             plan,
             sim,
             not_simulated,
+            study,
             verdict,
         },
         made,
     ))
+}
+
+/// The Monte Carlo study `mc` of `scenario` along `plan`: its samples (the shard's, with a
+/// partition) on every core, if the nominal run was simulated (`simulated`; else none, and
+/// `not_simulated` says why).
+fn study(
+    scenario: &Scenario,
+    mc: &montecarlo::MonteCarlo,
+    plan: &Plan,
+    simulated: bool,
+    not_simulated: Option<&str>,
+) -> Study {
+    let clock = std::time::Instant::now();
+    let names: Vec<String> = scenario.arm.joints.iter().map(|j| j.name.clone()).collect();
+    let (samples, why_none) = if simulated {
+        let indices = Study::indices(mc, mc.partition);
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        (
+            montecarlo::run_samples(mc, scenario, plan, &scenario.checks, &indices, threads),
+            None,
+        )
+    } else {
+        let why = not_simulated.unwrap_or("the nominal run was not simulated");
+        (
+            Vec::new(),
+            Some(format!("the nominal run was not simulated ({why})")),
+        )
+    };
+    let summary = montecarlo::summarise(mc, &samples, &names);
+    Study {
+        settings: mc.clone(),
+        partition: mc.partition,
+        samples,
+        summary,
+        why_none,
+        wall_time_s: clock.elapsed().as_secs_f64(),
+    }
 }

@@ -210,3 +210,77 @@ fn run_writes_the_recordings_and_declared_figures_into_its_report() {
     assert!(stderr.contains("a-file"), "{stderr}");
     assert!(!nowhere.exists());
 }
+
+#[test]
+fn a_merged_study_reports_its_checks_in_junit() {
+    // Two shards of a study merged: the study's checks are testcases of the scenario's suite,
+    // read back by junitparser, failing exactly where the merged verdict does.
+    let dir = temp_dir("junit-merge");
+    let study = copy(
+        &dir,
+        "p1-2r-three-points",
+        |t| {
+            t.replace(
+                "torque = 40.0",
+                "torque = 40.0\n[montecarlo]\nsamples = 6\nmax_failure_rate = 0.9\ntracking_quantile = { q = 0.5, max = 1e-9 }\npayload = { uniform = [0.0, 1.0] }",
+            )
+        },
+        "study",
+    );
+    let mut shards = Vec::new();
+    for k in 1..=2 {
+        let out = dir.join(format!("shard-{k}"));
+        let part = format!("hash:{k}/2");
+        let (code, stdout, stderr) = armcheck(&[
+            "run",
+            study.to_str().unwrap(),
+            "--partition",
+            &part,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(
+            code, 0,
+            "a shard judges only its nominal run: {stdout}{stderr}"
+        );
+        shards.push(out.join(format!("study--shard-{k}-of-2.json")));
+    }
+    let report = dir.join("merged.xml");
+    let (code, stdout, stderr) = armcheck(&[
+        "merge",
+        shards[0].to_str().unwrap(),
+        shards[1].to_str().unwrap(),
+        "--junit",
+        report.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{stdout}{stderr}");
+    let suites = read(&report);
+    assert_eq!(suites.len(), 1);
+    let cases = suites[0]["cases"].as_array().unwrap();
+    let case = |name: &str| {
+        cases
+            .iter()
+            .find(|c| c["name"] == name)
+            .unwrap_or_else(|| panic!("no testcase {name}: {cases:?}"))
+    };
+    assert!(
+        case("failure rate")["results"]
+            .as_array()
+            .unwrap()
+            .is_empty()
+    );
+    for j in ["j1", "j2"] {
+        let results = case(&format!("tracking quantile {j}"))["results"].clone();
+        assert_eq!(results[0]["kind"], "failure", "{j}: {results}");
+        assert!(
+            results[0]["message"]
+                .as_str()
+                .unwrap()
+                .contains("quantile of the max tracking error over 6 samples"),
+            "{results}"
+        );
+    }
+    // The suite's failures are the text's failed checks.
+    let failed = stdout.matches("[FAIL]").count() as u64;
+    assert_eq!(suites[0]["failures"].as_u64().unwrap(), failed, "{stdout}");
+}

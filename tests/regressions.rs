@@ -168,7 +168,7 @@ fn non_finite_figures_fail_their_checks_and_are_null_in_json() {
     s.max_tracking_error[1] = f64::NAN;
     s.max_tracking_error_at[1].value = f64::NAN;
     s.final_error[0] = f64::INFINITY;
-    let v = check::check(&sc.checks, &r.plan, Simulated::Ran(&s));
+    let v = check::check(&sc.checks, &r.plan, Simulated::Ran(&s), Vec::new());
     assert!(!v.passed);
     let failed: Vec<_> = v.checks.iter().filter(|c| !c.passed).collect();
     assert_eq!(failed.len(), 2, "{failed:?}");
@@ -188,6 +188,7 @@ fn non_finite_figures_fail_their_checks_and_are_null_in_json() {
         },
         &r.plan,
         Simulated::NotRun("no reason"),
+        Vec::new(),
     );
     assert!(!v.passed && v.checks.len() == 1 && v.checks[0].name == "simulation");
 }

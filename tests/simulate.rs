@@ -351,3 +351,35 @@ fn a_diverging_run_ends_where_it_diverges_and_states_no_figure() {
     assert_eq!(again.sim.as_ref().unwrap().record, *rec);
     assert_eq!(again.sim.as_ref().unwrap().summary.diverged_at, Some(t));
 }
+
+#[test]
+fn a_delay_applies_each_command_that_many_steps_late() {
+    // [sim] delay = d: the torque applied over step k is the one commanded at step k - d (the
+    // first command until then), so the record's applied series is the commanded one shifted.
+    let mut sc = scenario::load(Path::new("scenarios/p1-2r-three-points.toml")).unwrap();
+    let traj = armcheck::plan::plan(&sc).unwrap().trajectory;
+    let nominal = armcheck::simulate::simulate(&sc, &traj).unwrap();
+    for d in [1, 3] {
+        sc.sim.delay = d;
+        let r = armcheck::simulate::simulate(&sc, &traj).unwrap().record;
+        for j in 0..2 {
+            let (commanded, applied) = (&r.commanded[j], &r.applied[j]);
+            for k in 0..applied.len() {
+                // Below its torque limit (40 N m) nothing is clamped.
+                assert_eq!(
+                    applied[k],
+                    commanded[k.saturating_sub(d)],
+                    "delay {d} step {k}"
+                );
+            }
+        }
+        // The latency costs tracking: the error grows with it.
+        let s = armcheck::simulate::simulate(&sc, &traj).unwrap().summary;
+        assert!(
+            s.max_tracking_error[1] > nominal.summary.max_tracking_error[1],
+            "delay {d}: {:?} vs {:?}",
+            s.max_tracking_error,
+            nominal.summary.max_tracking_error
+        );
+    }
+}

@@ -259,6 +259,11 @@ impl Arm {
         self.joints.len()
     }
 
+    /// The joints' names, base first.
+    pub fn joint_names(&self) -> Vec<String> {
+        self.joints.iter().map(|j| j.name.clone()).collect()
+    }
+
     /// Whether joint `j` (0-based) slides (its quantities are in m, m/s, ..., N).
     pub fn is_prismatic(&self, j: usize) -> bool {
         self.joints

@@ -72,6 +72,19 @@ impl PlanStatus {
             PlanStatus::Given => "given",
         }
     }
+
+    /// The status called `name` in a report, if any.
+    pub fn from_name(name: &str) -> Option<Self> {
+        [
+            PlanStatus::Converged,
+            PlanStatus::Infeasible,
+            PlanStatus::MaxIterations,
+            PlanStatus::Fixed,
+            PlanStatus::Given,
+        ]
+        .into_iter()
+        .find(|s| s.name() == name)
+    }
 }
 
 /// What became of one start.

@@ -345,23 +345,169 @@ pub fn write(rec: &Recording, path: &Path) -> anyhow::Result<()> {
                 }
             }
             // The legend beside the plot, never over the data.
-            for (i, (label, style, dashed)) in legends[p].iter().enumerate() {
-                let y = (LEGEND_TOP + LEGEND_ROW * i as u32) as i32;
-                if *dashed {
-                    legend_area.draw(&PathElement::new([(4, y), (10, y)], *style))?;
-                    legend_area.draw(&PathElement::new([(14, y), (22, y)], *style))?;
-                } else {
-                    legend_area.draw(&PathElement::new([(4, y), (22, y)], *style))?;
-                }
-                legend_area.draw(&Text::new(
-                    label.clone(),
-                    (28, y - 6),
-                    ("sans-serif", 11).into_font(),
-                ))?;
-            }
+            draw_legend(&legend_area, &legends[p], LEGEND_TOP)?;
         }
         root.present()?;
     }
     std::fs::write(path, svg)?;
     Ok(())
+}
+
+/// Draws `entries` in a column in `area`, the first row at `top` (px): each a short line in
+/// its style (two dashes when dashed) and its label.
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    entries: &[LegendEntry],
+    top: u32,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    for (i, (label, style, dashed)) in entries.iter().enumerate() {
+        let y = (top + LEGEND_ROW * i as u32) as i32;
+        if *dashed {
+            area.draw(&PathElement::new([(4, y), (10, y)], *style))?;
+            area.draw(&PathElement::new([(14, y), (22, y)], *style))?;
+        } else {
+            area.draw(&PathElement::new([(4, y), (22, y)], *style))?;
+        }
+        area.draw(&Text::new(
+            label.clone(),
+            (28, y - 6),
+            ("sans-serif", 11).into_font(),
+        ))?;
+    }
+    Ok(())
+}
+
+/// The SVG of a Monte Carlo study: per joint, the empirical CDF of its max tracking error over
+/// the samples (a step per sample, in the joint's colour), the tracking tolerance dashed red,
+/// a `tracking_quantile` bound dashed black at its quantile; samples whose run diverged are
+/// counted in the legend (they have no error to place).
+pub fn study_svg(
+    name: &str,
+    study: &crate::montecarlo::Study,
+    context: &crate::montecarlo::report::Context,
+) -> Result<String, Box<dyn std::error::Error>> {
+    use crate::montecarlo::stats;
+    let s = &study.summary;
+    let joints = &context.joints;
+    let per_joint: Vec<Vec<f64>> = (0..joints.len())
+        .map(|j| {
+            stats::sorted(study.samples.iter().map(|x| x.max_tracking_error[j]))
+                .into_iter()
+                .filter(|v| v.is_finite())
+                .collect()
+        })
+        .collect();
+    let tolerance = context.max_tracking_error;
+    let bound = study.settings.tracking_quantile;
+    let hi = per_joint
+        .iter()
+        .flatten()
+        .copied()
+        .chain([tolerance])
+        .chain(bound.map(|b| b.max))
+        .fold(0.0, f64::max)
+        * 1.08;
+    let hi = if hi > 0.0 && hi.is_finite() { hi } else { 1.0 };
+    let unit = if context.units.iter().all(|u| u == "m") {
+        "m"
+    } else if context.units.iter().any(|u| u == "m") {
+        "rad; prismatic m"
+    } else {
+        "rad"
+    };
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1000, 620)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let (title, rest) = root.split_vertically(TITLE_HEIGHT + 16);
+        title.titled(
+            &format!(
+                "{name}: {} Monte Carlo samples, {} failed ({} %, 95 % upper bound {} %)",
+                s.samples,
+                s.failures,
+                crate::format::num(100.0 * s.failure_rate),
+                crate::format::short(100.0 * s.failure_rate_upper)
+            ),
+            ("sans-serif", 18),
+        )?;
+        let (plot_area, legend_area) =
+            rest.split_horizontally(rest.dim_in_pixel().0 - LEGEND_WIDTH - 40);
+        let mut chart = ChartBuilder::on(&plot_area)
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..hi, 0.0..1.02)?;
+        chart
+            .configure_mesh()
+            .x_desc(format!("max |tracking error| over the plan [{unit}]"))
+            .y_desc("fraction of samples at or below")
+            .light_line_style(WHITE)
+            .draw()?;
+        let mut legend: Vec<LegendEntry> = Vec::new();
+        for (j, v) in per_joint.iter().enumerate() {
+            let n = study.samples.len().max(1) as f64;
+            let mut pts = vec![(0.0, 0.0)];
+            for (i, &x) in v.iter().enumerate() {
+                pts.push((x, i as f64 / n));
+                pts.push((x, (i + 1) as f64 / n));
+            }
+            if !v.is_empty() {
+                pts.push((hi, (v.len() as f64 / n).min(1.0)));
+            }
+            let style = joint_color(j).stroke_width(2);
+            chart.draw_series(LineSeries::new(pts, style))?;
+            let diverged = study.samples.len() - v.len();
+            legend.push((
+                format!(
+                    "{}{}",
+                    joints[j],
+                    if diverged > 0 {
+                        format!(" ({diverged} diverged)")
+                    } else {
+                        String::new()
+                    }
+                ),
+                style,
+                false,
+            ));
+        }
+        let red = RED.mix(0.8).stroke_width(1);
+        chart.draw_series(DashedLineSeries::new(
+            [(tolerance, 0.0), (tolerance, 1.02)],
+            6,
+            4,
+            red,
+        ))?;
+        legend.push((
+            format!(
+                "tolerance {} {}",
+                crate::format::short(tolerance),
+                if unit == "m" { "m" } else { "rad" }
+            ),
+            red,
+            true,
+        ));
+        if let Some(b) = bound {
+            let black = BLACK.mix(0.8).stroke_width(1);
+            chart.draw_series(DashedLineSeries::new(
+                [(b.max, 0.0), (b.max, 1.02)],
+                3,
+                3,
+                black,
+            ))?;
+            chart.draw_series(DashedLineSeries::new([(0.0, b.q), (hi, b.q)], 3, 3, black))?;
+            legend.push((
+                format!(
+                    "q {} must be <= {}",
+                    crate::format::num(b.q),
+                    crate::format::short(b.max)
+                ),
+                black,
+                true,
+            ));
+        }
+        draw_legend(&legend_area, &legend, LEGEND_TOP + 30)?;
+        root.present()?;
+    }
+    Ok(svg)
 }

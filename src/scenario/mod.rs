@@ -54,11 +54,16 @@ pub struct Scenario {
     pub sim: SimSettings,
     /// Checks of a run.
     pub checks: CheckSettings,
+    /// A Monte Carlo study of the closed loop (`[montecarlo]`), if any.
+    pub montecarlo: Option<crate::montecarlo::MonteCarlo>,
     /// The file's angle unit (`rad` or `deg`): what its angles were given in.
     pub angle_unit: &'static str,
     /// The file's text, as read (recorded with the run).
     #[serde(skip)]
     pub source: String,
+    /// The file, as given.
+    #[serde(skip)]
+    pub path: PathBuf,
     /// A URDF arm's visual geometry, for the recordings.
     #[serde(skip)]
     pub visuals: Option<urdf::ArmVisuals>,

@@ -11,5 +11,5 @@ pub use plant::Plant;
 pub use settings::SimSettings;
 pub use simulation::{
     Observer, SimRecord, SimReport, SimSummary, Simulating, control_steps, plant_arm, simulate,
-    simulate_observed, threads,
+    simulate_observed, simulate_on, threads,
 };

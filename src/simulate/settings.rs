@@ -43,6 +43,10 @@ pub struct SimSettings {
     pub initial_offset: Vec<f64>,
     /// Seed of the noise (default 0).
     pub seed: u64,
+    /// Sensor-to-actuator latency (control steps, default 0): the torque applied over step k
+    /// is the one computed from the measurement of step k - delay (before the first command
+    /// arrives, the drives apply the one of step 0, as a controller holding the start does).
+    pub delay: usize,
 }
 
 /// Rapier substeps per control step of the coarsest run by default (the others take 2 and 3,
@@ -70,6 +74,7 @@ impl SimSettings {
             velocity_noise: 0.0,
             initial_offset: vec![0.0; n],
             seed: 0,
+            delay: 0,
         }
     }
 
@@ -140,6 +145,16 @@ impl SimSettings {
             bounds::MAX_FRICTION,
             "N m",
         )?;
+        if self.delay > bounds::MAX_DELAY {
+            return Err(FieldError::new(
+                "delay",
+                format!(
+                    "expected a whole number of control steps from 0 to {}, got {}",
+                    bounds::MAX_DELAY,
+                    self.delay
+                ),
+            ));
+        }
         let (unit, scale) = angle;
         let [q_noise, v_noise] = bounds::MAX_NOISE;
         in_range(

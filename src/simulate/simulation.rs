@@ -235,6 +235,10 @@ struct Loop {
     torque: Vec<f64>,
     /// Per joint, the friction as damping at this step (N m s/rad, N s/m).
     damping: Vec<f64>,
+    /// The commands computed but not yet applied (`[sim] delay` of them once the run has
+    /// started), oldest first, each with whether it saturated; and spare buffers for them.
+    in_flight: std::collections::VecDeque<(Vec<f64>, bool)>,
+    spare: Vec<Vec<f64>>,
     /// Whether the loop has stopped: it advances no further.
     stopped: bool,
 }
@@ -364,6 +368,7 @@ impl Loop {
                 &mut self.commanded,
                 &mut self.applied,
             );
+            let saturated = self.delayed(sim.delay, saturated);
             // Friction in the plant opposes its true velocity, as damping Rapier integrates
             // implicitly: viscous `c`, and Coulomb `f` as the damping `f / max(|q̇|, v_s)`
             // (`f sign q̇` above [`COULOMB_VELOCITY`], a stiff viscous stiction below it). An
@@ -398,6 +403,32 @@ impl Loop {
             self.plant.step(&self.applied);
         }
         steps
+    }
+
+    /// With a latency of `delay` steps, swaps the command just computed (`applied`, and
+    /// whether it saturated) for the one computed `delay` steps ago, which is what acts now;
+    /// before the first command arrives, the one of the first step acts.
+    fn delayed(&mut self, delay: usize, saturated: bool) -> bool {
+        if delay == 0 {
+            return saturated;
+        }
+        let copies = if self.in_flight.is_empty() {
+            delay + 1
+        } else {
+            1
+        };
+        for _ in 0..copies {
+            let mut buffer = self.spare.pop().unwrap_or_default();
+            buffer.clone_from(&self.applied);
+            self.in_flight.push_back((buffer, saturated));
+        }
+        let (acting, was_saturated) = self
+            .in_flight
+            .pop_front()
+            .expect("a command was just queued");
+        self.applied.copy_from_slice(&acting);
+        self.spare.push(acting);
+        was_saturated
     }
 }
 
@@ -716,6 +747,16 @@ pub fn simulate_observed(
     simulate_loops(scenario, traj, observer, threads(), |_, l| l)
 }
 
+/// [`simulate`] on `threads` threads (a Monte Carlo study runs each sample on one, and the
+/// samples side by side): the same run whatever `threads` is.
+pub fn simulate_on(
+    scenario: &impl Simulating,
+    traj: &Trajectory,
+    threads: usize,
+) -> Result<SimReport, String> {
+    simulate_loops(scenario, traj, &mut (), threads, |_, l| l)
+}
+
 /// [`simulate_observed`] on `threads` threads, with each run's loop passed through `adjust`
 /// (with the run's index) before it starts: the tests' way to break one.
 fn simulate_loops(
@@ -747,6 +788,8 @@ fn simulate_loops(
         applied: vec![0.0; n],
         torque: vec![0.0; n],
         damping: vec![0.0; n],
+        in_flight: Default::default(),
+        spare: Vec::new(),
         stopped: false,
     };
     let controller = ComputedTorque::new(
