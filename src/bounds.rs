@@ -97,6 +97,12 @@ pub const MAX_DELAY: usize = 1000;
 /// Most Monte Carlo samples of a scenario (each a closed-loop run).
 pub const MAX_SAMPLES: usize = 100_000;
 
+/// Most plant work of the samples one machine runs of a Monte Carlo study (the samples of its
+/// shard), in [`MAX_PLANT_WORK`]'s units: about 4 minutes on one core, 2 on two (P3's
+/// 200-sample study is 7.0e7, P1's 200 samples 4.4e6). A larger study is spread over shards
+/// (`run --partition`), so no file makes one machine run for hours.
+pub const MAX_STUDY_WORK: f64 = 1e8;
+
 /// Largest tracking bound (rad).
 pub const MAX_TRACKING_BOUND: f64 = 1e3;
 

@@ -151,8 +151,23 @@ fn study(
 ) -> Study {
     let clock = std::time::Instant::now();
     let names: Vec<String> = scenario.arm.joints.iter().map(|j| j.name.clone()).collect();
-    let (samples, why_none) = if simulated {
-        let indices = Study::indices(mc, mc.partition);
+    let indices = Study::indices(mc, mc.partition);
+    let steps = simulate::control_steps(&scenario.sim, plan.trajectory.duration()).unwrap_or(0);
+    let work = simulate::plant_work(&scenario.sim, steps) * indices.len() as f64;
+    let (samples, why_none) = if simulated && work > crate::bounds::MAX_STUDY_WORK {
+        let shards = (work / crate::bounds::MAX_STUDY_WORK).ceil();
+        (
+            Vec::new(),
+            Some(format!(
+                "{} samples of {} units of plant work each are {} units, more than one machine's share of a study may take ({}); spread them over at least {} shards with --partition count:K/N and combine them with armcheck merge",
+                indices.len(),
+                crate::format::num(work / indices.len() as f64),
+                crate::format::num(work),
+                crate::format::num(crate::bounds::MAX_STUDY_WORK),
+                crate::format::num(shards)
+            )),
+        )
+    } else if simulated {
         let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
         (
             montecarlo::run_samples(mc, scenario, plan, &scenario.checks, &indices, threads),

@@ -520,9 +520,69 @@ fn merging_reports_that_do_not_belong_together_is_an_error_naming_the_file() {
             "{files:?}: {stderr}"
         );
     }
+    // A report edited by hand: a sample without one figure per joint, a study beyond the
+    // sample bound.
+    let mut edited = json(&a2);
+    edited["montecarlo"]["results"][0]["max_tracking_error"] = serde_json::json!([1e-4]);
+    let short = write(&dir, "short.json", &edited.to_string());
+    let mut edited = json(&a2);
+    edited["montecarlo"]["samples"] = serde_json::json!(u64::MAX);
+    let huge = write(&dir, "huge.json", &edited.to_string());
+    for (file, message) in [
+        (&short, "one entry for each of the 2 joints"),
+        (&huge, "beyond the 100000"),
+    ] {
+        let (code, stdout, stderr) = armcheck(&["merge", &s(file), &s(&a1)]);
+        assert_eq!(code, 2, "{stdout}{stderr}");
+        assert!(
+            stderr.contains(&s(file)) && stderr.contains(message),
+            "{stderr}"
+        );
+    }
     // The two halves merge.
     let (code, stdout, stderr) = armcheck(&["merge", &s(&a2), &s(&a1)]);
     assert_eq!(code, 0, "{stdout}{stderr}");
+}
+
+#[test]
+fn a_study_beyond_one_machine_says_to_shard_it_and_fails() {
+    // 100 000 samples of P1 (1.9e9 units of plant work) are more than one machine's share may
+    // take (1e8): no sample runs, and the study fails saying how many shards it needs (even
+    // with no check of its own).
+    let dir = temp_dir("mc-huge");
+    let path = write(
+        &dir,
+        "huge.toml",
+        &scenario(
+            "",
+            "[montecarlo]\nsamples = 100000\npayload = { uniform = [0, 1] }\n",
+        ),
+    );
+    let (code, stdout, stderr) = armcheck(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        dir.join("out").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{stdout}{stderr}");
+    assert!(
+        stdout.contains("no Monte Carlo sample ran") && stdout.contains("--partition count:K/N"),
+        "{stdout}"
+    );
+    // Its shards each fit.
+    let (code, stdout, stderr) = armcheck(&[
+        "run",
+        path.to_str().unwrap(),
+        "--partition",
+        "count:7/2000",
+        "--out",
+        dir.join("shard").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    assert!(
+        stdout.contains("montecarlo: 50 of 100000 samples"),
+        "{stdout}"
+    );
 }
 
 /// How far armcheck's per-sample max tracking error may be from the MuJoCo loop's (relative):

@@ -203,7 +203,36 @@ pub fn merge(files: &[(PathBuf, String)]) -> Result<Merged, String> {
                 name(other)
             ));
         }
+        if s.samples > crate::bounds::MAX_SAMPLES {
+            return Err(format!(
+                "{}: `montecarlo.samples` {} is beyond the {} a study may have",
+                name(path),
+                s.samples,
+                crate::bounds::MAX_SAMPLES
+            ));
+        }
+        let n = s.context.joints.len();
+        if s.context.units.len() != n {
+            return Err(format!(
+                "{}: `montecarlo.units` has {} entries for {n} joints",
+                name(path),
+                s.context.units.len()
+            ));
+        }
         for sample in &s.results {
+            let lengths = [
+                sample.max_tracking_error.len(),
+                sample.final_error.len(),
+                sample.max_abs_torque.len(),
+                sample.integration_error.len(),
+            ];
+            if lengths.iter().any(|&l| l != n) {
+                return Err(format!(
+                    "{}: sample {}: its per-joint figures do not have one entry for each of the {n} joints",
+                    name(path),
+                    sample.index
+                ));
+            }
             if sample.index >= s.samples || !p.has_sample(sample.index) {
                 return Err(format!(
                     "{}: sample {} is not one of shard {p}'s",
@@ -213,8 +242,10 @@ pub fn merge(files: &[(PathBuf, String)]) -> Result<Merged, String> {
             }
         }
     }
+    // The first few missing (by_shard holds one entry per report, so they are found early).
     let missing: Vec<String> = (1..=first_partition.total)
         .filter(|k| !by_shard.contains_key(k))
+        .take(8)
         .map(|k| format!("{k}/{}", first_partition.total))
         .collect();
     if !missing.is_empty() {

@@ -478,6 +478,12 @@ pub fn checks(
             checks.push(c);
         }
     }
+    // A study that could not run fails, whatever it checks: its verdict is unknown.
+    if summary.samples == 0 && checks.is_empty() {
+        let mut c = Check::new(CheckKind::FailureRate, None, "");
+        none(&mut c);
+        checks.push(c);
+    }
     checks
 }
 

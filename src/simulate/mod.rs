@@ -10,6 +10,6 @@ pub use controller::ComputedTorque;
 pub use plant::Plant;
 pub use settings::SimSettings;
 pub use simulation::{
-    Observer, SimRecord, SimReport, SimSummary, Simulating, control_steps, plant_arm, simulate,
-    simulate_observed, simulate_on, threads,
+    Observer, SimRecord, SimReport, SimSummary, Simulating, control_steps, plant_arm, plant_work,
+    simulate, simulate_observed, simulate_on, threads,
 };

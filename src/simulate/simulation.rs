@@ -186,10 +186,9 @@ pub fn control_steps(sim: &SimSettings, plan_time: f64) -> Result<usize, String>
             bounds::MAX_CONTROL_STEPS
         ));
     }
-    // Rapier's cost per substep grows with the square of the joints (its mass matrix).
-    let n = sim.mass_scale.len() as f64;
     let substeps = steps * (6 * sim.substeps) as f64;
-    let work = substeps * (1.0 + n * n / 8.0);
+    let n = sim.mass_scale.len() as f64;
+    let work = plant_work(sim, steps as usize);
     if work.is_nan() || work > bounds::MAX_PLANT_WORK {
         return Err(format!(
             "{} control steps at {} + {} + {} substeps are {} plant substeps of a {}-joint arm, more than a run may take ({} substeps x (1 + joints^2/8) at most); lower [sim] substeps or control_rate",
@@ -203,6 +202,15 @@ pub fn control_steps(sim: &SimSettings, plan_time: f64) -> Result<usize, String>
         ));
     }
     Ok(steps as usize)
+}
+
+/// The plant work of a run of `steps` control steps at `sim`'s settings: Rapier substeps of
+/// its three integrations together times `1 + joints^2 / 8` (Rapier's cost per substep grows
+/// with the square of the joints, its mass matrix), bounded by [`bounds::MAX_PLANT_WORK`] per
+/// run and [`bounds::MAX_STUDY_WORK`] per Monte Carlo study.
+pub fn plant_work(sim: &SimSettings, steps: usize) -> f64 {
+    let n = sim.mass_scale.len() as f64;
+    steps as f64 * (6 * sim.substeps) as f64 * (1.0 + n * n / 8.0)
 }
 
 /// What the closed loop needs of a scenario: the controller's model, the `[sim]` settings
