@@ -66,15 +66,41 @@ fn main() {
         let [vmed, _, _] = time(|| {
             black_box(plan::verify(&problem, black_box(&traj)));
         });
+        // The certification alone, seeded as the re-check seeds it (the sampled maxima).
+        let knots = traj.knot_times();
+        let seeds: Vec<(f64, usize, f64)> = p
+            .verification
+            .max
+            .torque
+            .iter()
+            .map(|peak| {
+                let i = peak.segment.min(traj.num_segments() - 1);
+                (
+                    peak.value,
+                    i,
+                    ((peak.time - knots[i]) / traj.intervals()[i]).clamp(0.0, 1.0),
+                )
+            })
+            .collect();
+        let [cmed, _, _] = time(|| {
+            black_box(armcheck::certify::certify(
+                &sc.arm,
+                black_box(&traj),
+                &seeds,
+                problem.limits.torque.as_deref(),
+            ));
+        });
+        let spans = p.verification.torque_bound.as_ref().map_or(0, |b| b.spans);
         println!(
-            "  {name:<31} plan {:7.3} ms ({:.3}-{:.3}), T = {:.9} s, {}; re-check alone {:6.3} ms ({:.0} % of the plan)",
+            "  {name:<31} plan {:7.3} ms ({:.3}-{:.3}), T = {:.9} s, {}; re-check alone {:6.3} ms ({:.0} % of the plan), of which certifying torque {:6.3} ms ({spans} spans)",
             med * 1e3,
             lo * 1e3,
             hi * 1e3,
             p.total_time(),
             p.status.name(),
             vmed * 1e3,
-            100.0 * vmed / med
+            100.0 * vmed / med,
+            cmed * 1e3
         );
     }
 }

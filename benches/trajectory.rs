@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use armcheck::{run, scenario};
 
-const RUNS: usize = 7;
+const RUNS: usize = 3;
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -139,6 +139,7 @@ fn main() {
         let mut read = Vec::new();
         let mut checked = Vec::new();
         let mut samples = 0;
+        let mut certified = String::new();
         let mut broken = String::new();
         for _ in 0..RUNS {
             let clock = Instant::now();
@@ -148,6 +149,18 @@ fn main() {
             let plan = run::trajectory(&sc).expect("the bench trajectory reads");
             checked.push(clock.elapsed().as_secs_f64());
             samples = plan.verification.torque_samples;
+            certified =
+                plan.verification
+                    .torque_bound
+                    .as_ref()
+                    .map_or("no torque bound".into(), |b| {
+                        format!(
+                            "torque certified in {:.1} ms, {} items{}",
+                            b.wall_time_s * 1e3,
+                            b.spans,
+                            if b.closed { "" } else { ", not closed" }
+                        )
+                    });
             broken = plan
                 .verification
                 .violations
@@ -156,7 +169,7 @@ fn main() {
         }
         let (read, checked) = (median(read), median(checked));
         println!(
-            "  {points:>7} points, {kind:<4} {:6.1} MiB: read and checked in {:7.1} ms ({:.2} us a point; {samples} torque samples; {}), the bytes alone {:5.1} ms ({:.0}x less)",
+            "  {points:>7} points, {kind:<4} {:6.1} MiB: read and checked in {:7.1} ms ({:.2} us a point; {samples} torque samples; {certified}; {}), the bytes alone {:5.1} ms ({:.0}x less)",
             bytes as f64 / (1 << 20) as f64,
             checked * 1e3,
             checked / points as f64 * 1e6,

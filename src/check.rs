@@ -329,6 +329,9 @@ pub struct CheckSettings {
     pub allow_saturation: bool,
     /// Whether the plan must hold its limits (default true).
     pub plan_limits: bool,
+    /// Whether a torque check needs a proven bound (interval branch and bound) within its
+    /// limit; without it only the sampled maximum decides (default true).
+    pub certify: bool,
     /// The verdict the scenario expects (default pass).
     pub expect: Expectation,
     /// Checks that must be among the failed ones when `expect = "fail"`.
@@ -358,6 +361,7 @@ impl Default for CheckSettings {
             final_error: Some(1e-4),
             allow_saturation: false,
             plan_limits: true,
+            certify: true,
             expect: Expectation::Pass,
             expect_failures: Vec::new(),
             path_tolerance: None,
@@ -503,7 +507,7 @@ pub struct Verdict {
 pub fn check(cfg: &CheckSettings, plan: &Plan, sim: Simulated, more: Vec<Check>) -> Verdict {
     let mut checks = Vec::new();
     if cfg.plan_limits {
-        plan_checks(plan, &mut checks);
+        plan_checks(plan, &mut checks, cfg.certify);
     }
     if plan.status == PlanStatus::Given {
         end_at_rest_checks(cfg, plan, &mut checks);
@@ -580,8 +584,59 @@ pub fn verdict(
     }
 }
 
+/// A passing torque check made certified or not: with the proven bound below the limit it
+/// says so; otherwise it says why not, and fails when `certify` (`[checks] certify`) asks for
+/// proof.
+fn certified_torque(
+    c: &mut Check,
+    bound: Option<&crate::certify::TorqueBound>,
+    j: usize,
+    limit: f64,
+    unit: &str,
+    certify: bool,
+) {
+    let consequence = if certify {
+        ""
+    } else {
+        " ([checks] certify = false: the sampled maximum decides)"
+    };
+    let Some(b) = bound else {
+        c.passed &= !certify;
+        c.message.push_str(&format!(
+            "; not certified: no proven bound (a torque maximum is not finite){consequence}"
+        ));
+        return;
+    };
+    let upper = b.upper[j];
+    if !crate::plan::verify::exceeds(upper, limit) {
+        c.message.push_str(&format!(
+            "; certified: |torque| <= {} {unit} everywhere (interval bound, proven{}{})",
+            format::num(upper),
+            if upper > limit {
+                "; within the limit's tolerance"
+            } else {
+                ""
+            },
+            if b.closed {
+                ""
+            } else {
+                "; not tightened to 1e-6 within its budget"
+            }
+        ));
+    } else {
+        c.passed &= !certify;
+        c.message.push_str(&format!(
+            "; not certified: the proven bound {} {unit} is above the limit and the largest torque found is {} {unit} (gap {} {unit}: the bisection's budget of {} spans was spent){consequence}",
+            format::num(upper),
+            format::num(b.lower[j]),
+            format::short(upper - b.lower[j]),
+            b.spans
+        ));
+    }
+}
+
 /// The plan's status, every limit of every joint, the shortest interval.
-fn plan_checks(plan: &Plan, checks: &mut Vec<Check>) {
+fn plan_checks(plan: &Plan, checks: &mut Vec<Check>, certify: bool) {
     let jname = |j: usize| plan.problem.arm.joints[j].name.as_str();
     let mut status = Check::new(CheckKind::PlanStatus, None, "");
     status.passed = plan.status.usable();
@@ -631,6 +686,9 @@ fn plan_checks(plan: &Plan, checks: &mut Vec<Check>) {
                         format::time(peak.time)
                     ),
                 };
+            if quantity == Quantity::Torque && c.passed {
+                certified_torque(&mut c, v.torque_bound.as_ref(), j, limit, unit, certify);
+            }
             checks.push(c);
         }
     }

@@ -20,6 +20,7 @@
 
 pub mod batch;
 pub mod bounds;
+pub mod certify;
 pub mod check;
 pub mod format;
 pub mod junit;

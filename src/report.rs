@@ -3,7 +3,8 @@
 //!
 //! JSON is SI throughout (rad, s, N m), full precision, `null` for a figure that is not finite
 //! (its check then fails and says so). Text uses the one number formatter ([`crate::format`](mod@crate::format)).
-//! Every field is deterministic for a given scenario except `solve_time_s` and the
+//! Every field is deterministic for a given scenario except `solve_time_s`,
+//! `torque_bound.wall_time_s` and the
 //! simulation's `wall_time_s` and `real_time_factor`, the measured wall times.
 
 use std::fmt::Write as _;
@@ -90,6 +91,9 @@ pub struct PlanReport<'a> {
     /// against them (absent when no joint has position limits).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub position: Vec<Option<PositionReport>>,
+    /// Proven bounds on each joint's max |torque| (`upper`, `lower`, `spans`, `closed`,
+    /// `wall_time_s`), where every torque maximum is finite.
+    pub torque_bound: Option<&'a crate::certify::TorqueBound>,
     /// Wall time of planning (s): the one field that differs between identical runs.
     pub solve_time_s: f64,
 }
@@ -215,6 +219,7 @@ pub fn plan_report<'a>(
         } else {
             Vec::new()
         },
+        torque_bound: planned.then_some(v.torque_bound.as_ref()).flatten(),
         solve_time_s: plan.solve_time.as_secs_f64(),
     }
 }
@@ -282,6 +287,24 @@ pub fn plan_text(name: &str, plan: &Plan) -> String {
                 plan.iterations
             );
         }
+    }
+    if let Some(b) = plan
+        .verification
+        .torque_bound
+        .as_ref()
+        .filter(|_| plan.status.usable())
+    {
+        let _ = writeln!(
+            out,
+            "  torque bounds proven by interval bisection in {:.1} ms ({} spans){}",
+            b.wall_time_s * 1e3,
+            b.spans,
+            if b.closed {
+                ", each within 1e-6 of the largest torque found"
+            } else {
+                ", not all tightened to 1e-6 within the budget"
+            }
+        );
     }
     // Without a plan, why comes first; what follows is where the planner stopped.
     let unplanned = matches!(

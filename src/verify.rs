@@ -114,6 +114,9 @@ pub struct Verification {
     pub jumps: Vec<Jump>,
     /// Torque samples evaluated (before refinement), over every segment.
     pub torque_samples: usize,
+    /// Proven bounds on every joint's max |torque| (interval branch and bound over every
+    /// segment, seeded with the sampled maxima), where every torque maximum is finite.
+    pub torque_bound: Option<crate::certify::TorqueBound>,
 }
 
 /// A local maximum of |τ_j| on one segment.
@@ -486,6 +489,32 @@ pub fn verify(problem: &Problem, traj: &Trajectory) -> Verification {
             traj.time_of(peak.segment, peak.s),
         );
     }
+    // Proven bounds, seeded with the sampled maxima; a point the bisection finds above them
+    // (a peak the samples missed) becomes the maximum.
+    let torque_bound = max.torque.iter().all(|p| p.value.is_finite()).then(|| {
+        let seeds: Vec<(f64, usize, f64)> = max
+            .torque
+            .iter()
+            .map(|p| {
+                let i = p.segment.min(ns - 1);
+                let s = ((p.time - knots[i]) / traj.intervals()[i]).clamp(0.0, 1.0);
+                (p.value, i, s)
+            })
+            .collect();
+        crate::certify::certify(&problem.arm, traj, &seeds, problem.limits.torque.as_deref())
+    });
+    if let Some(b) = &torque_bound {
+        for j in 0..nj {
+            if b.lower[j] > max.torque[j].value || b.lower[j].is_nan() {
+                let (i, s) = b.at[j];
+                max.torque[j] = Peak {
+                    value: b.lower[j],
+                    segment: i,
+                    time: traj.time_of(i, s),
+                };
+            }
+        }
+    }
     let mut violations = Vec::new();
     for (quantity, limit) in problem.limits.iter() {
         let Some(limit) = limit else { continue };
@@ -621,6 +650,7 @@ pub fn verify(problem: &Problem, traj: &Trajectory) -> Verification {
         violations,
         jumps: traj.jumps().to_vec(),
         torque_samples: torque_samples_total,
+        torque_bound,
     }
 }
 

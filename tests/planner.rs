@@ -284,6 +284,9 @@ fn planning_is_deterministic() {
         let mut v =
             serde_json::to_value(report::plan_report(&sc.name, p, &sc.notes, &sc.locked)).unwrap();
         v.as_object_mut().unwrap().remove("solve_time_s");
+        if let Some(b) = v.get_mut("torque_bound").and_then(|b| b.as_object_mut()) {
+            b.remove("wall_time_s");
+        }
         serde_json::to_string(&v).unwrap()
     };
     assert_eq!(

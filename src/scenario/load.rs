@@ -228,6 +228,7 @@ struct RawChecks {
     final_error: Option<f64>,
     allow_saturation: Option<bool>,
     plan_limits: Option<bool>,
+    certify: Option<bool>,
     expect: Option<Expectation>,
     expect_failures: Option<Vec<String>>,
     path_tolerance: Option<PerJoint>,
@@ -1582,6 +1583,7 @@ impl Validator<'_> {
             final_error: angle(raw.final_error).or(d.final_error),
             allow_saturation: raw.allow_saturation.unwrap_or(d.allow_saturation),
             plan_limits: raw.plan_limits.unwrap_or(d.plan_limits),
+            certify: raw.certify.unwrap_or(d.certify),
             expect: raw.expect.unwrap_or(d.expect),
             expect_failures,
         })

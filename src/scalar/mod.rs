@@ -1,5 +1,5 @@
 //! The scalar type the core numerics are written over: `f64` for values, [`Dual`] for exact
-//! first derivatives.
+//! first derivatives, [`Interval`] for enclosures of every value over a box of inputs.
 //!
 //! The spline system, the constraint functions and the arm's inverse dynamics are generic over
 //! [`Real`]. Evaluated on [`Dual`] numbers seeded with a unit tangent on one interval `h_j`,
@@ -8,6 +8,10 @@
 //! planner; the tests compare these derivatives against finite differences.
 
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
+
+pub mod interval;
+
+pub use interval::Interval;
 
 /// A real number type the core numerics can be evaluated on.
 pub trait Real:
@@ -50,28 +54,33 @@ impl Real for f64 {
     }
 }
 
-/// A dual number `v + d ε` with `ε² = 0`: a value and its derivative along one direction.
+/// A dual number `v + d ε` with `ε² = 0`: a value and its derivative along one direction,
+/// over any [`Real`] scalar: `Dual` (of `f64`) for exact derivatives, `Dual<Interval>` for
+/// enclosures of a value and of its derivative over a box (the mean-value form's slope).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Dual {
+pub struct Dual<T = f64> {
     /// The value.
-    pub v: f64,
+    pub v: T,
     /// The derivative along the seeded direction.
-    pub d: f64,
+    pub d: T,
 }
 
-impl Dual {
+impl<T> Dual<T> {
     /// A variable with value `v` and derivative `d`.
-    pub fn new(v: f64, d: f64) -> Self {
+    pub fn new(v: T, d: T) -> Self {
         Self { v, d }
     }
 }
 
-impl Real for Dual {
+impl<T: Real> Real for Dual<T> {
     fn cst(x: f64) -> Self {
-        Self { v: x, d: 0.0 }
+        Self {
+            v: T::cst(x),
+            d: T::cst(0.0),
+        }
     }
     fn value(self) -> f64 {
-        self.v
+        self.v.value()
     }
     fn sin(self) -> Self {
         Self {
@@ -87,7 +96,7 @@ impl Real for Dual {
     }
 }
 
-impl Add for Dual {
+impl<T: Real> Add for Dual<T> {
     type Output = Self;
     fn add(self, o: Self) -> Self {
         Self {
@@ -97,7 +106,7 @@ impl Add for Dual {
     }
 }
 
-impl Sub for Dual {
+impl<T: Real> Sub for Dual<T> {
     type Output = Self;
     fn sub(self, o: Self) -> Self {
         Self {
@@ -107,7 +116,7 @@ impl Sub for Dual {
     }
 }
 
-impl Mul for Dual {
+impl<T: Real> Mul for Dual<T> {
     type Output = Self;
     fn mul(self, o: Self) -> Self {
         Self {
@@ -117,7 +126,7 @@ impl Mul for Dual {
     }
 }
 
-impl Div for Dual {
+impl<T: Real> Div for Dual<T> {
     type Output = Self;
     fn div(self, o: Self) -> Self {
         let v = self.v / o.v;
@@ -128,7 +137,7 @@ impl Div for Dual {
     }
 }
 
-impl Neg for Dual {
+impl<T: Real> Neg for Dual<T> {
     type Output = Self;
     fn neg(self) -> Self {
         Self {
@@ -138,13 +147,13 @@ impl Neg for Dual {
     }
 }
 
-impl AddAssign for Dual {
+impl<T: Real> AddAssign for Dual<T> {
     fn add_assign(&mut self, o: Self) {
         *self = *self + o;
     }
 }
 
-impl SubAssign for Dual {
+impl<T: Real> SubAssign for Dual<T> {
     fn sub_assign(&mut self, o: Self) {
         *self = *self - o;
     }
