@@ -320,10 +320,14 @@ pub fn certify(
     let mut upper = vec![0.0_f64; n];
     let mut tau_point = vec![0.0; n];
     let budget = SPAN_BUDGET + 2 * ns;
-    let mut open = vec![Item::Run(0, ns)];
+    // Each open item carries the joints it is still open for: a joint whose bound fits on an
+    // item is closed there, and the item's halves go on for the others only.
+    let all: u32 = if n >= 32 { u32::MAX } else { (1u32 << n) - 1 };
+    let mut open = vec![(Item::Run(0, ns), all)];
     let mut spans = 0;
     let mut closed = true;
-    while let Some(item) = open.pop() {
+    let joints_of = |mask: u32| (0..n).filter(move |&j| mask & (1 << j) != 0);
+    while let Some((item, mask)) = open.pop() {
         spans += 1;
         let (i, mid) = match item {
             Item::Run(a, b) => ((a + b) / 2, 0.5),
@@ -339,16 +343,10 @@ pub fn certify(
             }
         }
         let relaxed = spans > TIGHT_BUDGET;
-        let tight = |tau: &[Interval]| {
-            (0..n).all(|j| tau[j].magnitude() <= best[j] * (1.0 + BOUND_REL_TOL) + BOUND_ABS_TOL)
-        };
-        let fits = |tau: &[Interval]| {
-            (0..n).all(|j| {
-                let mag = tau[j].magnitude();
-                mag <= best[j] * (1.0 + BOUND_REL_TOL) + BOUND_ABS_TOL
-                    || (relaxed && limits.is_some_and(|l| mag <= l[j]))
-            })
-        };
+        let tight = |j: usize, mag: f64| mag <= best[j] * (1.0 + BOUND_REL_TOL) + BOUND_ABS_TOL;
+        let fit =
+            |j: usize, mag: f64| tight(j, mag) || (relaxed && limits.is_some_and(|l| mag <= l[j]));
+        let fits = |tau: &[Interval]| joints_of(mask).all(|j| fit(j, tau[j].magnitude()));
         let (tau, halves) = match item {
             Item::Run(a, b) if b - a > 1 => {
                 let hull = run_hull(&mut hulls, &boxes, n, a, b);
@@ -381,20 +379,35 @@ pub fn certify(
                 )
             }
         };
-        let done = fits(&tau);
+        let magnitude = |j: usize| {
+            let mag = tau[j].magnitude();
+            if mag.is_nan() { f64::INFINITY } else { mag }
+        };
+        let mut still = 0u32;
+        for j in joints_of(mask) {
+            let mag = magnitude(j);
+            if fit(j, mag) {
+                upper[j] = upper[j].max(mag);
+                closed &= tight(j, mag);
+            } else {
+                still |= 1 << j;
+            }
+        }
+        if still == 0 {
+            continue;
+        }
         let can_halve = match item {
             Item::Span(_, span) => span.lo < mid && mid < span.hi,
             Item::Run(..) => true,
         };
-        if done || spans + open.len() >= budget || !can_halve {
-            for j in 0..n {
-                let mag = tau[j].magnitude();
-                upper[j] = upper[j].max(if mag.is_nan() { f64::INFINITY } else { mag });
+        if spans + open.len() >= budget || !can_halve {
+            for j in joints_of(still) {
+                upper[j] = upper[j].max(magnitude(j));
             }
-            closed &= done && tight(&tau);
+            closed = false;
             continue;
         }
-        open.extend(halves);
+        open.extend(halves.map(|h| (h, still)));
     }
     for j in 0..n {
         upper[j] = upper[j].max(best[j]);

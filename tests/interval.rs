@@ -3,7 +3,10 @@
 //! pi/2 and at huge arguments; and the arm's own inverse dynamics evaluated on intervals
 //! encloses every point evaluation of the box.
 
+mod common;
+
 use armcheck::scalar::{Interval, Real};
+use common::{python, temp_dir};
 use proptest::prelude::*;
 
 /// An interval and a point in it: the point as a fraction of the width (0 and 1 included, the
@@ -342,4 +345,60 @@ fn every_shipped_plan_has_closed_proven_torque_bounds() {
             b.spans
         );
     }
+}
+
+/// Instants per plan at which Pinocchio evaluates the torque.
+const PINOCCHIO_INSTANTS: usize = 100_000;
+
+#[test]
+fn pinocchio_stays_within_every_proven_bound() {
+    // Every shipped URDF plan: Pinocchio's RNEA at 10^5 uniform instants never exceeds
+    // armcheck's proven bound, and the bound is within its stated gap of Pinocchio's maximum.
+    let dir = temp_dir("pinocchio-bounds");
+    let mut cases = Vec::new();
+    for (name, urdf) in [
+        ("ur5e-six-points", "ur5e.urdf"),
+        ("ur5e-eight-points", "ur5e.urdf"),
+        ("puma560-five-points", "puma560.urdf"),
+        ("puma560-with-its-motors", "puma560.urdf"),
+        ("stanford-five-points", "stanford.urdf"),
+        ("p1-2r-three-points-urdf", "p1-2r.urdf"),
+    ] {
+        let (sc, plan) = planned(name);
+        let traj = &plan.trajectory;
+        let b = plan.verification.torque_bound.clone().expect("bounded");
+        let n = sc.num_joints();
+        let polynomials: Vec<Vec<[f64; 6]>> = (0..traj.num_segments())
+            .map(|i| (0..n).map(|j| traj.polynomial(j, i).0).collect())
+            .collect();
+        cases.push(serde_json::json!({
+            "name": name,
+            "urdf": std::fs::canonicalize(format!("scenarios/arms/{urdf}")).unwrap(),
+            "gravity": sc.arm.gravity,
+            "joints": sc.arm.joints.iter().map(|j| j.name.clone()).collect::<Vec<_>>(),
+            "armature": sc.arm.joints.iter().map(|j| j.armature).collect::<Vec<_>>(),
+            "intervals": traj.intervals(),
+            "polynomials": polynomials,
+            "upper": b.upper,
+            "lower": b.lower,
+        }));
+    }
+    let file = dir.join("cases.json");
+    std::fs::write(&file, serde_json::to_string(&cases).unwrap()).unwrap();
+    let out = python(
+        "tests/reference/pinocchio_bounds.py",
+        &[file.to_str().unwrap(), &PINOCCHIO_INSTANTS.to_string()],
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    println!("{stdout}");
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        stdout.matches("holds, within its gap").count(),
+        6,
+        "{stdout}"
+    );
 }
