@@ -266,8 +266,9 @@ pub const BOUND_ABS_TOL: f64 = 1e-9;
 pub const TIGHT_BUDGET: usize = 2_000;
 
 /// Items past which every item closes as it is (its bound holds, perhaps above the limit:
-/// then the torque is not certified), beyond two per segment.
-pub const SPAN_BUDGET: usize = 200_000;
+/// then the torque is not certified), beyond half an item per segment: at most about 7 s for
+/// 16 joints, 11 s for a 6-joint file at the 10^6-point bound, whatever the trajectory.
+pub const SPAN_BUDGET: usize = 50_000;
 
 /// Bounds every joint's max |τ| over the whole of `traj`, starting from `lower` (per joint, a
 /// largest |τ| already found, e.g. by dense sampling, and where).
@@ -319,7 +320,7 @@ pub fn certify(
     let mut hulls = std::collections::HashMap::new();
     let mut upper = vec![0.0_f64; n];
     let mut tau_point = vec![0.0; n];
-    let budget = SPAN_BUDGET + 2 * ns;
+    let budget = SPAN_BUDGET + ns / 2;
     // Each open item carries the joints it is still open for: a joint whose bound fits on an
     // item is closed there, and the item's halves go on for the others only.
     let all: u32 = if n >= 32 { u32::MAX } else { (1u32 << n) - 1 };
