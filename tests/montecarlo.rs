@@ -110,6 +110,8 @@ fn every_sample_is_the_plain_run_of_its_parameters_and_replays_by_index() {
     ]);
     assert!(code == 0 || code == 1, "{stdout}{stderr}");
     assert!(stdout.contains("montecarlo: 6 of 6 samples"), "{stdout}");
+    // No study check: the text says the study does not decide the verdict.
+    assert!(stdout.contains("no study check is set"), "{stdout}");
     let study_text = stdout;
     assert!(out.join("study-montecarlo.svg").is_file());
     let report = json(&out.join("study.json"));

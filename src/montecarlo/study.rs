@@ -518,6 +518,12 @@ pub fn text(
         };
         let _ = writeln!(out, "    {}: {shown}", k.knob.name());
     }
+    if mc.max_failure_rate.is_none() && mc.tracking_quantile.is_none() {
+        let _ = writeln!(
+            out,
+            "    no study check is set ([montecarlo] max_failure_rate, tracking_quantile): the study is reported and does not decide the verdict"
+        );
+    }
     if summary.samples == 0 {
         return out;
     }
