@@ -488,29 +488,7 @@ fn merge(
             None,
             &ctx.replay,
         ));
-        t.push_str("  checks:\n");
-        for c in &v.checks {
-            t.push_str(&format!(
-                "    [{}] {}\n",
-                if c.passed { "ok" } else { "FAIL" },
-                c.message
-            ));
-        }
-        for n in &v.unmatched_expectations {
-            t.push_str(&format!(
-                "  expected failure `{n}` matched no failed check\n"
-            ));
-        }
-        t.push_str(&format!(
-            "  verdict: {} (expected {}){}\n",
-            if v.passed { "pass" } else { "fail" },
-            v.expected.name(),
-            if v.as_expected {
-                ""
-            } else {
-                ": NOT AS EXPECTED"
-            }
-        ));
+        t.push_str(&report::verdict_text(v));
         print!("{t}");
     }
     let row = batch::Row {

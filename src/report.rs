@@ -484,9 +484,12 @@ pub fn study_context(run: &Run) -> crate::montecarlo::report::Context {
     crate::montecarlo::report::Context {
         scenario: sc.path.display().to_string(),
         source_hash: format!("{:016x}", crate::partition::stable_hash(&sc.source)),
-        joints: sc.arm.joints.iter().map(|j| j.name.clone()).collect(),
-        units: (0..sc.num_joints())
-            .map(|j| if sc.arm.is_prismatic(j) { "m" } else { "rad" }.to_string())
+        joints: sc.arm.joint_names(),
+        units: sc
+            .arm
+            .position_units()
+            .into_iter()
+            .map(String::from)
             .collect(),
         expect: sc.checks.expect,
         expect_failures: sc
@@ -556,15 +559,7 @@ pub fn run_text(run: &Run) -> String {
         }
     }
     if let Some(study) = &run.study {
-        let units: Vec<&str> = (0..run.scenario.num_joints())
-            .map(|j| {
-                if run.scenario.arm.is_prismatic(j) {
-                    "m"
-                } else {
-                    "rad"
-                }
-            })
-            .collect();
+        let units = run.scenario.arm.position_units();
         out.push_str(&crate::montecarlo::study::text(
             &study.settings,
             &study.summary,
@@ -586,8 +581,16 @@ pub fn run_text(run: &Run) -> String {
             );
         }
     }
+    out.push_str(&verdict_text(&run.verdict));
+    out
+}
+
+/// The checks, expected failures that matched none, and the verdict, for people (a run's text
+/// ends with it, and so does a merged study's).
+pub fn verdict_text(v: &crate::check::Verdict) -> String {
+    let mut out = String::new();
     let _ = writeln!(out, "  checks:");
-    for c in &run.verdict.checks {
+    for c in &v.checks {
         let _ = writeln!(
             out,
             "    [{}] {}",
@@ -595,7 +598,6 @@ pub fn run_text(run: &Run) -> String {
             c.message
         );
     }
-    let v = &run.verdict;
     for name in &v.unmatched_expectations {
         let _ = writeln!(out, "  expected failure `{name}` matched no failed check");
     }

@@ -108,15 +108,7 @@ pub fn run_observed<O: Observer>(
             // A shard's study is judged when the shards are merged.
             return Vec::new();
         }
-        let units: Vec<&'static str> = (0..scenario.num_joints())
-            .map(|j| {
-                if scenario.arm.is_prismatic(j) {
-                    "m"
-                } else {
-                    "rad"
-                }
-            })
-            .collect();
+        let units = scenario.arm.position_units();
         montecarlo::study::checks(
             &s.settings,
             &s.summary,
@@ -150,7 +142,7 @@ fn study(
     not_simulated: Option<&str>,
 ) -> Study {
     let clock = std::time::Instant::now();
-    let names: Vec<String> = scenario.arm.joints.iter().map(|j| j.name.clone()).collect();
+    let names = scenario.arm.joint_names();
     let indices = Study::indices(mc, mc.partition);
     let steps = simulate::control_steps(&scenario.sim, plan.trajectory.duration()).unwrap_or(0);
     let work = simulate::plant_work(&scenario.sim, steps) * indices.len() as f64;

@@ -264,6 +264,13 @@ impl Arm {
         self.joints.iter().map(|j| j.name.clone()).collect()
     }
 
+    /// Per joint, the unit of its position: `m` for a slide, `rad` otherwise.
+    pub fn position_units(&self) -> Vec<&'static str> {
+        (0..self.num_joints())
+            .map(|j| if self.is_prismatic(j) { "m" } else { "rad" })
+            .collect()
+    }
+
     /// Whether joint `j` (0-based) slides (its quantities are in m, m/s, ..., N).
     pub fn is_prismatic(&self, j: usize) -> bool {
         self.joints
