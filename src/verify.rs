@@ -503,9 +503,12 @@ pub fn verify(problem: &Problem, traj: &Trajectory) -> Verification {
             .collect();
         crate::certify::certify(&problem.arm, traj, &seeds, problem.limits.torque.as_deref())
     });
+    // Joints whose maximum only the bisection found: between the dense samples.
+    let mut between_samples = vec![false; nj];
     if let Some(b) = &torque_bound {
         for j in 0..nj {
             if b.lower[j] > max.torque[j].value || b.lower[j].is_nan() {
+                between_samples[j] = true;
                 let (i, s) = b.at[j];
                 max.torque[j] = Peak {
                     value: b.lower[j],
@@ -530,6 +533,10 @@ pub fn verify(problem: &Problem, traj: &Trajectory) -> Verification {
                     limit[j],
                     knots,
                 );
+                if quantity == Quantity::Torque && between_samples[j] {
+                    v.message
+                        .push_str(" (between the dense samples: found by the interval bisection)");
+                }
                 if let Some(u) = unbounded
                     .iter()
                     .find(|u| u.quantity == quantity && u.joint == j)

@@ -358,3 +358,63 @@ fn bad_starts_reach_the_optimum_or_say_they_did_not() {
         starts.len()
     );
 }
+
+/// Same optimum: T of two plans of one problem (dimensionless, relative).
+const SAME_T_REL_TOL: f64 = 1e-9;
+
+#[test]
+fn a_coarse_refinement_grid_is_made_good_by_the_certified_recheck() {
+    // With one base torque row per segment (at its start) and one refinement grid step, the
+    // rounds see the torque only at the knots; every maximum inside a segment is found by the
+    // re-check (dense samples, then the interval bisection's witnesses) and given a row, so the
+    // planner still reaches the optimum of its usual grids, and no converged plan fails its
+    // own re-check.
+    let mut rescued = 0;
+    for name in [
+        "p1-2r-three-points-point-mass",
+        "p2-2r-ten-points",
+        "p2-2r-ten-points-headroom",
+        "puma560-five-points",
+        "stanford-five-points",
+        "ur5e-six-points",
+    ] {
+        let sc = load(name);
+        let fine = plan::plan(&sc).unwrap();
+        let mut coarse_sc = sc.clone();
+        coarse_sc.plan.refine_samples = 1;
+        coarse_sc.plan.torque_samples = 1;
+        let coarse = plan::plan(&coarse_sc).unwrap();
+        let chosen = |p: &Plan| p.starts[p.chosen_start.unwrap()].clone();
+        let (f, c) = (chosen(&fine), chosen(&coarse));
+        eprintln!(
+            "{name}: T = {} s in {} rounds (usual grids), {} s in {} rounds, {} peaks from the re-check (knots only)",
+            fine.total_time(),
+            f.rounds,
+            coarse.total_time(),
+            c.rounds,
+            c.recheck_peaks
+        );
+        rescued += c.recheck_peaks;
+        assert_eq!(fine.status, PlanStatus::Converged, "{name}");
+        assert_eq!(
+            coarse.status,
+            PlanStatus::Converged,
+            "{name}: {:?}",
+            coarse.diagnosis
+        );
+        assert!(
+            coarse.passed(),
+            "{name}: {:?}",
+            coarse.verification.violations
+        );
+        let (a, b) = (fine.total_time(), coarse.total_time());
+        assert!(
+            (a - b).abs() <= SAME_T_REL_TOL * a,
+            "{name}: T = {b} s from the knots only, {a} s with the usual grids"
+        );
+    }
+    assert!(
+        rescued > 0,
+        "the re-check never had to add a row: the test shows nothing"
+    );
+}

@@ -108,6 +108,9 @@ pub struct StartReport {
     pub kkt: Option<KktResiduals>,
     /// Number of torque sample points at the end.
     pub torque_samples: usize,
+    /// Torque maxima that only the re-check found (between the refinement grid's points, by
+    /// dense sampling or by the interval bisection) and that were given rows: usually none.
+    pub recheck_peaks: usize,
     /// Whether the start was polished to the full tolerance; an unpolished start was only
     /// explored (KKT and feasibility to 1e-6, base torque grid), and its T is known to that
     /// accuracy: within 1e-5 of the chosen plan's it counts as the same optimum.
@@ -241,6 +244,8 @@ struct Outcome {
     chosen_start: Option<usize>,
     starts: Vec<StartReport>,
     diagnosis: Option<String>,
+    /// The chosen start's last re-check and the intervals it is of.
+    verified: Option<(Vec<f64>, Verification)>,
 }
 
 fn finished(
@@ -251,7 +256,11 @@ fn finished(
 ) -> Result<Plan, PlanError> {
     let splines = Splines::new(&problem.points, &intervals)?;
     let trajectory = Trajectory::try_from(&splines)?;
-    let verification = verify::verify(&problem, &trajectory);
+    // The polish's re-check of these very intervals is this verification, bit for bit.
+    let verification = match outcome.verified {
+        Some((h, v)) if h == intervals => v,
+        _ => verify::verify(&problem, &trajectory),
+    };
     Ok(Plan {
         problem,
         status,
@@ -412,6 +421,7 @@ fn optimise(
         chosen_start: Some(i),
         starts,
         diagnosis: None,
+        verified: runs[i].verified.take(),
     };
     let time_limit = settings.time_limit;
     let mut plan = finished(problem, status, h, outcome)?;
@@ -500,6 +510,9 @@ struct Run {
     /// Position rows added where the position passed a limit inside a segment.
     position_points: Vec<PositionPoint>,
     hessian: Option<DMatrix<f64>>,
+    /// The re-check of the last converged point that no grid faulted, and its intervals: the
+    /// plan's own verification when this start is chosen (not paid twice).
+    verified: Option<(Vec<f64>, Verification)>,
 }
 
 impl Run {
@@ -527,6 +540,7 @@ impl Run {
                 rounds: 0,
                 kkt: None,
                 torque_samples: 0,
+                recheck_peaks: 0,
                 polished: false,
                 intervals: None,
             },
@@ -536,6 +550,7 @@ impl Run {
             velocity_points: Vec::new(),
             position_points: Vec::new(),
             hessian: None,
+            verified: None,
         }
     }
 
@@ -565,7 +580,7 @@ impl Run {
 
     /// Starts tracking every local torque maximum at the current point above `fraction` of its
     /// limit that is not tracked yet; returns whether there was any.
-    fn track_peaks(&mut self, problem: &Problem, fraction: f64) -> bool {
+    fn track_peaks(&mut self, problem: &Problem, refine: usize, fraction: f64) -> bool {
         let (Some(limits), Some(x)) = (&problem.limits.torque, &self.x) else {
             return false;
         };
@@ -575,7 +590,7 @@ impl Run {
         let w = PEAK_HALF_WIDTH;
         let mut added = false;
         for segment in 0..traj.num_segments() {
-            for peak in torque_peaks(&problem.arm, &traj, segment, REFINE_SAMPLES_PER_SEGMENT) {
+            for peak in torque_peaks(&problem.arm, &traj, segment, refine) {
                 if peak.value <= limits[peak.joint] * fraction || !peak.value.is_finite() {
                     continue;
                 }
@@ -599,6 +614,54 @@ impl Run {
                 }
             }
         }
+        added
+    }
+
+    /// Re-checks the current point as the plan's verification will ([`verify::verify`]: dense
+    /// torque samples, then the interval bisection, whose witnesses may lie between any grid's
+    /// points) and starts tracking each joint's torque maximum found above `fraction` of its
+    /// limit that is not tracked yet, with the bracket a grid's peak gets. Returns whether any
+    /// was added; keeps the verification for the plan.
+    fn track_rechecked_peaks(&mut self, problem: &Problem, fraction: f64) -> bool {
+        let (Some(limits), Some(x)) = (&problem.limits.torque, &self.x) else {
+            return false;
+        };
+        let Ok(splines) = Splines::new(&problem.points, x) else {
+            return false;
+        };
+        let Ok(traj) = Trajectory::try_from(&splines) else {
+            return false;
+        };
+        let verification = verify::verify(problem, &traj);
+        let knots = traj.knot_times();
+        let mut added = false;
+        for (joint, peak) in verification.max.torque.iter().enumerate() {
+            if !(peak.value.is_finite() && peak.value > limits[joint] * fraction) {
+                continue;
+            }
+            let segment = peak.segment.min(splines.num_segments() - 1);
+            let s = ((peak.time - knots[segment]) / x[segment]).clamp(0.0, 1.0);
+            let sign = verify::torque_at(&problem.arm, &splines, segment, s)[joint].signum();
+            if self.peaks.iter().any(|p| {
+                p.segment == segment
+                    && p.joint == joint
+                    && p.sign == sign
+                    && (p.bracket[0]..=p.bracket[1]).contains(&s)
+            }) {
+                continue;
+            }
+            let w = PEAK_HALF_WIDTH;
+            let bracket = [(s - w).max(0.0), (s + w).min(1.0)];
+            self.peaks.push(TrackedPeak {
+                segment,
+                joint,
+                sign,
+                bracket,
+            });
+            self.report.recheck_peaks += 1;
+            added = true;
+        }
+        self.verified = Some((x.clone(), verification));
         added
     }
 
@@ -700,10 +763,16 @@ impl Run {
             if self.report.status != Some(SqpStatus::Converged) {
                 return;
             }
-            let torque = self.track_peaks(ctx.problem, 1.0 + PLAN_FEASIBILITY_TOL);
+            let refine = ctx.settings.refine_samples.max(1);
+            let torque = self.track_peaks(ctx.problem, refine, 1.0 + PLAN_FEASIBILITY_TOL);
             let velocity = self.track_velocity_peaks(ctx.problem, 1.0 + PLAN_FEASIBILITY_TOL);
             let position = self.track_position_extrema(ctx.problem, PLAN_FEASIBILITY_TOL);
-            if !(torque || velocity || position) {
+            if torque || velocity || position {
+                continue;
+            }
+            // No grid finds a limit broken: the re-check (dense torque samples and the interval
+            // certification) has the last word, and a peak it finds gets a row like any other.
+            if !self.track_rechecked_peaks(ctx.problem, 1.0 + PLAN_FEASIBILITY_TOL) {
                 return;
             }
         }
@@ -725,10 +794,6 @@ fn refinement_row(earlier: impl Iterator<Item = Option<f64>>, s: f64) -> Option<
     }
     Some(if fixed { None } else { Some(s) })
 }
-
-/// Torque grid per segment on which the refinement rounds look for local maxima (each one is
-/// then refined); the final re-check uses [`crate::tolerance::DENSE_SAMPLES_PER_SEGMENT`].
-const REFINE_SAMPLES_PER_SEGMENT: usize = 128;
 
 /// Half-width of a tracked peak's bracket (fraction of a segment). Narrow, so that the bracket
 /// holds one local maximum: a maximum that drifts out of it is picked up again by the next

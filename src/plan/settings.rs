@@ -44,6 +44,12 @@ pub struct PlanSettings {
     pub time_limit: f64,
     /// Print the SQP's iterations to stderr (default false).
     pub trace: bool,
+    /// Torque grid per segment on which the refinement rounds look for local maxima, each then
+    /// refined (default 128). Not a scenario key: the re-check's certification finds any
+    /// maximum between the grid's points and gives it a row, so the grid decides how many
+    /// rounds a plan takes, not whether its torque holds (tests coarsen it to show that).
+    #[serde(skip)]
+    pub refine_samples: usize,
 }
 
 impl Default for PlanSettings {
@@ -59,6 +65,7 @@ impl Default for PlanSettings {
             torque_headroom: 0.0,
             time_limit: 20.0,
             trace: false,
+            refine_samples: 128,
         }
     }
 }
