@@ -27,9 +27,13 @@ use crate::trajectory::Trajectory;
 
 /// Horner's form of `p` over `s`.
 fn horner(p: &Polynomial, s: Interval) -> Interval {
-    p.0.iter()
+    let d = p.degree();
+    p.0[..d]
+        .iter()
         .rev()
-        .fold(Interval::point(0.0), |acc, &c| acc * s + Interval::point(c))
+        .fold(Interval::point(p.0[d]), |acc, &c| {
+            acc * s + Interval::point(c)
+        })
 }
 
 /// The intersection of two enclosures of one value (both hold it, so they meet; a NaN-born
@@ -332,7 +336,7 @@ pub fn certify(
         spans += 1;
         let (i, mid) = match item {
             Item::Run(a, b) => ((a + b) / 2, 0.5),
-            Item::Span(i, span) => (i, span.mid()),
+            Item::Span(i, span, _) => (i, span.mid()),
         };
         let st = traj.state(i, mid);
         arm.inverse_dynamics(&st.q, &st.qd, &st.qdd, &mut tau_point);
@@ -361,21 +365,22 @@ pub fn certify(
             }
             // One segment: a run of one is its whole span.
             Item::Run(..) | Item::Span(..) => {
-                let span = match item {
-                    Item::Span(_, span) => span,
-                    Item::Run(..) => Interval::new(0.0, 1.0),
+                let (span, parent_needed_mean_value) = match item {
+                    Item::Span(_, span, m) => (span, m),
+                    Item::Run(..) => (Interval::new(0.0, 1.0), false),
                 };
-                let tau = torque_natural(arm, traj, i, span);
-                let tau = if fits(&tau) {
-                    tau
-                } else {
-                    torque_mean_value(arm, traj, i, span)
-                };
+                // The natural enclosure first, unless the parent's did not fit (a half's
+                // rarely does then: the mean-value form wins as spans shrink).
+                let natural = (!parent_needed_mean_value)
+                    .then(|| torque_natural(arm, traj, i, span))
+                    .filter(|tau| fits(tau));
+                let mean_value = natural.is_none();
+                let tau = natural.unwrap_or_else(|| torque_mean_value(arm, traj, i, span));
                 (
                     tau,
                     [
-                        Item::Span(i, Interval::new(mid, span.hi)),
-                        Item::Span(i, Interval::new(span.lo, mid)),
+                        Item::Span(i, Interval::new(mid, span.hi), mean_value),
+                        Item::Span(i, Interval::new(span.lo, mid), mean_value),
                     ],
                 )
             }
@@ -398,7 +403,7 @@ pub fn certify(
             continue;
         }
         let can_halve = match item {
-            Item::Span(_, span) => span.lo < mid && mid < span.hi,
+            Item::Span(_, span, _) => span.lo < mid && mid < span.hi,
             Item::Run(..) => true,
         };
         if spans + open.len() >= budget || !can_halve {
@@ -454,9 +459,9 @@ fn run_hull(
 }
 
 /// What [`certify`] bisects: a run of whole segments `[a, b)`, or a span of one segment's
-/// fraction.
+/// fraction (and whether its parent needed the mean-value form).
 #[derive(Clone, Copy)]
 enum Item {
     Run(usize, usize),
-    Span(usize, Interval),
+    Span(usize, Interval, bool),
 }

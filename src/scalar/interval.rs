@@ -91,6 +91,7 @@ impl Interval {
     }
 
     /// `[lo, hi]` from bounds computed in round-to-nearest, moved outward by one ulp.
+    #[inline]
     fn outward(lo: f64, hi: f64) -> Self {
         if lo.is_nan() || hi.is_nan() {
             return WHOLE;
@@ -101,12 +102,14 @@ impl Interval {
 
 /// `a * b` with 0 times anything (an infinity too) 0: an interval bound that is 0 stands for
 /// the point 0.
+#[inline]
 fn product(a: f64, b: f64) -> f64 {
     if a == 0.0 || b == 0.0 { 0.0 } else { a * b }
 }
 
 impl Add for Interval {
     type Output = Self;
+    #[inline]
     fn add(self, o: Self) -> Self {
         Self::outward(self.lo + o.lo, self.hi + o.hi)
     }
@@ -114,6 +117,7 @@ impl Add for Interval {
 
 impl Sub for Interval {
     type Output = Self;
+    #[inline]
     fn sub(self, o: Self) -> Self {
         Self::outward(self.lo - o.hi, self.hi - o.lo)
     }
@@ -121,18 +125,40 @@ impl Sub for Interval {
 
 impl Mul for Interval {
     type Output = Self;
+    /// By the signs of the bounds (two products, four only when both straddle 0).
+    #[inline]
     fn mul(self, o: Self) -> Self {
-        let p = [
-            product(self.lo, o.lo),
-            product(self.lo, o.hi),
-            product(self.hi, o.lo),
-            product(self.hi, o.hi),
-        ];
-        let lo = p.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = p.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        if p.iter().any(|x| x.is_nan()) {
+        let (a, b) = (self, o);
+        if a.lo.is_nan() || a.hi.is_nan() || b.lo.is_nan() || b.hi.is_nan() {
             return WHOLE;
         }
+        let p = product;
+        let (lo, hi) = if a.lo >= 0.0 {
+            if b.lo >= 0.0 {
+                (p(a.lo, b.lo), p(a.hi, b.hi))
+            } else if b.hi <= 0.0 {
+                (p(a.hi, b.lo), p(a.lo, b.hi))
+            } else {
+                (p(a.hi, b.lo), p(a.hi, b.hi))
+            }
+        } else if a.hi <= 0.0 {
+            if b.lo >= 0.0 {
+                (p(a.lo, b.hi), p(a.hi, b.lo))
+            } else if b.hi <= 0.0 {
+                (p(a.hi, b.hi), p(a.lo, b.lo))
+            } else {
+                (p(a.lo, b.hi), p(a.lo, b.lo))
+            }
+        } else if b.lo >= 0.0 {
+            (p(a.lo, b.hi), p(a.hi, b.hi))
+        } else if b.hi <= 0.0 {
+            (p(a.hi, b.lo), p(a.lo, b.lo))
+        } else {
+            (
+                p(a.lo, b.hi).min(p(a.hi, b.lo)),
+                p(a.lo, b.lo).max(p(a.hi, b.hi)),
+            )
+        };
         Self::outward(lo, hi)
     }
 }
