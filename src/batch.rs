@@ -205,6 +205,10 @@ pub fn run_job(job: &Job, out: Option<&Path>) -> anyhow::Result<(Run, serde_json
             sc.name = format!("{} sample {i}", sc.name);
         }
     }
+    // Located in the file already: said as a load error is.
+    if let Some(refused) = sc.simulation_refusal() {
+        return Err(refused.clone().into());
+    }
     let Some(out) = out else {
         let run = crate::run::run(sc).with_context(|| path.display().to_string())?;
         let value = report::run_report(&run);

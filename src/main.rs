@@ -122,7 +122,39 @@ enum Command {
 /// Exit code of an interrupted run (SIGINT or SIGTERM), as shells report a SIGINT.
 const INTERRUPTED: i32 = 130;
 
+/// Variables of the Rerun SDK that would change what armcheck writes: `RERUN=off` disables
+/// even the in-memory stream the SDK builds a blueprint on, which then panics (re_sdk 0.36.3,
+/// `blueprint/api.rs`), and `_RERUN_TEST_FORCE_SAVE` sends every stream to one file.
+const RERUN_OVERRIDES: [&str; 2] = ["RERUN", "_RERUN_TEST_FORCE_SAVE"];
+
+/// A recording is a product of the run, written whatever the Rerun SDK's variables say; they
+/// cannot be removed from this process without `unsafe`, so armcheck runs itself again without
+/// them and exits as that run does (128 + the signal when a signal ends it).
+fn without_rerun_overrides() -> Option<ExitCode> {
+    if RERUN_OVERRIDES
+        .iter()
+        .all(|v| std::env::var_os(v).is_none())
+    {
+        return None;
+    }
+    let exe = std::env::current_exe().ok()?;
+    let mut child = std::process::Command::new(exe);
+    child.args(std::env::args_os().skip(1));
+    for v in RERUN_OVERRIDES {
+        child.env_remove(v);
+    }
+    let status = child.status().ok()?;
+    let code = status.code().unwrap_or_else(|| {
+        use std::os::unix::process::ExitStatusExt;
+        128 + status.signal().unwrap_or(0)
+    });
+    Some(ExitCode::from(u8::try_from(code).unwrap_or(2)))
+}
+
 fn main() -> ExitCode {
+    if let Some(code) = without_rerun_overrides() {
+        return code;
+    }
     let cli = Cli::parse();
     // Interrupted, give up what is being written: no file appears under a final name, and no
     // temporary file is left behind.

@@ -33,6 +33,9 @@ pub enum RunError {
     /// The trajectory file cannot be used.
     #[error(transparent)]
     File(#[from] FileError),
+    /// The scenario's closed loop cannot run ([`Scenario::simulation_refused`]).
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
 }
 
 /// The scenario's trajectory: planned through its path, or read from its trajectory file and
@@ -66,6 +69,9 @@ pub fn run_observed<O: Observer>(
     scenario: Scenario,
     observer: impl FnOnce(&Scenario, &Plan) -> O,
 ) -> Result<(Run, Option<O>), RunError> {
+    if let Some(refused) = scenario.simulation_refusal() {
+        return Err(refused.clone().into());
+    }
     let plan = trajectory(&scenario)?;
     let mut not_simulated = None;
     let mut sim = None;

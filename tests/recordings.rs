@@ -760,3 +760,54 @@ fn svg_legends_fit_beside_their_panels() {
         std::fs::remove_dir_all(dir).unwrap();
     }
 }
+
+#[test]
+fn the_rerun_sdks_variables_do_not_change_what_is_written() {
+    // `RERUN=off` made the SDK's blueprint stream panic, and `_RERUN_TEST_FORCE_SAVE` sends
+    // every stream to one file: with either set, the run writes the same recordings as without
+    // them, under their own names.
+    let plain = temp_dir("rerun-env-plain");
+    run_shipped("p1-2r-three-points", &plain);
+    for (var, value) in [
+        ("RERUN", "off"),
+        ("RERUN", "0"),
+        ("_RERUN_TEST_FORCE_SAVE", "x.rrd"),
+    ] {
+        let dir = temp_dir(&format!("rerun-env-{var}-{value}"));
+        let out = Command::new(env!("CARGO_BIN_EXE_armcheck"))
+            .args(["run", "scenarios/p1-2r-three-points.toml", "--out"])
+            .arg(&dir)
+            .env(var, value)
+            .output()
+            .unwrap();
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{var}={value}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(!Path::new("x.rrd").exists() && !dir.join("x.rrd").exists());
+        let rrd = dir.join("p1-2r-three-points.rrd");
+        assert_rrd_verifies(&rrd);
+        let (a, b) = (
+            std::fs::metadata(plain.join("p1-2r-three-points.rrd"))
+                .unwrap()
+                .len(),
+            std::fs::metadata(&rrd).unwrap().len(),
+        );
+        // The same content (chunk ids and the start time differ between runs, not the size by
+        // more than their encoding).
+        assert!(
+            a.abs_diff(b) * 100 < a,
+            "{var}={value}: {b} bytes against {a}"
+        );
+        assert_eq!(
+            std::fs::read(plain.join("p1-2r-three-points.mcap"))
+                .unwrap()
+                .len(),
+            std::fs::read(dir.join("p1-2r-three-points.mcap"))
+                .unwrap()
+                .len()
+        );
+    }
+}

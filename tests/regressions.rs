@@ -119,6 +119,22 @@ fn a_plan_shorter_than_one_control_period_is_refused() {
 }
 
 #[test]
+fn plan_does_not_refuse_a_fixed_plan_whose_simulation_cannot_be_afforded() {
+    // Was: `armcheck plan` refused a fixed plan of days at 1 kHz (exit 2, `sim.control_rate`),
+    // although `plan` does not simulate; `run` still refuses it, naming the field.
+    let p = edited(
+        P1,
+        "min_interval = 0.01",
+        "min_interval = 0.01\nintervals = [90000.0, 90000.0, 90000.0, 90000.0]",
+        "affordable",
+    );
+    let (code, stdout, stderr) = armcheck(&["plan", p.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    assert!(stdout.contains("fixed (ok), T = 360000 s"), "{stdout}");
+    rejected(&p, "sim.control_rate", "control steps, more than the");
+}
+
+#[test]
 fn many_points_are_an_error_not_a_hang() {
     // Was: no answer after 60 s for 10000 points.
     let text = std::fs::read_to_string(format!("scenarios/{P1}.toml")).unwrap();
@@ -387,4 +403,32 @@ fn a_slides_tracking_and_final_errors_are_in_metres() {
             assert!(c.message.contains(word), "{}", c.message);
         }
     }
+}
+
+#[test]
+fn a_key_repeated_inside_an_inline_table_is_named_with_its_table() {
+    // Was: "duplicate key `links` in table `arm`" for `length` set twice in `links[1]`.
+    let p = edited(
+        "p1-2r-three-points",
+        "{ length = 0.32, mass = 19.2",
+        "{ length = 0.32, length = 0.5, mass = 19.2",
+        "dupinline",
+    );
+    rejected(
+        &p,
+        "arm.links[1].length",
+        "duplicate key `length` in `arm.links[1]` (first set on line 11, column 5)",
+    );
+    // One line, the array and the table closed after the key: the same.
+    let p = edited(
+        "p1-2r-three-points",
+        "[plan]",
+        "[montecarlo]\nsamples = 3\npayload = { uniform = [0, 1], uniform = [0, 2] }\n\n[plan]",
+        "dupnested",
+    );
+    rejected(
+        &p,
+        "montecarlo.payload.uniform",
+        "duplicate key `uniform` in `montecarlo.payload`",
+    );
 }

@@ -440,8 +440,14 @@ fn syntax_message(
     // whatever the parser stumbled on after it; else the line's own key.
     let open = open_value_key(text, line_start);
     let header = header && open.is_none();
-    let table = open.as_ref().map_or(table, |(t, _)| t.clone());
-    let key = open.map(|(_, k)| k).or_else(|| own_key.clone());
+    let table = open.as_ref().map_or(table, |(t, ..)| t.clone());
+    // Where the value of the key that owns the error starts.
+    let value_start = open.as_ref().map(|(.., v)| *v).or_else(|| {
+        own_key
+            .as_ref()
+            .and_then(|_| line.find('=').map(|i| line_start + i + 1))
+    });
+    let key = open.map(|(_, k, _)| k).or_else(|| own_key.clone());
     let own_key = own_key.filter(|k| Some(k) == key.as_ref());
     let field = match (&key, table.is_empty()) {
         (Some(k), false) => format!("{table}.{k}"),
@@ -463,6 +469,24 @@ fn syntax_message(
                 "the table `{name}` is defined twice{}; merge the two",
                 first.map_or(String::new(), |i| format!(" (first on line {i})"))
             )
+        } else if let Some(inner) = value_start
+            .filter(|&v| v < start)
+            .and_then(|v| inline_duplicate(text, v, start))
+        {
+            // A key repeated inside an inline table: name it and the table it is in.
+            let owner = field.clone();
+            let field = format!("{owner}{}.{}", inner.path, inner.key);
+            let first = inner.first.map_or(String::new(), |at| {
+                let (l, c) = line_column(text, at);
+                format!(" (first set on line {l}, column {c})")
+            });
+            return (
+                field,
+                format!(
+                    "duplicate key `{}` in `{owner}{}`{first}: each key may be set once",
+                    inner.key, inner.path
+                ),
+            );
         } else {
             let name = key.clone().unwrap_or_else(|| "?".into());
             let first = text[..line_start]
@@ -518,8 +542,8 @@ fn table_above(text: &str, at: usize) -> String {
 }
 
 /// The table and key of the last key before `line_start` if its value is still open there
-/// (more `[` or `{` than closed, outside strings and comments).
-fn open_value_key(text: &str, line_start: usize) -> Option<(String, String)> {
+/// (more `[` or `{` than closed, outside strings and comments), and where its value starts.
+fn open_value_key(text: &str, line_start: usize) -> Option<(String, String, usize)> {
     let mut end = line_start;
     while end > 0 {
         // The line before `end` (which starts a line): text[offset..end - 1].
@@ -543,9 +567,105 @@ fn open_value_key(text: &str, line_start: usize) -> Option<(String, String)> {
             }
         }
         // Keyed by the table the key is in (a `[name]` line inside the open value is not one).
-        return (depth > 0).then(|| (table_above(text, offset), key.to_string()));
+        return (depth > 0).then(|| (table_above(text, offset), key.to_string(), value_start));
     }
     None
+}
+
+/// A key repeated inside an inline table of a value.
+struct InlineDuplicate {
+    /// From the value to the inline table that holds the key: `[1]`, `.a[0]`.
+    path: String,
+    /// The key.
+    key: String,
+    /// Where the table first set it.
+    first: Option<usize>,
+}
+
+/// The inline-table key at byte `at` of the value that starts at `value_start`, the path to
+/// its table, and where that table first set the key: a walk over arrays (by index) and
+/// inline tables (by key), outside strings and comments.
+fn inline_duplicate(text: &str, value_start: usize, at: usize) -> Option<InlineDuplicate> {
+    enum Frame {
+        Array(usize),
+        /// The key whose value is being read, and every key set so far, with its offset.
+        Table(Option<String>, Vec<(String, usize)>),
+    }
+    let bare = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
+    let key_at = |i: usize| -> Option<(String, usize)> {
+        let rest = &text[i..];
+        if let Some(q) = rest.strip_prefix('"') {
+            return q.find('"').map(|e| (q[..e].to_string(), i));
+        }
+        let end = rest.find(|c: char| !bare(c)).unwrap_or(rest.len());
+        (end > 0).then(|| (rest[..end].to_string(), i))
+    };
+    let mut frames: Vec<Frame> = Vec::new();
+    let (mut in_string, mut in_comment, mut escaped) = (false, false, false);
+    // Where the current key of the innermost table started.
+    let mut key_start: Option<usize> = None;
+    let value = &text[value_start..at];
+    for (k, c) in value.char_indices() {
+        let i = value_start + k;
+        if in_comment {
+            in_comment = c != '\n';
+            continue;
+        }
+        if in_string {
+            match c {
+                '\\' if !escaped => escaped = true,
+                '"' if !escaped => in_string = false,
+                _ => escaped = false,
+            }
+            continue;
+        }
+        let expecting_key = matches!(frames.last(), Some(Frame::Table(None, _)));
+        match c {
+            '#' => in_comment = true,
+            '"' if expecting_key && key_start.is_none() => key_start = Some(i),
+            '"' => in_string = true,
+            '[' => frames.push(Frame::Array(0)),
+            '{' => {
+                frames.push(Frame::Table(None, Vec::new()));
+                key_start = None;
+            }
+            ']' | '}' => {
+                frames.pop();
+            }
+            ',' => match frames.last_mut() {
+                Some(Frame::Array(n)) => *n += 1,
+                Some(Frame::Table(key, _)) => {
+                    *key = None;
+                    key_start = None;
+                }
+                None => {}
+            },
+            '=' => {
+                if let (Some(Frame::Table(key, seen)), Some((name, offset))) =
+                    (frames.last_mut(), key_start.take().and_then(key_at))
+                {
+                    seen.push((name.clone(), offset));
+                    *key = Some(name);
+                }
+            }
+            c if expecting_key && key_start.is_none() && bare(c) => key_start = Some(i),
+            _ => {}
+        }
+    }
+    let (key, _) = key_at(at)?;
+    let Some(Frame::Table(None, seen)) = frames.last() else {
+        return None;
+    };
+    let first = seen.iter().find(|(k, _)| *k == key).map(|(_, o)| *o);
+    let mut path = String::new();
+    for f in &frames[..frames.len() - 1] {
+        match f {
+            Frame::Array(n) => path.push_str(&format!("[{n}]")),
+            Frame::Table(Some(k), _) => path.push_str(&format!(".{k}")),
+            Frame::Table(None, _) => {}
+        }
+    }
+    Some(InlineDuplicate { path, key, first })
 }
 
 /// Whether `line` is a table header, `[name]` or `[[name]]` (not a line of an array).
@@ -898,11 +1018,13 @@ impl Validator<'_> {
                 ));
             }
         }
-        // A run that cannot be afforded is refused now where its length is known already.
+        // A run that cannot be afforded is refused where its length is known already, by what
+        // simulates (`plan` does not).
+        let mut simulation_refused = None;
         if sim.enabled {
             let settle_steps = sim.settle_time * sim.control_rate;
             if settle_steps > bounds::MAX_CONTROL_STEPS as f64 {
-                return Err(self.error(
+                simulation_refused = Some(self.error(
                     &[Key("sim"), Key("settle_time")],
                     format!(
                         "{} s at {} Hz is more than the {} control steps a run may take",
@@ -911,11 +1033,10 @@ impl Validator<'_> {
                         bounds::MAX_CONTROL_STEPS
                     ),
                 ));
-            }
-            if let Some(h) = &plan.intervals {
+            } else if let Some(h) = &plan.intervals {
                 let total: f64 = h.iter().sum();
                 if let Err(why) = crate::simulate::control_steps(&sim, total) {
-                    return Err(self.error(&[Key("sim"), Key("control_rate")], why));
+                    simulation_refused = Some(self.error(&[Key("sim"), Key("control_rate")], why));
                 }
             }
         }
@@ -960,6 +1081,7 @@ impl Validator<'_> {
             visuals,
             locked,
             notes,
+            simulation_refused,
         })
     }
 

@@ -73,6 +73,12 @@ pub struct Scenario {
     /// What loading decided that a user should know: joints locked or ignored, meshes not
     /// found, URDF joint dynamics applied.
     pub notes: Vec<String>,
+    /// Why the closed loop the scenario asks for cannot run, where loading can tell already
+    /// (fixed intervals too long or too short for the control rate, a settle time of more
+    /// control steps than a run may take): what simulates refuses it with this error (exit 2),
+    /// while `plan`, which does not simulate, goes on.
+    #[serde(skip)]
+    pub simulation_refused: Option<ScenarioError>,
 }
 
 impl Scenario {
@@ -92,6 +98,14 @@ impl Scenario {
             self.plan.torque_headroom,
             self.plan.min_interval,
         )
+    }
+
+    /// Why its closed loop cannot run, if loading could tell and the scenario simulates
+    /// ([`Scenario::simulation_refused`]).
+    pub fn simulation_refusal(&self) -> Option<&ScenarioError> {
+        self.simulation_refused
+            .as_ref()
+            .filter(|_| self.sim.enabled)
     }
 
     /// The same scenario validating the trajectory file `file` instead of its own path or
@@ -122,6 +136,11 @@ impl Scenario {
         });
         sc.points.clear();
         sc.plan = PlanSettings::default();
+        // The fixed intervals' run is not the file's (which `run` judges when it is read).
+        sc.simulation_refused = self
+            .simulation_refused
+            .clone()
+            .filter(|e| e.field != "sim.control_rate");
         Ok(sc)
     }
 }
