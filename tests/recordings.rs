@@ -801,13 +801,10 @@ fn the_rerun_sdks_variables_do_not_change_what_is_written() {
             a.abs_diff(b) * 100 < a,
             "{var}={value}: {b} bytes against {a}"
         );
-        assert_eq!(
-            std::fs::read(plain.join("p1-2r-three-points.mcap"))
-                .unwrap()
-                .len(),
-            std::fs::read(dir.join("p1-2r-three-points.mcap"))
-                .unwrap()
-                .len()
-        );
+        let json = |d: &Path| {
+            without_wall_times(&std::fs::read_to_string(d.join("p1-2r-three-points.json")).unwrap())
+        };
+        assert_eq!(json(&plain), json(&dir), "{var}={value}");
+        assert!(dir.join("p1-2r-three-points.mcap").exists());
     }
 }
