@@ -10,10 +10,18 @@
 //! table rejects unknown keys, so a typo fails loudly. Errors name the file, line, column and
 //! field at fault ([`ScenarioError`]); this module never panics on bad input.
 //!
-//! See the README for the format; `scenarios/` has one file per benchmark problem and per
-//! shipped arm.
+//! The format: `docs/scenario-format.md`; `scenarios/` has one file per benchmark problem and
+//! per shipped arm.
 
+mod arm;
+mod checks;
+mod limits;
 pub mod load;
+mod locate;
+mod montecarlo;
+mod path;
+mod plan;
+mod sim;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
