@@ -1,5 +1,7 @@
 //! Writes a generated scale scenario (the benchmarks' smooth random path) to stdout:
-//! `cargo run --release --example scale_path -- JOINTS POINTS [SEED]`.
+//! `cargo run --release --example scale_path -- JOINTS POINTS [SEED] [--no-limits]`; with
+//! `--no-limits` the path alone, not loaded (any number of points: for
+//! `tests/reference/route.py`, which sets the limits itself).
 
 #[path = "../benches/scale/mod.rs"]
 #[allow(dead_code)]
@@ -18,5 +20,9 @@ fn main() {
             std::process::exit(2);
         }
     };
-    print!("{}", scale::path_scenario(joints, points, seed as u64));
+    if std::env::args().any(|a| a == "--no-limits") {
+        print!("{}", scale::scenario_text(joints, points, seed as u64, ""));
+    } else {
+        print!("{}", scale::path_scenario(joints, points, seed as u64));
+    }
 }

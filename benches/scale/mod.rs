@@ -34,47 +34,7 @@ fn arm(joints: usize) -> (&'static str, f64) {
 /// The scenario file (TOML) of the path of `points` via points for the `joints`-joint arm
 /// from `seed`.
 pub fn path_scenario(joints: usize, points: usize, seed: u64) -> String {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ ((joints as u64) << 32));
-    let waves: Vec<[(f64, f64, f64); 3]> = (0..joints)
-        .map(|_| {
-            [1.0, 2.0, 3.0].map(|f| {
-                (
-                    rng.random_range(0.2..0.6) / f,
-                    f,
-                    rng.random_range(0.0..std::f64::consts::TAU),
-                )
-            })
-        })
-        .collect();
-    let base: Vec<f64> = (0..joints).map(|j| [0.3, 1.2, -0.5][j]).collect();
-    let path: Vec<Vec<f64>> = (0..points)
-        .map(|i| {
-            let u = i as f64 / (points - 1) as f64;
-            (0..joints)
-                .map(|j| {
-                    base[j]
-                        + waves[j]
-                            .iter()
-                            .map(|&(a, f, p)| {
-                                a * ((std::f64::consts::TAU * f * u + p).sin() - p.sin())
-                            })
-                            .sum::<f64>()
-                })
-                .collect()
-        })
-        .collect();
-    let (links, gravity) = arm(joints);
-    let name = format!("path-{joints}r-{points}");
-    let body = |limits: &str| {
-        let pts: Vec<String> = path
-            .iter()
-            .map(|p| format!("  {},", toml_list(p)))
-            .collect();
-        format!(
-            "name = \"{name}\"\ndescription = \"generated: smooth random path, seed {seed}\"\n\n[arm]\ngravity = {gravity:?}\nlinks = [\n  {links}\n]\n\n[path]\npoints = [\n{}\n]\n\n[limits]\n{limits}\n[plan]\nmin_interval = 0.01\n\n[sim]\nenabled = false\n",
-            pts.join("\n")
-        )
-    };
+    let body = |limits: &str| scenario_text(joints, points, seed, limits);
     // A slow reference timing: 0.5 s per point, the ends 1 s.
     let loose = body("");
     let sc = scenario::parse(&loose, Path::new("generated.toml")).expect("generated scenario");
@@ -107,6 +67,51 @@ pub fn path_scenario(joints: usize, points: usize, seed: u64) -> String {
         .map(|(p, g)| (TORQUE_FRACTION * p.value).max(GRAVITY_MARGIN * g))
         .collect();
     body(&format!("{kinematic}torque = {}\n", toml_list(&torque)))
+}
+
+/// The scenario text of the path with `limits` (the `[limits]` table's lines), not loaded:
+/// `path_scenario` with no limits, for paths beyond the loader's bound
+/// (`tests/reference/route.py` sets their limits by the same rules).
+pub fn scenario_text(joints: usize, points: usize, seed: u64, limits: &str) -> String {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ ((joints as u64) << 32));
+    let waves: Vec<[(f64, f64, f64); 3]> = (0..joints)
+        .map(|_| {
+            [1.0, 2.0, 3.0].map(|f| {
+                (
+                    rng.random_range(0.2..0.6) / f,
+                    f,
+                    rng.random_range(0.0..std::f64::consts::TAU),
+                )
+            })
+        })
+        .collect();
+    let base: Vec<f64> = (0..joints).map(|j| [0.3, 1.2, -0.5][j]).collect();
+    let path: Vec<Vec<f64>> = (0..points)
+        .map(|i| {
+            let u = i as f64 / (points - 1) as f64;
+            (0..joints)
+                .map(|j| {
+                    base[j]
+                        + waves[j]
+                            .iter()
+                            .map(|&(a, f, p)| {
+                                a * ((std::f64::consts::TAU * f * u + p).sin() - p.sin())
+                            })
+                            .sum::<f64>()
+                })
+                .collect()
+        })
+        .collect();
+    let (links, gravity) = arm(joints);
+    let name = format!("path-{joints}r-{points}");
+    let pts: Vec<String> = path
+        .iter()
+        .map(|p| format!("  {},", toml_list(p)))
+        .collect();
+    format!(
+        "name = \"{name}\"\ndescription = \"generated: smooth random path, seed {seed}\"\n\n[arm]\ngravity = {gravity:?}\nlinks = [\n  {links}\n]\n\n[path]\npoints = [\n{}\n]\n\n[limits]\n{limits}\n[plan]\nmin_interval = 0.01\n\n[sim]\nenabled = false\n",
+        pts.join("\n")
+    )
 }
 
 /// Velocity, acceleration and jerk limits as a fraction of the slow reference timing's maxima.

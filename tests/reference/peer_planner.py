@@ -23,7 +23,7 @@ difference from armcheck, which locates torque maxima exactly: the peer's T can 
 by the grid's slack.
 
 usage: python peer_planner.py SCENARIO.toml [REPEATS] [--ipopt-only] [--torque-samples=N]
-       [--position-samples=N]
+       [--position-samples=N] [--velocity-fractions]
 prints one JSON object: per solver its T, status and the median wall time of REPEATS solves
 (the problem's symbolic set-up excluded; fewer repeats once they took BUDGET_S), and "solves".
 """
@@ -47,6 +47,9 @@ from tight_family import segment, spline, torques  # noqa: E402
 TORQUE_SAMPLES = 16  # per segment, fractions 0, 1/16, ..., 1
 POSITION_SAMPLES = 64  # per segment, fractions 0, 1/64, ..., 1 (--position-samples=N)
 BUDGET_S = 10.0  # no further repeats of a solver once its solves took this long in all
+# --velocity-fractions: velocity rows at these fractions of every segment (and the knots), the
+# smooth rows armcheck uses, instead of the non-smooth stationary point (if_else, fmin, fmax).
+VELOCITY_FRACTIONS = ()
 
 
 def load(path):
@@ -180,6 +183,10 @@ def build(arm, points, limits, h_min):
             for i in range(ns):
                 if i > 0:
                     ineq.append(state(j, i, 0)[1] / v)
+                if VELOCITY_FRACTIONS:
+                    # armcheck's smooth rows: fixed fractions of every segment.
+                    ineq += [state(j, i, s)[1] / v for s in VELOCITY_FRACTIONS]
+                    continue
                 # The stationary point of the velocity: where the acceleration crosses zero.
                 d = mk[i] - mk[i + 1]
                 s = ca.if_else(ca.fabs(d) > 1e-300, mk[i] / ca.if_else(ca.fabs(d) > 1e-300, d, 1), 0)
@@ -246,8 +253,10 @@ def start(arm, points, limits, h_min):
 
 
 def main():
-    global TORQUE_SAMPLES, POSITION_SAMPLES
+    global TORQUE_SAMPLES, POSITION_SAMPLES, VELOCITY_FRACTIONS
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    if "--velocity-fractions" in sys.argv:
+        VELOCITY_FRACTIONS = (0.25, 0.5, 0.75)
     for a in sys.argv[1:]:
         if a.startswith("--torque-samples="):
             TORQUE_SAMPLES = int(a.split("=", 1)[1])
@@ -276,8 +285,10 @@ def main():
         if sum(times) > BUDGET_S:
             break
     st = ipopt.stats()
+    iterations = int(st["iter_count"])
     out["ipopt"] = {"T": float(r["f"]), "status": st["return_status"], "success": bool(st["success"]),
-                    "iterations": int(st["iter_count"]), "time_s": statistics.median(times), "solves": len(times),
+                    "iterations": iterations, "time_s": statistics.median(times), "solves": len(times),
+                    "time_per_iteration_s": statistics.median(times) / max(iterations, 1),
                     "intervals": [float(v) for v in np.array(r["x"]).ravel()[:ns]]}
 
     if "--ipopt-only" in sys.argv:
