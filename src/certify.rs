@@ -14,8 +14,8 @@
 //! derivative over the span, and the torque's mean-value form `τ(m) + τ'(S) (S - m)` narrows
 //! the enclosure quadratically in the span's width.
 //!
-//! [`max_abs_torque`] bounds a segment's largest |τ_j| from above (the enclosures of the spans
-//! that a bisection keeps) and from below (the torque at the spans' midpoints): spans whose
+//! [`certify`] bounds every joint's largest |τ_j| over a trajectory from above (the enclosures
+//! of the spans a bisection keeps) and from below (the torque at their midpoints): spans whose
 //! upper bound is within the tolerance of the best point value are closed, the others halved,
 //! until none is left (the bound is proven within the tolerance of the true maximum) or the
 //! budget is spent (the bound is still proven, with its remaining gap).
@@ -138,105 +138,6 @@ fn torque_mean_value(arm: &Arm, traj: &Trajectory, i: usize, s: Interval) -> Vec
         .zip(&at_centre)
         .map(|(t, c)| meet(t.v, *c + t.d * offset))
         .collect()
-}
-
-/// A segment's largest |torque| per joint, bounded (N m, N for a slide).
-#[derive(Clone, Debug, PartialEq)]
-pub struct SegmentBound {
-    /// Per joint, a proven upper bound on max |τ_j| over the segment.
-    pub upper: Vec<f64>,
-    /// Per joint, the largest |τ_j| found at a point (a lower bound on the maximum).
-    pub lower: Vec<f64>,
-    /// Per joint, the fraction of the segment where `lower` is.
-    pub at: Vec<f64>,
-    /// Spans whose enclosure was evaluated.
-    pub spans: usize,
-    /// Whether every joint's bound closed within the tolerance (else the budget was spent:
-    /// `upper` still holds, with the gap `upper - lower` left).
-    pub closed: bool,
-}
-
-/// Spans a segment's bisection starts from.
-const FIRST_SPANS: usize = 8;
-
-/// Point evaluations (f64) a segment's lower bound starts from, at equal spacing.
-const SEED_POINTS: usize = 64;
-
-/// Bounds every joint's max |τ| over segment `i` from above and below until the two are
-/// within `rel` of each other (or `abs`, N m, for a joint whose torque is near 0), evaluating
-/// at most `budget` spans. A torque that is not finite somewhere makes its bound infinite.
-pub fn max_abs_torque(
-    arm: &Arm,
-    traj: &Trajectory,
-    i: usize,
-    rel: f64,
-    abs: f64,
-    budget: usize,
-) -> SegmentBound {
-    let n = traj.num_joints();
-    let mut lower = vec![0.0_f64; n];
-    let mut at = vec![0.0; n];
-    let mut upper = vec![0.0_f64; n];
-    let mut tau_point = vec![0.0; n];
-    let mut point = |s: f64, lower: &mut Vec<f64>, at: &mut Vec<f64>| {
-        let st = traj.state(i, s);
-        arm.inverse_dynamics(&st.q, &st.qd, &st.qdd, &mut tau_point);
-        for j in 0..n {
-            let v = tau_point[j].abs();
-            if v > lower[j] || v.is_nan() {
-                lower[j] = if v.is_nan() { f64::INFINITY } else { v };
-                at[j] = s;
-            }
-        }
-    };
-    // A lower bound near the maximum first, so that most spans close at once.
-    for k in 0..=SEED_POINTS {
-        point(k as f64 / SEED_POINTS as f64, &mut lower, &mut at);
-    }
-    let mut open: Vec<Interval> = (0..FIRST_SPANS)
-        .map(|k| {
-            Interval::new(
-                k as f64 / FIRST_SPANS as f64,
-                (k + 1) as f64 / FIRST_SPANS as f64,
-            )
-        })
-        .collect();
-    let mut spans = 0;
-    let mut closed = true;
-    while let Some(span) = open.pop() {
-        spans += 1;
-        let tau = torque(arm, traj, i, span);
-        point(span.mid(), &mut lower, &mut at);
-        let done = |j: usize| {
-            let mag = tau[j].magnitude();
-            mag <= lower[j] * (1.0 + rel) + abs
-        };
-        let all_done = (0..n).all(done);
-        let halves = span.lo < span.mid() && span.mid() < span.hi;
-        if all_done || spans + open.len() >= budget || !halves {
-            for j in 0..n {
-                let mag = tau[j].magnitude();
-                upper[j] = upper[j].max(if mag.is_nan() { f64::INFINITY } else { mag });
-            }
-            if !all_done {
-                closed = false;
-            }
-            continue;
-        }
-        let m = span.mid();
-        open.push(Interval::new(m, span.hi));
-        open.push(Interval::new(span.lo, m));
-    }
-    for j in 0..n {
-        upper[j] = upper[j].max(lower[j]);
-    }
-    SegmentBound {
-        upper,
-        lower,
-        at,
-        spans,
-        closed,
-    }
 }
 
 /// A trajectory's largest |torque| per joint, bounded over every segment (N m, N for a slide).

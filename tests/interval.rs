@@ -6,6 +6,7 @@
 mod common;
 
 use armcheck::scalar::{Interval, Real};
+use armcheck::trajectory::Trajectory;
 use common::{python, temp_dir};
 use proptest::prelude::*;
 
@@ -272,7 +273,16 @@ fn proven_torque_bounds_hold_the_dense_maximum_and_are_within_its_tolerance() {
         let mut worst_gap: f64 = 0.0;
         for i in 0..traj.num_segments() {
             let clock = std::time::Instant::now();
-            let b = armcheck::certify::max_abs_torque(arm, traj, i, BOUND_REL, BOUND_ABS, 100_000);
+            // The segment alone, certified as a whole trajectory is (from no seed).
+            let segment = Trajectory::new(
+                n,
+                vec![traj.intervals()[i]],
+                (0..n).map(|j| *traj.polynomial(j, i)).collect(),
+                vec![traj.interpolations()[i]],
+                traj.origin().clone(),
+            )
+            .unwrap();
+            let b = armcheck::certify::certify(arm, &segment, &[], None);
             certifying += clock.elapsed();
             spans += b.spans;
             assert!(
