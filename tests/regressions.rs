@@ -431,4 +431,16 @@ fn a_key_repeated_inside_an_inline_table_is_named_with_its_table() {
         "montecarlo.payload.uniform",
         "duplicate key `uniform` in `montecarlo.payload`",
     );
+    // Quoted keys, basic and literal, and a string holding the walker's delimiters before them.
+    let p = edited(
+        "p1-2r-three-points",
+        "[plan]",
+        "[sim]\nmass_scale = [1.0, # a comment with [ and {\n 1.0]\ncontrol_rate = { \"a,{\" = 1, 'b' = 2, \"a,{\" = 3 }\n\n[plan]",
+        "dupquoted",
+    );
+    rejected(
+        &p,
+        "sim.control_rate.a,{",
+        "duplicate key `a,{` in `sim.control_rate` (first set on line",
+    );
 }

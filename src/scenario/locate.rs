@@ -185,16 +185,32 @@ fn inline_duplicate(text: &str, value_start: usize, at: usize) -> Option<InlineD
         Table(Option<String>, Vec<(String, usize)>),
     }
     let bare = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
+    // The key that starts at byte `i`: bare (dotted too), or a basic or literal string.
     let key_at = |i: usize| -> Option<(String, usize)> {
         let rest = &text[i..];
-        if let Some(q) = rest.strip_prefix('"') {
-            return q.find('"').map(|e| (q[..e].to_string(), i));
+        let q = rest.chars().next()?;
+        if q == '"' || q == '\'' {
+            let mut escaped = false;
+            for (k, c) in rest.char_indices().skip(1) {
+                if q == '"' && c == '\\' && !escaped {
+                    escaped = true;
+                    continue;
+                }
+                if c == q && !escaped {
+                    return Some((rest[1..k].to_string(), i));
+                }
+                escaped = false;
+            }
+            return None;
         }
-        let end = rest.find(|c: char| !bare(c)).unwrap_or(rest.len());
+        let end = rest
+            .find(|c: char| !(bare(c) || c == '.'))
+            .unwrap_or(rest.len());
         (end > 0).then(|| (rest[..end].to_string(), i))
     };
     let mut frames: Vec<Frame> = Vec::new();
-    let (mut in_string, mut in_comment, mut escaped) = (false, false, false);
+    // The string being read (its quote) and whether its next character is escaped.
+    let (mut quote, mut in_comment, mut escaped): (Option<char>, bool, bool) = (None, false, false);
     // Where the current key of the innermost table started.
     let mut key_start: Option<usize> = None;
     let value = &text[value_start..at];
@@ -204,19 +220,26 @@ fn inline_duplicate(text: &str, value_start: usize, at: usize) -> Option<InlineD
             in_comment = c != '\n';
             continue;
         }
-        if in_string {
-            match c {
-                '\\' if !escaped => escaped = true,
-                '"' if !escaped => in_string = false,
-                _ => escaped = false,
+        if let Some(q) = quote {
+            if q == '"' && c == '\\' && !escaped {
+                escaped = true;
+                continue;
             }
+            if c == q && !escaped {
+                quote = None;
+            }
+            escaped = false;
             continue;
         }
         let expecting_key = matches!(frames.last(), Some(Frame::Table(None, _)));
         match c {
             '#' => in_comment = true,
-            '"' if expecting_key && key_start.is_none() => key_start = Some(i),
-            '"' => in_string = true,
+            '"' | '\'' => {
+                if expecting_key && key_start.is_none() {
+                    key_start = Some(i);
+                }
+                quote = Some(c);
+            }
             '[' => frames.push(Frame::Array(0)),
             '{' => {
                 frames.push(Frame::Table(None, Vec::new()));
