@@ -696,11 +696,7 @@ fn plan_checks(plan: &Plan, checks: &mut Vec<Check>, certify: bool) {
         let (Some([lo, hi]), Some([min, max])) = (limits, range) else {
             continue;
         };
-        let unit = if problem.arm.is_prismatic(j) {
-            "m"
-        } else {
-            "rad"
-        };
+        let unit = problem.arm.position_unit(j);
         let mut c = Check::new(CheckKind::PlanPosition, Some(j + 1), unit);
         let failed = v
             .violations
@@ -783,13 +779,7 @@ fn sim_checks(
     }
     checks.push(c);
     // A slide's errors are in m, a revolute joint's in rad.
-    let unit = |j: usize| {
-        if plan.problem.arm.is_prismatic(j) {
-            "m"
-        } else {
-            "rad"
-        }
-    };
+    let unit = |j: usize| plan.problem.arm.position_unit(j);
     let uncertainty = |j: usize| {
         s.integration_error.get(j).map_or(String::new(), |u| {
             format!(" (integration error {} {})", format::short(*u), unit(j))
@@ -955,7 +945,7 @@ fn tolerance_checks(
 ) {
     let arm = &plan.problem.arm;
     let jname = |j: usize| arm.joints[j].name.as_str();
-    let unit = |j: usize| if arm.is_prismatic(j) { "m" } else { "rad" };
+    let unit = |j: usize| arm.position_unit(j);
     for (j, &tol) in cfg.path_tolerance.iter().flatten().enumerate() {
         if tol == 0.0 || j >= s.max_tracking_error.len() {
             continue;

@@ -267,8 +267,13 @@ impl Arm {
     /// Per joint, the unit of its position: `m` for a slide, `rad` otherwise.
     pub fn position_units(&self) -> Vec<&'static str> {
         (0..self.num_joints())
-            .map(|j| if self.is_prismatic(j) { "m" } else { "rad" })
+            .map(|j| self.position_unit(j))
             .collect()
+    }
+
+    /// The unit of joint `j`'s position: `m` for a slide, `rad` otherwise.
+    pub fn position_unit(&self, j: usize) -> &'static str {
+        if self.is_prismatic(j) { "m" } else { "rad" }
     }
 
     /// Whether joint `j` (0-based) slides (its quantities are in m, m/s, ..., N).
