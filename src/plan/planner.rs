@@ -587,7 +587,6 @@ impl Run {
         let Ok(traj) = Splines::new(&problem.points, x) else {
             return false;
         };
-        let w = PEAK_HALF_WIDTH;
         let mut added = false;
         for segment in 0..traj.num_segments() {
             for peak in torque_peaks(&problem.arm, &traj, segment, refine) {
@@ -596,25 +595,32 @@ impl Run {
                 }
                 let sign =
                     verify::torque_at(&problem.arm, &traj, segment, peak.s)[peak.joint].signum();
-                let tracked = self.peaks.iter().any(|p| {
-                    p.segment == segment
-                        && p.joint == peak.joint
-                        && p.sign == sign
-                        && (p.bracket[0]..=p.bracket[1]).contains(&peak.s)
-                });
-                if !tracked {
-                    let bracket = [(peak.s - w).max(0.0), (peak.s + w).min(1.0)];
-                    self.peaks.push(TrackedPeak {
-                        segment,
-                        joint: peak.joint,
-                        sign,
-                        bracket,
-                    });
-                    added = true;
-                }
+                added |= self.track(segment, peak.joint, sign, peak.s);
             }
         }
         added
+    }
+
+    /// Tracks the maximum of `sign * τ_joint` at fraction `s` of `segment` in a bracket of
+    /// [`PEAK_HALF_WIDTH`] around it, unless a tracked peak's bracket holds it already; returns
+    /// whether it was added.
+    fn track(&mut self, segment: usize, joint: usize, sign: f64, s: f64) -> bool {
+        let tracked = self.peaks.iter().any(|p| {
+            p.segment == segment
+                && p.joint == joint
+                && p.sign == sign
+                && (p.bracket[0]..=p.bracket[1]).contains(&s)
+        });
+        if !tracked {
+            let w = PEAK_HALF_WIDTH;
+            self.peaks.push(TrackedPeak {
+                segment,
+                joint,
+                sign,
+                bracket: [(s - w).max(0.0), (s + w).min(1.0)],
+            });
+        }
+        !tracked
     }
 
     /// Re-checks the current point as the plan's verification will ([`verify::verify`]: dense
@@ -623,10 +629,10 @@ impl Run {
     /// limit that is not tracked yet, with the bracket a grid's peak gets. Returns whether any
     /// was added; keeps the verification for the plan.
     fn track_rechecked_peaks(&mut self, problem: &Problem, fraction: f64) -> bool {
-        let (Some(limits), Some(x)) = (&problem.limits.torque, &self.x) else {
+        let (Some(limits), Some(x)) = (&problem.limits.torque, self.x.clone()) else {
             return false;
         };
-        let Ok(splines) = Splines::new(&problem.points, x) else {
+        let Ok(splines) = Splines::new(&problem.points, &x) else {
             return false;
         };
         let Ok(traj) = Trajectory::try_from(&splines) else {
@@ -642,26 +648,12 @@ impl Run {
             let segment = peak.segment.min(splines.num_segments() - 1);
             let s = ((peak.time - knots[segment]) / x[segment]).clamp(0.0, 1.0);
             let sign = verify::torque_at(&problem.arm, &splines, segment, s)[joint].signum();
-            if self.peaks.iter().any(|p| {
-                p.segment == segment
-                    && p.joint == joint
-                    && p.sign == sign
-                    && (p.bracket[0]..=p.bracket[1]).contains(&s)
-            }) {
-                continue;
+            if self.track(segment, joint, sign, s) {
+                self.report.recheck_peaks += 1;
+                added = true;
             }
-            let w = PEAK_HALF_WIDTH;
-            let bracket = [(s - w).max(0.0), (s + w).min(1.0)];
-            self.peaks.push(TrackedPeak {
-                segment,
-                joint,
-                sign,
-                bracket,
-            });
-            self.report.recheck_peaks += 1;
-            added = true;
         }
-        self.verified = Some((x.clone(), verification));
+        self.verified = Some((x, verification));
         added
     }
 
