@@ -67,19 +67,14 @@ fn main() {
             black_box(plan::verify(&problem, black_box(&traj)));
         });
         // The certification alone, seeded as the re-check seeds it (the sampled maxima).
-        let knots = traj.knot_times();
         let seeds: Vec<(f64, usize, f64)> = p
             .verification
             .max
             .torque
             .iter()
             .map(|peak| {
-                let i = peak.segment.min(traj.num_segments() - 1);
-                (
-                    peak.value,
-                    i,
-                    ((peak.time - knots[i]) / traj.intervals()[i]).clamp(0.0, 1.0),
-                )
+                let (i, s) = peak.place(&traj);
+                (peak.value, i, s)
             })
             .collect();
         let [cmed, _, _] = time(|| {

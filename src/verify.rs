@@ -37,6 +37,14 @@ pub struct Peak {
     pub time: f64,
 }
 
+impl Peak {
+    /// Where it is on `traj`: its segment (within the trajectory's) and fraction.
+    pub fn place(&self, traj: &Trajectory) -> (usize, f64) {
+        let i = self.segment.min(traj.num_segments() - 1);
+        (i, traj.fraction_of(i, self.time))
+    }
+}
+
 /// What a violation is of (in JSON: the quantity's name, or `interval`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Bounded {
@@ -496,8 +504,7 @@ pub fn verify(problem: &Problem, traj: &Trajectory) -> Verification {
             .torque
             .iter()
             .map(|p| {
-                let i = p.segment.min(ns - 1);
-                let s = ((p.time - knots[i]) / traj.intervals()[i]).clamp(0.0, 1.0);
+                let (i, s) = p.place(traj);
                 (p.value, i, s)
             })
             .collect();

@@ -184,9 +184,7 @@ fn torque_enclosures_over_spans_hold_the_sampled_torque_and_shrink_with_the_span
         "puma560-with-its-motors",
         "stanford-five-points",
     ] {
-        let sc = armcheck::scenario::load(std::path::Path::new(&format!("scenarios/{name}.toml")))
-            .unwrap();
-        let plan = armcheck::plan::plan(&sc).unwrap();
+        let (sc, plan) = planned(name);
         let traj = &plan.trajectory;
         let arm = &sc.arm;
         let n = arm.num_joints();

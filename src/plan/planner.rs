@@ -639,14 +639,12 @@ impl Run {
             return false;
         };
         let verification = verify::verify(problem, &traj);
-        let knots = traj.knot_times();
         let mut added = false;
         for (joint, peak) in verification.max.torque.iter().enumerate() {
             if !(peak.value.is_finite() && peak.value > limits[joint] * fraction) {
                 continue;
             }
-            let segment = peak.segment.min(splines.num_segments() - 1);
-            let s = ((peak.time - knots[segment]) / x[segment]).clamp(0.0, 1.0);
+            let (segment, s) = peak.place(&traj);
             let sign = verify::torque_at(&problem.arm, &splines, segment, s)[joint].signum();
             if self.track(segment, joint, sign, s) {
                 self.report.recheck_peaks += 1;

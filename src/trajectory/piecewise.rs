@@ -363,8 +363,13 @@ impl Trajectory {
             .partition_point(|&k| k <= t)
             .saturating_sub(1)
             .min(n - 1);
-        let s = ((t - self.knots[i]) / self.h[i]).clamp(0.0, 1.0);
-        (i, s)
+        (i, self.fraction_of(i, t))
+    }
+
+    /// The fraction of segment `i` at time `t` (s), within [0, 1]: the inverse of
+    /// [`Trajectory::time_of`].
+    pub fn fraction_of(&self, i: usize, t: f64) -> f64 {
+        ((t - self.knots[i]) / self.h[i]).clamp(0.0, 1.0)
     }
 
     /// Every joint at time `t` (s); before 0, the start at rest; after T, the end held at rest.
