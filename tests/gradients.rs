@@ -15,6 +15,11 @@ const FD_STEP: f64 = 1e-6;
 /// max(1, |derivative|) (dimensionless).
 const FD_REL_TOL: f64 = 1e-6;
 
+/// Entry `(r, col)` of a sparse Jacobian.
+fn entry(jac: &armcheck::plan::sqp::SparseRows, r: usize, col: usize) -> f64 {
+    jac[r].iter().find(|e| e.0 == col).map_or(0.0, |e| e.1)
+}
+
 fn check_jacobian(file: &str, h: &[f64]) {
     check_jacobian_with(file, h, &[]);
 }
@@ -37,7 +42,7 @@ fn check_jacobian_with(file: &str, h: &[f64], positions: &[PositionPoint]) {
         let (cp, cm) = (problem.constraints(&hp), problem.constraints(&hm));
         for r in 0..rows.len() {
             let fd = (cp[r] - cm[r]) / (2.0 * FD_STEP);
-            let exact = jac[(r, col)];
+            let exact = entry(&jac, r, col);
             assert!(
                 (fd - exact).abs() <= FD_REL_TOL * exact.abs().max(1.0),
                 "{file}: row {r} ({:?}) column {col}: exact {exact}, finite difference {fd}",
@@ -101,5 +106,156 @@ fn spatial_torque_rows_match_finite_differences() {
     check_jacobian(
         "scenarios/stanford-five-points.toml",
         &[0.2, 0.9, 1.1, 0.9, 1.0, 0.3],
+    );
+}
+
+/// Central differences of the Jacobian for the banded formulation's Hessian (s or rad/s²: one
+/// step for every variable, small against both).
+const FD_HESSIAN_STEP: f64 = 1e-5;
+/// Smallest variable scale the banded finite differences step relative to (s or rad/s²).
+const FD_SCALE_FLOOR: f64 = 1e-2;
+/// Agreement required between the nested-dual Hessian and finite differences of the exact
+/// Jacobian, relative to max(1, |entry|) (dimensionless: truncation ~ step², rounding ~
+/// 1e-16 / step).
+const FD_HESSIAN_TOL: f64 = 1e-5;
+
+/// The banded formulation ([`armcheck::plan::banded`]) at the intervals `h` with its knot
+/// accelerations pushed off the spline system (so the continuity rows are not zero): every
+/// constraint's Jacobian against central differences of the constraints, and the Lagrangian's
+/// Hessian for fixed, mixed-sign multipliers against central differences of that exact
+/// Jacobian. The rows include all the moving kinds (tracked torque peaks, velocity peaks,
+/// position extrema), whose curvature includes the moving fraction's own.
+fn check_banded(file: &str, h: &[f64]) {
+    use armcheck::plan::banded::BandedProblem;
+    use armcheck::plan::timing::{TrackedPeak, VelocityPoint};
+
+    let sc = scenario::load(Path::new(file)).expect("shipped scenario loads");
+    let ns = sc.points.len() + 1;
+    let planning = sc.problem();
+    let nj = planning.num_joints();
+    let samples: Vec<Sample> = (0..ns)
+        .flat_map(|segment| [0.13, 0.5, 0.91].map(|s| Sample { segment, s }))
+        .collect();
+    let mut peaks = Vec::new();
+    let mut velocity = Vec::new();
+    let mut positions = Vec::new();
+    for segment in 0..ns {
+        for joint in 0..nj {
+            for sign in [1.0, -1.0] {
+                peaks.push(TrackedPeak {
+                    segment,
+                    joint,
+                    sign,
+                    bracket: [0.05, 0.95],
+                });
+                velocity.push(VelocityPoint {
+                    segment,
+                    joint,
+                    sign,
+                    s: None,
+                });
+                positions.push(PositionPoint {
+                    segment,
+                    joint,
+                    sign,
+                    s: None,
+                });
+            }
+        }
+    }
+    let timing = TimingProblem::new(&planning, samples, peaks)
+        .with_velocity_points(&velocity)
+        .with_position_points(&positions);
+    let (banded, mut x) = BandedProblem::new(&timing, h).expect("a spline at these intervals");
+    for (k, v) in x.iter_mut().enumerate().skip(ns) {
+        *v *= 1.0 + 0.03 * ((k % 5) as f64 - 2.0);
+    }
+    let m = banded.constraints(&x).len();
+    let ne = banded.num_equalities();
+    let rows: Vec<usize> = (0..m).collect();
+    let jac = banded.jacobian(&x, &rows);
+    let n = x.len();
+    // Steps relative to each variable (knot accelerations can be small: a velocity peak's
+    // fraction M_i / (M_i - M_i+1) moves fast with them).
+    for col in 0..n {
+        let step = FD_STEP * x[col].abs().max(FD_SCALE_FLOOR);
+        let (mut xp, mut xm) = (x.clone(), x.clone());
+        xp[col] += step;
+        xm[col] -= step;
+        let (cp, cm) = (banded.constraints(&xp), banded.constraints(&xm));
+        for r in 0..m {
+            let fd = (cp[r] - cm[r]) / (2.0 * step);
+            let exact = entry(&jac, r, col);
+            assert!(
+                (fd - exact).abs() <= FD_REL_TOL * exact.abs().max(1.0),
+                "{file}: banded row {r} ({:?}) column {col}: exact {exact}, finite difference {fd}",
+                r.checked_sub(ne).map(|k| timing.rows[k])
+            );
+        }
+    }
+    // Mixed-sign multipliers on the equalities, positive ones on the inequalities.
+    let lambda: Vec<f64> = (0..m)
+        .map(|i| {
+            let w = 0.2 + 0.1 * (i % 7) as f64;
+            if i < ne && i % 2 == 1 { -w } else { w }
+        })
+        .collect();
+    let blocks = banded
+        .lagrangian_hessian(&x, &lambda)
+        .expect("the banded problem has an exact Hessian");
+    let mut hess = nalgebra::DMatrix::<f64>::zeros(n, n);
+    for b in &blocks {
+        for (a, &va) in b.vars.iter().enumerate() {
+            for (c, &vc) in b.vars.iter().enumerate() {
+                hess[(va, vc)] += b.values[(a, c)];
+            }
+        }
+    }
+    let grad_l = |x: &[f64]| {
+        let jac = banded.jacobian(x, &rows);
+        let mut g = vec![0.0; n];
+        for (r, row) in jac.iter().enumerate() {
+            for &(col, v) in row {
+                g[col] += lambda[r] * v;
+            }
+        }
+        g
+    };
+    for col in 0..n {
+        let step = FD_HESSIAN_STEP * x[col].abs().max(FD_SCALE_FLOOR);
+        let (mut xp, mut xm) = (x.clone(), x.clone());
+        xp[col] += step;
+        xm[col] -= step;
+        let (gp, gm) = (grad_l(&xp), grad_l(&xm));
+        for r in 0..n {
+            let fd = (gp[r] - gm[r]) / (2.0 * step);
+            let exact = hess[(r, col)];
+            assert!(
+                (fd - exact).abs() <= FD_HESSIAN_TOL * exact.abs().max(1.0),
+                "{file}: banded Hessian ({r}, {col}): nested duals {exact}, finite difference {fd}"
+            );
+        }
+    }
+}
+
+#[test]
+fn banded_derivatives_match_finite_differences_on_p2() {
+    let h = [
+        0.33, 0.75, 0.14, 0.09, 0.068, 0.085, 0.078, 0.096, 0.39, 0.79, 0.02,
+    ];
+    check_banded("scenarios/p2-2r-ten-points.toml", &h);
+}
+
+#[test]
+fn banded_derivatives_match_finite_differences_on_p3_with_position_limits() {
+    let h = [0.31, 4.4, 5.18, 3.74, 3.71, 5.1, 3.85, 0.29];
+    check_banded("scenarios/p3-3r-circle-position-limit.toml", &h);
+}
+
+#[test]
+fn banded_derivatives_match_finite_differences_on_a_spatial_arm() {
+    check_banded(
+        "scenarios/puma560-five-points.toml",
+        &[0.13, 0.64, 0.74, 0.64, 0.68, 0.18],
     );
 }

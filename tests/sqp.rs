@@ -46,9 +46,11 @@ impl Nlp for Problem {
     fn num_equalities(&self) -> usize {
         self.equalities
     }
-    fn jacobian(&self, x: &[f64], rows: &[usize]) -> DMatrix<f64> {
+    fn jacobian(&self, x: &[f64], rows: &[usize]) -> sqp::SparseRows {
         let all = (self.jac)(x);
-        DMatrix::from_fn(rows.len(), self.n, |r, k| all[rows[r]][k])
+        rows.iter()
+            .map(|&r| all[r].iter().copied().enumerate().collect())
+            .collect()
     }
 }
 
@@ -292,12 +294,9 @@ fn hock_schittkowski_28_linear_equality() {
     }
 }
 
-#[test]
-fn hock_schittkowski_71_equality_inequality_and_bounds() {
-    // min x1 x4 (x1 + x2 + x3) + x3 s.t. x1 x2 x3 x4 >= 25, x1² + x2² + x3² + x4² = 40,
-    // 1 <= x <= 5, from (1, 5, 5, 1). Published solution (1, 4.7429994, 3.8211503,
-    // 1.3794082), f = 17.0140173.
-    let p = Problem {
+/// Hock-Schittkowski 71 (see `hock_schittkowski_71_equality_inequality_and_bounds`).
+fn hs71() -> Problem {
+    Problem {
         n: 4,
         equalities: 1,
         lower: vec![1.0; 4],
@@ -338,7 +337,15 @@ fn hock_schittkowski_71_equality_inequality_and_bounds() {
             }
             rows
         }),
-    };
+    }
+}
+
+#[test]
+fn hock_schittkowski_71_equality_inequality_and_bounds() {
+    // min x1 x4 (x1 + x2 + x3) + x3 s.t. x1 x2 x3 x4 >= 25, x1² + x2² + x3² + x4² = 40,
+    // 1 <= x <= 5, from (1, 5, 5, 1). Published solution (1, 4.7429994, 3.8211503,
+    // 1.3794082), f = 17.0140173.
+    let p = hs71();
     let r = solve(&p, &[1.0, 5.0, 5.0, 1.0]);
     assert_converged(&r);
     assert!(
@@ -400,4 +407,155 @@ fn dependent_active_constraints_converge() {
         let weighted = r.multipliers[0] + r.multipliers[1] + 2.0 * r.multipliers[2];
         assert!((weighted - 0.5).abs() <= EXACT_TOL, "{:?}", r.multipliers);
     }
+}
+
+type Hessian = Box<dyn Fn(&[f64], &[f64]) -> Vec<Vec<f64>>>;
+
+/// A problem with its exact Lagrangian Hessian `∇²f + Σ λ_i ∇²c_i` (dense, given as one block):
+/// the solver's exact-Hessian mode.
+struct Exact {
+    p: Problem,
+    hess: Hessian,
+}
+
+impl Nlp for Exact {
+    fn num_vars(&self) -> usize {
+        self.p.num_vars()
+    }
+    fn lower_bounds(&self) -> Vec<f64> {
+        self.p.lower_bounds()
+    }
+    fn objective(&self, x: &[f64]) -> f64 {
+        self.p.objective(x)
+    }
+    fn gradient(&self, x: &[f64]) -> DVector<f64> {
+        self.p.gradient(x)
+    }
+    fn constraints(&self, x: &[f64]) -> Vec<f64> {
+        self.p.constraints(x)
+    }
+    fn num_equalities(&self) -> usize {
+        self.p.num_equalities()
+    }
+    fn jacobian(&self, x: &[f64], rows: &[usize]) -> sqp::SparseRows {
+        self.p.jacobian(x, rows)
+    }
+    fn lagrangian_hessian(&self, x: &[f64], lambda: &[f64]) -> Option<Vec<sqp::HessianBlock>> {
+        let h = (self.hess)(x, lambda);
+        let n = self.p.n;
+        Some(vec![sqp::HessianBlock {
+            vars: (0..n).collect(),
+            values: DMatrix::from_fn(n, n, |r, c| h[r][c]),
+        }])
+    }
+}
+
+fn exact_rosenbrock_on_disk() -> Exact {
+    Exact {
+        p: rosenbrock_on_disk(),
+        hess: Box::new(|x, l| {
+            vec![
+                vec![
+                    1200.0 * x[0] * x[0] - 400.0 * x[1] + 2.0 + 2.0 * l[0],
+                    -400.0 * x[0],
+                ],
+                vec![-400.0 * x[0], 200.0 + 2.0 * l[0]],
+            ]
+        }),
+    }
+}
+
+#[test]
+fn exact_hessian_mode_converges_where_the_objective_is_not_convex() {
+    // From (-0.5, 0.5) the objective's Hessian is indefinite (1200 x1² - 400 x2 + 2 < 0 near
+    // there): the curvature test falls back to the projected model until the exact one serves.
+    let p = exact_rosenbrock_on_disk();
+    for convexify in [
+        sqp::Convexify::Curvature,
+        sqp::Convexify::Project,
+        sqp::Convexify::Mirror,
+    ] {
+        let settings = SqpSettings {
+            convexify,
+            ..SqpSettings::default()
+        };
+        let r = sqp::solve(&p, &[-0.5, 0.5], None, &settings);
+        assert_converged(&r);
+        assert!(r.hessian.is_none(), "no BFGS model in the exact mode");
+        assert!(
+            (r.x[0] - 0.7864).abs() <= PUBLISHED_TOL && (r.x[1] - 0.6177).abs() <= PUBLISHED_TOL,
+            "{convexify:?}: {:?}",
+            r.x
+        );
+    }
+}
+
+#[test]
+fn exact_hessian_mode_is_newton_near_a_solution() {
+    // Near the solution the exact model passes the curvature test and the steps are Newton's:
+    // from a point 1e-2 away, the KKT tolerance (1e-9) within a handful of iterations, where the
+    // BFGS model, starting from a scaled identity, needs more.
+    let p = exact_rosenbrock_on_disk();
+    let x0 = [0.78, 0.61];
+    let exact = sqp::solve(&p, &x0, None, &SqpSettings::default());
+    let bfgs = sqp::solve(&p.p, &x0, None, &SqpSettings::default());
+    assert_converged(&exact);
+    assert_converged(&bfgs);
+    assert!(
+        exact.iterations <= NEWTON_ITERATIONS && exact.iterations < bfgs.iterations,
+        "exact {} vs BFGS {} iterations",
+        exact.iterations,
+        bfgs.iterations
+    );
+}
+
+/// Iterations the exact-Hessian SQP may take from 1e-2 off a regular solution.
+const NEWTON_ITERATIONS: usize = 6;
+
+#[test]
+fn exact_hessian_mode_on_hock_schittkowski_71() {
+    // The problem of `hock_schittkowski_71_equality_inequality_and_bounds`, exact Hessian: f's
+    // and the two nonlinear constraints' (scaled as there), the bounds' rows are linear.
+    let p = Exact {
+        p: hs71(),
+        hess: Box::new(|x, l| {
+            let mut h = vec![vec![0.0; 4]; 4];
+            // f = x1 x4 (x1 + x2 + x3) + x3.
+            h[0][0] = 2.0 * x[3];
+            h[0][1] = x[3];
+            h[0][2] = x[3];
+            h[0][3] = 2.0 * x[0] + x[1] + x[2];
+            h[1][3] = x[0];
+            h[2][3] = x[0];
+            for r in 0..4 {
+                for c in 0..r {
+                    h[r][c] = h[c][r];
+                }
+            }
+            for (i, row) in h.iter_mut().enumerate() {
+                row[i] += l[0] * 2.0 / 40.0;
+                for (j, v) in row.iter_mut().enumerate() {
+                    if i != j {
+                        let others: f64 =
+                            (0..4).filter(|&k| k != i && k != j).map(|k| x[k]).product();
+                        *v -= l[1] * others / 25.0;
+                    }
+                }
+            }
+            h
+        }),
+    };
+    let r = solve_exact(&p, &[1.0, 5.0, 5.0, 1.0]);
+    assert_converged(&r);
+    assert!(
+        (r.objective - 17.014_017_3).abs() <= PUBLISHED_TOL * 17.0,
+        "{r:?}"
+    );
+    for (x, want) in r.x.iter().zip([1.0, 4.742_999_4, 3.821_150_3, 1.379_408_2]) {
+        assert!((x - want).abs() <= PUBLISHED_TOL * 5.0, "{:?}", r.x);
+    }
+}
+
+fn solve_exact(p: &Exact, x0: &[f64]) -> sqp::SqpReport {
+    sqp::solve(p, x0, None, &SqpSettings::default())
 }

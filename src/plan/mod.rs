@@ -6,6 +6,7 @@
 //! [`sqp::solve`] (generic SQP on Clarabel) -> [`plan`] (starts, torque refinement) ->
 //! [`verify()`] (exact maxima, dense torque, violations).
 
+pub mod banded;
 pub mod planner;
 pub mod settings;
 pub mod spline;

@@ -28,7 +28,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::format;
-use crate::plan::settings::PlanSettings;
+use crate::plan::banded::BandedProblem;
+use crate::plan::settings::{Formulation, PlanSettings};
 use crate::plan::spline::SplineError;
 use crate::plan::splines::Splines;
 use crate::plan::sqp::{self, KktResiduals, SqpSettings, SqpStatus};
@@ -565,7 +566,18 @@ impl Run {
         let problem = TimingProblem::new(ctx.problem, self.samples.clone(), self.peaks.clone())
             .with_velocity_points(&self.velocity_points)
             .with_position_points(&self.position_points);
-        let result = sqp::solve(&problem, &x, Some(hessian), settings);
+        let banded = match ctx.settings.formulation {
+            Formulation::Dense => None,
+            Formulation::Banded => BandedProblem::new(&problem, &x),
+        };
+        let result = match banded {
+            Some((banded, x0)) => {
+                let mut result = sqp::solve(&banded, &x0, None, settings);
+                result.x.truncate(x.len());
+                result
+            }
+            None => sqp::solve(&problem, &x, Some(hessian), settings),
+        };
         let r = &mut self.report;
         r.rounds += 1;
         r.iterations += result.iterations;
@@ -574,7 +586,7 @@ impl Run {
         r.total_time = Some(result.objective);
         r.intervals = Some(result.x.clone());
         r.torque_samples = self.samples.len() + self.peaks.len();
-        self.hessian = Some(result.hessian);
+        self.hessian = result.hessian;
         self.x = Some(result.x);
     }
 

@@ -14,6 +14,19 @@ pub enum Objective {
     Time,
 }
 
+/// How the timing problem is posed to the SQP.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Formulation {
+    /// Over the intervals only, the spline solved inside every evaluation: a dense Jacobian
+    /// and a dense BFGS model ([`crate::plan::TimingProblem`]).
+    #[default]
+    Dense,
+    /// Over intervals and knot accelerations, continuity as equalities: sparse Jacobian and
+    /// exact block Hessian ([`crate::plan::banded::BandedProblem`]).
+    Banded,
+}
+
 /// Planner settings: the `[plan]` table. Defaults in [`PlanSettings::default`], checks in
 /// [`PlanSettings::validate`].
 #[derive(Clone, Debug, PartialEq, Deserialize, serde::Serialize)]
@@ -50,6 +63,9 @@ pub struct PlanSettings {
     /// rounds a plan takes, not whether its torque holds (tests coarsen it to show that).
     #[serde(skip)]
     pub refine_samples: usize,
+    /// The formulation the SQP solves (default dense; not a scenario key yet).
+    #[serde(skip)]
+    pub formulation: Formulation,
 }
 
 impl Default for PlanSettings {
@@ -66,6 +82,7 @@ impl Default for PlanSettings {
             time_limit: 20.0,
             trace: false,
             refine_samples: 128,
+            formulation: Formulation::Dense,
         }
     }
 }

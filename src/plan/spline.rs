@@ -182,6 +182,43 @@ impl<T: Real> JointSpline<T> {
         })
     }
 
+    /// The spline through `points` (rad) with the intervals `h` (s) and the interior knot
+    /// accelerations `m` (`M_1..M_{n-2}`, rad/s²) given, not solved: the virtual knots'
+    /// positions follow from them (zero end velocities), and velocity continuity at the interior
+    /// knots holds only where `m` solves the spline system (the banded formulation makes those
+    /// its equality constraints). Lengths must match (`h`: points + 1, `m`: points).
+    pub fn from_accelerations(points: &[f64], h: &[T], m: &[T]) -> Self {
+        let n = points.len() + 2;
+        debug_assert!(h.len() == n - 1 && m.len() == n - 2);
+        let zero = T::cst(0.0);
+        let mut mk = Vec::with_capacity(n);
+        mk.push(zero);
+        mk.extend_from_slice(m);
+        mk.push(zero);
+        let six = T::cst(6.0);
+        let mut q = Vec::with_capacity(n);
+        q.push(T::cst(points[0]));
+        q.push(T::cst(points[0]) + h[0] * h[0] / six * mk[1]);
+        q.extend(points[1..points.len() - 1].iter().map(|&p| T::cst(p)));
+        q.push(T::cst(points[points.len() - 1]) + h[n - 2] * h[n - 2] / six * mk[n - 2]);
+        q.push(T::cst(points[points.len() - 1]));
+        Self {
+            h: h.to_vec(),
+            q,
+            m: mk,
+        }
+    }
+
+    /// A spline of one segment: interval `h`, end positions `q` and accelerations `m` (for
+    /// evaluating one segment of a longer spline with derivatives local to it).
+    pub fn segment(h: T, q: [T; 2], m: [T; 2]) -> Self {
+        Self {
+            h: vec![h],
+            q: q.to_vec(),
+            m: m.to_vec(),
+        }
+    }
+
     /// Number of knots (points + 2).
     pub fn num_knots(&self) -> usize {
         self.q.len()

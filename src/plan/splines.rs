@@ -29,6 +29,25 @@ impl<T: Real> Splines<T> {
         Ok(Self { joints })
     }
 
+    /// The splines through `points` with the intervals `h` and, per joint, the interior knot
+    /// accelerations `m[j]` given ([`JointSpline::from_accelerations`]).
+    pub fn from_accelerations(points: &[Vec<f64>], h: &[T], m: &[Vec<T>]) -> Self {
+        let joints = m
+            .iter()
+            .enumerate()
+            .map(|(j, mj)| {
+                let column: Vec<f64> = points.iter().map(|p| p[j]).collect();
+                JointSpline::from_accelerations(&column, h, mj)
+            })
+            .collect();
+        Self { joints }
+    }
+
+    /// One spline per joint (all of the same segments).
+    pub fn from_joints(joints: Vec<JointSpline<T>>) -> Self {
+        Self { joints }
+    }
+
     /// The spline of joint `j`.
     pub fn joint(&self, j: usize) -> &JointSpline<T> {
         &self.joints[j]

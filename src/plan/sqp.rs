@@ -11,11 +11,20 @@
 //! minimise g'd + d'Bd/2  subject to  c_E + J_E d = 0,  c_W + J_W d <= 0,  max(x_lo - x, -Δ) <= d <= Δ
 //! ```
 //!
-//! with Clarabel, where `B` is a damped-BFGS (Powell) approximation of the Lagrangian's Hessian and
-//! `Δ` a per-variable step bound relative to `|x|`. If the linearisation is inconsistent, an
+//! with Clarabel, where `B` is either a damped-BFGS (Powell) approximation of the Lagrangian's
+//! Hessian (dense: for small problems whose Jacobian is dense anyway) or, when the problem gives
+//! its exact Hessian as small symmetric blocks ([`Nlp::lagrangian_hessian`]), that Hessian with
+//! each block convexified ([`Convexify`]: acados's per-block projection or mirroring), assembled
+//! sparse. `Δ` is a per-variable step bound relative to `|x|`. If the linearisation is inconsistent, an
 //! elastic subproblem (one slack, penalised) is solved instead. Globalisation is a backtracking
 //! line search on the exact l1 merit function `f + ν (Σ |c_E| + Σ max(0, c_I))`, with one second-order
-//! correction step when the full step is rejected (against the Maratos effect).
+//! correction step when the full step is rejected (against the Maratos effect): the least-norm
+//! correction (dense) with the BFGS model, the subproblem solved again with the trial point's
+//! constraint values (sparse) with the exact one.
+//!
+//! Jacobians are sparse rows throughout ([`SparseRows`]); with the exact Hessian nothing of
+//! size `n x n` or `m x n` is ever dense, and [`SqpReport::largest_qp`] says how large the
+//! subproblems' matrices were.
 //!
 //! The solver knows nothing of arms or splines; its own tests solve textbook problems.
 //! Outcomes are data ([`SqpStatus`]), with the KKT residuals of the final point.
@@ -25,6 +34,19 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT,
 };
 use nalgebra::{DMatrix, DVector};
+
+/// A sparse matrix by rows: row `r` is its `(column, value)` entries, columns ascending.
+pub type SparseRows = Vec<Vec<(usize, f64)>>;
+
+/// One term of a sparse symmetric matrix: the dense symmetric `values` over the variables
+/// `vars` (distinct), added at `(vars[a], vars[b])`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HessianBlock {
+    /// Variable indices.
+    pub vars: Vec<usize>,
+    /// `vars.len() x vars.len()`, symmetric.
+    pub values: DMatrix<f64>,
+}
 
 /// A smooth nonlinear program with equality constraints `c_i(x) = 0` (the first
 /// [`num_equalities`](Nlp::num_equalities)), inequality constraints `c_i(x) <= 0` (the rest) and
@@ -45,8 +67,38 @@ pub trait Nlp {
     fn num_equalities(&self) -> usize {
         0
     }
-    /// Jacobian rows (`rows.len() x num_vars`) of the constraints listed in `rows`.
-    fn jacobian(&self, x: &[f64], rows: &[usize]) -> DMatrix<f64>;
+    /// Jacobian rows of the constraints listed in `rows`, in that order (sparse: entries not
+    /// listed are zero).
+    fn jacobian(&self, x: &[f64], rows: &[usize]) -> SparseRows;
+    /// The exact Hessian of the Lagrangian `f + Σ λ_i c_i` at `x` for the multipliers
+    /// `multipliers` (one per constraint), as blocks whose sum is that Hessian; `None` (the
+    /// default) if the problem has none, and the solver then builds a dense BFGS model. A
+    /// problem either always or never returns one.
+    fn lagrangian_hessian(&self, _x: &[f64], _multipliers: &[f64]) -> Option<Vec<HessianBlock>> {
+        None
+    }
+    /// Per-variable floors of the step bound (see [`SqpSettings::max_relative_step`]); `None`
+    /// (the default): [`SqpSettings::step_floor`] for every variable.
+    fn step_floors(&self) -> Option<Vec<f64>> {
+        None
+    }
+}
+
+/// How an exact Hessian's blocks are made positive semidefinite for the subproblem (each block
+/// by its symmetric eigendecomposition; a sum of semidefinite blocks is semidefinite).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Convexify {
+    /// The exact Hessian as it is, where the subproblem solves and its step passes the
+    /// curvature test `d'Hd >= 0` (the inertia-free test of Chiang & Zavala, 2016); the
+    /// projected one ([`Convexify::Project`]) otherwise. Near a solution satisfying the
+    /// second-order sufficient conditions the exact model is used and convergence is
+    /// quadratic; projecting every block always (acados's default) makes it linear.
+    #[default]
+    Curvature,
+    /// Negative eigenvalues become zero (acados's `PROJECT`).
+    Project,
+    /// Negative eigenvalues become their magnitude (acados's `MIRROR`).
+    Mirror,
 }
 
 /// Settings of [`solve`]; every field has its default in [`SqpSettings::default`].
@@ -76,6 +128,8 @@ pub struct SqpSettings {
     /// Whether Clarabel refines each of its linear solves iteratively (true): costs about a
     /// fifth of the solve time, and matters only for tight `qp_tol`.
     pub qp_refinement: bool,
+    /// How an exact Hessian is convexified ([`Convexify::Curvature`]).
+    pub convexify: Convexify,
     /// Print one line per iteration to stderr (false).
     pub trace: bool,
     /// Wall-clock time after which the solver stops with [`SqpStatus::TimeLimit`] (none).
@@ -96,6 +150,7 @@ impl Default for SqpSettings {
             min_step_length: 1e-12,
             qp_tol: 1e-12,
             qp_refinement: true,
+            convexify: Convexify::Curvature,
             trace: false,
             deadline: None,
         }
@@ -150,8 +205,86 @@ pub struct SqpReport {
     pub iterations: usize,
     /// Quadratic subproblems solved.
     pub qp_solves: usize,
-    /// The final quasi-Newton approximation of the Lagrangian's Hessian.
-    pub hessian: DMatrix<f64>,
+    /// The final quasi-Newton approximation of the Lagrangian's Hessian (`None` with the exact
+    /// Hessian).
+    pub hessian: Option<DMatrix<f64>>,
+    /// The largest subproblem solved: stored entries of its Hessian and of its constraint
+    /// matrix, and its number of variables and rows.
+    pub largest_qp: QpSize,
+}
+
+/// Sizes of one quadratic subproblem (see [`SqpReport::largest_qp`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct QpSize {
+    /// Variables.
+    pub vars: usize,
+    /// Constraint rows (bounds included).
+    pub rows: usize,
+    /// Stored entries of the Hessian's upper triangle.
+    pub hessian_entries: usize,
+    /// Stored entries of the constraint matrix.
+    pub constraint_entries: usize,
+}
+
+impl QpSize {
+    fn max(self, o: Self) -> Self {
+        Self {
+            vars: self.vars.max(o.vars),
+            rows: self.rows.max(o.rows),
+            hessian_entries: self.hessian_entries.max(o.hessian_entries),
+            constraint_entries: self.constraint_entries.max(o.constraint_entries),
+        }
+    }
+}
+
+/// The subproblem's Hessian: a dense BFGS model, or the exact one (upper-triangle triplets,
+/// duplicates summed) as [`Convexify`] says, with the projected one to fall back on when the
+/// exact one is used as it is.
+enum Model {
+    Bfgs(DMatrix<f64>),
+    Exact {
+        model: Vec<(usize, usize, f64)>,
+        fallback: Option<Vec<(usize, usize, f64)>>,
+    },
+}
+
+impl Model {
+    fn exact(blocks: &[HessianBlock], n: usize, how: Convexify) -> Self {
+        Self::Exact {
+            model: convexified(blocks, n, how),
+            fallback: (how == Convexify::Curvature)
+                .then(|| convexified(blocks, n, Convexify::Project)),
+        }
+    }
+
+    /// The Hessian the first subproblem of an iteration uses.
+    fn first(&self) -> Hessian<'_> {
+        match self {
+            Self::Bfgs(b) => Hessian::Dense(b),
+            Self::Exact { model, .. } => Hessian::Sparse(model),
+        }
+    }
+}
+
+/// A subproblem's Hessian.
+#[derive(Clone, Copy)]
+enum Hessian<'a> {
+    Dense(&'a DMatrix<f64>),
+    /// Upper-triangle triplets.
+    Sparse(&'a [(usize, usize, f64)]),
+}
+
+/// `d'Hd` for upper-triangle triplets `H`.
+fn curvature(h: &[(usize, usize, f64)], d: &DVector<f64>) -> f64 {
+    h.iter()
+        .map(|&(r, c, v)| {
+            if r == c {
+                v * d[r] * d[r]
+            } else {
+                2.0 * v * d[r] * d[c]
+            }
+        })
+        .sum()
 }
 
 /// One quadratic subproblem's solution.
@@ -166,7 +299,8 @@ struct QpStep {
 }
 
 /// Minimises `problem` from `x0` (which need not be feasible). `hessian`, if given, starts the
-/// quasi-Newton approximation (for example from an earlier solve of a nearby problem).
+/// quasi-Newton approximation (for example from an earlier solve of a nearby problem); it is
+/// ignored when the problem has an exact Hessian.
 pub fn solve(
     problem: &impl Nlp,
     x0: &[f64],
@@ -175,6 +309,10 @@ pub fn solve(
 ) -> SqpReport {
     let n = problem.num_vars();
     let lower = problem.lower_bounds();
+    let floors = problem
+        .step_floors()
+        .filter(|f| f.len() == n)
+        .unwrap_or_else(|| vec![settings.step_floor; n]);
     let mut x: Vec<f64> = x0.iter().zip(&lower).map(|(&xi, &lo)| xi.max(lo)).collect();
     let mut f = problem.objective(&x);
     let mut g = problem.gradient(&x);
@@ -185,17 +323,24 @@ pub fn solve(
     let ne = problem.num_equalities();
     let mut working = working_set(&c, ne, margin);
     let mut jac = problem.jacobian(&x, &working);
+    let zero_multipliers = vec![0.0; c.len()];
+    let exact = problem.lagrangian_hessian(&x, &zero_multipliers);
     let evaluable = f.is_finite()
         && g.iter().all(|v| v.is_finite())
         && c.iter().all(|v| v.is_finite())
-        && jac.iter().all(|v| v.is_finite());
+        && sparse_finite(&jac);
 
     let g_scale = g.amax().max(1.0);
     let x_scale = x.iter().fold(settings.step_floor, |m, v| m.max(v.abs()));
     let initial_curvature = g_scale / (0.1 * x_scale);
-    let mut hessian = hessian
-        .filter(|h| h.nrows() == n)
-        .unwrap_or_else(|| DMatrix::identity(n, n) * initial_curvature);
+    let mut model = match exact {
+        Some(blocks) => Model::exact(&blocks, n, settings.convexify),
+        None => Model::Bfgs(
+            hessian
+                .filter(|h| h.nrows() == n)
+                .unwrap_or_else(|| DMatrix::identity(n, n) * initial_curvature),
+        ),
+    };
     let mut penalty = 1.0_f64;
     let mut out = SqpReport {
         status: SqpStatus::MaxIterations,
@@ -206,16 +351,24 @@ pub fn solve(
         kkt: KktResiduals::default(),
         iterations: settings.max_iterations,
         qp_solves: 0,
-        hessian: DMatrix::zeros(0, 0),
+        hessian: None,
+        largest_qp: QpSize::default(),
+    };
+    let finish = |mut out: SqpReport, x: Vec<f64>, f: f64, model: Model| {
+        out.x = x;
+        out.objective = f;
+        out.hessian = match model {
+            Model::Bfgs(b) => Some(b),
+            Model::Exact { .. } => None,
+        };
+        out
     };
 
     if !evaluable {
         // Nothing can be linearised at the start: report it, do not iterate on NaN.
         out.status = SqpStatus::Stalled;
         out.iterations = 0;
-        out.x = x;
-        out.hessian = hessian;
-        return out;
+        return finish(out, x, f, model);
     }
     for iteration in 0..settings.max_iterations {
         if settings
@@ -226,24 +379,40 @@ pub fn solve(
             out.iterations = iteration;
             break;
         }
-        let step_bounds = step_bounds(&x, &lower, settings);
+        let step_bounds = step_bounds(&x, &lower, &floors, settings);
         let rhs: Vec<f64> = working.iter().map(|&i| -c[i]).collect();
         out.qp_solves += 1;
         // The equalities are always in the working set, and first: its first `ne` rows.
-        let Some(step) = solve_subproblem(
-            &hessian,
-            &g,
-            &jac,
-            &rhs,
-            ne,
-            &step_bounds,
-            penalty,
-            settings,
-        ) else {
+        let mut sub = Subproblem {
+            hessian: model.first(),
+            g: &g,
+            jac: &jac,
+            equalities: ne,
+            bounds: &step_bounds,
+        };
+        let mut solved = sub.solve(&rhs, penalty, settings);
+        if let Model::Exact {
+            model,
+            fallback: Some(fallback),
+        } = &model
+        {
+            // The exact Hessian as it is, unless the subproblem fails with it or its step has
+            // negative curvature: then the projected one.
+            let negative = solved
+                .as_ref()
+                .is_none_or(|(step, _)| curvature(model, &step.d) < 0.0);
+            if negative {
+                out.qp_solves += 1;
+                sub.hessian = Hessian::Sparse(fallback);
+                solved = sub.solve(&rhs, penalty, settings);
+            }
+        }
+        let Some((step, size)) = solved else {
             out.status = SqpStatus::Stalled;
             out.iterations = iteration;
             break;
         };
+        out.largest_qp = out.largest_qp.max(size);
 
         // Multipliers and KKT residuals at the current point.
         out.multipliers.iter_mut().for_each(|m| *m = 0.0);
@@ -278,14 +447,17 @@ pub fn solve(
         let kkt = out.kkt;
         let step_norm = step.d.amax();
         if settings.trace {
+            let size = match &model {
+                Model::Bfgs(b) => b.amax(),
+                Model::Exact { model, .. } => model.iter().fold(0.0, |m, e| f64::max(m, e.2.abs())),
+            };
             eprintln!(
-                "it {iteration:3} f {f:.12} |d| {step_norm:.3e} stat {:.2e} feas {:.2e} compl {:.2e} slack {:.1e} W {} |B| {:.1e}",
+                "it {iteration:3} f {f:.12} |d| {step_norm:.3e} stat {:.2e} feas {:.2e} compl {:.2e} slack {:.1e} W {} |B| {size:.1e}",
                 kkt.stationarity,
                 kkt.feasibility,
                 kkt.complementarity,
                 step.slack,
                 working.len(),
-                hessian.amax()
             );
         }
         out.iterations = iteration;
@@ -325,7 +497,7 @@ pub fn solve(
         // (second order in a step along the active constraints) falls below it, and a strict
         // test would stall the iteration short of the KKT tolerances.
         let noise = MERIT_NOISE * (1.0 + phi0.abs());
-        let jd = &jac * &step.d;
+        let jd = sparse_times(&jac, &step.d);
         let linear_violation: f64 = jd
             .iter()
             .zip(&working)
@@ -350,23 +522,20 @@ pub fn solve(
             let mt = merit(ft, &ct);
             // A point where the problem is not finite is a failed trial, never an acceptance.
             if mt.is_finite() && mt <= phi0 + settings.armijo * alpha * slope + noise {
+                if settings.trace {
+                    eprintln!("    alpha {alpha:e} merit {mt:.15} phi0 {phi0:.15} slope {slope:e}");
+                }
                 accepted = Some((xt, ft, ct));
                 break;
             }
             if alpha == 1.0 {
-                // Second-order correction: the least-norm step p that zeroes the linearised
-                // active constraints at x + d (variables on their bound held), d̂ = d + p.
-                if let Some(p) = least_norm_correction(
-                    &jac,
-                    &working,
-                    ne,
-                    &step,
-                    &ct,
-                    &step_bounds,
-                    &x,
-                    &lower,
-                    &step.d,
-                ) {
+                // Second-order correction: a step d̂ = d + p whose linearised active
+                // constraints vanish at x + d (see `second_order_correction`).
+                let correction = second_order_correction(
+                    &sub, &working, &step, &ct, &jd, &x, &lower, penalty, settings,
+                );
+                if let Some(p) = correction {
+                    out.qp_solves += usize::from(matches!(model, Model::Exact { .. }));
                     let xs: Vec<f64> = x
                         .iter()
                         .zip(step.d.iter().zip(p.iter()))
@@ -381,6 +550,9 @@ pub fn solve(
                         let cs = problem.constraints(&xs);
                         let ms = merit(fs, &cs);
                         if ms.is_finite() && ms <= phi0 + settings.armijo * slope + noise {
+                            if settings.trace {
+                                eprintln!("    soc accepted");
+                            }
                             accepted = Some((xs, fs, cs));
                             break;
                         }
@@ -405,7 +577,8 @@ pub fn solve(
         let relative_step = x_new
             .iter()
             .zip(&x)
-            .map(|(a, b)| (a - b).abs() / b.abs().max(settings.step_floor))
+            .zip(&floors)
+            .map(|((a, b), fl)| (a - b).abs() / b.abs().max(*fl))
             .fold(0.0, f64::max);
         margin =
             (MARGIN_PER_STEP * relative_step).clamp(MIN_WORKING_MARGIN, settings.working_margin);
@@ -417,46 +590,160 @@ pub fn solve(
         let mut rows = working.clone();
         rows.extend(working_new.iter().filter(|i| !position.contains_key(i)));
         let jac_all = problem.jacobian(&x_new, &rows);
-        if !jac_all.iter().all(|v| v.is_finite()) || !g_new.iter().all(|v| v.is_finite()) {
+        if !sparse_finite(&jac_all) || !g_new.iter().all(|v| v.is_finite()) {
             // Accepted, but not differentiable there: stop at the last good point.
             out.status = SqpStatus::Stalled;
             out.iterations = iteration + 1;
             break;
         }
-        let lambda = DVector::from_iterator(old, working.iter().map(|&i| out.multipliers[i]));
-        let s = DVector::from_iterator(n, x_new.iter().zip(&x).map(|(a, b)| a - b));
-        let y = (&g_new + jac_all.rows(0, old).transpose() * &lambda)
-            - (&g + jac.transpose() * &lambda);
-        damped_bfgs_update(&mut hessian, &s, &y);
-        if hessian.amax() > HESSIAN_RESET * initial_curvature {
-            // Curvature this large comes from gradient changes over tiny steps (rounding, or a
-            // constraint's Jacobian that is only piecewise smooth), not from the problem: it
-            // shrinks the steps to nothing short of a KKT point (the stationarity residual is
-            // then B d). Start the model afresh.
-            hessian = DMatrix::identity(n, n) * initial_curvature;
+        match &mut model {
+            Model::Bfgs(hessian) => {
+                let lambda: Vec<f64> = working.iter().map(|&i| out.multipliers[i]).collect();
+                let s = DVector::from_iterator(n, x_new.iter().zip(&x).map(|(a, b)| a - b));
+                let y = (&g_new + transpose_times(&jac_all[..old], &lambda, n))
+                    - (&g + transpose_times(&jac, &lambda, n));
+                damped_bfgs_update(hessian, &s, &y);
+                if hessian.amax() > HESSIAN_RESET * initial_curvature {
+                    // Curvature this large comes from gradient changes over tiny steps
+                    // (rounding, or a constraint's Jacobian that is only piecewise smooth), not
+                    // from the problem: it shrinks the steps to nothing short of a KKT point
+                    // (the stationarity residual is then B d). Start the model afresh.
+                    *hessian = DMatrix::identity(n, n) * initial_curvature;
+                }
+            }
+            Model::Exact { .. } => {
+                // The Hessian at the new point with the subproblem's multipliers (its estimate
+                // of the new point's).
+                // Multipliers at the interior-point solver's tolerance belong to inactive rows:
+                // they carry no curvature worth the evaluation.
+                let floor =
+                    ACTIVE_MULTIPLIER * out.multipliers.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+                let lambda: Vec<f64> = out
+                    .multipliers
+                    .iter()
+                    .map(|&v| if v.abs() > floor { v } else { 0.0 })
+                    .collect();
+                let Some(blocks) = problem.lagrangian_hessian(&x_new, &lambda) else {
+                    out.status = SqpStatus::Stalled;
+                    out.iterations = iteration + 1;
+                    break;
+                };
+                model = Model::exact(&blocks, n, settings.convexify);
+            }
         }
 
         let mut extra = old;
-        let picks: Vec<usize> = working_new
+        jac = working_new
             .iter()
             .map(|i| {
-                position.get(i).copied().unwrap_or_else(|| {
+                let k = position.get(i).copied().unwrap_or_else(|| {
                     extra += 1;
                     extra - 1
-                })
+                });
+                jac_all[k].clone()
             })
             .collect();
-        jac = jac_all.select_rows(&picks);
         x = x_new;
         f = f_new;
         g = g_new;
         c = c_new;
         working = working_new;
     }
-    out.x = x;
-    out.objective = f;
-    out.hessian = hessian;
+    finish(out, x, f, model)
+}
+
+/// Whether every entry of a sparse matrix is finite.
+fn sparse_finite(rows: &SparseRows) -> bool {
+    rows.iter().flatten().all(|(_, v)| v.is_finite())
+}
+
+/// `J d` for sparse rows `J`.
+fn sparse_times(rows: &[Vec<(usize, f64)>], d: &DVector<f64>) -> DVector<f64> {
+    DVector::from_iterator(
+        rows.len(),
+        rows.iter()
+            .map(|r| r.iter().map(|&(col, v)| v * d[col]).sum::<f64>()),
+    )
+}
+
+/// `J' λ` for sparse rows `J` of `n` columns.
+fn transpose_times(rows: &[Vec<(usize, f64)>], lambda: &[f64], n: usize) -> DVector<f64> {
+    let mut out = DVector::zeros(n);
+    for (r, &l) in rows.iter().zip(lambda) {
+        for &(col, v) in r {
+            out[col] += v * l;
+        }
+    }
     out
+}
+
+/// The upper triangle of `Σ blocks`, each block convexified, as triplets with duplicates summed
+/// (non-finite blocks are left out: the step bounds keep the subproblem bounded without them).
+fn convexified(blocks: &[HessianBlock], n: usize, how: Convexify) -> Vec<(usize, usize, f64)> {
+    let mut sum: std::collections::BTreeMap<(usize, usize), f64> = Default::default();
+    for block in blocks {
+        let p = block.vars.len();
+        if p == 0 || !block.values.iter().all(|v| v.is_finite()) {
+            continue;
+        }
+        let eig = nalgebra::SymmetricEigen::new(block.values.clone());
+        let lambda = eig.eigenvalues.map(|e| match how {
+            Convexify::Curvature => e,
+            Convexify::Project => e.max(0.0),
+            Convexify::Mirror => e.abs(),
+        });
+        let v = &eig.eigenvectors;
+        let psd = v * DMatrix::from_diagonal(&lambda) * v.transpose();
+        for a in 0..p {
+            for b in 0..p {
+                let (r, col) = (block.vars[a], block.vars[b]);
+                if r <= col && r < n && col < n && psd[(a, b)] != 0.0 {
+                    *sum.entry((r, col)).or_insert(0.0) += psd[(a, b)];
+                }
+            }
+        }
+    }
+    sum.into_iter().map(|((r, col), v)| (r, col, v)).collect()
+}
+
+/// The correction `p` of a rejected full step `d`: with the BFGS model the least-norm step
+/// `p = -J_A' (J_A J_A')⁺ c_A(x + d)` over the active constraints (variables on their bound
+/// held); with the exact Hessian the subproblem again with the trial point's constraint values,
+/// `c_W(x + d) - J_W d` in place of `c_W` (Nocedal & Wright, 18.3), whose solution is `d + p`.
+#[allow(clippy::too_many_arguments)]
+fn second_order_correction(
+    sub: &Subproblem,
+    working: &[usize],
+    step: &QpStep,
+    c_trial: &[f64],
+    jd: &DVector<f64>,
+    x: &[f64],
+    lower: &[f64],
+    penalty: f64,
+    settings: &SqpSettings,
+) -> Option<DVector<f64>> {
+    match sub.hessian {
+        Hessian::Dense(_) => least_norm_correction(
+            sub.jac,
+            working,
+            sub.equalities,
+            step,
+            c_trial,
+            sub.bounds,
+            x,
+            lower,
+            &step.d,
+        ),
+        Hessian::Sparse(_) => {
+            let rhs: Vec<f64> = working
+                .iter()
+                .zip(jd.iter())
+                .map(|(&i, jd)| jd - c_trial[i])
+                .collect();
+            let (corrected, _) = sub.solve(&rhs, penalty, settings)?;
+            (corrected.slack == 0.0).then(|| corrected.d - &step.d)
+        }
+    }
 }
 
 /// The BFGS model restarts from its initial scaled identity when an entry exceeds this many
@@ -473,7 +760,7 @@ const MIN_WORKING_MARGIN: f64 = 0.05;
 /// of variables on their bound removed.
 #[allow(clippy::too_many_arguments)]
 fn least_norm_correction(
-    jac: &DMatrix<f64>,
+    jac: &SparseRows,
     working: &[usize],
     equalities: usize,
     step: &QpStep,
@@ -496,9 +783,18 @@ fn least_norm_correction(
             !(bounds.lower_is_bound[i] && x[i] + d[i] <= lower[i] + ACTIVE_MULTIPLIER * x[i].abs())
         })
         .collect();
-    let ja = DMatrix::from_fn(active.len(), free.len(), |r, col| {
-        jac[(active[r], free[col])]
-    });
+    let mut column = vec![usize::MAX; n];
+    for (k, &i) in free.iter().enumerate() {
+        column[i] = k;
+    }
+    let mut ja = DMatrix::zeros(active.len(), free.len());
+    for (r, &k) in active.iter().enumerate() {
+        for &(col, v) in &jac[k] {
+            if column[col] != usize::MAX {
+                ja[(r, column[col])] = v;
+            }
+        }
+    }
     let ca = DVector::from_iterator(active.len(), active.iter().map(|&k| c_trial[working[k]]));
     let gram = &ja * ja.transpose();
     // Cholesky when the active rows are independent (the usual case); the SVD's pseudo-inverse
@@ -566,14 +862,21 @@ struct StepBounds {
     lower_is_bound: Vec<bool>,
 }
 
-fn step_bounds(x: &[f64], lower: &[f64], settings: &SqpSettings) -> StepBounds {
+impl StepBounds {
+    /// `1 / Δ_i²`: the curvature scale of variable `i` within its step bound.
+    fn scale(&self, i: usize) -> f64 {
+        1.0 / (self.upper[i] * self.upper[i])
+    }
+}
+
+fn step_bounds(x: &[f64], lower: &[f64], floors: &[f64], settings: &SqpSettings) -> StepBounds {
     let mut b = StepBounds {
         lower: vec![],
         upper: vec![],
         lower_is_bound: vec![],
     };
-    for (xi, lo) in x.iter().zip(lower) {
-        let delta = settings.max_relative_step * xi.abs().max(settings.step_floor);
+    for ((xi, lo), floor) in x.iter().zip(lower).zip(floors) {
+        let delta = settings.max_relative_step * xi.abs().max(*floor);
         let to_bound = lo - xi;
         b.lower_is_bound.push(to_bound >= -delta);
         b.lower.push(to_bound.max(-delta));
@@ -582,173 +885,197 @@ fn step_bounds(x: &[f64], lower: &[f64], settings: &SqpSettings) -> StepBounds {
     b
 }
 
-/// Solves the subproblem `min g'd + d'Bd/2 s.t. J_E d = rhs_E, J_I d <= rhs_I, bounds` (the
-/// first `equalities` rows of `jac` are equalities); if that is infeasible, the elastic form
-/// `|J_E d - rhs_E| <= v, J_I d - v <= rhs_I, v >= 0` with `ELASTIC_WEIGHT * max(1, penalty) * v`
-/// added to the objective (which minimises the linearised violation first).
-#[allow(clippy::too_many_arguments)]
-fn solve_subproblem(
-    hessian: &DMatrix<f64>,
-    g: &DVector<f64>,
-    jac: &DMatrix<f64>,
-    rhs: &[f64],
+/// One iteration's quadratic subproblem, `min g'd + d'Bd/2 s.t. J_E d = rhs_E, J_I d <= rhs_I`,
+/// step bounds (the first `equalities` rows of `jac` are equalities).
+struct Subproblem<'a> {
+    hessian: Hessian<'a>,
+    g: &'a DVector<f64>,
+    jac: &'a SparseRows,
     equalities: usize,
-    bounds: &StepBounds,
-    penalty: f64,
-    settings: &SqpSettings,
-) -> Option<QpStep> {
-    solve_qp(hessian, g, jac, rhs, equalities, bounds, None, settings).or_else(|| {
-        solve_qp(
-            hessian,
-            g,
-            jac,
-            rhs,
-            equalities,
-            bounds,
-            Some(ELASTIC_WEIGHT * penalty.max(1.0)),
-            settings,
-        )
-    })
+    bounds: &'a StepBounds,
 }
 
-#[allow(clippy::too_many_arguments)]
-fn solve_qp(
-    hessian: &DMatrix<f64>,
-    g: &DVector<f64>,
-    jac: &DMatrix<f64>,
-    rhs: &[f64],
-    equalities: usize,
-    bounds: &StepBounds,
-    elastic: Option<f64>,
-    sqp: &SqpSettings,
-) -> Option<QpStep> {
-    let finite = |v: &f64| v.is_finite();
-    if !(hessian.iter().all(finite)
-        && g.iter().all(finite)
-        && jac.iter().all(finite)
-        && rhs.iter().all(finite)
-        && bounds.lower.iter().chain(&bounds.upper).all(finite))
-    {
-        return None;
+impl Subproblem<'_> {
+    /// Solves it with right-hand side `rhs`; if that is infeasible, the elastic form
+    /// `|J_E d - rhs_E| <= v, J_I d - v <= rhs_I, v >= 0` with `ELASTIC_WEIGHT * max(1, penalty) * v`
+    /// added to the objective (which minimises the linearised violation first).
+    fn solve(&self, rhs: &[f64], penalty: f64, settings: &SqpSettings) -> Option<(QpStep, QpSize)> {
+        self.solve_qp(rhs, None, settings)
+            .or_else(|| self.solve_qp(rhs, Some(ELASTIC_WEIGHT * penalty.max(1.0)), settings))
     }
-    let n = g.len();
-    let m = jac.nrows();
-    let nv = n + usize::from(elastic.is_some());
-    // Rows: [equalities, if not elastic], working inequalities, [equalities mirrored, if
-    // elastic: -J_E d - v <= -rhs_E], step lower bounds, step upper bounds, [slack >= 0].
-    let mirrored = if elastic.is_some() { equalities } else { 0 };
-    let zero_rows = equalities - mirrored;
-    let rows = m + mirrored + 2 * n + usize::from(elastic.is_some());
-    let mut triplets: Vec<(usize, usize, f64)> = Vec::new();
-    let mut b = Vec::with_capacity(rows);
-    // Entries below rounding level of their row stay out of the subproblem: they add no
-    // information but fill the factorisation (see `QP_JACOBIAN_DROP`).
-    let kept = |r: usize| {
-        let floor = QP_JACOBIAN_DROP * jac.row(r).amax();
-        move |v: f64| v.abs() > floor
-    };
-    for r in 0..m {
-        let keep = kept(r);
-        for col in 0..n {
-            let v = jac[(r, col)];
-            if keep(v) {
-                triplets.push((r, col, v));
+
+    fn solve_qp(
+        &self,
+        rhs: &[f64],
+        elastic: Option<f64>,
+        sqp: &SqpSettings,
+    ) -> Option<(QpStep, QpSize)> {
+        let (g, jac, equalities, bounds) = (self.g, self.jac, self.equalities, self.bounds);
+        let finite = |v: &f64| v.is_finite();
+        let model_finite = match self.hessian {
+            Hessian::Dense(b) => b.iter().all(finite),
+            Hessian::Sparse(t) => t.iter().all(|e| e.2.is_finite()),
+        };
+        if !(model_finite
+            && g.iter().all(finite)
+            && sparse_finite(jac)
+            && rhs.iter().all(finite)
+            && bounds.lower.iter().chain(&bounds.upper).all(finite))
+        {
+            return None;
+        }
+        let n = g.len();
+        let m = jac.len();
+        let nv = n + usize::from(elastic.is_some());
+        // Rows: [equalities, if not elastic], working inequalities, [equalities mirrored, if
+        // elastic: -J_E d - v <= -rhs_E], step lower bounds, step upper bounds, [slack >= 0].
+        let mirrored = if elastic.is_some() { equalities } else { 0 };
+        let zero_rows = equalities - mirrored;
+        let rows = m + mirrored + 2 * n + usize::from(elastic.is_some());
+        let mut triplets: Vec<(usize, usize, f64)> = Vec::new();
+        let mut b = Vec::with_capacity(rows);
+        // Entries below rounding level of their row stay out of the subproblem: they add no
+        // information but fill the factorisation (see `QP_JACOBIAN_DROP`).
+        let kept = |r: usize| {
+            let floor = QP_JACOBIAN_DROP * jac[r].iter().fold(0.0_f64, |a, e| a.max(e.1.abs()));
+            move |v: f64| v.abs() > floor
+        };
+        for r in 0..m {
+            let keep = kept(r);
+            triplets.extend(
+                jac[r]
+                    .iter()
+                    .filter(|e| keep(e.1))
+                    .map(|&(col, v)| (r, col, v)),
+            );
+            if elastic.is_some() {
+                triplets.push((r, n, -1.0));
             }
+            b.push(rhs[r]);
+        }
+        for r in 0..mirrored {
+            let keep = kept(r);
+            triplets.extend(
+                jac[r]
+                    .iter()
+                    .filter(|e| keep(e.1))
+                    .map(|&(col, v)| (m + r, col, -v)),
+            );
+            triplets.push((m + r, n, -1.0));
+            b.push(-rhs[r]);
+        }
+        let m = m + mirrored;
+        for i in 0..n {
+            triplets.push((m + i, i, -1.0));
+            b.push(-bounds.lower[i]);
+        }
+        for i in 0..n {
+            triplets.push((m + n + i, i, 1.0));
+            b.push(bounds.upper[i]);
         }
         if elastic.is_some() {
-            triplets.push((r, n, -1.0));
+            triplets.push((m + 2 * n, n, -1.0));
+            b.push(0.0);
         }
-        b.push(rhs[r]);
-    }
-    for r in 0..mirrored {
-        let keep = kept(r);
-        for col in 0..n {
-            let v = jac[(r, col)];
-            if keep(v) {
-                triplets.push((m + r, col, -v));
+        let a = csc_from_triplets(rows, nv, &triplets);
+        let p_trip: Vec<(usize, usize, f64)> = match self.hessian {
+            Hessian::Dense(hessian) => {
+                let mut p = Vec::new();
+                for col in 0..n {
+                    for r in 0..=col {
+                        let v = hessian[(r, col)];
+                        if v != 0.0 {
+                            p.push((r, col, v));
+                        }
+                    }
+                }
+                p
             }
-        }
-        triplets.push((m + r, n, -1.0));
-        b.push(-rhs[r]);
-    }
-    let m = m + mirrored;
-    for i in 0..n {
-        triplets.push((m + i, i, -1.0));
-        b.push(-bounds.lower[i]);
-    }
-    for i in 0..n {
-        triplets.push((m + n + i, i, 1.0));
-        b.push(bounds.upper[i]);
-    }
-    if elastic.is_some() {
-        triplets.push((m + 2 * n, n, -1.0));
-        b.push(0.0);
-    }
-    let a = csc_from_triplets(rows, nv, &triplets);
-    let mut p_trip = Vec::new();
-    for col in 0..n {
-        for r in 0..=col {
-            let v = hessian[(r, col)];
-            if v != 0.0 {
-                p_trip.push((r, col, v));
+            Hessian::Sparse(t) => {
+                // A small diagonal keeps the model strictly convex where no constraint curves
+                // (the objective is often linear): the step bounds do the rest.
+                let mut p = t.to_vec();
+                p.extend((0..n).map(|i| (i, i, EXACT_REGULARISATION * bounds.scale(i))));
+                p
             }
+        };
+        let p = csc_from_triplets(nv, nv, &p_trip);
+        let size = QpSize {
+            vars: nv,
+            rows,
+            hessian_entries: p.nzval.len(),
+            constraint_entries: a.nzval.len(),
+        };
+        let mut q: Vec<f64> = g.iter().copied().collect();
+        if let Some(weight) = elastic {
+            q.push(weight);
         }
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_threads(1)
+            .tol_gap_abs(sqp.qp_tol)
+            .tol_gap_rel(sqp.qp_tol)
+            .tol_feas(sqp.qp_tol)
+            .iterative_refinement_enable(sqp.qp_refinement)
+            .tol_ktratio(1e-6)
+            .presolve_enable(false)
+            .build()
+            .ok()?;
+        let mut cones = Vec::with_capacity(2);
+        if zero_rows > 0 {
+            cones.push(ZeroConeT(zero_rows));
+        }
+        cones.push(NonnegativeConeT(rows - zero_rows));
+        let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
+        solver.solve();
+        match solver.solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+            _ => return None,
+        }
+        let sol = &solver.solution;
+        if !sol.x.iter().chain(&sol.z).all(|v| v.is_finite()) {
+            return None;
+        }
+        // A mirrored equality's multiplier is the difference of its two rows'.
+        let mut lambda = sol.z[..m - mirrored].to_vec();
+        for r in 0..mirrored {
+            lambda[r] -= sol.z[m - mirrored + r];
+        }
+        let step = QpStep {
+            d: DVector::from_column_slice(&sol.x[..n]),
+            lambda,
+            mu_lower: sol.z[m..m + n].to_vec(),
+            slack: if elastic.is_some() {
+                sol.x[n].max(0.0)
+            } else {
+                0.0
+            },
+        };
+        Some((step, size))
     }
-    let p = csc_from_triplets(nv, nv, &p_trip);
-    let mut q: Vec<f64> = g.iter().copied().collect();
-    if let Some(weight) = elastic {
-        q.push(weight);
-    }
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .max_threads(1)
-        .tol_gap_abs(sqp.qp_tol)
-        .tol_gap_rel(sqp.qp_tol)
-        .tol_feas(sqp.qp_tol)
-        .iterative_refinement_enable(sqp.qp_refinement)
-        .tol_ktratio(1e-6)
-        .presolve_enable(false)
-        .build()
-        .ok()?;
-    let mut cones = Vec::with_capacity(2);
-    if zero_rows > 0 {
-        cones.push(ZeroConeT(zero_rows));
-    }
-    cones.push(NonnegativeConeT(rows - zero_rows));
-    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
-    solver.solve();
-    match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => {}
-        _ => return None,
-    }
-    let sol = &solver.solution;
-    if !sol.x.iter().chain(&sol.z).all(|v| v.is_finite()) {
-        return None;
-    }
-    // A mirrored equality's multiplier is the difference of its two rows'.
-    let mut lambda = sol.z[..m - mirrored].to_vec();
-    for r in 0..mirrored {
-        lambda[r] -= sol.z[m - mirrored + r];
-    }
-    Some(QpStep {
-        d: DVector::from_column_slice(&sol.x[..n]),
-        lambda,
-        mu_lower: sol.z[m..m + n].to_vec(),
-        slack: if elastic.is_some() {
-            sol.x[n].max(0.0)
-        } else {
-            0.0
-        },
-    })
 }
 
+/// Diagonal added to an exact Hessian's subproblem, per unit of the inverse squared step bound
+/// of each variable (dimensionless: a curvature that changes the objective by this fraction of
+/// the gradient's scale over a full step).
+const EXACT_REGULARISATION: f64 = 1e-8;
+
+/// A CSC matrix from triplets; entries at the same position are summed.
 fn csc_from_triplets(rows: usize, cols: usize, triplets: &[(usize, usize, f64)]) -> CscMatrix<f64> {
     let mut sorted = triplets.to_vec();
     sorted.sort_by_key(|&(r, c, _)| (c, r));
     let mut colptr = vec![0; cols + 1];
-    let mut rowval = Vec::with_capacity(sorted.len());
-    let mut nzval = Vec::with_capacity(sorted.len());
+    let mut rowval: Vec<usize> = Vec::with_capacity(sorted.len());
+    let mut nzval: Vec<f64> = Vec::with_capacity(sorted.len());
+    let mut last = None;
     for &(r, c, v) in &sorted {
+        if last == Some((r, c)) {
+            if let Some(x) = nzval.last_mut() {
+                *x += v;
+            }
+            continue;
+        }
+        last = Some((r, c));
         colptr[c + 1] += 1;
         rowval.push(r);
         nzval.push(v);
@@ -788,7 +1115,7 @@ fn damped_bfgs_update(b: &mut DMatrix<f64>, s: &DVector<f64>, y: &DVector<f64>) 
 #[allow(clippy::too_many_arguments)]
 fn residuals(
     g: &DVector<f64>,
-    jac: &DMatrix<f64>,
+    jac: &SparseRows,
     working: &[usize],
     multipliers: &[f64],
     bound_multipliers: &[f64],
@@ -797,8 +1124,9 @@ fn residuals(
     x: &[f64],
     lower: &[f64],
 ) -> KktResiduals {
-    let lambda = DVector::from_iterator(working.len(), working.iter().map(|&i| multipliers[i]));
-    let grad_l = g + jac.transpose() * lambda - DVector::from_column_slice(bound_multipliers);
+    let lambda: Vec<f64> = working.iter().map(|&i| multipliers[i]).collect();
+    let grad_l =
+        g + transpose_times(jac, &lambda, g.len()) - DVector::from_column_slice(bound_multipliers);
     let scale = g.amax().max(1.0);
     let mut feasibility = c
         .iter()

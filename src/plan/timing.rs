@@ -28,7 +28,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::model::Arm;
 use crate::plan::splines::Splines;
-use crate::plan::sqp::Nlp;
+use crate::plan::sqp::{Nlp, SparseRows};
 use crate::problem::Problem;
 use crate::scalar::{Dual, Real};
 use crate::trajectory::JointValues;
@@ -326,6 +326,38 @@ impl<'a> TimingProblem<'a> {
     /// Values of `rows` (indices into [`Self::rows`]) on trajectory `traj`, with the tracked
     /// peaks at `peak_at` (from [`Self::peak_fractions`]).
     pub fn evaluate<T: Real>(&self, traj: &Splines<T>, rows: &[usize], peak_at: &[f64]) -> Vec<T> {
+        self.evaluate_on(traj, rows, peak_at, false, None)
+    }
+
+    /// The fraction at which row `r` sits if it follows a moving point (a tracked torque peak,
+    /// a velocity peak, a position extremum), on the whole trajectory `traj`; `None` for a row
+    /// at a fixed place. The row is stationary in the fraction there (or at a bracket end), so
+    /// its first derivatives hold the fraction fixed and its second derivatives need the
+    /// fraction's own (see [`crate::plan::banded`]).
+    pub fn moving_fraction(&self, r: usize, traj: &Splines<f64>, peak_at: &[f64]) -> Option<f64> {
+        let row = self.rows[r];
+        let spline = traj.joint(row.joint);
+        match row.kind {
+            RowKind::PeakVelocity => Some(spline.velocity_peak_fraction(row.segment)),
+            RowKind::TorquePeak { peak } => Some(peak_at[peak]),
+            RowKind::Position { s: None, .. } => {
+                Some(spline.position_extremum_fraction(row.segment, row.sign))
+            }
+            _ => None,
+        }
+    }
+
+    /// As [`Self::evaluate`], on `traj` that is either the whole trajectory or (`local`) the one
+    /// segment every row of `rows` is on, as a one-segment trajectory; with `moving`, the rows
+    /// that follow a moving point ([`Self::moving_fraction`]) sit at that fraction instead.
+    pub fn evaluate_on<T: Real>(
+        &self,
+        traj: &Splines<T>,
+        rows: &[usize],
+        peak_at: &[f64],
+        local: bool,
+        moving: Option<T>,
+    ) -> Vec<T> {
         let arm = &self.problem.arm;
         let nj = arm.num_joints();
         let one = T::cst(1.0);
@@ -335,34 +367,39 @@ impl<'a> TimingProblem<'a> {
             .map(|&r| {
                 let row = self.rows[r];
                 let spline = traj.joint(row.joint);
-                let i = row.segment;
+                let i = if local { 0 } else { row.segment };
                 let quantity = match row.kind {
                     RowKind::KnotVelocity => spline.state(i, T::cst(0.0)).v,
                     RowKind::VelocitySample { s } => spline.state(i, T::cst(s)).v,
                     RowKind::PeakVelocity => {
-                        let s = spline.velocity_peak_fraction(i);
-                        spline.state(i, T::cst(s)).v
+                        let s = moving.unwrap_or_else(|| T::cst(spline.velocity_peak_fraction(i)));
+                        spline.state(i, s).v
                     }
                     RowKind::KnotAcceleration => spline.knot_accelerations()[i],
                     RowKind::Jerk => spline.state(i, T::cst(0.0)).j,
                     RowKind::Torque { sample } => {
                         if sample != tau_sample {
                             let sm = self.samples[sample];
-                            let st = traj.state(sm.segment, T::cst(sm.s));
+                            let st = traj.state(i, T::cst(sm.s));
                             arm.inverse_dynamics(&st.q, &st.qd, &st.qdd, &mut tau);
                             tau_sample = sample;
                         }
                         tau[row.joint]
                     }
                     RowKind::TorquePeak { peak } => {
-                        let st = traj.state(i, T::cst(peak_at[peak]));
+                        let st = traj.state(i, moving.unwrap_or(T::cst(peak_at[peak])));
                         arm.inverse_dynamics(&st.q, &st.qd, &st.qdd, &mut tau);
                         tau_sample = usize::MAX;
                         tau[row.joint]
                     }
                     RowKind::Position { s, scale } => {
-                        let s = s.unwrap_or_else(|| spline.position_extremum_fraction(i, row.sign));
-                        let q = spline.state(i, T::cst(s)).q;
+                        let s = match s {
+                            Some(s) => T::cst(s),
+                            None => moving.unwrap_or_else(|| {
+                                T::cst(spline.position_extremum_fraction(i, row.sign))
+                            }),
+                        };
+                        let q = spline.state(i, s).q;
                         return (T::cst(row.sign) * q - T::cst(row.limit)) / T::cst(scale);
                     }
                 };
@@ -405,22 +442,21 @@ impl Nlp for TimingProblem<'_> {
         self.evaluate(&traj, &all, &peak_at)
     }
 
-    fn jacobian(&self, x: &[f64], rows: &[usize]) -> DMatrix<f64> {
+    fn jacobian(&self, x: &[f64], rows: &[usize]) -> SparseRows {
         let n = x.len();
-        let mut jac = DMatrix::zeros(rows.len(), n);
         // Not differentiable where there is no trajectory: NaN, which the SQP treats as a
         // failed evaluation.
+        let failed = || vec![vec![(0, f64::NAN)]; rows.len()];
+        let mut jac = DMatrix::zeros(rows.len(), n);
         let Some(traj) = self.trajectory(x) else {
-            jac.fill(f64::NAN);
-            return jac;
+            return failed();
         };
         let peak_at = self.peak_fractions(&traj);
         let mut h: Vec<Dual> = x.iter().map(|&v| Dual::cst(v)).collect();
         for col in 0..n {
             h[col].d = 1.0;
             let Some(traj) = self.trajectory(&h) else {
-                jac.fill(f64::NAN);
-                return jac;
+                return failed();
             };
             let values = self.evaluate(&traj, rows, &peak_at);
             for (r, v) in values.iter().enumerate() {
@@ -428,7 +464,17 @@ impl Nlp for TimingProblem<'_> {
             }
             h[col].d = 0.0;
         }
-        jac
+        // Dense in h (every interval moves every knot acceleration); the subproblem drops the
+        // entries at rounding level.
+        jac.row_iter()
+            .map(|row| {
+                row.iter()
+                    .enumerate()
+                    .filter(|e| *e.1 != 0.0)
+                    .map(|(col, &v)| (col, v))
+                    .collect()
+            })
+            .collect()
     }
 }
 

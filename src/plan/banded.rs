@@ -1,0 +1,468 @@
+//! The timing problem in the banded formulation: the intervals and the knot accelerations are
+//! both variables, the spline's velocity continuity their equality constraints, and every limit
+//! row local to its segment, so the Jacobian and the Lagrangian's Hessian are block-banded and
+//! the SQP's subproblems grow linearly with the path.
+//!
+//! ```text
+//! x = (h_0 .. h_{S-1}, M_{k,j} for the interior knots k = 1..S-1 and joints j)
+//! minimise  Σ h_i
+//! subject to  (v_j(end of segment k-1) - v_j(start of segment k)) / V_j = 0   every interior knot
+//!             the rows of [`TimingProblem`], each on its own segment's variables
+//!             h_i >= h_min
+//! ```
+//!
+//! Segment `i` depends on `h_i`, the accelerations of its two knots and, through the virtual
+//! knots' positions (`q_1 = q_0 + h_0² M_1/6`, `q_{S-1} = q_S + h_{S-1}² M_{S-1}/6`), on `h_0`
+//! (segment 1) and `h_{S-1}` (segment S-2): a handful of variables ([`BandedProblem::segment_vars`]).
+//! First derivatives are exact by [`Dual`] numbers seeded on those variables, second
+//! derivatives exact by nested duals (`Dual<Dual>`), one evaluation per pair: the SQP gets the
+//! Lagrangian's exact Hessian as one small block per segment and per continuity equation.
+//! A feasible point of this problem is exactly a point of [`TimingProblem`] (the continuity
+//! equations are the spline system), so both have the same optima.
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::plan::spline::JointSpline;
+use crate::plan::splines::Splines;
+use crate::plan::sqp::{HessianBlock, Nlp, SparseRows};
+use crate::plan::timing::TimingProblem;
+use crate::problem::Problem;
+use crate::scalar::{Dual, Real};
+
+/// A moving row's fraction counts as stationary (its curvature then includes the fraction's
+/// own, see [`BandedProblem::lagrangian_hessian`]) where the row's derivative along the
+/// fraction is at most this, relative to `1 + |f_ss|` (dimensionless: the peak locators stop at
+/// 1e-14 of a segment).
+const STATIONARY_TOL: f64 = 1e-8;
+
+/// Rows with their multipliers.
+type Weighted = Vec<(usize, f64)>;
+
+/// The banded timing NLP over one [`TimingProblem`]'s rows.
+pub struct BandedProblem<'a> {
+    timing: &'a TimingProblem<'a>,
+    joints: usize,
+    segments: usize,
+    /// Scale of each joint's continuity rows (rad/s or m/s): its velocity limit, else its
+    /// largest knot speed at the start.
+    velocity_scale: Vec<f64>,
+    /// The inequality rows of each segment (indices into the timing problem's rows).
+    by_segment: Vec<Vec<usize>>,
+    /// Step floors: `h_min` for intervals, each joint's largest |M| at the start for its
+    /// accelerations.
+    floors: Vec<f64>,
+}
+
+impl<'a> BandedProblem<'a> {
+    /// The banded problem of `timing`, and the point of it at the intervals `h` (their knot
+    /// accelerations solved): `None` where `h` gives no spline.
+    pub fn new(timing: &'a TimingProblem<'a>, h: &[f64]) -> Option<(Self, Vec<f64>)> {
+        let problem = timing.problem();
+        let splines = Splines::new(&problem.points, h).ok()?;
+        let joints = problem.num_joints();
+        let segments = h.len();
+        let mut x = h.to_vec();
+        let mut floors = vec![problem.min_interval; segments];
+        let mut largest_m = vec![0.0_f64; joints];
+        let mut largest_v = vec![0.0_f64; joints];
+        for k in 1..segments {
+            for j in 0..joints {
+                let spline = splines.joint(j);
+                let m = spline.knot_accelerations()[k];
+                x.push(m);
+                largest_m[j] = largest_m[j].max(m.abs());
+                largest_v[j] = largest_v[j].max(spline.state(k, 0.0).v.abs());
+            }
+        }
+        for _ in 1..segments {
+            floors.extend(largest_m.iter().map(|m| m.max(f64::MIN_POSITIVE.sqrt())));
+        }
+        let velocity_scale = (0..joints)
+            .map(|j| {
+                problem
+                    .limits
+                    .velocity
+                    .as_ref()
+                    .map_or(largest_v[j], |v| v[j])
+                    .max(f64::MIN_POSITIVE.sqrt())
+            })
+            .collect();
+        let mut by_segment = vec![Vec::new(); segments];
+        for (r, row) in timing.rows.iter().enumerate() {
+            by_segment[row.segment].push(r);
+        }
+        let banded = Self {
+            timing,
+            joints,
+            segments,
+            velocity_scale,
+            by_segment,
+            floors,
+        };
+        Some((banded, x))
+    }
+
+    /// The intervals of a point.
+    pub fn intervals<'x>(&self, x: &'x [f64]) -> &'x [f64] {
+        &x[..self.segments]
+    }
+
+    fn problem(&self) -> &Problem {
+        self.timing.problem()
+    }
+
+    /// Index of the acceleration of interior knot `k` (1..S-1), joint `j`.
+    fn m_index(&self, k: usize, j: usize) -> usize {
+        self.segments + (k - 1) * self.joints + j
+    }
+
+    /// Number of continuity rows (the first constraints).
+    pub fn num_equalities(&self) -> usize {
+        (self.segments - 1) * self.joints
+    }
+
+    /// The variables segments `segments` depend on for joints `joints`, ascending.
+    pub fn segment_vars(&self, segments: &[usize], joints: &[usize]) -> Vec<usize> {
+        let last = self.segments - 1;
+        let mut vars: Vec<usize> = segments.to_vec();
+        for &i in segments {
+            for k in [i, i + 1] {
+                if (1..=last).contains(&k) {
+                    vars.extend(joints.iter().map(|&j| self.m_index(k, j)));
+                }
+                if k == 1 {
+                    vars.push(0);
+                }
+                if k == last {
+                    vars.push(last);
+                }
+            }
+        }
+        vars.sort_unstable();
+        vars.dedup();
+        vars
+    }
+
+    /// Position of knot `k` of joint `j`, with the variables' values from `val`.
+    fn knot_position<T: Real>(
+        &self,
+        k: usize,
+        j: usize,
+        val: &(impl Fn(usize) -> T + ?Sized),
+    ) -> T {
+        let points = &self.problem().points;
+        let last = self.segments;
+        let sixth = T::cst(1.0 / 6.0);
+        if k == 1 {
+            let h = val(0);
+            T::cst(points[0][j]) + h * h * sixth * val(self.m_index(1, j))
+        } else if k == last - 1 {
+            let h = val(last - 1);
+            T::cst(points[points.len() - 1][j]) + h * h * sixth * val(self.m_index(k, j))
+        } else if k == 0 {
+            T::cst(points[0][j])
+        } else if k == last {
+            T::cst(points[points.len() - 1][j])
+        } else {
+            T::cst(points[k - 1][j])
+        }
+    }
+
+    /// Acceleration of knot `k` of joint `j` (zero at both ends).
+    fn knot_acceleration<T: Real>(
+        &self,
+        k: usize,
+        j: usize,
+        val: &(impl Fn(usize) -> T + ?Sized),
+    ) -> T {
+        if k == 0 || k == self.segments {
+            T::cst(0.0)
+        } else {
+            val(self.m_index(k, j))
+        }
+    }
+
+    /// Segment `i` of joint `j` as a one-segment spline.
+    fn joint_segment<T: Real>(
+        &self,
+        i: usize,
+        j: usize,
+        val: &(impl Fn(usize) -> T + ?Sized),
+    ) -> JointSpline<T> {
+        JointSpline::segment(
+            val(i),
+            [
+                self.knot_position(i, j, val),
+                self.knot_position(i + 1, j, val),
+            ],
+            [
+                self.knot_acceleration(i, j, val),
+                self.knot_acceleration(i + 1, j, val),
+            ],
+        )
+    }
+
+    /// The continuity row of interior knot `k`, joint `j`.
+    fn continuity<T: Real>(&self, k: usize, j: usize, val: &(impl Fn(usize) -> T + ?Sized)) -> T {
+        let left = self.joint_segment(k - 1, j, val).state(0, T::cst(1.0)).v;
+        let right = self.joint_segment(k, j, val).state(0, T::cst(0.0)).v;
+        (left - right) / T::cst(self.velocity_scale[j])
+    }
+
+    /// Values of the inequality rows `rows` (all on segment `i`).
+    fn segment_rows<T: Real>(
+        &self,
+        i: usize,
+        rows: &[usize],
+        peak_at: &[f64],
+        val: &(impl Fn(usize) -> T + ?Sized),
+        moving: Option<T>,
+    ) -> Vec<T> {
+        let joints = (0..self.joints)
+            .map(|j| self.joint_segment(i, j, val))
+            .collect();
+        self.timing
+            .evaluate_on(&Splines::from_joints(joints), rows, peak_at, true, moving)
+    }
+
+    /// The whole trajectory of a point; `None` where an interval is not positive and finite.
+    fn splines(&self, x: &[f64]) -> Option<Splines<f64>> {
+        let h = self.intervals(x);
+        if !h.iter().all(|v| *v > 0.0 && v.is_finite()) {
+            return None;
+        }
+        let m: Vec<Vec<f64>> = (0..self.joints)
+            .map(|j| (1..self.segments).map(|k| x[self.m_index(k, j)]).collect())
+            .collect();
+        Some(Splines::from_accelerations(&self.problem().points, h, &m))
+    }
+
+    /// The knot and joint of equality `e`.
+    fn equality(&self, e: usize) -> (usize, usize) {
+        (e / self.joints + 1, e % self.joints)
+    }
+
+    /// First derivatives of `f` (a vector function of the variables through `val`) along each
+    /// of `vars`: `out[a][r]` is `∂f_r/∂vars[a]`.
+    fn first<F>(&self, x: &[f64], vars: &[usize], f: F) -> Vec<Vec<f64>>
+    where
+        F: Fn(&dyn Fn(usize) -> Dual) -> Vec<Dual>,
+    {
+        vars.iter()
+            .map(|&seed| {
+                let val = |v: usize| Dual::new(x[v], f64::from(u8::from(v == seed)));
+                f(&val).iter().map(|d| d.d).collect()
+            })
+            .collect()
+    }
+
+    /// The Hessian of the scalar `f` over `vars` by nested duals, one evaluation per pair.
+    fn second<F>(&self, x: &[f64], vars: &[usize], f: F) -> DMatrix<f64>
+    where
+        F: Fn(&dyn Fn(usize) -> Dual<Dual>) -> Dual<Dual>,
+    {
+        self.second_moving(x, vars, None, |val, _| f(val)).0
+    }
+
+    /// The Hessian of `f(x, s)` over `vars` and, if `s` is given, the fraction `s` last, with
+    /// `∂f/∂s` at that point.
+    fn second_moving<F>(
+        &self,
+        x: &[f64],
+        vars: &[usize],
+        s: Option<f64>,
+        f: F,
+    ) -> (DMatrix<f64>, f64)
+    where
+        F: Fn(&dyn Fn(usize) -> Dual<Dual>, Option<Dual<Dual>>) -> Dual<Dual>,
+    {
+        let p = vars.len() + usize::from(s.is_some());
+        let mut hess = DMatrix::zeros(p, p);
+        let mut slope = 0.0;
+        let unit = |a: usize, b: usize| f64::from(u8::from(a == b));
+        for a in 0..p {
+            for b in a..p {
+                // Slot `vars.len()` is the fraction.
+                let val = |v: usize| {
+                    let da = vars.get(a).map_or(0.0, |&va| unit(v, va));
+                    let db = vars.get(b).map_or(0.0, |&vb| unit(v, vb));
+                    Dual::new(Dual::new(x[v], da), Dual::new(db, 0.0))
+                };
+                let fraction = s.map(|s| {
+                    let (da, db) = (unit(a, vars.len()), unit(b, vars.len()));
+                    Dual::new(Dual::new(s, da), Dual::new(db, 0.0))
+                });
+                let r = f(&val, fraction);
+                hess[(a, b)] = r.d.d;
+                hess[(b, a)] = r.d.d;
+                if a == vars.len() {
+                    slope = r.v.d;
+                }
+            }
+        }
+        (hess, slope)
+    }
+}
+
+impl Nlp for BandedProblem<'_> {
+    fn num_vars(&self) -> usize {
+        self.segments + self.num_equalities()
+    }
+
+    fn lower_bounds(&self) -> Vec<f64> {
+        let mut lower = vec![self.problem().min_interval; self.segments];
+        lower.resize(self.num_vars(), f64::NEG_INFINITY);
+        lower
+    }
+
+    fn objective(&self, x: &[f64]) -> f64 {
+        self.intervals(x).iter().sum()
+    }
+
+    fn gradient(&self, x: &[f64]) -> DVector<f64> {
+        DVector::from_fn(x.len(), |i, _| f64::from(u8::from(i < self.segments)))
+    }
+
+    fn num_equalities(&self) -> usize {
+        BandedProblem::num_equalities(self)
+    }
+
+    fn constraints(&self, x: &[f64]) -> Vec<f64> {
+        let ne = self.num_equalities();
+        let Some(splines) = self.splines(x) else {
+            return vec![f64::INFINITY; ne + self.timing.rows.len()];
+        };
+        let val = |v: usize| x[v];
+        let mut c: Vec<f64> = (0..ne)
+            .map(|e| {
+                let (k, j) = self.equality(e);
+                self.continuity(k, j, &val)
+            })
+            .collect();
+        let all: Vec<usize> = (0..self.timing.rows.len()).collect();
+        let peak_at = self.timing.peak_fractions(&splines);
+        c.extend(self.timing.evaluate(&splines, &all, &peak_at));
+        c
+    }
+
+    fn jacobian(&self, x: &[f64], rows: &[usize]) -> SparseRows {
+        let ne = self.num_equalities();
+        let Some(splines) = self.splines(x) else {
+            return vec![vec![(0, f64::NAN)]; rows.len()];
+        };
+        let peak_at = self.timing.peak_fractions(&splines);
+        let mut out: SparseRows = vec![Vec::new(); rows.len()];
+        // Inequality rows by segment: one evaluation per segment and variable serves them all.
+        let mut wanted: Vec<Vec<(usize, usize)>> = vec![Vec::new(); self.segments];
+        for (slot, &r) in rows.iter().enumerate() {
+            if r < ne {
+                let (k, j) = self.equality(r);
+                let vars = self.segment_vars(&[k - 1, k], &[j]);
+                let d = self.first(x, &vars, |val| vec![self.continuity(k, j, val)]);
+                out[slot] = vars.iter().zip(&d).map(|(&v, d)| (v, d[0])).collect();
+            } else {
+                let row = r - ne;
+                wanted[self.timing.rows[row].segment].push((slot, row));
+            }
+        }
+        let all_joints: Vec<usize> = (0..self.joints).collect();
+        for (i, list) in wanted.iter().enumerate() {
+            if list.is_empty() {
+                continue;
+            }
+            let local: Vec<usize> = list.iter().map(|&(_, row)| row).collect();
+            let vars = self.segment_vars(&[i], &all_joints);
+            let d = self.first(x, &vars, |val| {
+                self.segment_rows(i, &local, &peak_at, val, None)
+            });
+            for (n, &(slot, _)) in list.iter().enumerate() {
+                out[slot] = vars
+                    .iter()
+                    .zip(&d)
+                    .map(|(&v, d)| (v, d[n]))
+                    .filter(|e| e.1 != 0.0)
+                    .collect();
+            }
+        }
+        out
+    }
+
+    fn lagrangian_hessian(&self, x: &[f64], multipliers: &[f64]) -> Option<Vec<HessianBlock>> {
+        let ne = self.num_equalities();
+        let mut blocks = Vec::new();
+        let Some(splines) = self.splines(x) else {
+            return Some(blocks);
+        };
+        for (e, &lambda) in multipliers.iter().enumerate().take(ne) {
+            if lambda == 0.0 {
+                continue;
+            }
+            let (k, j) = self.equality(e);
+            let vars = self.segment_vars(&[k - 1, k], &[j]);
+            let values = self.second(x, &vars, |val| {
+                self.continuity(k, j, val) * Dual::cst(lambda)
+            });
+            blocks.push(HessianBlock { vars, values });
+        }
+        let peak_at = self.timing.peak_fractions(&splines);
+        let all_joints: Vec<usize> = (0..self.joints).collect();
+        for (i, rows) in self.by_segment.iter().enumerate() {
+            let active: Vec<(usize, f64)> = rows
+                .iter()
+                .map(|&r| (r, multipliers.get(ne + r).copied().unwrap_or(0.0)))
+                .filter(|e| e.1 != 0.0)
+                .collect();
+            if active.is_empty() {
+                continue;
+            }
+            let vars = self.segment_vars(&[i], &all_joints);
+            // Rows at fixed places in one pass; a row that follows a moving point with its
+            // fraction as one more variable, eliminated: at a stationary fraction s*(x) the
+            // row's curvature is f_xx - f_xs f_sx / f_ss (implicit function theorem).
+            let (moving, fixed): (Weighted, Weighted) =
+                active.iter().partition(|e| {
+                    self.timing
+                        .moving_fraction(e.0, &splines, &peak_at)
+                        .is_some()
+                });
+            if !fixed.is_empty() {
+                let local: Vec<usize> = fixed.iter().map(|e| e.0).collect();
+                let values = self.second(x, &vars, |val| {
+                    let c = self.segment_rows(i, &local, &peak_at, val, None);
+                    c.iter()
+                        .zip(&fixed)
+                        .fold(Dual::cst(0.0), |sum, (c, e)| sum + *c * Dual::cst(e.1))
+                });
+                blocks.push(HessianBlock {
+                    vars: vars.clone(),
+                    values,
+                });
+            }
+            for &(r, lambda) in &moving {
+                let s = self.timing.moving_fraction(r, &splines, &peak_at);
+                let (full, slope) = self.second_moving(x, &vars, s, |val, s| {
+                    self.segment_rows(i, &[r], &peak_at, val, s)[0] * Dual::cst(lambda)
+                });
+                let p = vars.len();
+                let fss = full[(p, p)];
+                let stationary = s.is_some_and(|s| s > 0.0 && s < 1.0)
+                    && fss != 0.0
+                    && slope.abs() <= STATIONARY_TOL * (1.0 + fss.abs());
+                let mut values = full.view((0, 0), (p, p)).into_owned();
+                if stationary {
+                    let fxs = full.view((0, p), (p, 1)).into_owned();
+                    values -= &fxs * fxs.transpose() / fss;
+                }
+                blocks.push(HessianBlock {
+                    vars: vars.clone(),
+                    values,
+                });
+            }
+        }
+        Some(blocks)
+    }
+
+    fn step_floors(&self) -> Option<Vec<f64>> {
+        Some(self.floors.clone())
+    }
+}
