@@ -16,7 +16,8 @@ pub const MAX_MESH_BYTES: u64 = 64 << 20;
 /// Most joints of an arm.
 pub const MAX_JOINTS: usize = 16;
 
-/// Most via points of a path (the planner's cost grows faster than linearly in them).
+/// Most via points of a path (beyond it the planner does not converge within its time limit:
+/// docs/design-planning-at-scale.md).
 pub const MAX_POINTS: usize = 200;
 
 /// Largest |angle| of a via point or an initial offset (rad): about 160 turns.

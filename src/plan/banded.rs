@@ -48,8 +48,7 @@ pub struct BandedProblem<'a> {
     velocity_scale: Vec<f64>,
     /// The inequality rows of each segment (indices into the timing problem's rows).
     by_segment: Vec<Vec<usize>>,
-    /// Step floors: `h_min` for intervals, each joint's largest |M| at the start for its
-    /// accelerations.
+    /// Step floors: `h_min` for intervals, none (infinite) for accelerations.
     floors: Vec<f64>,
 }
 
@@ -63,20 +62,19 @@ impl<'a> BandedProblem<'a> {
         let segments = h.len();
         let mut x = h.to_vec();
         let mut floors = vec![problem.min_interval; segments];
-        let mut largest_m = vec![0.0_f64; joints];
         let mut largest_v = vec![0.0_f64; joints];
         for k in 1..segments {
             for j in 0..joints {
                 let spline = splines.joint(j);
                 let m = spline.knot_accelerations()[k];
                 x.push(m);
-                largest_m[j] = largest_m[j].max(m.abs());
                 largest_v[j] = largest_v[j].max(spline.state(k, 0.0).v.abs());
             }
         }
-        for _ in 1..segments {
-            floors.extend(largest_m.iter().map(|m| m.max(f64::MIN_POSITIVE.sqrt())));
-        }
+        // The accelerations' steps are unbounded: the continuity equations hold them to the
+        // intervals' (bounding them too cost 11 % more time at 100 points, 2R, for no fewer
+        // iterations).
+        floors.resize(segments + (segments - 1) * joints, f64::INFINITY);
         let velocity_scale = (0..joints)
             .map(|j| {
                 problem
@@ -419,12 +417,11 @@ impl Nlp for BandedProblem<'_> {
             // Rows at fixed places in one pass; a row that follows a moving point with its
             // fraction as one more variable, eliminated: at a stationary fraction s*(x) the
             // row's curvature is f_xx - f_xs f_sx / f_ss (implicit function theorem).
-            let (moving, fixed): (Weighted, Weighted) =
-                active.iter().partition(|e| {
-                    self.timing
-                        .moving_fraction(e.0, &splines, &peak_at)
-                        .is_some()
-                });
+            let (moving, fixed): (Weighted, Weighted) = active.iter().partition(|e| {
+                self.timing
+                    .moving_fraction(e.0, &splines, &peak_at)
+                    .is_some()
+            });
             if !fixed.is_empty() {
                 let local: Vec<usize> = fixed.iter().map(|e| e.0).collect();
                 let values = self.second(x, &vars, |val| {

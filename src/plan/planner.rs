@@ -21,6 +21,7 @@
 //! 5. The polished plan is re-checked by [`verify()`](crate::plan::verify()): exact kinematic
 //!    maxima, torque on [`crate::tolerance::DENSE_SAMPLES_PER_SEGMENT`] points per segment.
 
+use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 use nalgebra::{DMatrix, DVector};
@@ -33,7 +34,9 @@ use crate::plan::settings::{Formulation, PlanSettings};
 use crate::plan::spline::SplineError;
 use crate::plan::splines::Splines;
 use crate::plan::sqp::{self, KktResiduals, SqpSettings, SqpStatus};
-use crate::plan::timing::{PositionPoint, Sample, TimingProblem, TrackedPeak, VelocityPoint};
+use crate::plan::timing::{
+    PositionPoint, RowKey, Sample, TimingProblem, TrackedPeak, VelocityPoint,
+};
 use crate::problem::Problem;
 use crate::tolerance::{
     KKT_TOL, LIMIT_REL_TOL, PLAN_FEASIBILITY_TOL, START_SAMPLES_PER_SEGMENT, START_TORQUE_MARGIN,
@@ -112,6 +115,9 @@ pub struct StartReport {
     /// Torque maxima that only the re-check found (between the refinement grid's points, by
     /// dense sampling or by the interval bisection) and that were given rows: usually none.
     pub recheck_peaks: usize,
+    /// SQP solves of this start the banded formulation stalled in and the dense one finished
+    /// (see [`crate::plan::settings::Formulation::Auto`]).
+    pub dense_fallbacks: usize,
     /// Whether the start was polished to the full tolerance; an unpolished start was only
     /// explored (KKT and feasibility to 1e-6, base torque grid), and its T is known to that
     /// accuracy: within 1e-5 of the chosen plan's it counts as the same optimum.
@@ -511,6 +517,8 @@ struct Run {
     /// Position rows added where the position passed a limit inside a segment.
     position_points: Vec<PositionPoint>,
     hessian: Option<DMatrix<f64>>,
+    /// The banded formulation's last multipliers: continuity rows by index, limit rows by key.
+    multipliers: Option<(Vec<f64>, HashMap<RowKey, f64>)>,
     /// The re-check of the last converged point that no grid faulted, and its intervals: the
     /// plan's own verification when this start is chosen (not paid twice).
     verified: Option<(Vec<f64>, Verification)>,
@@ -542,6 +550,7 @@ impl Run {
                 kkt: None,
                 torque_samples: 0,
                 recheck_peaks: 0,
+                dense_fallbacks: 0,
                 polished: false,
                 intervals: None,
             },
@@ -551,6 +560,7 @@ impl Run {
             velocity_points: Vec::new(),
             position_points: Vec::new(),
             hessian: None,
+            multipliers: None,
             verified: None,
         }
     }
@@ -566,18 +576,56 @@ impl Run {
         let problem = TimingProblem::new(ctx.problem, self.samples.clone(), self.peaks.clone())
             .with_velocity_points(&self.velocity_points)
             .with_position_points(&self.position_points);
-        let banded = match ctx.settings.formulation {
-            Formulation::Dense => None,
+        let banded = match ctx.settings.formulation_for(ctx.problem.points.len()) {
             Formulation::Banded => BandedProblem::new(&problem, &x),
+            _ => None,
         };
         let result = match banded {
             Some((banded, x0)) => {
-                let mut result = sqp::solve(&banded, &x0, None, settings);
+                // The last round's multipliers, row by row, start this round's Hessian.
+                let ne = banded.num_equalities();
+                let warm = self.multipliers.as_ref().map(|(equalities, rows)| {
+                    let mut m = equalities.clone();
+                    m.resize(ne, 0.0);
+                    m.extend(
+                        problem
+                            .rows
+                            .iter()
+                            .map(|r| rows.get(&r.key()).copied().unwrap_or(0.0)),
+                    );
+                    m
+                });
+                let mut result = sqp::solve_warm(&banded, &x0, None, warm.as_deref(), settings);
                 result.x.truncate(x.len());
-                result
+                if result.multipliers.len() == ne + problem.rows.len() {
+                    let rows = problem
+                        .rows
+                        .iter()
+                        .zip(&result.multipliers[ne..])
+                        .filter(|e| *e.1 != 0.0)
+                        .map(|(r, &m)| (r.key(), m))
+                        .collect();
+                    self.multipliers = Some((result.multipliers[..ne].to_vec(), rows));
+                }
+                match result.status {
+                    // A solve the banded formulation stalls in (its interior-point subproblems
+                    // end short of the feasibility tolerance at some degenerate optima) is
+                    // solved again by the dense one, from the same start.
+                    SqpStatus::Stalled | SqpStatus::MaxIterations => {
+                        self.report.dense_fallbacks += 1;
+                        sqp::solve(&problem, &x, Some(hessian), settings)
+                    }
+                    _ => result,
+                }
             }
             None => sqp::solve(&problem, &x, Some(hessian), settings),
         };
+        if settings.trace {
+            eprintln!(
+                "solve: {} iterations, {} subproblems, largest {:?}, {:?}",
+                result.iterations, result.qp_solves, result.largest_qp, result.status
+            );
+        }
         let r = &mut self.report;
         r.rounds += 1;
         r.iterations += result.iterations;
@@ -860,7 +908,7 @@ fn held_over_limit(problem: &Problem, k: usize) -> Vec<(usize, f64, f64)> {
         .collect()
 }
 
-/// Interval shapes to start from: (name, shape), `settings.starts` of them.
+/// Interval shapes to start from: (name, shape), [`PlanSettings::starts_for`] of them.
 fn start_shapes(problem: &Problem, settings: &PlanSettings) -> Vec<(String, Vec<f64>)> {
     let points = &problem.points;
     let m = points.len();
@@ -891,11 +939,12 @@ fn start_shapes(problem: &Problem, settings: &PlanSettings) -> Vec<(String, Vec<
         chord.extend([2.0 * pair[m - 2] / 3.0, pair[m - 2] / 3.0]);
     }
     let mut shapes = vec![("chord".to_string(), chord.clone())];
-    if settings.starts > 1 {
+    let starts = settings.starts_for(m);
+    if starts > 1 {
         shapes.push(("uniform".to_string(), vec![1.0; m + 1]));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
-    for k in 2..settings.starts {
+    for k in 2..starts {
         let shape = chord
             .iter()
             .map(|h| h * rng.random_range(-1.0f64..1.0).exp())

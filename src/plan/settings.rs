@@ -18,9 +18,14 @@ pub enum Objective {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Formulation {
+    /// Dense for paths of up to [`LONG_PATH_POINTS`] points, banded beyond (measured on the
+    /// bench's paths: dense is as fast or faster up to about 20 points, and the banded
+    /// formulation stalled in a refinement round on one 20-point path; banded is 2x faster at
+    /// 30 points and 20-30x at 100).
+    #[default]
+    Auto,
     /// Over the intervals only, the spline solved inside every evaluation: a dense Jacobian
     /// and a dense BFGS model ([`crate::plan::TimingProblem`]).
-    #[default]
     Dense,
     /// Over intervals and knot accelerations, continuity as equalities: sparse Jacobian and
     /// exact block Hessian ([`crate::plan::banded::BandedProblem`]).
@@ -36,8 +41,10 @@ pub struct PlanSettings {
     pub objective: Objective,
     /// Smallest allowed interval between knots, s (default 0.01).
     pub min_interval: f64,
-    /// Number of starting points of the optimisation; the best converged plan wins (default 4).
-    pub starts: usize,
+    /// Number of starting points of the optimisation; the best converged plan wins (default:
+    /// [`DEFAULT_STARTS`] for paths of up to [`LONG_PATH_POINTS`] points, one beyond, see
+    /// [`PlanSettings::starts_for`]).
+    pub starts: Option<usize>,
     /// Seed of the random starts (default 0).
     pub seed: u64,
     /// SQP iteration limit per start and refinement round (default 200).
@@ -63,7 +70,7 @@ pub struct PlanSettings {
     /// rounds a plan takes, not whether its torque holds (tests coarsen it to show that).
     #[serde(skip)]
     pub refine_samples: usize,
-    /// The formulation the SQP solves (default dense; not a scenario key yet).
+    /// The formulation the SQP solves (default [`Formulation::Auto`]; not a scenario key).
     #[serde(skip)]
     pub formulation: Formulation,
 }
@@ -73,7 +80,7 @@ impl Default for PlanSettings {
         Self {
             objective: Objective::Time,
             min_interval: 0.01,
-            starts: 4,
+            starts: None,
             seed: 0,
             max_iterations: 200,
             torque_samples: 4,
@@ -82,18 +89,44 @@ impl Default for PlanSettings {
             time_limit: 20.0,
             trace: false,
             refine_samples: 128,
-            formulation: Formulation::Dense,
+            formulation: Formulation::Auto,
         }
     }
 }
 
+/// Starts of a path of up to [`LONG_PATH_POINTS`] points when `starts` is not set.
+pub const DEFAULT_STARTS: usize = 4;
+/// Paths longer than this (points) are planned from one start when `starts` is not set (on
+/// them the bench's starts explore to the same optimum, within 1e-7 relative, and each costs
+/// as much as the polish), and in the banded formulation ([`Formulation::Auto`]).
+pub const LONG_PATH_POINTS: usize = 30;
+
 impl PlanSettings {
+    /// The number of starts for a path of `num_points` points.
+    pub fn starts_for(&self, num_points: usize) -> usize {
+        self.starts.unwrap_or(if num_points <= LONG_PATH_POINTS {
+            DEFAULT_STARTS
+        } else {
+            1
+        })
+    }
+
+    /// The formulation for a path of `num_points` points.
+    pub fn formulation_for(&self, num_points: usize) -> Formulation {
+        match self.formulation {
+            Formulation::Auto if num_points > LONG_PATH_POINTS => Formulation::Banded,
+            Formulation::Auto => Formulation::Dense,
+            f => f,
+        }
+    }
     /// Checks every field against its range ([`crate::bounds`]); `num_points` via points need
     /// `num_points + 1` fixed intervals.
     pub fn validate(&self, num_points: usize) -> Result<(), FieldError> {
         let [lo, hi] = bounds::INTERVAL_RANGE;
         in_range("min_interval", self.min_interval, lo, hi, "s")?;
-        count("starts", self.starts, bounds::MAX_STARTS)?;
+        if let Some(starts) = self.starts {
+            count("starts", starts, bounds::MAX_STARTS)?;
+        }
         count(
             "max_iterations",
             self.max_iterations,

@@ -88,6 +88,27 @@ pub struct Row {
     pub limit: f64,
 }
 
+impl Row {
+    /// A key that names the row across timing problems of one path (rows are rebuilt when
+    /// refinement adds some): what it bounds, where, and in which direction.
+    pub fn key(&self) -> RowKey {
+        let (tag, payload) = match self.kind {
+            RowKind::KnotVelocity => (0, 0),
+            RowKind::PeakVelocity => (1, 0),
+            RowKind::VelocitySample { s } => (2, s.to_bits()),
+            RowKind::KnotAcceleration => (3, 0),
+            RowKind::Jerk => (4, 0),
+            RowKind::Torque { sample } => (5, sample as u64),
+            RowKind::TorquePeak { peak } => (6, peak as u64),
+            RowKind::Position { s, .. } => (7, s.map_or(u64::MAX, f64::to_bits)),
+        };
+        (self.segment, self.joint, self.sign > 0.0, tag, payload)
+    }
+}
+
+/// See [`Row::key`]: segment, joint, sign, kind and its parameter.
+pub type RowKey = (usize, usize, bool, u8, u64);
+
 /// A torque sample point: segment and fraction.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sample {
