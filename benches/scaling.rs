@@ -124,14 +124,14 @@ fn draw(out: &Path, series: &[(usize, Vec<Run>)]) -> Result<(), Box<dyn std::err
     chart
         .configure_mesh()
         .x_desc("via points")
-        .y_desc("plan time (s), 4 starts, one thread")
+        .y_desc("plan time (s), one thread: 4 starts to 30 points, 1 beyond")
         .draw()?;
-    // The targets of 2R: 50 ms at 100 points, 1 s at 1000.
+    // The targets of 2R (issue 23): 100 ms at 100 points, 2 s at 1000.
     chart
         .draw_series(
-            [(100.0, 0.05), (1000.0, 1.0)].map(|p| Cross::new(p, 6, BLACK.stroke_width(2))),
+            [(100.0, 0.1), (1000.0, 2.0)].map(|p| Cross::new(p, 6, BLACK.stroke_width(2))),
         )?
-        .label("2R targets: 50 ms at 100 points, 1 s at 1000")
+        .label("2R targets: 100 ms at 100 points, 2 s at 1000")
         .legend(|(x, y)| Cross::new((x + 10, y), 5, BLACK));
     for (k, (joints, runs)) in series.iter().enumerate() {
         let color = Palette99::pick(k).to_rgba();

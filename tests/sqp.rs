@@ -294,6 +294,18 @@ fn hock_schittkowski_28_linear_equality() {
     }
 }
 
+/// The published solution of HS71: x = (1, 4.7429994, 3.8211503, 1.3794082), f = 17.0140173.
+fn assert_hs71_solution(r: &sqp::SqpReport) {
+    assert_converged(r);
+    assert!(
+        (r.objective - 17.014_017_3).abs() <= PUBLISHED_TOL * 17.0,
+        "{r:?}"
+    );
+    for (x, want) in r.x.iter().zip([1.0, 4.742_999_4, 3.821_150_3, 1.379_408_2]) {
+        assert!((x - want).abs() <= PUBLISHED_TOL * 5.0, "{:?}", r.x);
+    }
+}
+
 /// Hock-Schittkowski 71 (see `hock_schittkowski_71_equality_inequality_and_bounds`).
 fn hs71() -> Problem {
     Problem {
@@ -347,14 +359,7 @@ fn hock_schittkowski_71_equality_inequality_and_bounds() {
     // 1.3794082), f = 17.0140173.
     let p = hs71();
     let r = solve(&p, &[1.0, 5.0, 5.0, 1.0]);
-    assert_converged(&r);
-    assert!(
-        (r.objective - 17.014_017_3).abs() <= PUBLISHED_TOL * 17.0,
-        "{r:?}"
-    );
-    for (x, want) in r.x.iter().zip([1.0, 4.742_999_4, 3.821_150_3, 1.379_408_2]) {
-        assert!((x - want).abs() <= PUBLISHED_TOL * 5.0, "{:?}", r.x);
-    }
+    assert_hs71_solution(&r);
 }
 
 #[test]
@@ -546,14 +551,7 @@ fn exact_hessian_mode_on_hock_schittkowski_71() {
         }),
     };
     let r = solve_exact(&p, &[1.0, 5.0, 5.0, 1.0]);
-    assert_converged(&r);
-    assert!(
-        (r.objective - 17.014_017_3).abs() <= PUBLISHED_TOL * 17.0,
-        "{r:?}"
-    );
-    for (x, want) in r.x.iter().zip([1.0, 4.742_999_4, 3.821_150_3, 1.379_408_2]) {
-        assert!((x - want).abs() <= PUBLISHED_TOL * 5.0, "{:?}", r.x);
-    }
+    assert_hs71_solution(&r);
 }
 
 fn solve_exact(p: &Exact, x0: &[f64]) -> sqp::SqpReport {

@@ -1004,31 +1004,23 @@ impl Subproblem<'_> {
         let mut b = Vec::with_capacity(m + mirrored + 2 * n + 1);
         // Entries below rounding level of their row stay out of the subproblem: they add no
         // information but fill the factorisation (see `QP_JACOBIAN_DROP`).
-        let kept = |r: usize| {
+        // Row `r` of the Jacobian, times `sign`, as row `at` of the constraint matrix.
+        let row = |r: usize, at: usize, sign: f64| {
             let floor = QP_JACOBIAN_DROP * jac[r].iter().fold(0.0_f64, |a, e| a.max(e.1.abs()));
-            move |v: f64| v.abs() > floor
+            jac[r]
+                .iter()
+                .filter(move |e| e.1.abs() > floor)
+                .map(move |&(col, v)| (at, col, sign * v))
         };
         for r in 0..m {
-            let keep = kept(r);
-            triplets.extend(
-                jac[r]
-                    .iter()
-                    .filter(|e| keep(e.1))
-                    .map(|&(col, v)| (r, col, v)),
-            );
+            triplets.extend(row(r, r, 1.0));
             if elastic.is_some() {
                 triplets.push((r, n, -1.0));
             }
             b.push(rhs[r]);
         }
         for r in 0..mirrored {
-            let keep = kept(r);
-            triplets.extend(
-                jac[r]
-                    .iter()
-                    .filter(|e| keep(e.1))
-                    .map(|&(col, v)| (m + r, col, -v)),
-            );
+            triplets.extend(row(r, m + r, -1.0));
             triplets.push((m + r, n, -1.0));
             b.push(-rhs[r]);
         }

@@ -1,0 +1,189 @@
+//! The banded formulation (`armcheck::plan::banded`): the same optima as the dense one, the
+//! default on long paths, and sparse end to end (its subproblems grow linearly, nothing of
+//! size n x n is formed). Its derivatives against finite differences: `tests/gradients.rs`.
+
+#[path = "../benches/scale/mod.rs"]
+#[allow(dead_code)]
+mod scale;
+
+use std::path::Path;
+
+use armcheck::plan::banded::BandedProblem;
+use armcheck::plan::settings::Formulation;
+use armcheck::plan::sqp::{self, Nlp, SqpSettings};
+use armcheck::plan::{self, PlanStatus, Sample, TimingProblem};
+use armcheck::problem::Problem;
+use armcheck::scenario::{self, Scenario};
+
+/// Two converged plans of one problem are the same optimum when their T agree to this
+/// (relative; both are KKT points to 1e-9).
+const SAME_OPTIMUM_REL: f64 = 1e-9;
+
+fn load(name: &str) -> Scenario {
+    scenario::load(Path::new(&format!("scenarios/{name}.toml"))).expect("shipped scenario loads")
+}
+
+fn planned(sc: &Scenario, formulation: Formulation) -> plan::Plan {
+    let mut sc = sc.clone();
+    sc.plan.formulation = formulation;
+    let p = plan::plan(&sc).expect("plans");
+    assert_eq!(
+        p.status,
+        PlanStatus::Converged,
+        "{formulation:?}: {:?}",
+        p.diagnosis
+    );
+    assert!(
+        p.verification.violations.is_empty(),
+        "{formulation:?}: {:?}",
+        p.verification.violations
+    );
+    p
+}
+
+fn assert_same_optimum(what: &str, a: &plan::Plan, b: &plan::Plan) {
+    let (ta, tb) = (a.total_time(), b.total_time());
+    assert!(
+        (ta - tb).abs() <= SAME_OPTIMUM_REL * ta,
+        "{what}: T {ta} (dense) vs {tb} (banded)"
+    );
+}
+
+#[test]
+fn the_banded_formulation_reaches_the_dense_optima_on_the_shipped_problems() {
+    // 2R and 3R with every limit kind, gravity, torque headroom, position limits, and a
+    // spatial 6-joint URDF arm.
+    for name in [
+        "p1-2r-three-points",
+        "p1-2r-three-points-point-mass",
+        "p2-2r-ten-points",
+        "p2-2r-ten-points-headroom",
+        "p3-3r-circle",
+        "p3-3r-circle-position-limit",
+        "puma560-five-points",
+    ] {
+        let sc = load(name);
+        let dense = planned(&sc, Formulation::Dense);
+        let banded = planned(&sc, Formulation::Banded);
+        assert_same_optimum(name, &dense, &banded);
+    }
+}
+
+#[test]
+fn a_long_path_is_planned_banded_from_one_start_by_default_to_the_dense_optimum() {
+    // The bench's generated 2R path of 40 points, all four limit kinds: the default settings
+    // (over 30 points: the banded formulation, one start) against the dense formulation from
+    // the same single start.
+    let text = scale::path_scenario(2, 40, 1);
+    let sc = scenario::parse(&text, Path::new("path-2r-40.toml")).expect("generated scenario");
+    assert_eq!(
+        sc.plan.starts, None,
+        "the generator leaves the starts to the default"
+    );
+    let default = planned(&sc, sc.plan.formulation);
+    assert_eq!(default.starts.len(), 1, "one start beyond 30 points");
+    assert_eq!(default.starts[0].dense_fallbacks, 0);
+    let dense = planned(&sc, Formulation::Dense);
+    assert_same_optimum("2R, 40 points", &dense, &default);
+}
+
+/// Largest number of variables one segment's rows depend on, 2R: its interval, two knots'
+/// accelerations of two joints, and `h_0` or `h_{S-1}` through a virtual knot.
+const SEGMENT_VARS_2R: usize = 6;
+/// Continuity rows depend on two intervals, three accelerations of one joint and, through a
+/// virtual knot, one more interval.
+const CONTINUITY_VARS: usize = 6;
+
+#[test]
+fn the_banded_subproblems_stay_sparse_at_a_thousand_points() {
+    // A 2R path of 1000 points (past the scenario bound: built as a problem directly), all
+    // four limit kinds, three SQP iterations: every Jacobian row and Hessian block is local,
+    // and the subproblems' matrices hold a few entries per variable and row, where one dense
+    // n x n matrix would hold 9 million.
+    let limits = "velocity = [1.0, 1.0]\nacceleration = [4.0, 4.0]\njerk = [40.0, 40.0]\ntorque = [900.0, 400.0]\n";
+    let small = scenario::parse(
+        &scale::scenario_text(2, 10, 1, limits),
+        Path::new("path-2r-10.toml"),
+    )
+    .expect("generated scenario");
+    let long: toml::Value =
+        toml::from_str(&scale::scenario_text(2, 1000, 1, limits)).expect("generated TOML");
+    let points: Vec<Vec<f64>> = long["path"]["points"]
+        .as_array()
+        .expect("points")
+        .iter()
+        .map(|p| {
+            p.as_array()
+                .expect("a point")
+                .iter()
+                .map(|v| v.as_float().expect("an angle"))
+                .collect()
+        })
+        .collect();
+    assert_eq!(points.len(), 1000);
+    let base = small.problem();
+    let problem = Problem::new(
+        base.arm.clone(),
+        points,
+        base.user_limits.clone(),
+        vec![],
+        0.0,
+        base.min_interval,
+    );
+    let segments = problem.num_intervals();
+    let samples: Vec<Sample> = (0..segments)
+        .flat_map(|segment| {
+            (1..4).map(move |k| Sample {
+                segment,
+                s: k as f64 / 4.0,
+            })
+        })
+        .collect();
+    let timing = TimingProblem::new(&problem, samples, vec![]);
+    let h = vec![0.8; segments];
+    let (banded, x) = BandedProblem::new(&timing, &h).expect("a spline");
+    let n = banded.num_vars();
+    assert_eq!(n, segments + (segments - 1) * 2);
+
+    let c = banded.constraints(&x);
+    let all: Vec<usize> = (0..c.len()).collect();
+    let jac = banded.jacobian(&x, &all);
+    let ne = banded.num_equalities();
+    for (r, row) in jac.iter().enumerate() {
+        let bound = if r < ne {
+            CONTINUITY_VARS
+        } else {
+            SEGMENT_VARS_2R
+        };
+        assert!(row.len() <= bound, "row {r}: {} entries", row.len());
+    }
+    let multipliers = vec![1.0; c.len()];
+    let blocks = banded
+        .lagrangian_hessian(&x, &multipliers)
+        .expect("an exact Hessian");
+    assert!(blocks.iter().all(|b| b.vars.len() <= SEGMENT_VARS_2R));
+
+    let settings = SqpSettings {
+        max_iterations: 3,
+        step_floor: problem.min_interval,
+        ..SqpSettings::default()
+    };
+    let report = sqp::solve(&banded, &x, None, &settings);
+    assert!(report.hessian.is_none(), "no dense quasi-Newton model");
+    let qp = report.largest_qp;
+    assert_eq!(qp.vars, n);
+    // Block-banded upper triangle: a segment's block (at most 6 variables, 21 entries) and a
+    // continuity block (6, 21) per segment, overlapping, plus the diagonal: under 15 per
+    // variable; a constraint row has at most 6 entries, a bound row 1.
+    assert!(
+        qp.hessian_entries <= 15 * n,
+        "{} Hessian entries for {n} variables",
+        qp.hessian_entries
+    );
+    assert!(
+        qp.constraint_entries <= SEGMENT_VARS_2R * qp.rows,
+        "{} constraint entries in {} rows",
+        qp.constraint_entries,
+        qp.rows
+    );
+}
