@@ -1,47 +1,59 @@
-//! Plans scenario files with both formulations of the timing problem and prints, for each,
-//! the plan time, T, SQP iterations, status and the largest subproblem:
-//! `cargo run --release --example formulations -- [--dense | --banded] FILE.toml...` (a flag
-//! plans with that one only).
+//! Plans scenario files with both formulations of the timing problem, the banded one by both
+//! solvers, and prints for each the plan time, T, iterations and status:
+//! `cargo run --release --example formulations -- [--dense | --banded | --sqp | --interior]
+//! FILE.toml...` (flags choose which: `--banded` the default solver, the SQP with the
+//! interior-point solver where it stalls; `--sqp` the SQP alone; `--interior` the
+//! interior-point solver first).
 
 use std::path::Path;
 use std::time::Instant;
 
-use armcheck::plan::settings::Formulation;
+use armcheck::plan::settings::{Formulation, Solver};
 use armcheck::{plan, scenario};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let only: Vec<Formulation> = args
+    let ways = [
+        ("--dense", Formulation::Dense, Solver::Sqp),
+        ("--banded", Formulation::Banded, Solver::Auto),
+        ("--sqp", Formulation::Banded, Solver::Sqp),
+        ("--interior", Formulation::Banded, Solver::Interior),
+    ];
+    let only: Vec<&str> = args
         .iter()
-        .filter_map(|a| match a.as_str() {
-            "--dense" => Some(Formulation::Dense),
-            "--banded" => Some(Formulation::Banded),
-            _ => None,
-        })
+        .filter(|a| a.starts_with("--"))
+        .map(String::as_str)
         .collect();
     for file in args.iter().filter(|a| !a.starts_with("--")) {
         let path = Path::new(&file);
         let text = std::fs::read_to_string(path).expect("read the scenario");
         let mut sc = scenario::parse(&text, path).expect("a valid scenario");
         println!("{file}:");
-        for formulation in [Formulation::Dense, Formulation::Banded] {
-            if !only.is_empty() && !only.contains(&formulation) {
+        for (flag, formulation, solver) in ways {
+            if !only.is_empty() && !only.contains(&flag) {
                 continue;
             }
             sc.plan.formulation = formulation;
+            sc.plan.solver = solver;
             let clock = Instant::now();
             let p = plan::plan(&sc).expect("plans");
             let ms = clock.elapsed().as_secs_f64() * 1e3;
             println!(
-                "  {formulation:?}: {ms:9.1} ms, T = {:.12} s, {} iterations, {}",
+                "  {formulation:?} by {solver:?}: {ms:9.1} ms, T = {:.12} s, {} iterations, {}",
                 p.total_time(),
                 p.iterations,
                 p.status.name()
             );
             for s in &p.starts {
                 println!(
-                    "      start {}: {} iterations, {} rounds, {} dense fallbacks, polished {}",
-                    s.shape, s.iterations, s.rounds, s.dense_fallbacks, s.polished
+                    "      start {}: {} iterations, {} rounds, {} interior rescues, {} dense / {} SQP fallbacks, polished {}",
+                    s.shape,
+                    s.iterations,
+                    s.rounds,
+                    s.interior_rescues,
+                    s.dense_fallbacks,
+                    s.sqp_fallbacks,
+                    s.polished
                 );
             }
         }

@@ -1,6 +1,7 @@
-//! The banded formulation (`armcheck::plan::banded`): the same optima as the dense one, the
-//! default on long paths, and sparse end to end (its subproblems grow linearly, nothing of
-//! size n x n is formed). Its derivatives against finite differences: `tests/gradients.rs`.
+//! The banded formulation (`armcheck::plan::banded`): the same optima as the dense one, by the
+//! SQP and by the interior-point solver, the default on long paths, and sparse end to end (its
+//! subproblems and KKT systems grow linearly, nothing of size n x n is formed). Its
+//! derivatives against finite differences: `tests/gradients.rs`.
 
 #[path = "../benches/scale/mod.rs"]
 #[allow(dead_code)]
@@ -9,7 +10,8 @@ mod scale;
 use std::path::Path;
 
 use armcheck::plan::banded::BandedProblem;
-use armcheck::plan::settings::Formulation;
+use armcheck::plan::interior::{self, InteriorSettings};
+use armcheck::plan::settings::{Formulation, Solver};
 use armcheck::plan::sqp::{self, Nlp, SqpSettings};
 use armcheck::plan::{self, PlanStatus, Sample, TimingProblem};
 use armcheck::problem::Problem;
@@ -24,8 +26,13 @@ fn load(name: &str) -> Scenario {
 }
 
 fn planned(sc: &Scenario, formulation: Formulation) -> plan::Plan {
+    planned_by(sc, formulation, Solver::Auto)
+}
+
+fn planned_by(sc: &Scenario, formulation: Formulation, solver: Solver) -> plan::Plan {
     let mut sc = sc.clone();
     sc.plan.formulation = formulation;
+    sc.plan.solver = solver;
     let p = plan::plan(&sc).expect("plans");
     assert_eq!(
         p.status,
@@ -70,6 +77,29 @@ fn the_banded_formulation_reaches_the_dense_optima_on_the_shipped_problems() {
 }
 
 #[test]
+fn the_interior_point_solver_reaches_the_dense_optima_on_the_shipped_problems() {
+    // The banded formulation by the interior-point solver first (`Solver::Interior`): every
+    // solve of the chosen start its own, none handed to the SQP. (Not P3 with its position
+    // limit: a refinement round there, with a row at a moving position extremum, is handed to
+    // the SQP, as rounds with moving velocity peaks are on long paths:
+    // `docs/design-planning-at-scale.md`.)
+    for name in [
+        "p1-2r-three-points",
+        "p1-2r-three-points-point-mass",
+        "p2-2r-ten-points",
+        "p2-2r-ten-points-headroom",
+        "p3-3r-circle",
+    ] {
+        let sc = load(name);
+        let dense = planned(&sc, Formulation::Dense);
+        let interior = planned_by(&sc, Formulation::Banded, Solver::Interior);
+        let chosen = &interior.starts[interior.chosen_start.expect("a chosen start")];
+        assert_eq!(chosen.sqp_fallbacks, 0, "{name}: {chosen:?}");
+        assert_same_optimum(name, &dense, &interior);
+    }
+}
+
+#[test]
 fn a_long_path_is_planned_banded_from_one_start_by_default_to_the_dense_optimum() {
     // The bench's generated 2R path of 40 points, all four limit kinds: the default settings
     // (over 30 points: the banded formulation, one start) against the dense formulation from
@@ -83,6 +113,10 @@ fn a_long_path_is_planned_banded_from_one_start_by_default_to_the_dense_optimum(
     let default = planned(&sc, sc.plan.formulation);
     assert_eq!(default.starts.len(), 1, "one start beyond 30 points");
     assert_eq!(default.starts[0].dense_fallbacks, 0);
+    assert_eq!(
+        default.starts[0].interior_rescues, 0,
+        "the SQP converges here"
+    );
     let dense = planned(&sc, Formulation::Dense);
     assert_same_optimum("2R, 40 points", &dense, &default);
 }
@@ -185,5 +219,30 @@ fn the_banded_subproblems_stay_sparse_at_a_thousand_points() {
         "{} constraint entries in {} rows",
         qp.constraint_entries,
         qp.rows
+    );
+
+    // The interior-point solver's KKT systems (every row, each with its slack): the same
+    // block-banded Hessian, a few Jacobian entries per row.
+    let ip = InteriorSettings {
+        max_iterations: 3,
+        ..InteriorSettings::default()
+    };
+    let report = interior::solve(&banded, &x, None, &ip);
+    assert!(
+        report.hessian.is_none() && report.iterations > 0,
+        "{report:?}"
+    );
+    let kkt = report.largest_qp;
+    assert_eq!((kkt.vars, kkt.rows), (n, c.len()));
+    assert!(
+        kkt.hessian_entries <= 15 * n,
+        "{} Hessian entries for {n} variables",
+        kkt.hessian_entries
+    );
+    assert!(
+        kkt.constraint_entries <= SEGMENT_VARS_2R * kkt.rows,
+        "{} constraint entries in {} rows",
+        kkt.constraint_entries,
+        kkt.rows
     );
 }

@@ -1,5 +1,7 @@
-//! The generic SQP on textbook problems with known solutions (it knows nothing of arms).
+//! The generic SQP and the interior-point solver on textbook problems with known solutions
+//! (they know nothing of arms).
 
+use armcheck::plan::interior::{self, InteriorSettings};
 use armcheck::plan::sqp::{self, Nlp, SqpSettings, SqpStatus};
 use nalgebra::{DMatrix, DVector};
 
@@ -517,11 +519,10 @@ fn exact_hessian_mode_is_newton_near_a_solution() {
 /// Iterations the exact-Hessian SQP may take from 1e-2 off a regular solution.
 const NEWTON_ITERATIONS: usize = 6;
 
-#[test]
-fn exact_hessian_mode_on_hock_schittkowski_71() {
-    // The problem of `hock_schittkowski_71_equality_inequality_and_bounds`, exact Hessian: f's
-    // and the two nonlinear constraints' (scaled as there), the bounds' rows are linear.
-    let p = Exact {
+/// The problem of `hock_schittkowski_71_equality_inequality_and_bounds`, exact Hessian: f's
+/// and the two nonlinear constraints' (scaled as there), the bounds' rows are linear.
+fn exact_hs71() -> Exact {
+    Exact {
         p: hs71(),
         hess: Box::new(|x, l| {
             let mut h = vec![vec![0.0; 4]; 4];
@@ -549,11 +550,148 @@ fn exact_hessian_mode_on_hock_schittkowski_71() {
             }
             h
         }),
-    };
+    }
+}
+
+#[test]
+fn exact_hessian_mode_on_hock_schittkowski_71() {
+    let p = exact_hs71();
     let r = solve_exact(&p, &[1.0, 5.0, 5.0, 1.0]);
     assert_hs71_solution(&r);
 }
 
 fn solve_exact(p: &Exact, x0: &[f64]) -> sqp::SqpReport {
     sqp::solve(p, x0, None, &SqpSettings::default())
+}
+
+fn solve_interior(p: &impl Nlp, x0: &[f64]) -> sqp::SqpReport {
+    interior::solve(p, x0, None, &InteriorSettings::default())
+}
+
+#[test]
+fn interior_point_on_rosenbrock_on_the_disk() {
+    // A non-convex objective (the inertia correction's case) from (-0.5, 0.5).
+    let r = solve_interior(&exact_rosenbrock_on_disk(), &[-0.5, 0.5]);
+    assert_converged(&r);
+    assert!(
+        (r.x[0] - 0.7864).abs() <= PUBLISHED_TOL && (r.x[1] - 0.6177).abs() <= PUBLISHED_TOL,
+        "{:?}",
+        r.x
+    );
+    assert!(r.multipliers[0] > 0.0);
+}
+
+#[test]
+fn interior_point_on_hock_schittkowski_71() {
+    // An equality, a nonlinear inequality, linear rows for the upper bounds and lower bounds
+    // on every variable, from a point on the upper bounds.
+    assert_hs71_solution(&solve_interior(&exact_hs71(), &[1.0, 5.0, 5.0, 1.0]));
+}
+
+#[test]
+fn interior_point_on_the_minimum_time_toy() {
+    // `minimum_time_toy_with_linear_objective` with its Hessian: λ diag(6/h1⁴, 6/h2⁴).
+    let p = Exact {
+        p: Problem {
+            n: 2,
+            equalities: 0,
+            lower: vec![0.1; 2],
+            f: Box::new(|x| x[0] + x[1]),
+            g: Box::new(|_| vec![1.0, 1.0]),
+            c: Box::new(|x| vec![1.0 / (x[0] * x[0]) + 1.0 / (x[1] * x[1]) - 1.0]),
+            jac: Box::new(|x| vec![vec![-2.0 / x[0].powi(3), -2.0 / x[1].powi(3)]]),
+        },
+        hess: Box::new(|x, l| {
+            vec![
+                vec![6.0 * l[0] / x[0].powi(4), 0.0],
+                vec![0.0, 6.0 * l[0] / x[1].powi(4)],
+            ]
+        }),
+    };
+    let r = solve_interior(&p, &[5.0, 3.0]);
+    assert_converged(&r);
+    let s = 2f64.sqrt();
+    assert!(
+        (r.x[0] - s).abs() <= EXACT_TOL && (r.x[1] - s).abs() <= EXACT_TOL,
+        "{:?}",
+        r.x
+    );
+}
+
+#[test]
+fn interior_point_on_dependent_active_constraints() {
+    // `dependent_active_constraints_converge` with its Hessian (Σ λ_i w_i 2I, w = 1, 1, 2):
+    // the active rows are dependent, which a barrier method handles without an active set.
+    let disk = |x: &[f64]| x[0] * x[0] + x[1] * x[1] - 2.0;
+    let p = Exact {
+        p: Problem {
+            n: 2,
+            equalities: 0,
+            lower: vec![f64::NEG_INFINITY; 2],
+            f: Box::new(|x| x[0] + x[1]),
+            g: Box::new(|_| vec![1.0, 1.0]),
+            c: Box::new(move |x| vec![disk(x), disk(x), 2.0 * disk(x)]),
+            jac: Box::new(|x| {
+                let row = vec![2.0 * x[0], 2.0 * x[1]];
+                vec![
+                    row.clone(),
+                    row.clone(),
+                    row.iter().map(|v| 2.0 * v).collect(),
+                ]
+            }),
+        },
+        hess: Box::new(|_, l| {
+            let d = 2.0 * (l[0] + l[1] + 2.0 * l[2]);
+            vec![vec![d, 0.0], vec![0.0, d]]
+        }),
+    };
+    for x0 in [[0.3, -1.6], [-1.4, 0.2], [1.0, 1.0]] {
+        let r = solve_interior(&p, &x0);
+        assert_converged(&r);
+        assert!(
+            (r.x[0] + 1.0).abs() <= EXACT_TOL && (r.x[1] + 1.0).abs() <= EXACT_TOL,
+            "from {x0:?}: {:?}",
+            r.x
+        );
+        let weighted = r.multipliers[0] + r.multipliers[1] + 2.0 * r.multipliers[2];
+        assert!((weighted - 0.5).abs() <= EXACT_TOL, "{:?}", r.multipliers);
+    }
+}
+
+#[test]
+fn interior_point_reports_what_it_cannot_solve() {
+    // Inconsistent constraints (x1 + x2 <= -1 with x >= 0): not converged, no panic, finite.
+    let inconsistent = Exact {
+        p: Problem {
+            n: 2,
+            equalities: 0,
+            lower: vec![0.0; 2],
+            f: Box::new(|x| x[0] + x[1]),
+            g: Box::new(|_| vec![1.0, 1.0]),
+            c: Box::new(|x| vec![x[0] + x[1] + 1.0]),
+            jac: Box::new(|_| vec![vec![1.0, 1.0]]),
+        },
+        hess: Box::new(|_, _| vec![vec![0.0; 2]; 2]),
+    };
+    let r = solve_interior(&inconsistent, &[1.0, 1.0]);
+    assert_ne!(r.status, SqpStatus::Converged, "{r:?}");
+    assert!(r.x.iter().all(|v| v.is_finite()), "{r:?}");
+    // No exact Hessian: the solver needs one, and says so by stopping at once.
+    let r = solve_interior(&rosenbrock_on_disk(), &[-0.5, 0.5]);
+    assert_eq!((r.status, r.iterations), (SqpStatus::Stalled, 0), "{r:?}");
+    // Constraints not finite at the start: stopped at once, not iterated on NaN.
+    let nan = Exact {
+        p: Problem {
+            n: 1,
+            equalities: 0,
+            lower: vec![f64::NEG_INFINITY],
+            f: Box::new(|x| x[0]),
+            g: Box::new(|_| vec![1.0]),
+            c: Box::new(|x| vec![x[0].sqrt() - 1.0]),
+            jac: Box::new(|x| vec![vec![0.5 / x[0].sqrt()]]),
+        },
+        hess: Box::new(|_, _| vec![vec![0.0]]),
+    };
+    let r = solve_interior(&nan, &[-1.0]);
+    assert_ne!(r.status, SqpStatus::Converged, "{r:?}");
 }

@@ -7,6 +7,7 @@
 //! [`verify()`] (exact maxima, dense torque, violations).
 
 pub mod banded;
+pub mod interior;
 pub mod planner;
 pub mod settings;
 pub mod spline;

@@ -30,12 +30,13 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::format;
 use crate::plan::banded::BandedProblem;
-use crate::plan::settings::{Formulation, PlanSettings};
+use crate::plan::interior::{self, InteriorSettings};
+use crate::plan::settings::{Formulation, PlanSettings, Solver};
 use crate::plan::spline::SplineError;
 use crate::plan::splines::Splines;
 use crate::plan::sqp::{self, KktResiduals, SqpSettings, SqpStatus};
 use crate::plan::timing::{
-    PositionPoint, RowKey, Sample, TimingProblem, TrackedPeak, VelocityPoint,
+    PositionPoint, RowKey, RowKind, Sample, TimingProblem, TrackedPeak, VelocityPoint,
 };
 use crate::problem::Problem;
 use crate::tolerance::{
@@ -118,6 +119,12 @@ pub struct StartReport {
     /// SQP solves of this start the banded formulation stalled in and the dense one finished
     /// (see [`crate::plan::settings::Formulation::Auto`]).
     pub dense_fallbacks: usize,
+    /// Solves of the banded formulation the SQP stalled in and the interior-point solver took
+    /// over (see [`crate::plan::settings::Solver::Auto`]).
+    pub interior_rescues: usize,
+    /// Solves of the banded formulation the interior-point solver stalled in and the SQP took
+    /// over (only with [`crate::plan::settings::Solver::Interior`]).
+    pub sqp_fallbacks: usize,
     /// Whether the start was polished to the full tolerance; an unpolished start was only
     /// explored (KKT and feasibility to 1e-6, base torque grid), and its T is known to that
     /// accuracy: within 1e-5 of the chosen plan's it counts as the same optimum.
@@ -498,6 +505,14 @@ fn explore_settings(ctx: &Context) -> SqpSettings {
     }
 }
 
+/// The interior-point solver's first barrier parameter when it continues from the last
+/// solve's point and multipliers (a refinement round, or polishing an explored start).
+/// Measured on the 2R 100- and 150-point paths and the shipped problems, interior-point
+/// solver first: 1e-8 and 1e-6 fail in the rounds that add rows (the new rows' violation
+/// against slacks of 1e-8 leaves steps of 1e-8 by the fraction-to-boundary rule), 1e-3 and
+/// 1e-4 stall in a later round, 1e-2 converges all, 0.1 (cold) takes 10-30 % more iterations.
+const WARM_BARRIER: f64 = 1e-2;
+
 /// Explored starts whose T are this close (relative) count as the same optimum.
 const SAME_OPTIMUM_REL: f64 = 1e-5;
 
@@ -551,6 +566,8 @@ impl Run {
                 torque_samples: 0,
                 recheck_peaks: 0,
                 dense_fallbacks: 0,
+                interior_rescues: 0,
+                sqp_fallbacks: 0,
                 polished: false,
                 intervals: None,
             },
@@ -595,7 +612,45 @@ impl Run {
                     );
                     m
                 });
-                let mut result = sqp::solve_warm(&banded, &x0, None, warm.as_deref(), settings);
+                let sqp_solve = || sqp::solve_warm(&banded, &x0, None, warm.as_deref(), settings);
+                let interior_solve = || {
+                    let mut ip = InteriorSettings::from_sqp(settings);
+                    if warm.is_some() {
+                        ip.initial_barrier = WARM_BARRIER;
+                    }
+                    let r = interior::solve(&banded, &x0, warm.as_deref(), &ip);
+                    if settings.trace {
+                        eprintln!(
+                            "interior: {} iterations, {:?}, {:?}",
+                            r.iterations, r.status, r.kkt
+                        );
+                    }
+                    r
+                };
+                let stalled = |r: &sqp::SqpReport| {
+                    matches!(r.status, SqpStatus::Stalled | SqpStatus::MaxIterations)
+                };
+                let mut result = match ctx.settings.solver {
+                    Solver::Auto => {
+                        let r = sqp_solve();
+                        if stalled(&r) {
+                            self.report.interior_rescues += 1;
+                            interior_solve()
+                        } else {
+                            r
+                        }
+                    }
+                    Solver::Interior => {
+                        let r = interior_solve();
+                        if stalled(&r) {
+                            self.report.sqp_fallbacks += 1;
+                            sqp_solve()
+                        } else {
+                            r
+                        }
+                    }
+                    Solver::Sqp => sqp_solve(),
+                };
                 result.x.truncate(x.len());
                 if result.multipliers.len() == ne + problem.rows.len() {
                     let rows = problem
@@ -621,6 +676,15 @@ impl Run {
             None => sqp::solve(&problem, &x, Some(hessian), settings),
         };
         if settings.trace {
+            let count =
+                |f: &dyn Fn(&RowKind) -> bool| problem.rows.iter().filter(|r| f(&r.kind)).count();
+            eprintln!(
+                "rows: {} peak velocity, {} torque peaks, {} velocity samples, {} position",
+                count(&|k| matches!(k, RowKind::PeakVelocity)),
+                count(&|k| matches!(k, RowKind::TorquePeak { .. })),
+                count(&|k| matches!(k, RowKind::VelocitySample { .. })),
+                count(&|k| matches!(k, RowKind::Position { .. })),
+            );
             eprintln!(
                 "solve: {} iterations, {} subproblems, largest {:?}, {:?}",
                 result.iterations, result.qp_solves, result.largest_qp, result.status

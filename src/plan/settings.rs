@@ -32,6 +32,23 @@ pub enum Formulation {
     Banded,
 }
 
+/// Which solver takes the banded formulation (the dense one always goes to the SQP, whose
+/// BFGS model it needs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Solver {
+    /// The SQP ([`crate::plan::sqp`]), and the interior-point solver
+    /// ([`crate::plan::interior`]) where the SQP stalls (measured: the SQP is faster where it
+    /// converges, the interior-point solver converges at degenerate optima where the SQP's
+    /// subproblems cannot: `docs/design-planning-at-scale.md`).
+    #[default]
+    Auto,
+    /// The interior-point solver, the SQP where it stalls.
+    Interior,
+    /// The SQP only.
+    Sqp,
+}
+
 /// Planner settings: the `[plan]` table. Defaults in [`PlanSettings::default`], checks in
 /// [`PlanSettings::validate`].
 #[derive(Clone, Debug, PartialEq, Deserialize, serde::Serialize)]
@@ -73,6 +90,9 @@ pub struct PlanSettings {
     /// The formulation the SQP solves (default [`Formulation::Auto`]; not a scenario key).
     #[serde(skip)]
     pub formulation: Formulation,
+    /// The solver of the banded formulation (default [`Solver::Auto`]; not a scenario key).
+    #[serde(skip)]
+    pub solver: Solver,
 }
 
 impl Default for PlanSettings {
@@ -90,6 +110,7 @@ impl Default for PlanSettings {
             trace: false,
             refine_samples: 128,
             formulation: Formulation::Auto,
+            solver: Solver::Auto,
         }
     }
 }

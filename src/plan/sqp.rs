@@ -227,7 +227,7 @@ pub struct QpSize {
 }
 
 impl QpSize {
-    fn max(self, o: Self) -> Self {
+    pub(crate) fn max(self, o: Self) -> Self {
         Self {
             vars: self.vars.max(o.vars),
             rows: self.rows.max(o.rows),
@@ -1114,7 +1114,11 @@ impl Subproblem<'_> {
 const EXACT_REGULARISATION: f64 = 1e-8;
 
 /// A CSC matrix from triplets; entries at the same position are summed.
-fn csc_from_triplets(rows: usize, cols: usize, triplets: &[(usize, usize, f64)]) -> CscMatrix<f64> {
+pub(crate) fn csc_from_triplets(
+    rows: usize,
+    cols: usize,
+    triplets: &[(usize, usize, f64)],
+) -> CscMatrix<f64> {
     let mut sorted = triplets.to_vec();
     sorted.sort_by_key(|&(r, c, _)| (c, r));
     let mut colptr = vec![0; cols + 1];
@@ -1166,7 +1170,7 @@ fn damped_bfgs_update(b: &mut DMatrix<f64>, s: &DVector<f64>, y: &DVector<f64>) 
 }
 
 #[allow(clippy::too_many_arguments)]
-fn residuals(
+pub(crate) fn residuals(
     g: &DVector<f64>,
     jac: &SparseRows,
     working: &[usize],

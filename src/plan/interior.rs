@@ -1,0 +1,834 @@
+//! A primal-dual interior-point solver for the problems [`sqp`](crate::plan::sqp) solves, when
+//! they give the Lagrangian's exact Hessian (IPOPT's design: Wächter & Biegler, "On the
+//! implementation of an interior-point filter line-search algorithm for large-scale nonlinear
+//! programming", Math. Prog. 106, 2006).
+//!
+//! ```text
+//! minimise f(x) - μ Σ ln s_i - μ Σ ln(x_j - lo_j)  subject to  c_E(x) = 0,  c_I(x) + s = 0
+//! ```
+//!
+//! for a decreasing barrier parameter `μ` (Fiacco-McCormick: each barrier problem solved to
+//! `κ_ε μ`, then `μ ← max(μ_min, min(κ_μ μ, μ^1.5))`). Each iteration takes one Newton step on
+//! the primal-dual equations, from the augmented system
+//!
+//! ```text
+//! [ W + Σ_x + δ_w I   J_E'   J_I'        ] [dx  ]     [ ∇f + J'y - μ/(x - lo) ]
+//! [ J_E              -δ_c I  0           ] [dy_E] = - [ c_E                   ]
+//! [ J_I               0     -S/Y - δ_c I ] [dy_I]     [ c_I + μ/y             ]
+//! ```
+//!
+//! factored sparse by LDL' (Clarabel's QDLDL with an approximate-minimum-degree ordering), its
+//! inertia corrected by `δ_w` until it has exactly `n` positive pivots (IPOPT's Algorithm IC),
+//! the small `δ_c` removed again by iterative refinement. Steps keep `s` and `x - lo` positive
+//! by the fraction-to-boundary rule and are accepted by IPOPT's filter line search, with its
+//! second-order correction. There is no feasibility restoration phase: where the line search
+//! fails the solver reports [`SqpStatus::Stalled`] and the caller falls back on the SQP.
+//!
+//! The barrier handles degenerate optima (many more active rows than degrees of freedom, which
+//! the SQP's subproblems cannot resolve to rounding), and the cost of an iteration is one
+//! sparse factorisation: linear in a banded problem's length.
+//!
+//! The report is the SQP's ([`SqpReport`]), its KKT residuals computed by the same definition,
+//! so a point is `Converged` by the same test whichever solver found it.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
+use nalgebra::DVector;
+
+use crate::plan::sqp::{
+    self, KktResiduals, Nlp, QpSize, SparseRows, SqpReport, SqpSettings, SqpStatus,
+};
+
+/// Settings of [`solve`].
+#[derive(Clone, Debug)]
+pub struct InteriorSettings {
+    /// Iteration limit.
+    pub max_iterations: usize,
+    /// Largest constraint violation of a converged point (as [`SqpSettings::feasibility_tol`]).
+    pub feasibility_tol: f64,
+    /// Largest stationarity and complementarity residual (as [`SqpSettings::kkt_tol`]).
+    pub kkt_tol: f64,
+    /// The first barrier parameter (IPOPT's `mu_init`, 0.1).
+    pub initial_barrier: f64,
+    /// One line per iteration to stderr.
+    pub trace: bool,
+    /// Wall-clock time after which the solver stops with [`SqpStatus::TimeLimit`].
+    pub deadline: Option<std::time::Instant>,
+}
+
+impl InteriorSettings {
+    /// The SQP's tolerances, limits and trace.
+    pub fn from_sqp(s: &SqpSettings) -> Self {
+        Self {
+            max_iterations: s.max_iterations,
+            feasibility_tol: s.feasibility_tol,
+            kkt_tol: s.kkt_tol,
+            initial_barrier: INITIAL_BARRIER,
+            trace: s.trace,
+            deadline: s.deadline,
+        }
+    }
+}
+
+impl Default for InteriorSettings {
+    fn default() -> Self {
+        Self::from_sqp(&SqpSettings::default())
+    }
+}
+
+/// IPOPT's `mu_init`.
+const INITIAL_BARRIER: f64 = 0.1;
+/// A barrier problem counts as solved at an error of `BARRIER_TOL_FACTOR μ` (IPOPT's κ_ε).
+const BARRIER_TOL_FACTOR: f64 = 10.0;
+/// Linear and superlinear rates of the barrier update (κ_μ, θ_μ).
+const BARRIER_LINEAR: f64 = 0.2;
+const BARRIER_POWER: f64 = 1.5;
+/// Fraction-to-boundary parameter's floor (τ_min).
+const TAU_MIN: f64 = 0.99;
+/// Slacks and bounded variables start at least this far inside (κ_1, relative to max(1, |v|)).
+const BOUND_PUSH: f64 = 1e-2;
+/// Bound multipliers are kept within this factor of `μ / slack` (κ_Σ).
+const SIGMA_SAFEGUARD: f64 = 1e10;
+/// Static regularisation of the constraint block (dimensionless; removed by refinement).
+const DUAL_REGULARISATION: f64 = 1e-9;
+/// Inertia correction: first `δ_w`, its growth factors (first time, later), its ceiling.
+const DELTA_W_FIRST: f64 = 1e-4;
+const DELTA_W_GROWTH_FIRST: f64 = 100.0;
+const DELTA_W_GROWTH: f64 = 8.0;
+const DELTA_W_MAX: f64 = 1e40;
+/// Iterative-refinement steps of each linear solve, at most.
+const REFINEMENT_STEPS: usize = 6;
+/// Filter line search (IPOPT's γ_θ, γ_φ, δ, s_θ, s_φ, η_φ, γ_α).
+const GAMMA_THETA: f64 = 1e-5;
+const GAMMA_PHI: f64 = 1e-8;
+const SWITCH_DELTA: f64 = 1.0;
+const SWITCH_S_THETA: f64 = 1.1;
+const SWITCH_S_PHI: f64 = 2.3;
+const ARMIJO_ETA: f64 = 1e-8;
+const ALPHA_MIN_FACTOR: f64 = 0.05;
+/// Second-order corrections per iteration, and the reduction of infeasibility each must give.
+const SOC_MAX: usize = 4;
+const SOC_KAPPA: f64 = 0.99;
+/// Scaling of the barrier error's dual terms (IPOPT's s_max).
+const DUAL_SCALE_MAX: f64 = 100.0;
+/// Multipliers below this fraction of the largest leave the Hessian (their rows' curvature is
+/// then below rounding of the sum).
+const HESSIAN_MULTIPLIER_DROP: f64 = 1e-8;
+
+/// The primal-dual iterate.
+#[derive(Clone)]
+struct Iterate {
+    x: Vec<f64>,
+    /// Slacks of the inequalities.
+    s: Vec<f64>,
+    /// Multipliers: the equalities', then the inequalities' (positive).
+    y: Vec<f64>,
+    /// Multipliers of the bounds (zero where a variable has none).
+    z: Vec<f64>,
+}
+
+/// Constraint values and what the line search needs of a primal point.
+struct Trial {
+    c: Vec<f64>,
+    f: f64,
+    theta: f64,
+    phi: f64,
+}
+
+/// The search direction.
+struct Direction {
+    dx: Vec<f64>,
+    ds: Vec<f64>,
+    dy: Vec<f64>,
+    dz: Vec<f64>,
+}
+
+/// Minimises `problem` from `x0` (which need not be feasible). `multipliers` (one per
+/// constraint), if given, warm-start the solve: with them the slacks start close to the
+/// constraints and a small [`InteriorSettings::initial_barrier`] continues from a nearby
+/// problem's solution. A problem without an exact
+/// Hessian ([`Nlp::lagrangian_hessian`] `None`) is reported `Stalled` at once.
+pub fn solve(
+    problem: &impl Nlp,
+    x0: &[f64],
+    multipliers: Option<&[f64]>,
+    settings: &InteriorSettings,
+) -> SqpReport {
+    let n = problem.num_vars();
+    let ne = problem.num_equalities();
+    let lower = problem.lower_bounds();
+    let bounded: Vec<bool> = lower.iter().map(|l| l.is_finite()).collect();
+    let mut x: Vec<f64> = x0.to_vec();
+    for j in 0..n {
+        if bounded[j] {
+            x[j] = x[j].max(lower[j] + BOUND_PUSH * lower[j].abs().max(1.0));
+        }
+    }
+    let c0 = problem.constraints(&x);
+    let m = c0.len();
+    let mi = m - ne.min(m);
+    let mut out = SqpReport {
+        status: SqpStatus::Stalled,
+        x: x.clone(),
+        objective: problem.objective(&x),
+        multipliers: vec![0.0; m],
+        bound_multipliers: vec![0.0; n],
+        kkt: KktResiduals::default(),
+        iterations: 0,
+        qp_solves: 0,
+        hessian: None,
+        largest_qp: QpSize::default(),
+    };
+    if !out.objective.is_finite() || c0.iter().any(|v| !v.is_finite()) || ne > m {
+        return out;
+    }
+    let mut mu = settings.initial_barrier;
+    // Complementarity |y_i c_i| ≈ μ at a barrier problem's solution.
+    let mu_min = 0.1 * settings.kkt_tol;
+    let warm = multipliers.filter(|w| w.len() == m && w.iter().all(|v| v.is_finite()));
+    let mut y = vec![0.0; m];
+    let mut s = vec![0.0; mi];
+    match warm {
+        // Cold: slacks pushed inside (IPOPT's κ_1), multipliers central.
+        None => {
+            for i in 0..mi {
+                let c = c0[ne + i];
+                s[i] = (-c).max(BOUND_PUSH * c.abs().max(1.0));
+                y[ne + i] = mu / s[i];
+            }
+        }
+        // Warm (a nearby problem's solution and multipliers): each slack at least what
+        // makes its complementarity μ, each multiplier at least central.
+        Some(w) => {
+            y[..ne].copy_from_slice(&w[..ne]);
+            for i in 0..mi {
+                let (c, lambda) = (c0[ne + i], w[ne + i].max(0.0));
+                let floor = if lambda > 0.0 { mu / lambda } else { mu.sqrt() };
+                s[i] = (-c).max(floor.min(BOUND_PUSH));
+                y[ne + i] = lambda.max(mu / s[i]);
+            }
+        }
+    }
+    let z: Vec<f64> = (0..n)
+        .map(|j| {
+            if bounded[j] {
+                mu / (x[j] - lower[j])
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let mut it = Iterate { x, s, y, z };
+    let mut here = evaluate(problem, &it.x, &it.s, mu, &lower, ne);
+    let theta0 = here.theta;
+    let theta_max = 1e4 * theta0.max(1.0);
+    let theta_min = 1e-4 * theta0.max(1.0);
+    let mut filter: Vec<(f64, f64)> = Vec::new();
+    let mut delta_w_last = 0.0_f64;
+    let all: Vec<usize> = (0..m).collect();
+    // Seconds in the Jacobians, Hessians, assembly, factorisations and trial points (trace).
+    let mut prof = [0.0_f64; 5];
+    let mut ordering: Option<Ordering> = None;
+
+    for iteration in 0..settings.max_iterations {
+        out.iterations = iteration;
+        if settings
+            .deadline
+            .is_some_and(|d| std::time::Instant::now() >= d)
+        {
+            out.status = SqpStatus::TimeLimit;
+            break;
+        }
+        let g = problem.gradient(&it.x);
+        let t0 = std::time::Instant::now();
+        let jac = problem.jacobian(&it.x, &all);
+        prof[0] += t0.elapsed().as_secs_f64();
+        if !g.iter().all(|v| v.is_finite()) || !jac.iter().flatten().all(|e| e.1.is_finite()) {
+            out.status = SqpStatus::Stalled;
+            break;
+        }
+        let kkt = sqp::residuals(&g, &jac, &all, &it.y, &it.z, &here.c, ne, &it.x, &lower);
+        out.kkt = kkt;
+        if kkt.feasibility <= settings.feasibility_tol
+            && kkt.stationarity <= settings.kkt_tol
+            && kkt.complementarity <= settings.kkt_tol
+        {
+            out.status = SqpStatus::Converged;
+            break;
+        }
+        // The barrier problem solved: a smaller barrier, a new filter.
+        let mut reduced = false;
+        while mu > mu_min
+            && barrier_error(&g, &jac, &it, &here.c, mu, &lower, ne) <= BARRIER_TOL_FACTOR * mu
+        {
+            mu = mu_min.max((BARRIER_LINEAR * mu).min(mu.powf(BARRIER_POWER)));
+            reduced = true;
+        }
+        if reduced {
+            here = evaluate(problem, &it.x, &it.s, mu, &lower, ne);
+            filter.clear();
+        }
+        let tau = TAU_MIN.max(1.0 - mu);
+
+        // The Lagrangian's Hessian, rows of negligible multiplier left out.
+        let largest = it.y.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        let weights: Vec<f64> =
+            it.y.iter()
+                .map(|&v| {
+                    if v.abs() < HESSIAN_MULTIPLIER_DROP * largest {
+                        0.0
+                    } else {
+                        v
+                    }
+                })
+                .collect();
+        let t0 = std::time::Instant::now();
+        let hb = problem.lagrangian_hessian(&it.x, &weights);
+        prof[1] += t0.elapsed().as_secs_f64();
+        let Some(blocks) = hb else {
+            out.status = SqpStatus::Stalled;
+            break;
+        };
+        let mut hessian: Vec<(usize, usize, f64)> = Vec::new();
+        for b in &blocks {
+            if !b.values.iter().all(|v| v.is_finite()) {
+                continue;
+            }
+            for (a, &va) in b.vars.iter().enumerate() {
+                for (bb, &vb) in b.vars.iter().enumerate() {
+                    if va <= vb {
+                        hessian.push((va, vb, b.values[(a, bb)]));
+                    }
+                }
+            }
+        }
+        let t0 = std::time::Instant::now();
+        let mut system = Kkt::assemble(&hessian, &jac, &it, &lower, ne);
+        prof[2] += t0.elapsed().as_secs_f64();
+        let t0 = std::time::Instant::now();
+        out.largest_qp = out.largest_qp.max(QpSize {
+            vars: n,
+            rows: m,
+            hessian_entries: system.hessian_entries,
+            constraint_entries: system.constraint_entries,
+        });
+        let Some(delta_w) = system.factor(n, delta_w_last, mu, &mut ordering) else {
+            out.status = SqpStatus::Stalled;
+            break;
+        };
+        if delta_w > 0.0 {
+            delta_w_last = delta_w;
+        }
+        prof[3] += t0.elapsed().as_secs_f64();
+        out.qp_solves += 1;
+
+        // Right-hand side: the barrier problem's residuals.
+        let mut rd: Vec<f64> = g.iter().copied().collect();
+        for (r, row) in jac.iter().enumerate() {
+            for &(col, v) in row {
+                rd[col] += v * it.y[r];
+            }
+        }
+        for j in 0..n {
+            if bounded[j] {
+                rd[j] -= mu / (it.x[j] - lower[j]);
+            }
+        }
+        let constraint_rhs = |c_plus_s: &[f64]| -> Vec<f64> {
+            // c_plus_s: c_E, then c_I + s.
+            let mut r: Vec<f64> = rd.iter().map(|v| -v).collect();
+            r.extend(c_plus_s[..ne].iter().map(|v| -v));
+            for i in 0..mi {
+                r.push(-(c_plus_s[ne + i] + mu / it.y[ne + i] - it.s[i]));
+            }
+            r
+        };
+        let residual_now = primal_residual(&here.c, &it.s, ne);
+        let Some(dir) = system
+            .solve(&constraint_rhs(&residual_now))
+            .map(|sol| direction(&sol, &jac, &it, &residual_now, mu, &lower, ne))
+        else {
+            out.status = SqpStatus::Stalled;
+            break;
+        };
+        let alpha_max =
+            boundary_step(&it.s, &dir.ds, tau).min(bounded_step(&it.x, &dir.dx, &lower, tau));
+        let alpha_z = boundary_step(&it.y[ne..], &dir.dy[ne..], tau)
+            .min(bounded_step_z(&it.z, &dir.dz, &bounded, tau));
+
+        // Filter line search.
+        let dphi = barrier_slope(&g, &dir, &it, mu, &lower);
+        let switching = |alpha: f64| {
+            dphi < 0.0
+                && alpha * (-dphi).powf(SWITCH_S_PHI)
+                    > SWITCH_DELTA * here.theta.powf(SWITCH_S_THETA)
+        };
+        let alpha_min = ALPHA_MIN_FACTOR
+            * if dphi < 0.0 {
+                let mut a = GAMMA_THETA.min(GAMMA_PHI * here.theta / -dphi);
+                if here.theta <= theta_min {
+                    a = a.min(
+                        SWITCH_DELTA * here.theta.powf(SWITCH_S_THETA) / (-dphi).powf(SWITCH_S_PHI),
+                    );
+                }
+                a
+            } else {
+                GAMMA_THETA
+            };
+        let alpha_min = alpha_min.max(1e-14);
+        let acceptable = |t: &Trial, alpha: f64| -> Option<bool> {
+            // Some(f_type) when accepted.
+            if !t.phi.is_finite() || t.theta >= theta_max {
+                return None;
+            }
+            if filter.iter().any(|&(ft, fp)| t.theta >= ft && t.phi >= fp) {
+                return None;
+            }
+            if here.theta <= theta_min && switching(alpha) {
+                return (t.phi <= here.phi + ARMIJO_ETA * alpha * dphi).then_some(true);
+            }
+            (t.theta <= (1.0 - GAMMA_THETA) * here.theta
+                || t.phi <= here.phi - GAMMA_PHI * here.theta)
+                .then_some(false)
+        };
+        let mut alpha = alpha_max;
+        let mut accepted: Option<(Iterate, Trial, bool, f64)> = None;
+        let mut first = true;
+        while alpha >= alpha_min {
+            let cand = step(&it, &dir, alpha, alpha_z, ne);
+            let t0 = std::time::Instant::now();
+            let trial = evaluate(problem, &cand.x, &cand.s, mu, &lower, ne);
+            prof[4] += t0.elapsed().as_secs_f64();
+            if let Some(f_type) = acceptable(&trial, alpha) {
+                accepted = Some((cand, trial, f_type, alpha));
+                break;
+            }
+            if first && trial.theta >= here.theta && trial.theta.is_finite() {
+                // Second-order correction: the constraints' curvature along the step.
+                let mut soc_c: Vec<f64> = residual_now.iter().map(|v| alpha * v).collect();
+                let mut trial_resid = primal_residual(&trial.c, &cand.s, ne);
+                let mut theta_old = trial.theta;
+                for _ in 0..SOC_MAX {
+                    for (a, b) in soc_c.iter_mut().zip(&trial_resid) {
+                        *a += b;
+                    }
+                    let Some(sol) = system.solve(&constraint_rhs(&soc_c)) else {
+                        break;
+                    };
+                    let d = direction(&sol, &jac, &it, &soc_c, mu, &lower, ne);
+                    let a_soc = boundary_step(&it.s, &d.ds, tau)
+                        .min(bounded_step(&it.x, &d.dx, &lower, tau));
+                    let cand = step(&it, &d, a_soc, alpha_z, ne);
+                    let t = evaluate(problem, &cand.x, &cand.s, mu, &lower, ne);
+                    if let Some(f_type) = acceptable(&t, alpha) {
+                        accepted = Some((cand, t, f_type, a_soc));
+                        break;
+                    }
+                    if t.theta.is_nan() || t.theta > SOC_KAPPA * theta_old {
+                        break;
+                    }
+                    theta_old = t.theta;
+                    trial_resid = primal_residual(&t.c, &cand.s, ne);
+                }
+                if accepted.is_some() {
+                    break;
+                }
+            }
+            first = false;
+            alpha *= 0.5;
+        }
+        let Some((mut next, trial, f_type, alpha)) = accepted else {
+            if settings.trace {
+                eprintln!(
+                    "ipm {iteration}: line search failed (theta {:.3e}, dphi {:.3e}, alpha_max {:.3e})",
+                    here.theta, dphi, alpha_max
+                );
+            }
+            out.status = SqpStatus::Stalled;
+            break;
+        };
+        if !f_type {
+            filter.push((
+                (1.0 - GAMMA_THETA) * here.theta,
+                here.phi - GAMMA_PHI * here.theta,
+            ));
+        }
+        // Keep each bound multiplier within a factor of its central value.
+        for i in 0..mi {
+            let central = mu / next.s[i];
+            next.y[ne + i] =
+                next.y[ne + i].clamp(central / SIGMA_SAFEGUARD, central * SIGMA_SAFEGUARD);
+        }
+        for j in 0..n {
+            if bounded[j] {
+                let central = mu / (next.x[j] - lower[j]);
+                next.z[j] = next.z[j].clamp(central / SIGMA_SAFEGUARD, central * SIGMA_SAFEGUARD);
+            }
+        }
+        if settings.trace {
+            eprintln!(
+                "ipm {iteration}: f {:.12} mu {mu:.1e} theta {:.3e} stat {:.2e} compl {:.2e} alpha {alpha:.2e} alpha_z {alpha_z:.2e} delta_w {delta_w:.1e}",
+                trial.f, trial.theta, kkt.stationarity, kkt.complementarity
+            );
+        }
+        it = next;
+        here = trial;
+        out.iterations = iteration + 1;
+    }
+    if settings.trace {
+        let [jac, hess, assemble, factor, eval] = prof.map(|t| t * 1e3);
+        eprintln!(
+            "ipm time: Jacobians {jac:.1} ms, Hessians {hess:.1} ms, assembly {assemble:.1} ms, factorisations {factor:.1} ms, line search {eval:.1} ms"
+        );
+    }
+    out.x = it.x;
+    out.objective = here.f;
+    out.multipliers = it.y;
+    out.bound_multipliers = it.z;
+    out
+}
+
+/// `c_E`, then `c_I + s`.
+fn primal_residual(c: &[f64], s: &[f64], ne: usize) -> Vec<f64> {
+    let mut r = c.to_vec();
+    for (v, si) in r[ne..].iter_mut().zip(s) {
+        *v += si;
+    }
+    r
+}
+
+/// The constraints, objective, infeasibility (1-norm) and barrier objective at `(x, s)`.
+fn evaluate(problem: &impl Nlp, x: &[f64], s: &[f64], mu: f64, lower: &[f64], ne: usize) -> Trial {
+    let c = problem.constraints(x);
+    let f = problem.objective(x);
+    let theta = primal_residual(&c, s, ne).iter().map(|v| v.abs()).sum();
+    let mut phi = f;
+    for &si in s {
+        phi -= mu * si.ln();
+    }
+    for (xj, lo) in x.iter().zip(lower) {
+        if lo.is_finite() {
+            phi -= mu * (xj - lo).ln();
+        }
+    }
+    let finite = c.iter().all(|v| v.is_finite());
+    Trial {
+        c,
+        f,
+        theta: if finite { theta } else { f64::INFINITY },
+        phi: if finite { phi } else { f64::NAN },
+    }
+}
+
+/// The barrier problem's optimality error (IPOPT's `E_μ`, its dual terms scaled).
+fn barrier_error(
+    g: &DVector<f64>,
+    jac: &SparseRows,
+    it: &Iterate,
+    c: &[f64],
+    mu: f64,
+    lower: &[f64],
+    ne: usize,
+) -> f64 {
+    let n = g.len();
+    let mut rd: Vec<f64> = g.iter().copied().collect();
+    for (r, row) in jac.iter().enumerate() {
+        for &(col, v) in row {
+            rd[col] += v * it.y[r];
+        }
+    }
+    let mut sum_duals = 0.0;
+    let mut count = 0usize;
+    let mut compl = 0.0_f64;
+    for j in 0..n {
+        rd[j] -= it.z[j];
+        if lower[j].is_finite() {
+            sum_duals += it.z[j].abs();
+            count += 1;
+            compl = compl.max(((it.x[j] - lower[j]) * it.z[j] - mu).abs());
+        }
+    }
+    for (i, &si) in it.s.iter().enumerate() {
+        let yi = it.y[ne + i];
+        sum_duals += yi.abs();
+        count += 1;
+        compl = compl.max((si * yi - mu).abs());
+    }
+    let sum_eq: f64 = it.y[..ne].iter().map(|v| v.abs()).sum();
+    let sd =
+        ((sum_duals + sum_eq) / (count + ne).max(1) as f64).max(DUAL_SCALE_MAX) / DUAL_SCALE_MAX;
+    let sc = (sum_duals / count.max(1) as f64).max(DUAL_SCALE_MAX) / DUAL_SCALE_MAX;
+    let primal = primal_residual(c, &it.s, ne)
+        .iter()
+        .fold(0.0_f64, |a, v| a.max(v.abs()));
+    let dual = rd.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+    (dual / sd).max(primal).max(compl / sc)
+}
+
+/// The slope of the barrier objective along the primal direction.
+fn barrier_slope(g: &DVector<f64>, d: &Direction, it: &Iterate, mu: f64, lower: &[f64]) -> f64 {
+    let mut slope: f64 = g.iter().zip(&d.dx).map(|(a, b)| a * b).sum();
+    for (si, dsi) in it.s.iter().zip(&d.ds) {
+        slope -= mu * dsi / si;
+    }
+    for j in 0..it.x.len() {
+        if lower[j].is_finite() {
+            slope -= mu * d.dx[j] / (it.x[j] - lower[j]);
+        }
+    }
+    slope
+}
+
+/// The full direction from the augmented system's solution `(dx, dy)`, for the primal residual
+/// `resid` (`c_E`, `c_I + s`, or the second-order correction's).
+fn direction(
+    sol: &[f64],
+    jac: &SparseRows,
+    it: &Iterate,
+    resid: &[f64],
+    mu: f64,
+    lower: &[f64],
+    ne: usize,
+) -> Direction {
+    let n = it.x.len();
+    let dx = sol[..n].to_vec();
+    let dy = sol[n..].to_vec();
+    let ds = (0..it.s.len())
+        .map(|i| {
+            let jd: f64 = jac[ne + i].iter().map(|&(col, v)| v * dx[col]).sum();
+            -resid[ne + i] - jd
+        })
+        .collect();
+    let dz = (0..n)
+        .map(|j| {
+            if lower[j].is_finite() {
+                let gap = it.x[j] - lower[j];
+                mu / gap - it.z[j] - it.z[j] / gap * dx[j]
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    Direction { dx, ds, dy, dz }
+}
+
+/// The point `alpha` (primal, equality multipliers) and `alpha_z` (inequality and bound
+/// multipliers) along `d`.
+fn step(it: &Iterate, d: &Direction, alpha: f64, alpha_z: f64, ne: usize) -> Iterate {
+    let axpy = |v: &[f64], dv: &[f64], a: f64| -> Vec<f64> {
+        v.iter().zip(dv).map(|(x, dx)| x + a * dx).collect()
+    };
+    let mut y = axpy(&it.y[..ne], &d.dy[..ne], alpha);
+    y.extend(axpy(&it.y[ne..], &d.dy[ne..], alpha_z));
+    Iterate {
+        x: axpy(&it.x, &d.dx, alpha),
+        s: axpy(&it.s, &d.ds, alpha),
+        y,
+        z: axpy(&it.z, &d.dz, alpha_z),
+    }
+}
+
+/// The largest step in (0, 1] keeping `v + α dv >= (1 - τ) v` for positive `v`.
+fn boundary_step(v: &[f64], dv: &[f64], tau: f64) -> f64 {
+    v.iter().zip(dv).fold(
+        1.0_f64,
+        |a, (&vi, &di)| {
+            if di < 0.0 { a.min(-tau * vi / di) } else { a }
+        },
+    )
+}
+
+/// As [`boundary_step`] for the gaps `x - lo` of the bounded variables.
+fn bounded_step(x: &[f64], dx: &[f64], lower: &[f64], tau: f64) -> f64 {
+    (0..x.len()).fold(1.0_f64, |a, j| {
+        if lower[j].is_finite() && dx[j] < 0.0 {
+            a.min(-tau * (x[j] - lower[j]) / dx[j])
+        } else {
+            a
+        }
+    })
+}
+
+/// As [`boundary_step`] for the bound multipliers of the bounded variables.
+fn bounded_step_z(z: &[f64], dz: &[f64], bounded: &[bool], tau: f64) -> f64 {
+    (0..z.len()).fold(1.0_f64, |a, j| {
+        if bounded[j] && dz[j] < 0.0 {
+            a.min(-tau * z[j] / dz[j])
+        } else {
+            a
+        }
+    })
+}
+
+/// A fill-reducing ordering and the sparsity pattern it was computed for.
+struct Ordering {
+    colptr: Vec<usize>,
+    rowval: Vec<usize>,
+    perm: Vec<usize>,
+}
+
+/// The augmented system of one iteration, factored.
+struct Kkt {
+    /// Upper-triangle triplets of the matrix without `δ_w` and `δ_c`.
+    triplets: Vec<(usize, usize, f64)>,
+    matrix: CscMatrix<f64>,
+    /// Position in `matrix`'s values of each diagonal entry.
+    diagonal: Vec<usize>,
+    factor: Option<QDLDLFactorisation<f64>>,
+    n: usize,
+    delta_w: f64,
+    delta_c: f64,
+    hessian_entries: usize,
+    constraint_entries: usize,
+}
+
+impl Kkt {
+    fn assemble(
+        hessian: &[(usize, usize, f64)],
+        jac: &SparseRows,
+        it: &Iterate,
+        lower: &[f64],
+        ne: usize,
+    ) -> Self {
+        let n = it.x.len();
+        let m = jac.len();
+        let mut triplets: Vec<(usize, usize, f64)> = hessian.to_vec();
+        for j in 0..n {
+            let sigma = if lower[j].is_finite() {
+                it.z[j] / (it.x[j] - lower[j])
+            } else {
+                0.0
+            };
+            triplets.push((j, j, sigma));
+        }
+        let mut constraint_entries = 0;
+        for (r, row) in jac.iter().enumerate() {
+            for &(col, v) in row {
+                triplets.push((col, n + r, v));
+                constraint_entries += 1;
+            }
+            let diag = if r < ne { 0.0 } else { -it.s[r - ne] / it.y[r] };
+            triplets.push((n + r, n + r, diag));
+        }
+        let matrix = sqp::csc_from_triplets(n + m, n + m, &triplets);
+        let diagonal = (0..n + m)
+            .map(|col| {
+                (matrix.colptr[col]..matrix.colptr[col + 1])
+                    .find(|&k| matrix.rowval[k] == col)
+                    .expect("every diagonal entry is stored")
+            })
+            .collect();
+        let hessian_entries = {
+            let mut h: Vec<(usize, usize)> = hessian.iter().map(|&(r, c, _)| (r, c)).collect();
+            h.sort_unstable();
+            h.dedup();
+            h.len()
+        };
+        Self {
+            triplets,
+            matrix,
+            diagonal,
+            factor: None,
+            n,
+            delta_w: 0.0,
+            delta_c: DUAL_REGULARISATION,
+            hessian_entries,
+            constraint_entries,
+        }
+    }
+
+    /// Factors with the smallest `δ_w` (IPOPT's rule, from the last one `delta_w_last`) that
+    /// gives exactly `n` positive pivots; `None` if none up to [`DELTA_W_MAX`] does.
+    fn factor(
+        &mut self,
+        n: usize,
+        delta_w_last: f64,
+        mu: f64,
+        ordering: &mut Option<Ordering>,
+    ) -> Option<f64> {
+        let mut delta_w = 0.0;
+        // The fill-reducing ordering of the last matrix with this pattern (the pattern rarely
+        // changes between iterations: AMD is then paid once).
+        let mut perm = ordering
+            .as_ref()
+            .filter(|o| o.colptr == self.matrix.colptr && o.rowval == self.matrix.rowval)
+            .map(|o| o.perm.clone());
+        loop {
+            let mut values = self.matrix.clone();
+            for (k, &pos) in self.diagonal.iter().enumerate() {
+                if k < n {
+                    values.nzval[pos] += delta_w;
+                } else {
+                    values.nzval[pos] -= self.delta_c;
+                }
+            }
+            let mut builder = QDLDLSettingsBuilder::default();
+            builder.regularize_enable(false);
+            if let Some(p) = &perm {
+                builder.perm(p.clone());
+            }
+            let settings = builder.build().ok()?;
+            match QDLDLFactorisation::new(&values, Some(settings)) {
+                Ok(f) => {
+                    if perm.is_none() {
+                        perm = Some(f.perm.clone());
+                        *ordering = Some(Ordering {
+                            colptr: self.matrix.colptr.clone(),
+                            rowval: self.matrix.rowval.clone(),
+                            perm: f.perm.clone(),
+                        });
+                    }
+                    if f.positive_inertia() == n {
+                        self.factor = Some(f);
+                        self.delta_w = delta_w;
+                        return Some(delta_w);
+                    }
+                }
+                // A zero pivot: the constraints' rows are dependent; regularise them more.
+                Err(_) => self.delta_c = self.delta_c.max(1e-8 * mu.powf(0.25)),
+            }
+            delta_w = if delta_w == 0.0 {
+                if delta_w_last == 0.0 {
+                    DELTA_W_FIRST
+                } else {
+                    (delta_w_last / 3.0).max(1e-20)
+                }
+            } else if delta_w_last == 0.0 {
+                delta_w * DELTA_W_GROWTH_FIRST
+            } else {
+                delta_w * DELTA_W_GROWTH
+            };
+            if delta_w > DELTA_W_MAX {
+                return None;
+            }
+        }
+    }
+
+    /// Solves the system (with `δ_w`, without `δ_c`) for `rhs`, refining iteratively.
+    fn solve(&mut self, rhs: &[f64]) -> Option<Vec<f64>> {
+        let factor = self.factor.as_mut()?;
+        let mut sol = rhs.to_vec();
+        factor.solve(&mut sol);
+        let scale = rhs.iter().fold(1.0_f64, |a, v| a.max(v.abs()));
+        for _ in 0..REFINEMENT_STEPS {
+            let mut r = rhs.to_vec();
+            for &(row, col, v) in &self.triplets {
+                r[row] -= v * sol[col];
+                if row != col {
+                    r[col] -= v * sol[row];
+                }
+            }
+            for j in 0..self.n {
+                r[j] -= self.delta_w * sol[j];
+            }
+            if r.iter().fold(0.0_f64, |a, v| a.max(v.abs())) <= 1e-14 * scale {
+                break;
+            }
+            factor.solve(&mut r);
+            for (s, d) in sol.iter_mut().zip(&r) {
+                *s += d;
+            }
+        }
+        sol.iter().all(|v| v.is_finite()).then_some(sol)
+    }
+}
