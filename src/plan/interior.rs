@@ -1,4 +1,4 @@
-//! A primal-dual interior-point solver for the problems [`sqp`](super::sqp) solves, when
+//! A primal-dual interior-point solver for the problems [`super::sqp`] solves, when
 //! they give the Lagrangian's exact Hessian (IPOPT's design: Wächter & Biegler, "On the
 //! implementation of an interior-point filter line-search algorithm for large-scale nonlinear
 //! programming", Math. Prog. 106, 2006).
