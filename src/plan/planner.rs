@@ -34,9 +34,9 @@ use crate::plan::interior::{self, InteriorSettings};
 use crate::plan::settings::{Formulation, PlanSettings, Solver};
 use crate::plan::spline::SplineError;
 use crate::plan::splines::Splines;
-use crate::plan::sqp::{self, KktResiduals, SqpSettings, SqpStatus};
+use crate::plan::sqp::{self, KktResiduals, Nlp, SqpSettings, SqpStatus};
 use crate::plan::timing::{
-    PositionPoint, RowKey, RowKind, Sample, TimingProblem, TrackedPeak, VelocityPoint,
+    PositionPoint, Row, RowKey, RowKind, Sample, TimingProblem, TrackedPeak, VelocityPoint,
 };
 use crate::problem::Problem;
 use crate::tolerance::{
@@ -613,20 +613,8 @@ impl Run {
                     m
                 });
                 let sqp_solve = || sqp::solve_warm(&banded, &x0, None, warm.as_deref(), settings);
-                let interior_solve = || {
-                    let mut ip = InteriorSettings::from_sqp(settings);
-                    if warm.is_some() {
-                        ip.initial_barrier = WARM_BARRIER;
-                    }
-                    let r = interior::solve(&banded, &x0, warm.as_deref(), &ip);
-                    if settings.trace {
-                        eprintln!(
-                            "interior: {} iterations, {:?}, {:?}",
-                            r.iterations, r.status, r.kkt
-                        );
-                    }
-                    r
-                };
+                let interior_solve =
+                    || interior_solve(ctx, &problem, &banded, &x0, warm.as_deref(), settings);
                 let stalled = |r: &sqp::SqpReport| {
                     matches!(r.status, SqpStatus::Stalled | SqpStatus::MaxIterations)
                 };
@@ -894,6 +882,171 @@ impl Run {
         self.report.status = Some(SqpStatus::MaxIterations);
     }
 }
+
+/// The banded problem `banded` (of `problem`) by the interior-point solver from `x0`.
+///
+/// Rows at a moving velocity peak are not smooth where a segment cruises at the limit (the
+/// peak's fraction is then ill-defined and its curvature unbounded), and Newton's method cycles
+/// on them. So each is frozen at its current peak fraction (a fixed row), the frozen problem is
+/// solved, and where a peak still breaks its limit it gets one more fixed row at its new
+/// fraction (an exchange method), until every peak holds within a tenth of the feasibility
+/// tolerance; else, after [`MAX_FREEZES`] passes, the SQP continues from the last point.
+fn interior_solve(
+    ctx: &Context,
+    problem: &TimingProblem,
+    banded: &BandedProblem,
+    x0: &[f64],
+    warm: Option<&[f64]>,
+    settings: &SqpSettings,
+) -> sqp::SqpReport {
+    let mut ip = InteriorSettings::from_sqp(settings);
+    if warm.is_some() {
+        ip.initial_barrier = WARM_BARRIER;
+    }
+    let trace = |what: &str, r: &sqp::SqpReport| {
+        if settings.trace {
+            eprintln!(
+                "interior{what}: {} iterations, {:?}, {:?}",
+                r.iterations, r.status, r.kkt
+            );
+        }
+    };
+    let moving: Vec<usize> = (0..problem.rows.len())
+        .filter(|&r| problem.rows[r].kind == RowKind::PeakVelocity)
+        .collect();
+    if moving.is_empty() {
+        let r = interior::solve(banded, x0, warm, &ip);
+        trace("", &r);
+        return r;
+    }
+    let segments = ctx.problem.num_intervals();
+    // Each moving row's peak fraction at a point.
+    let peaks_at = |x: &[f64]| -> Option<Vec<f64>> {
+        let splines = Splines::new(&ctx.problem.points, &x[..segments]).ok()?;
+        Some(
+            moving
+                .iter()
+                .map(|&r| {
+                    let row = &problem.rows[r];
+                    splines
+                        .joint(row.joint)
+                        .velocity_max_fraction(row.segment, row.sign)
+                })
+                .collect(),
+        )
+    };
+    let mut x = x0.to_vec();
+    let mut multipliers = warm.map(<[f64]>::to_vec);
+    // The fractions each moving row is held at (one more per pass where its peak still breaks
+    // the limit: an exchange method).
+    let Some(first) = peaks_at(&x) else {
+        return interior::solve(banded, x0, warm, &ip);
+    };
+    let mut fractions: Vec<Vec<f64>> = first.into_iter().map(|s| vec![s]).collect();
+    let ne = banded.num_equalities();
+    let mut iterations = 0;
+    for _ in 0..MAX_FREEZES {
+        // Each moving row becomes a fixed row at its first fraction, in place (so the
+        // multipliers carry over row by row); its further fractions are rows at the end.
+        let mut frozen = problem.clone();
+        for (&r, held) in moving.iter().zip(&fractions) {
+            frozen.rows[r].kind = RowKind::VelocitySample { s: held[0] };
+            for &s in &held[1..] {
+                frozen.rows.push(Row {
+                    kind: RowKind::VelocitySample { s },
+                    ..problem.rows[r]
+                });
+            }
+        }
+        let Some((frozen_banded, _)) = BandedProblem::new(&frozen, &x[..segments]) else {
+            break;
+        };
+        if let Some(m) = multipliers.as_mut() {
+            m.resize(ne + frozen.rows.len(), 0.0);
+        }
+        let mut r = interior::solve(&frozen_banded, &x, multipliers.as_deref(), &ip);
+        trace(" (velocity peaks frozen)", &r);
+        iterations += r.iterations;
+        if r.status == SqpStatus::Stalled && ip.initial_barrier < WARM_BARRIER {
+            // A pass started close to the boundary can stall (the filter line search has no
+            // restoration phase): once more, from the wider barrier.
+            ip.initial_barrier = WARM_BARRIER;
+            r = interior::solve(&frozen_banded, &x, multipliers.as_deref(), &ip);
+            trace(" (velocity peaks frozen, again)", &r);
+            iterations += r.iterations;
+        }
+        if r.status != SqpStatus::Converged {
+            return sqp::SqpReport { iterations, ..r };
+        }
+        x.clone_from(&r.x);
+        multipliers = Some(r.multipliers.clone());
+        // Every moving row's true value (its peak) within the tolerance: the point is a KKT
+        // point of the frozen problem, whose rows the moving ones imply, and feasible for the
+        // moving ones, so a KKT point of this problem too (at a peak held by an active frozen
+        // row, the moving row has that row's value and gradient).
+        let truth = banded.constraints(&x);
+        let Some(now) = peaks_at(&x) else { break };
+        if settings.trace {
+            let worst = moving
+                .iter()
+                .map(|&row| truth[ne + row])
+                .fold(f64::NEG_INFINITY, f64::max);
+            let broken = moving
+                .iter()
+                .filter(|&&row| truth[ne + row] > 0.1 * settings.feasibility_tol)
+                .count();
+            eprintln!("exchange: largest peak excess {worst:.3e}, {broken} peaks over");
+        }
+        let mut settled = true;
+        let mut worst = 0.0_f64;
+        for (k, &row) in moving.iter().enumerate() {
+            if truth[ne + row] > 0.1 * settings.feasibility_tol {
+                worst = worst.max(truth[ne + row]);
+                let held = &mut fractions[k];
+                let last = held[held.len() - 1];
+                // The new peak, and rows either side of it (a row at the peak alone leaves the
+                // next peak halfway to the last row: a quarter of the excess per pass).
+                held.push(now[k]);
+                let gap = (now[k] - last).abs();
+                for beside in [
+                    now[k] - EXCHANGE_SPREAD * gap,
+                    now[k] + EXCHANGE_SPREAD * gap,
+                ] {
+                    if beside > 0.0 && beside < 1.0 {
+                        held.push(beside);
+                    }
+                }
+                settled = false;
+            }
+        }
+        // The next pass's rows are broken by about the largest excess: a barrier of that order.
+        ip.initial_barrier = (EXCHANGE_BARRIER_PER_EXCESS * worst).clamp(1e-8, WARM_BARRIER);
+        if settled {
+            let feasibility = truth.iter().enumerate().fold(0.0_f64, |m, (i, &v)| {
+                m.max(if i < ne { v.abs() } else { v })
+            });
+            let mut r = r;
+            r.multipliers.truncate(ne + problem.rows.len());
+            r.kkt.feasibility = r.kkt.feasibility.max(feasibility);
+            r.iterations = iterations;
+            return r;
+        }
+    }
+    let mut r = sqp::solve_warm(banded, &x, None, multipliers.as_deref(), settings);
+    trace(" (the SQP from there)", &r);
+    r.iterations += iterations;
+    r
+}
+
+/// Passes of the exchange at most per interior-point solve (see [`interior_solve`]).
+const MAX_FREEZES: usize = 12;
+/// The exchange's rows beside a new peak, at this fraction of its distance from the last row
+/// either side (measured on the 2R 150-point path: 0.3 settles in 6-7 passes, a row at the
+/// peak alone in 10-11, 0.15 and 0.5 no faster than that).
+const EXCHANGE_SPREAD: f64 = 0.3;
+/// A pass after the first starts the interior-point solver at this multiple of the largest
+/// peak excess (clamped to 1e-8 ..= [`WARM_BARRIER`]; 10 and 100 measured alike).
+const EXCHANGE_BARRIER_PER_EXCESS: f64 = 10.0;
 
 /// The row a refinement round adds for a peak that broke its limit at fraction `s`, given the
 /// rows the peak already has (their fractions; `None` for a moving row): none when it has a

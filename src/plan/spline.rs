@@ -271,6 +271,22 @@ impl<T: Real> JointSpline<T> {
         }
     }
 
+    /// Fraction of segment `i` where `sign * velocity` (`sign` ±1) is largest: the stationary
+    /// point of the velocity if it lies strictly inside and is a maximum of `sign * v` (the
+    /// velocity is quadratic in the fraction, `sign * v'' = sign h (M_i+1 - M_i) < 0`), else
+    /// the segment end with the larger `sign * v`. Unlike [`Self::velocity_peak_fraction`] it
+    /// never returns a minimum of `sign * v` (the planner's exchange places rows there).
+    pub fn velocity_max_fraction(&self, i: usize, sign: f64) -> f64 {
+        let (mi, mj) = (self.m[i].value(), self.m[i + 1].value());
+        if ((mi > 0.0 && mj < 0.0) || (mi < 0.0 && mj > 0.0)) && sign * (mj - mi) < 0.0 {
+            mi / (mi - mj)
+        } else {
+            let v0 = sign * self.state(i, T::cst(0.0)).v.value();
+            let v1 = sign * self.state(i, T::cst(1.0)).v.value();
+            if v1 > v0 { 1.0 } else { 0.0 }
+        }
+    }
+
     /// Fraction of segment `i` where the position is extreme in direction `sign` (+1: largest,
     /// -1: smallest) among the segment's ends and the roots of its velocity (a quadratic in
     /// the fraction: v(s) = v(0) + h (M_i s + (M_i+1 - M_i) s² / 2)). The velocity is zero at an

@@ -183,6 +183,7 @@ fn position_row(
 }
 
 /// The timing NLP of one planning problem with a given set of torque sample points.
+#[derive(Clone)]
 pub struct TimingProblem<'a> {
     problem: &'a Problem,
     /// Torque sample points.
