@@ -283,14 +283,17 @@ pub fn solve(
                 })
                 .collect();
         let t0 = std::time::Instant::now();
-        let hb = problem.lagrangian_hessian(&it.x, &weights);
+        let blocks = problem.lagrangian_hessian(&it.x, &weights);
         prof[1] += t0.elapsed().as_secs_f64();
-        let Some(blocks) = hb else {
+        let Some(blocks) = blocks else {
             out.status = SqpStatus::Stalled;
             break;
         };
         let mut hessian: Vec<(usize, usize, f64)> = Vec::new();
         for b in &blocks {
+            // A block that is not finite is left out of the step's model (as the SQP does): it
+            // can only cost the step, never the verdict, which the KKT residuals of finite
+            // values and the plan's re-check decide.
             if !b.values.iter().all(|v| v.is_finite()) {
                 continue;
             }
