@@ -124,6 +124,26 @@ fn a_long_path_is_planned_banded_from_one_start_by_default_to_the_dense_optimum(
     assert_same_optimum("2R, 40 points", &dense, &default);
 }
 
+#[test]
+fn the_sqp_stalls_and_the_interior_point_rescue_converges_the_2r_150_point_path() {
+    // The bench's generated 2R path of 150 points (all four limit kinds): the SQP's polish
+    // stalls on its degenerate optimum, the interior-point solver takes those solves over, and
+    // the rounds with rows at moving velocity peaks converge by the exchange method. The time
+    // limit is raised so that the outcome does not depend on the machine's load (the plan takes
+    // about 14 s alone on the 2-core machine; results do not depend on the limit below it).
+    let text = scale::path_scenario(2, 150, 1);
+    let mut sc = scenario::parse(&text, Path::new("path-2r-150.toml")).expect("generated scenario");
+    sc.plan.time_limit = RESCUE_TIME_LIMIT;
+    let p = plan::plan(&sc).expect("plans");
+    assert_eq!(p.status, PlanStatus::Converged, "{:?}", p.diagnosis);
+    assert!(p.passed(), "{:?}", p.verification.violations);
+    let chosen = &p.starts[p.chosen_start.expect("a chosen start")];
+    assert!(chosen.interior_rescues > 0, "{chosen:?}");
+}
+
+/// Time limit (s) of the rescue test's plan: several times what it needs.
+const RESCUE_TIME_LIMIT: f64 = 120.0;
+
 /// Largest number of variables one segment's rows depend on, 2R: its interval, two knots'
 /// accelerations of two joints, and `h_0` or `h_{S-1}` through a virtual knot.
 const SEGMENT_VARS_2R: usize = 6;
