@@ -229,20 +229,7 @@ fn the_banded_subproblems_stay_sparse_at_a_thousand_points() {
     assert!(report.hessian.is_none(), "no dense quasi-Newton model");
     let qp = report.largest_qp;
     assert_eq!(qp.vars, n);
-    // Block-banded upper triangle: a segment's block (at most 6 variables, 21 entries) and a
-    // continuity block (6, 21) per segment, overlapping, plus the diagonal: under 15 per
-    // variable; a constraint row has at most 6 entries, a bound row 1.
-    assert!(
-        qp.hessian_entries <= 15 * n,
-        "{} Hessian entries for {n} variables",
-        qp.hessian_entries
-    );
-    assert!(
-        qp.constraint_entries <= SEGMENT_VARS_2R * qp.rows,
-        "{} constraint entries in {} rows",
-        qp.constraint_entries,
-        qp.rows
-    );
+    assert_banded_sizes(qp);
 
     // The interior-point solver's KKT systems (every row, each with its slack): the same
     // block-banded Hessian, a few Jacobian entries per row.
@@ -257,15 +244,24 @@ fn the_banded_subproblems_stay_sparse_at_a_thousand_points() {
     );
     let kkt = report.largest_qp;
     assert_eq!((kkt.vars, kkt.rows), (n, c.len()));
+    assert_banded_sizes(kkt);
+}
+
+/// A 2R banded subproblem's matrices hold a few entries per variable and row. Block-banded
+/// upper triangle: a segment's block (at most 6 variables, 21 entries) and a continuity block
+/// (6, 21) per segment, overlapping, plus the diagonal: under 15 per variable; a constraint row
+/// has at most 6 entries, a bound row 1.
+fn assert_banded_sizes(qp: sqp::QpSize) {
+    let n = qp.vars;
     assert!(
-        kkt.hessian_entries <= 15 * n,
+        qp.hessian_entries <= 15 * n,
         "{} Hessian entries for {n} variables",
-        kkt.hessian_entries
+        qp.hessian_entries
     );
     assert!(
-        kkt.constraint_entries <= SEGMENT_VARS_2R * kkt.rows,
+        qp.constraint_entries <= SEGMENT_VARS_2R * qp.rows,
         "{} constraint entries in {} rows",
-        kkt.constraint_entries,
-        kkt.rows
+        qp.constraint_entries,
+        qp.rows
     );
 }

@@ -382,12 +382,16 @@ fn inconsistent_equalities_are_infeasible_not_converged() {
 
 #[test]
 fn dependent_active_constraints_converge() {
-    // min x + y on the disk x² + y² <= 2, stated three times (twice the same, once doubled):
-    // the active rows are linearly dependent (no LICQ, the multipliers not unique), so the
-    // second-order correction's Gram matrix is singular and only its pseudo-inverse serves.
-    // Solution (-1, -1), T = -2, with the three multipliers summing (weighted) to 1/2.
+    // The second-order correction's Gram matrix is singular there and only its pseudo-inverse
+    // serves.
+    assert_dependent_disk_solved(|x0| solve(&dependent_disk(), x0));
+}
+
+/// min x + y on the disk x² + y² <= 2, stated three times (twice the same, once doubled): the
+/// active rows are linearly dependent (no LICQ, the multipliers not unique).
+fn dependent_disk() -> Problem {
     let disk = |x: &[f64]| x[0] * x[0] + x[1] * x[1] - 2.0;
-    let p = Problem {
+    Problem {
         n: 2,
         equalities: 0,
         lower: vec![f64::NEG_INFINITY; 2],
@@ -402,9 +406,14 @@ fn dependent_active_constraints_converge() {
                 row.iter().map(|v| 2.0 * v).collect(),
             ]
         }),
-    };
+    }
+}
+
+/// The solution of [`dependent_disk`] from three starts: (-1, -1), T = -2, with the three
+/// multipliers summing (weighted) to 1/2.
+fn assert_dependent_disk_solved(solve: impl Fn(&[f64]) -> sqp::SqpReport) {
     for x0 in [[0.3, -1.6], [-1.4, 0.2], [1.0, 1.0]] {
-        let r = solve(&p, &x0);
+        let r = solve(&x0);
         assert_converged(&r);
         assert!(
             (r.x[0] + 1.0).abs() <= EXACT_TOL && (r.x[1] + 1.0).abs() <= EXACT_TOL,
@@ -622,40 +631,14 @@ fn interior_point_on_the_minimum_time_toy() {
 fn interior_point_on_dependent_active_constraints() {
     // `dependent_active_constraints_converge` with its Hessian (Σ λ_i w_i 2I, w = 1, 1, 2):
     // the active rows are dependent, which a barrier method handles without an active set.
-    let disk = |x: &[f64]| x[0] * x[0] + x[1] * x[1] - 2.0;
     let p = Exact {
-        p: Problem {
-            n: 2,
-            equalities: 0,
-            lower: vec![f64::NEG_INFINITY; 2],
-            f: Box::new(|x| x[0] + x[1]),
-            g: Box::new(|_| vec![1.0, 1.0]),
-            c: Box::new(move |x| vec![disk(x), disk(x), 2.0 * disk(x)]),
-            jac: Box::new(|x| {
-                let row = vec![2.0 * x[0], 2.0 * x[1]];
-                vec![
-                    row.clone(),
-                    row.clone(),
-                    row.iter().map(|v| 2.0 * v).collect(),
-                ]
-            }),
-        },
+        p: dependent_disk(),
         hess: Box::new(|_, l| {
             let d = 2.0 * (l[0] + l[1] + 2.0 * l[2]);
             vec![vec![d, 0.0], vec![0.0, d]]
         }),
     };
-    for x0 in [[0.3, -1.6], [-1.4, 0.2], [1.0, 1.0]] {
-        let r = solve_interior(&p, &x0);
-        assert_converged(&r);
-        assert!(
-            (r.x[0] + 1.0).abs() <= EXACT_TOL && (r.x[1] + 1.0).abs() <= EXACT_TOL,
-            "from {x0:?}: {:?}",
-            r.x
-        );
-        let weighted = r.multipliers[0] + r.multipliers[1] + 2.0 * r.multipliers[2];
-        assert!((weighted - 0.5).abs() <= EXACT_TOL, "{:?}", r.multipliers);
-    }
+    assert_dependent_disk_solved(|x0| solve_interior(&p, x0));
 }
 
 #[test]

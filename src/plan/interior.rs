@@ -249,17 +249,17 @@ pub fn solve(
         }
         let kkt = sqp::residuals(&g, &jac, &all, &it.y, &it.z, &here.c, ne, &it.x, &lower);
         out.kkt = kkt;
-        if kkt.feasibility <= settings.feasibility_tol
-            && kkt.stationarity <= settings.kkt_tol
-            && kkt.complementarity <= settings.kkt_tol
-        {
+        if kkt.within(settings.feasibility_tol, settings.kkt_tol) {
             out.status = SqpStatus::Converged;
             break;
         }
+        // ∇f + J'y, for the barrier error and the step's right-hand side.
+        let mut grad_l = g.clone();
+        sqp::add_transpose_times(&mut grad_l, &jac, &it.y);
         // The barrier problem solved: a smaller barrier, a new filter.
         let mut reduced = false;
         while mu > mu_min
-            && barrier_error(&g, &jac, &it, &here.c, mu, &lower, ne) <= BARRIER_TOL_FACTOR * mu
+            && barrier_error(&grad_l, &it, &here.c, mu, &lower, ne) <= BARRIER_TOL_FACTOR * mu
         {
             mu = mu_min.max((BARRIER_LINEAR * mu).min(mu.powf(BARRIER_POWER)));
             reduced = true;
@@ -326,12 +326,7 @@ pub fn solve(
         out.qp_solves += 1;
 
         // Right-hand side: the barrier problem's residuals.
-        let mut rd: Vec<f64> = g.iter().copied().collect();
-        for (r, row) in jac.iter().enumerate() {
-            for &(col, v) in row {
-                rd[col] += v * it.y[r];
-            }
-        }
+        let mut rd: Vec<f64> = grad_l.iter().copied().collect();
         for j in 0..n {
             if bounded[j] {
                 rd[j] -= mu / (it.x[j] - lower[j]);
@@ -356,8 +351,9 @@ pub fn solve(
         };
         let alpha_max =
             boundary_step(&it.s, &dir.ds, tau).min(bounded_step(&it.x, &dir.dx, &lower, tau));
-        let alpha_z = boundary_step(&it.y[ne..], &dir.dy[ne..], tau)
-            .min(bounded_step_z(&it.z, &dir.dz, &bounded, tau));
+        // The bound multipliers of unbounded variables are 0 and do not move.
+        let alpha_z =
+            boundary_step(&it.y[ne..], &dir.dy[ne..], tau).min(boundary_step(&it.z, &dir.dz, tau));
 
         // Filter line search.
         let dphi = barrier_slope(&g, &dir, &it, mu, &lower);
@@ -523,23 +519,18 @@ fn evaluate(problem: &impl Nlp, x: &[f64], s: &[f64], mu: f64, lower: &[f64], ne
     }
 }
 
-/// The barrier problem's optimality error (IPOPT's `E_μ`, its dual terms scaled).
+/// The barrier problem's optimality error (IPOPT's `E_μ`, its dual terms scaled), from the
+/// Lagrangian's gradient `grad_l = ∇f + J'y`.
 fn barrier_error(
-    g: &DVector<f64>,
-    jac: &SparseRows,
+    grad_l: &DVector<f64>,
     it: &Iterate,
     c: &[f64],
     mu: f64,
     lower: &[f64],
     ne: usize,
 ) -> f64 {
-    let n = g.len();
-    let mut rd: Vec<f64> = g.iter().copied().collect();
-    for (r, row) in jac.iter().enumerate() {
-        for &(col, v) in row {
-            rd[col] += v * it.y[r];
-        }
-    }
+    let n = grad_l.len();
+    let mut rd: Vec<f64> = grad_l.iter().copied().collect();
     let mut sum_duals = 0.0;
     let mut count = 0usize;
     let mut compl = 0.0_f64;
@@ -646,17 +637,6 @@ fn bounded_step(x: &[f64], dx: &[f64], lower: &[f64], tau: f64) -> f64 {
     (0..x.len()).fold(1.0_f64, |a, j| {
         if lower[j].is_finite() && dx[j] < 0.0 {
             a.min(-tau * (x[j] - lower[j]) / dx[j])
-        } else {
-            a
-        }
-    })
-}
-
-/// As [`boundary_step`] for the bound multipliers of the bounded variables.
-fn bounded_step_z(z: &[f64], dz: &[f64], bounded: &[bool], tau: f64) -> f64 {
-    (0..z.len()).fold(1.0_f64, |a, j| {
-        if bounded[j] && dz[j] < 0.0 {
-            a.min(-tau * z[j] / dz[j])
         } else {
             a
         }

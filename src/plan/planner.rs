@@ -1022,9 +1022,10 @@ fn interior_solve(
         // The next pass's rows are broken by about the largest excess: a barrier of that order.
         ip.initial_barrier = (EXCHANGE_BARRIER_PER_EXCESS * worst).clamp(1e-8, WARM_BARRIER);
         if settled {
-            let feasibility = truth.iter().enumerate().fold(0.0_f64, |m, (i, &v)| {
-                m.max(if i < ne { v.abs() } else { v })
-            });
+            let feasibility = truth
+                .iter()
+                .enumerate()
+                .fold(0.0_f64, |m, (i, &v)| m.max(sqp::violation(i, v, ne)));
             let mut r = r;
             r.multipliers.truncate(ne + problem.rows.len());
             r.kkt.feasibility = r.kkt.feasibility.max(feasibility);

@@ -186,6 +186,16 @@ pub struct KktResiduals {
     pub complementarity: f64,
 }
 
+impl KktResiduals {
+    /// Whether the point is a KKT point to `feasibility_tol` (feasibility) and `kkt_tol`
+    /// (stationarity and complementarity): the convergence test of both solvers.
+    pub fn within(&self, feasibility_tol: f64, kkt_tol: f64) -> bool {
+        self.feasibility <= feasibility_tol
+            && self.stationarity <= kkt_tol
+            && self.complementarity <= kkt_tol
+    }
+}
+
 /// The result of [`solve`].
 #[derive(Clone, Debug)]
 pub struct SqpReport {
@@ -492,10 +502,7 @@ pub fn solve_warm(
             );
         }
         out.iterations = iteration;
-        if kkt.feasibility <= settings.feasibility_tol
-            && kkt.stationarity <= settings.kkt_tol
-            && kkt.complementarity <= settings.kkt_tol
-        {
+        if kkt.within(settings.feasibility_tol, settings.kkt_tol) {
             out.status = SqpStatus::Converged;
             break;
         }
@@ -706,12 +713,21 @@ fn sparse_times(rows: &[Vec<(usize, f64)>], d: &DVector<f64>) -> DVector<f64> {
 /// `J' λ` for sparse rows `J` of `n` columns.
 fn transpose_times(rows: &[Vec<(usize, f64)>], lambda: &[f64], n: usize) -> DVector<f64> {
     let mut out = DVector::zeros(n);
+    add_transpose_times(&mut out, rows, lambda);
+    out
+}
+
+/// `out += J' λ` for sparse rows `J`, row by row.
+pub(crate) fn add_transpose_times(
+    out: &mut DVector<f64>,
+    rows: &[Vec<(usize, f64)>],
+    lambda: &[f64],
+) {
     for (r, &l) in rows.iter().zip(lambda) {
         for &(col, v) in r {
             out[col] += v * l;
         }
     }
-    out
 }
 
 /// The upper triangle of `Σ blocks`, each block convexified, as triplets with duplicates summed
@@ -892,7 +908,7 @@ fn working_set(c: &[f64], equalities: usize, margin: f64) -> Vec<usize> {
 
 /// How much constraint `i` is violated at value `v`: `|v|` for an equality, `max(0, v)` for
 /// an inequality.
-fn violation(i: usize, v: f64, equalities: usize) -> f64 {
+pub(crate) fn violation(i: usize, v: f64, equalities: usize) -> f64 {
     if i < equalities { v.abs() } else { v.max(0.0) }
 }
 
