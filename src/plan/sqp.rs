@@ -396,6 +396,8 @@ pub fn solve_warm(
         out.iterations = 0;
         return finish(out, x, f, model);
     }
+    // The last iteration that made progress (see `STALL_WINDOW`), its KKT error and objective.
+    let mut progress = (0, f64::INFINITY, f);
     for iteration in 0..settings.max_iterations {
         if settings
             .deadline
@@ -504,6 +506,20 @@ pub fn solve_warm(
         out.iterations = iteration;
         if kkt.within(settings.feasibility_tol, settings.kkt_tol) {
             out.status = SqpStatus::Converged;
+            break;
+        }
+        let error = (kkt.feasibility / settings.feasibility_tol)
+            .max(kkt.stationarity / settings.kkt_tol)
+            .max(kkt.complementarity / settings.kkt_tol);
+        if error < STALL_PROGRESS * progress.1
+            || (f - progress.2).abs() > STALL_OBJECTIVE * progress.2.abs().max(1.0)
+        {
+            progress = (iteration, error, f);
+        } else if matches!(model, Model::Exact { .. }) && iteration - progress.0 >= STALL_WINDOW {
+            if settings.trace {
+                eprintln!("    no progress in {STALL_WINDOW} iterations: stalled");
+            }
+            out.status = SqpStatus::Stalled;
             break;
         }
         let x_norm = x.iter().fold(1.0_f64, |m, v| m.max(v.abs()));
@@ -803,6 +819,19 @@ fn second_order_correction(
 /// fraction of each variable (of its step floor where larger): measured on the bench's 2R and
 /// 3R 100-point paths and P2, 8-25 % faster than always, the same iterations.
 const SOC_RELATIVE_STEP: f64 = 0.1;
+
+/// With the exact model, a solve whose KKT error (the largest residual over its tolerance) has
+/// not fallen below `STALL_PROGRESS` of its last level, nor its objective moved by more than
+/// `STALL_OBJECTIVE` relative, for this many iterations has stalled: Newton's method near a
+/// regular KKT point gains digits each iteration, and one that crawls is at a row that is not
+/// twice differentiable there (a velocity peak at a cruise) or steps at rounding level. Measured
+/// on the bench's 2R 300-point path: two polish rounds spent 190 iterations each (80 ms apiece)
+/// without gaining a digit before the iteration limit handed them to the interior-point solver.
+const STALL_WINDOW: usize = 15;
+/// See `STALL_WINDOW`.
+const STALL_PROGRESS: f64 = 0.5;
+/// See `STALL_WINDOW`.
+const STALL_OBJECTIVE: f64 = 1e-9;
 
 /// The BFGS model restarts from its initial scaled identity when an entry exceeds this many
 /// times the initial curvature.
