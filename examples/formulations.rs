@@ -3,7 +3,8 @@
 //! `cargo run --release --example formulations -- [--dense | --banded | --sqp | --interior]
 //! FILE.toml...` (flags choose which: `--banded` the default solver, the SQP with the
 //! interior-point solver where it stalls; `--sqp` the SQP alone; `--interior` the
-//! interior-point solver first).
+//! interior-point solver first; `--cones`, `--sqp-cones`: the same two with the SQP's velocity
+//! peaks as cones).
 
 use std::path::Path;
 use std::time::Instant;
@@ -14,10 +15,12 @@ use armcheck::{plan, scenario};
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let ways = [
-        ("--dense", Formulation::Dense, Solver::Sqp),
-        ("--banded", Formulation::Banded, Solver::Auto),
-        ("--sqp", Formulation::Banded, Solver::Sqp),
-        ("--interior", Formulation::Banded, Solver::Interior),
+        ("--dense", Formulation::Dense, Solver::Sqp, false),
+        ("--banded", Formulation::Banded, Solver::Auto, false),
+        ("--sqp", Formulation::Banded, Solver::Sqp, false),
+        ("--interior", Formulation::Banded, Solver::Interior, false),
+        ("--cones", Formulation::Banded, Solver::Auto, true),
+        ("--sqp-cones", Formulation::Banded, Solver::Sqp, true),
     ];
     let only: Vec<&str> = args
         .iter()
@@ -29,17 +32,19 @@ fn main() {
         let text = std::fs::read_to_string(path).expect("read the scenario");
         let mut sc = scenario::parse(&text, path).expect("a valid scenario");
         println!("{file}:");
-        for (flag, formulation, solver) in ways {
+        for (flag, formulation, solver, cones) in ways {
             if !only.is_empty() && !only.contains(&flag) {
                 continue;
             }
             sc.plan.formulation = formulation;
             sc.plan.solver = solver;
+            sc.plan.velocity_cones = cones;
             let clock = Instant::now();
             let p = plan::plan(&sc).expect("plans");
             let ms = clock.elapsed().as_secs_f64() * 1e3;
             println!(
-                "  {formulation:?} by {solver:?}: {ms:9.1} ms, T = {:.12} s, {} iterations, {}",
+                "  {formulation:?} by {solver:?}{}: {ms:9.1} ms, T = {:.12} s, {} iterations, {}",
+                if cones { " (cones)" } else { "" },
                 p.total_time(),
                 p.iterations,
                 p.status.name()

@@ -141,6 +141,23 @@ fn the_sqp_stalls_and_the_interior_point_rescue_converges_the_2r_150_point_path(
     assert!(chosen.interior_rescues > 0, "{chosen:?}");
 }
 
+#[test]
+fn velocity_peaks_as_cones_reach_the_same_optima() {
+    // The SQP with each moving velocity-peak row modelled by its exact cone (the Bernstein
+    // coefficients of the segment's quadratic velocity, `PlanSettings::velocity_cones`, not
+    // the default: `docs/design-planning-at-scale.md` gives the measurements) against the
+    // default, on the bench's generated paths with rows at moving peaks.
+    for (joints, points) in [(2, 50), (2, 70), (3, 50), (3, 100)] {
+        let text = scale::path_scenario(joints, points, 1);
+        let sc = scenario::parse(&text, Path::new("generated.toml")).expect("generated scenario");
+        let default = planned(&sc, Formulation::Banded);
+        let mut conic = sc.clone();
+        conic.plan.velocity_cones = true;
+        let cones = planned(&conic, Formulation::Banded);
+        assert_same_optimum(&format!("{joints}R, {points} points"), &default, &cones);
+    }
+}
+
 /// Time limit (s) of the rescue test's plan: several times what it needs.
 const RESCUE_TIME_LIMIT: f64 = 120.0;
 

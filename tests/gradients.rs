@@ -167,6 +167,7 @@ fn check_banded(file: &str, h: &[f64]) {
         .with_velocity_points(&velocity)
         .with_position_points(&positions);
     let (banded, mut x) = BandedProblem::new(&timing, h).expect("a spline at these intervals");
+    check_cones(&banded, &timing, &x, h, file);
     for (k, v) in x.iter_mut().enumerate().skip(ns) {
         *v *= 1.0 + 0.03 * ((k % 5) as f64 - 2.0);
     }
@@ -234,6 +235,118 @@ fn check_banded(file: &str, h: &[f64]) {
                 (fd - exact).abs() <= FD_HESSIAN_TOL * exact.abs().max(1.0),
                 "{file}: banded Hessian ({r}, {col}): nested duals {exact}, finite difference {fd}"
             );
+        }
+    }
+}
+
+/// Samples per segment of the dense check of the cones' coefficients.
+const CONE_SAMPLES: usize = 20_000;
+/// Agreement of the cone's exact maximum with dense sampling (in units of the limit: the
+/// sampled maximum falls short by at most the velocity's curvature over half a sample step²).
+const CONE_SAMPLED_TOL: f64 = 1e-7;
+
+/// The velocity-peak rows' cones (`ConicVelocity`): at the spline point `x` (accelerations on
+/// the spline system) each row's value `-min` of its quadratic is the sampled maximum of
+/// `sign v / V - 1` over its segment; at points off the spline system too, the coefficients'
+/// gradients and weighted Hessians against central differences of the coefficients.
+fn check_cones(
+    banded: &armcheck::plan::banded::BandedProblem,
+    timing: &TimingProblem,
+    x_spline: &[f64],
+    h: &[f64],
+    file: &str,
+) {
+    use armcheck::plan::banded::ConicVelocity;
+    use armcheck::plan::splines::Splines;
+    use armcheck::plan::timing::RowKind;
+
+    let conic = ConicVelocity(banded);
+    let ne = conic.num_equalities();
+    let traj = Splines::new(&timing.problem().points, h).expect("a spline");
+    let values = conic.constraints(x_spline);
+    let mut checked = 0;
+    for (k, row) in timing.rows.iter().enumerate() {
+        if row.kind != RowKind::PeakVelocity {
+            continue;
+        }
+        let spline = traj.joint(row.joint);
+        let sampled = (0..=CONE_SAMPLES)
+            .map(|i| {
+                let s = i as f64 / CONE_SAMPLES as f64;
+                row.sign * spline.state(row.segment, s).v / row.limit - 1.0
+            })
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(
+            (values[ne + k] - sampled).abs() <= CONE_SAMPLED_TOL,
+            "{file}: row {row:?}: cone {} vs sampled {sampled}",
+            values[ne + k]
+        );
+        checked += 1;
+    }
+    assert_eq!(
+        checked > 0,
+        timing.problem().limits.velocity.is_some(),
+        "{file}: velocity-peak rows exactly where there is a velocity limit"
+    );
+    let mut x = x_spline.to_vec();
+    for (k, v) in x.iter_mut().enumerate().skip(h.len()) {
+        *v *= 1.0 + 0.03 * ((k % 5) as f64 - 2.0);
+    }
+    let weights = [0.7, -0.4, 1.3];
+    for (k, row) in timing.rows.iter().enumerate() {
+        if row.kind != RowKind::PeakVelocity {
+            continue;
+        }
+        let r = ne + k;
+        let cone = conic.cone(&x, r).expect("a velocity-peak row has a cone");
+        let hessian = conic.cone_hessian(&x, r, weights).expect("and its Hessian");
+        let weighted_gradient = |x: &[f64]| {
+            let c = conic.cone(x, r).expect("a cone");
+            let mut g = vec![0.0; x.len()];
+            for (grad, w) in c.gradients.iter().zip(weights) {
+                for &(col, v) in grad {
+                    g[col] += w * v;
+                }
+            }
+            g
+        };
+        for col in 0..x.len() {
+            let step = FD_STEP * x[col].abs().max(FD_SCALE_FLOOR);
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[col] += step;
+            xm[col] -= step;
+            let (cp, cm) = (
+                conic.cone(&xp, r).expect("a cone"),
+                conic.cone(&xm, r).expect("a cone"),
+            );
+            for j in 0..3 {
+                let fd = (cp.values[j] - cm.values[j]) / (2.0 * step);
+                let exact = cone.gradients[j]
+                    .iter()
+                    .find(|e| e.0 == col)
+                    .map_or(0.0, |e| e.1);
+                assert!(
+                    (fd - exact).abs() <= FD_REL_TOL * exact.abs().max(1.0),
+                    "{file}: cone of row {row:?}, coefficient {j}, column {col}: {exact} vs {fd}"
+                );
+            }
+            let hstep = FD_HESSIAN_STEP * x[col].abs().max(FD_SCALE_FLOOR);
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[col] += hstep;
+            xm[col] -= hstep;
+            let (gp, gm) = (weighted_gradient(&xp), weighted_gradient(&xm));
+            for (a, &var) in hessian.vars.iter().enumerate() {
+                let fd = (gp[var] - gm[var]) / (2.0 * hstep);
+                let exact = hessian
+                    .vars
+                    .iter()
+                    .position(|&v| v == col)
+                    .map_or(0.0, |b| hessian.values[(a, b)]);
+                assert!(
+                    (fd - exact).abs() <= FD_HESSIAN_TOL * exact.abs().max(1.0),
+                    "{file}: cone Hessian of row {row:?} ({var}, {col}): {exact} vs {fd}"
+                );
+            }
         }
     }
 }

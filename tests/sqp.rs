@@ -678,3 +678,207 @@ fn interior_point_reports_what_it_cannot_solve() {
     let r = solve_interior(&nan, &[-1.0]);
     assert_ne!(r.status, SqpStatus::Converged, "{r:?}");
 }
+
+/// Three functions of the variables: values, gradients, Hessians.
+type Quadratic = ([f64; 3], [Vec<f64>; 3], [DMatrix<f64>; 3]);
+/// The polynomial's coefficients as [`Quadratic`] functions of the variables.
+type PolynomialOf = Box<dyn Fn(&[f64]) -> Quadratic>;
+
+/// A polynomial `v(s) = a + b s + c s²` bounded by `v <= 1` on `[0, 1]` as one row with a cone
+/// ([`Nlp::cone`]): `1 - v` has Bernstein coefficients `(1 - a, 1 - a - b/2, 1 - a - b - c)`. The
+/// coefficients `(a, b, c)` are functions of the variables given with their gradients and
+/// Hessians; the objective is linear or quadratic.
+struct Peak {
+    n: usize,
+    /// Objective: its value, gradient and (constant) Hessian.
+    f: Scalar,
+    g: Vector,
+    f_hessian: DMatrix<f64>,
+    /// `(a, b, c)` of the polynomial, their gradients, and the Hessians of each.
+    poly: PolynomialOf,
+}
+
+impl Peak {
+    /// The Bernstein coefficients of `1 - v` and their gradients and Hessians (a linear map of
+    /// the polynomial's: `c0 = 1 - a`, `c1 = 1 - a - b/2`, `c2 = 1 - a - b - c`).
+    fn coefficients(&self, x: &[f64]) -> Quadratic {
+        let ([a, b, c], [ga, gb, gc], [ha, hb, hc]) = (self.poly)(x);
+        let map = [[1.0, 0.0, 0.0], [1.0, 0.5, 0.0], [1.0, 1.0, 1.0]];
+        let values = std::array::from_fn(|j| 1.0 - (map[j][0] * a + map[j][1] * b + map[j][2] * c));
+        let grads = std::array::from_fn(|j| {
+            (0..self.n)
+                .map(|i| -(map[j][0] * ga[i] + map[j][1] * gb[i] + map[j][2] * gc[i]))
+                .collect()
+        });
+        let hessians =
+            std::array::from_fn(|j| -(&ha * map[j][0] + &hb * map[j][1] + &hc * map[j][2]));
+        (values, grads, hessians)
+    }
+}
+
+impl Nlp for Peak {
+    fn num_vars(&self) -> usize {
+        self.n
+    }
+    fn lower_bounds(&self) -> Vec<f64> {
+        vec![f64::NEG_INFINITY; self.n]
+    }
+    fn objective(&self, x: &[f64]) -> f64 {
+        (self.f)(x)
+    }
+    fn gradient(&self, x: &[f64]) -> DVector<f64> {
+        DVector::from_vec((self.g)(x))
+    }
+    fn constraints(&self, x: &[f64]) -> Vec<f64> {
+        vec![-sqp::bernstein_min(self.coefficients(x).0)]
+    }
+    fn jacobian(&self, x: &[f64], rows: &[usize]) -> sqp::SparseRows {
+        // The row's own gradient is not needed where its cone stands for it; a finite one.
+        rows.iter()
+            .map(|_| (0..self.n).map(|i| (i, 0.0 * x[i])).collect())
+            .collect()
+    }
+    fn lagrangian_hessian(&self, _x: &[f64], _m: &[f64]) -> Option<Vec<sqp::HessianBlock>> {
+        Some(vec![sqp::HessianBlock {
+            vars: (0..self.n).collect(),
+            values: self.f_hessian.clone(),
+        }])
+    }
+    fn cone(&self, x: &[f64], _row: usize) -> Option<sqp::Cone> {
+        let (values, grads, _) = self.coefficients(x);
+        Some(sqp::Cone {
+            values,
+            gradients: grads.map(|g| g.into_iter().enumerate().collect()),
+        })
+    }
+    fn cone_hessian(&self, x: &[f64], _row: usize, w: [f64; 3]) -> Option<sqp::HessianBlock> {
+        let (_, _, h) = self.coefficients(x);
+        Some(sqp::HessianBlock {
+            vars: (0..self.n).collect(),
+            values: &h[0] * w[0] + &h[1] * w[1] + &h[2] * w[2],
+        })
+    }
+}
+
+#[test]
+fn bernstein_minimum_matches_dense_sampling() {
+    // The exact least value of a quadratic on [0, 1] against 10^5 samples (dimensionless).
+    const SAMPLING_TOL: f64 = 1e-9;
+    for c in [
+        [1.0, -1.0, 1.0],
+        [0.25, -0.5, 2.0],
+        [0.0, 0.0, 0.0],
+        [1.0, 2.0, -1.0],
+        [-1.0, 0.3, 0.5],
+        [0.1, -0.2, 0.0],
+    ] {
+        let sampled = (0..=100_000)
+            .map(|k| {
+                let s = k as f64 / 100_000.0;
+                c[0] * (1.0 - s).powi(2) + 2.0 * c[1] * s * (1.0 - s) + c[2] * s * s
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            (sqp::bernstein_min(c) - sampled).abs() < SAMPLING_TOL,
+            "{c:?}: {} vs {sampled}",
+            sqp::bernstein_min(c)
+        );
+    }
+}
+
+#[test]
+fn cone_row_with_an_interior_peak() {
+    // Maximise a + b/2 subject to a + b s - s² <= 1 on [0, 1]: the peak a + b²/4 <= 1 is at
+    // s = b/2; Lagrange: 1 = λ, 1/2 = λ b/2, so (a, b) = (3/4, 1), objective -5/4.
+    let p = Peak {
+        n: 2,
+        f: Box::new(|x| -(x[0] + 0.5 * x[1])),
+        g: Box::new(|_| vec![-1.0, -0.5]),
+        f_hessian: DMatrix::zeros(2, 2),
+        poly: Box::new(|x| {
+            let z = DMatrix::zeros(2, 2);
+            (
+                [x[0], x[1], -1.0],
+                [vec![1.0, 0.0], vec![0.0, 1.0], vec![0.0, 0.0]],
+                [z.clone(), z.clone(), z],
+            )
+        }),
+    };
+    assert_interior_peak_solved(&solve_exact_peak(&p, &[0.0, 0.0]));
+}
+
+#[test]
+fn cone_row_with_nonlinear_coefficients() {
+    // As above with b = y² and objective -(a + y²/2): a = 1 - y⁴/4 on the boundary, so
+    // -(1 - y⁴/4 + y²/2) is least at y = 1, (a, y) = (3/4, 1). Exercises the cone's Hessian.
+    let p = Peak {
+        n: 2,
+        f: Box::new(|x| -(x[0] + 0.5 * x[1] * x[1])),
+        g: Box::new(|x| vec![-1.0, -x[1]]),
+        f_hessian: DMatrix::from_row_slice(2, 2, &[0.0, 0.0, 0.0, -1.0]),
+        poly: Box::new(|x| {
+            let z = DMatrix::zeros(2, 2);
+            (
+                [x[0], x[1] * x[1], -1.0],
+                [vec![1.0, 0.0], vec![0.0, 2.0 * x[1]], vec![0.0, 0.0]],
+                [
+                    z.clone(),
+                    DMatrix::from_row_slice(2, 2, &[0.0, 0.0, 0.0, 2.0]),
+                    z,
+                ],
+            )
+        }),
+    };
+    assert_interior_peak_solved(&solve_exact_peak(&p, &[0.5, 0.5]));
+}
+
+/// Both interior-peak problems' optimum is (3/4, 1).
+fn assert_interior_peak_solved(r: &sqp::SqpReport) {
+    assert_converged(r);
+    assert!(
+        (r.x[0] - 0.75).abs() < CONE_SOLUTION_TOL && (r.x[1] - 1.0).abs() < CONE_SOLUTION_TOL,
+        "{:?} {:?}",
+        r.x,
+        r.kkt
+    );
+}
+
+#[test]
+fn cone_row_at_its_vertex() {
+    // Maximise the integral a + b/2 + c/3 of v = a + b s + c s² subject to v <= 1 on [0, 1]:
+    // v = 1 everywhere, (a, b, c) = (1, 0, 0), where all three coefficients of 1 - v are zero
+    // (the cone's vertex; the peak's location is undefined and the peak row not differentiable).
+    // The multipliers are the integrals of the Bernstein basis, 1/3 each.
+    let p = Peak {
+        n: 3,
+        f: Box::new(|x| -(x[0] + x[1] / 2.0 + x[2] / 3.0)),
+        g: Box::new(|_| vec![-1.0, -0.5, -1.0 / 3.0]),
+        f_hessian: DMatrix::zeros(3, 3),
+        poly: Box::new(|x| {
+            let z = DMatrix::zeros(3, 3);
+            (
+                [x[0], x[1], x[2]],
+                [
+                    vec![1.0, 0.0, 0.0],
+                    vec![0.0, 1.0, 0.0],
+                    vec![0.0, 0.0, 1.0],
+                ],
+                [z.clone(), z.clone(), z],
+            )
+        }),
+    };
+    let r = solve_exact_peak(&p, &[0.0, 0.5, -1.0]);
+    assert_converged(&r);
+    for (x, want) in r.x.iter().zip([1.0, 0.0, 0.0]) {
+        assert!((x - want).abs() < EXACT_TOL, "{:?}", r.x);
+    }
+}
+
+/// Agreement of a cone row's optimum on a curved part of the cone with its closed form
+/// (dimensionless): the KKT tolerance fixes the point along the boundary only to about
+/// complementarity / (curvature x |c|), here 1.7e-7 at complementarity 6e-10.
+const CONE_SOLUTION_TOL: f64 = 1e-6;
+
+fn solve_exact_peak(p: &Peak, x0: &[f64]) -> sqp::SqpReport {
+    sqp::solve(p, x0, None, &SqpSettings::default())
+}

@@ -24,8 +24,8 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::plan::spline::JointSpline;
 use crate::plan::splines::Splines;
-use crate::plan::sqp::{HessianBlock, Nlp, SparseRows};
-use crate::plan::timing::TimingProblem;
+use crate::plan::sqp::{Cone, HessianBlock, Nlp, SparseRows, bernstein_min};
+use crate::plan::timing::{RowKind, TimingProblem};
 use crate::problem::Problem;
 use crate::scalar::{Dual, Real};
 
@@ -461,5 +461,135 @@ impl Nlp for BandedProblem<'_> {
 
     fn step_floors(&self) -> Option<Vec<f64>> {
         Some(self.floors.clone())
+    }
+}
+
+/// The banded problem with every moving velocity-peak row ([`RowKind::PeakVelocity`]) as a
+/// cone ([`Nlp::cone`]) for the SQP: the row bounds `sign v(s) <= V` over its whole segment,
+/// and the velocity is quadratic in the fraction `s`, so the row holds exactly where the
+/// Bernstein coefficients of `1 - sign v(s) / V`,
+///
+/// ```text
+/// c0 = 1 - sign v(0) / V,   c1 = 1 - sign (v(0) + h a(0) / 2) / V,   c2 = 1 - sign v(1) / V,
+/// ```
+///
+/// lie in the cone of quadratics nonnegative on `[0, 1]`. The coefficients are smooth (polynomial
+/// in the segment's accelerations, rational in its interval), where the row itself, the
+/// velocity at its stationary point, is not twice differentiable at a segment that cruises at
+/// the limit (both knot accelerations zero: the cone's vertex). Its value here is the exact
+/// maximum, `-min_s` of that quadratic (at the sign's own maximum, never at a minimum). The
+/// interior-point solver takes the plain [`BandedProblem`].
+pub struct ConicVelocity<'p, 'a>(pub &'p BandedProblem<'a>);
+
+impl BandedProblem<'_> {
+    /// The cone coefficients of inequality row `row` (an index into the timing problem's rows)
+    /// if it is a moving velocity peak, with the variables' values from `val`.
+    fn velocity_coefficients<T: Real>(
+        &self,
+        row: usize,
+        val: &(impl Fn(usize) -> T + ?Sized),
+    ) -> Option<[T; 3]> {
+        let row = self.timing.rows.get(row)?;
+        if row.kind != RowKind::PeakVelocity {
+            return None;
+        }
+        let segment = self.joint_segment(row.segment, row.joint, val);
+        let (start, end) = (segment.state(0, T::cst(0.0)), segment.state(0, T::cst(1.0)));
+        let middle = start.v + val(row.segment) * start.a * T::cst(0.5);
+        let (one, scale) = (T::cst(1.0), T::cst(row.sign / row.limit));
+        Some([
+            one - scale * start.v,
+            one - scale * middle,
+            one - scale * end.v,
+        ])
+    }
+
+    /// The variables of row `row`'s cone (its segment, its joint).
+    fn cone_vars(&self, row: usize) -> Vec<usize> {
+        let r = &self.timing.rows[row];
+        self.segment_vars(&[r.segment], &[r.joint])
+    }
+}
+
+impl Nlp for ConicVelocity<'_, '_> {
+    fn num_vars(&self) -> usize {
+        self.0.num_vars()
+    }
+
+    fn lower_bounds(&self) -> Vec<f64> {
+        self.0.lower_bounds()
+    }
+
+    fn objective(&self, x: &[f64]) -> f64 {
+        self.0.objective(x)
+    }
+
+    fn gradient(&self, x: &[f64]) -> DVector<f64> {
+        self.0.gradient(x)
+    }
+
+    fn num_equalities(&self) -> usize {
+        self.0.num_equalities()
+    }
+
+    fn constraints(&self, x: &[f64]) -> Vec<f64> {
+        let mut c = self.0.constraints(x);
+        let ne = self.0.num_equalities();
+        if c.get(ne).is_some_and(|v| v.is_finite()) {
+            let val = |v: usize| x[v];
+            for (r, value) in c.iter_mut().enumerate().skip(ne) {
+                if let Some(coefficients) = self.0.velocity_coefficients(r - ne, &val) {
+                    *value = -bernstein_min(coefficients);
+                }
+            }
+        }
+        c
+    }
+
+    fn jacobian(&self, x: &[f64], rows: &[usize]) -> SparseRows {
+        self.0.jacobian(x, rows)
+    }
+
+    fn lagrangian_hessian(&self, x: &[f64], multipliers: &[f64]) -> Option<Vec<HessianBlock>> {
+        self.0.lagrangian_hessian(x, multipliers)
+    }
+
+    fn step_floors(&self) -> Option<Vec<f64>> {
+        self.0.step_floors()
+    }
+
+    fn cone(&self, x: &[f64], row: usize) -> Option<Cone> {
+        let r = row.checked_sub(self.0.num_equalities())?;
+        let values = self.0.velocity_coefficients(r, &|v: usize| x[v])?;
+        let vars = self.0.cone_vars(r);
+        let d = self.0.first(x, &vars, |val| {
+            self.0
+                .velocity_coefficients(r, val)
+                .map_or_else(Vec::new, |c| c.to_vec())
+        });
+        let gradients = std::array::from_fn(|j| {
+            vars.iter()
+                .zip(&d)
+                .map(|(&v, d)| (v, d[j]))
+                .filter(|e| e.1 != 0.0)
+                .collect()
+        });
+        Some(Cone { values, gradients })
+    }
+
+    fn cone_hessian(&self, x: &[f64], row: usize, weights: [f64; 3]) -> Option<HessianBlock> {
+        let r = row.checked_sub(self.0.num_equalities())?;
+        self.0.velocity_coefficients(r, &|v: usize| x[v])?;
+        let vars = self.0.cone_vars(r);
+        let values = self.0.second(x, &vars, |val| {
+            self.0
+                .velocity_coefficients(r, val)
+                .map_or(Dual::cst(0.0), |c| {
+                    c.iter()
+                        .zip(weights)
+                        .fold(Dual::cst(0.0), |sum, (c, w)| sum + *c * Dual::cst(w))
+                })
+        });
+        Some(HessianBlock { vars, values })
     }
 }

@@ -29,7 +29,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::format;
-use crate::plan::banded::BandedProblem;
+use crate::plan::banded::{BandedProblem, ConicVelocity};
 use crate::plan::interior::{self, InteriorSettings};
 use crate::plan::settings::{Formulation, PlanSettings, Solver};
 use crate::plan::spline::SplineError;
@@ -612,7 +612,14 @@ impl Run {
                     );
                     m
                 });
-                let sqp_solve = || sqp::solve_warm(&banded, &x0, None, warm.as_deref(), settings);
+                let sqp_solve = || {
+                    if ctx.settings.velocity_cones {
+                        let conic = ConicVelocity(&banded);
+                        sqp::solve_warm(&conic, &x0, None, warm.as_deref(), settings)
+                    } else {
+                        sqp::solve_warm(&banded, &x0, None, warm.as_deref(), settings)
+                    }
+                };
                 let interior_solve =
                     || interior_solve(ctx, &problem, &banded, &x0, warm.as_deref(), settings);
                 let stalled = |r: &sqp::SqpReport| {

@@ -93,6 +93,11 @@ pub struct PlanSettings {
     /// The solver of the banded formulation (default [`Solver::Auto`]; not a scenario key).
     #[serde(skip)]
     pub solver: Solver,
+    /// Whether the banded SQP models each moving velocity peak by its exact cone
+    /// ([`crate::plan::banded::ConicVelocity`]) rather than by the peak's linearisation
+    /// (default false; not a scenario key).
+    #[serde(skip)]
+    pub velocity_cones: bool,
 }
 
 impl Default for PlanSettings {
@@ -111,6 +116,7 @@ impl Default for PlanSettings {
             refine_samples: 128,
             formulation: Formulation::Auto,
             solver: Solver::Auto,
+            velocity_cones: false,
         }
     }
 }

@@ -31,7 +31,8 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT,
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT,
+    SolverStatus, ZeroConeT,
 };
 use nalgebra::{DMatrix, DVector};
 
@@ -46,6 +47,31 @@ pub struct HessianBlock {
     pub vars: Vec<usize>,
     /// `vars.len() x vars.len()`, symmetric.
     pub values: DMatrix<f64>,
+}
+
+/// The conic model of one inequality row (see [`Nlp::cone`]): the coefficients
+/// `(c0, c1, c2)` of a quadratic in Bernstein form, `c0 (1-s)² + 2 c1 s(1-s) + c2 s²`, that the
+/// row requires nonnegative on `[0, 1]`, and their gradients.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cone {
+    /// The coefficients.
+    pub values: [f64; 3],
+    /// Their gradients, as sparse rows.
+    pub gradients: [Vec<(usize, f64)>; 3],
+}
+
+/// The least value on `[0, 1]` of the quadratic with Bernstein coefficients `c` (exact: the
+/// ends, or the stationary point where it is an interior minimum).
+pub fn bernstein_min(c: [f64; 3]) -> f64 {
+    let [c0, c1, c2] = c;
+    let ends = c0.min(c2);
+    let curvature = c0 - 2.0 * c1 + c2;
+    if curvature > 0.0 && c1 < c0 && c1 < c2 {
+        // The stationary point s = (c0 - c1) / curvature lies inside.
+        ends.min((c0 * c2 - c1 * c1) / curvature)
+    } else {
+        ends
+    }
 }
 
 /// A smooth nonlinear program with equality constraints `c_i(x) = 0` (the first
@@ -80,6 +106,21 @@ pub trait Nlp {
     /// Per-variable floors of the step bound (see [`SqpSettings::max_relative_step`]); `None`
     /// (the default): [`SqpSettings::step_floor`] for every variable.
     fn step_floors(&self) -> Option<Vec<f64>> {
+        None
+    }
+    /// The conic model of inequality `row` at `x`, for a row that bounds the least value of a
+    /// quadratic over `[0, 1]` (its value is `-bernstein_min(values)`, so it is feasible exactly
+    /// where the quadratic is nonnegative there): the subproblem then keeps the exact cone of
+    /// such quadratics' coefficients (a second-order cone, see [`solve`]) on their
+    /// linearisation, in place of the row's own, which is not twice differentiable where the
+    /// quadratic's minimum sits at a vertex of the cone (all three coefficients zero). `None`
+    /// (the default): the row's linearisation. Used with the exact Hessian only.
+    fn cone(&self, _x: &[f64], _row: usize) -> Option<Cone> {
+        None
+    }
+    /// The Hessian of `Σ_j weights[j] c_j(x)` over the coefficients of `row`'s cone (see
+    /// [`Nlp::cone`]); `None` (the default) if there is none.
+    fn cone_hessian(&self, _x: &[f64], _row: usize, _weights: [f64; 3]) -> Option<HessianBlock> {
         None
     }
 }
@@ -306,6 +347,9 @@ struct QpStep {
     mu_lower: Vec<f64>,
     /// Elastic slack (0 when the linearisation is consistent).
     slack: f64,
+    /// Multipliers of the subproblem's cones, as weights on their coefficients (the
+    /// Lagrangian's term is `-Σ_j weights_j c_j`), in the subproblem's order.
+    cone_duals: Vec<[f64; 3]>,
 }
 
 /// Minimises `problem` from `x0` (which need not be feasible). `hessian`, if given, starts the
@@ -347,10 +391,18 @@ pub fn solve_warm(
     let mut working = working_set(&c, ne, margin);
     let mut jac = problem.jacobian(&x, &working);
     let zero_multipliers = vec![0.0; c.len()];
-    let first_multipliers = multipliers
+    let mut first_multipliers = multipliers
         .filter(|m| m.len() == c.len() && m.iter().all(|v| v.is_finite()))
-        .unwrap_or(&zero_multipliers);
-    let exact = problem.lagrangian_hessian(&x, first_multipliers);
+        .unwrap_or(&zero_multipliers)
+        .to_vec();
+    // A cone row's scalar multiplier carries none of its cone's curvature (that needs the
+    // cone's own duals, which the first subproblem gives).
+    for (i, m) in first_multipliers.iter_mut().enumerate().skip(ne) {
+        if *m != 0.0 && problem.cone(&x, i).is_some() {
+            *m = 0.0;
+        }
+    }
+    let exact = problem.lagrangian_hessian(&x, &first_multipliers);
     let evaluable = f.is_finite()
         && g.iter().all(|v| v.is_finite())
         && c.iter().all(|v| v.is_finite())
@@ -410,6 +462,15 @@ pub fn solve_warm(
         let step_bounds = step_bounds(&x, &lower, &floors, settings);
         let rhs: Vec<f64> = working.iter().map(|&i| -c[i]).collect();
         out.qp_solves += 1;
+        let cones: Vec<(usize, Cone)> = match model {
+            Model::Exact { .. } => working
+                .iter()
+                .enumerate()
+                .skip(ne)
+                .filter_map(|(k, &i)| problem.cone(&x, i).map(|cone| (k, cone)))
+                .collect(),
+            Model::Bfgs(_) => Vec::new(),
+        };
         // The equalities are always in the working set, and first: its first `ne` rows.
         let mut sub = Subproblem {
             hessian: model.first(),
@@ -417,6 +478,7 @@ pub fn solve_warm(
             jac: &jac,
             equalities: ne,
             bounds: &step_bounds,
+            cones: &cones,
         };
         let mut solved = sub.solve(&rhs, penalty, settings);
         if let Model::Exact {
@@ -470,9 +532,37 @@ pub fn solve_warm(
                 }
             })
             .collect();
+        // A cone row's gradient in the residuals is its cone's: `-Σ_j w_j ∇c_j` over its
+        // multiplier (the sum of the weights `w`); its complementarity `|Σ_j w_j c_j|`.
+        let mut conic_jac;
+        let mut cone_complementarity = 0.0_f64;
+        let residual_jac = if cones.is_empty() {
+            &jac
+        } else {
+            conic_jac = jac.clone();
+            for ((at, cone), w) in cones.iter().zip(&step.cone_duals) {
+                let total: f64 = w.iter().sum();
+                cone_complementarity = cone_complementarity.max(
+                    w.iter()
+                        .zip(&cone.values)
+                        .map(|(w, c)| w * c)
+                        .sum::<f64>()
+                        .abs(),
+                );
+                if total > 0.0 {
+                    conic_jac[*at] = sparse_sum(
+                        cone.gradients
+                            .iter()
+                            .zip(w)
+                            .map(|(row, &wj)| (row.as_slice(), -wj / total)),
+                    );
+                }
+            }
+            &conic_jac
+        };
         out.kkt = residuals(
             &g,
-            &jac,
+            residual_jac,
             &working,
             &out.multipliers,
             &out.bound_multipliers,
@@ -481,6 +571,10 @@ pub fn solve_warm(
             &x,
             &lower,
         );
+        out.kkt.complementarity = out
+            .kkt
+            .complementarity
+            .max(cone_complementarity / g.amax().max(1.0));
         let kkt = out.kkt;
         let step_norm = step.d.amax();
         if settings.trace {
@@ -552,10 +646,31 @@ pub fn solve_warm(
         // test would stall the iteration short of the KKT tolerances.
         let noise = MERIT_NOISE * (1.0 + phi0.abs());
         let jd = sparse_times(&jac, &step.d);
+        // A cone row's linearisation is its cone's: the least value of the quadratic whose
+        // coefficients are `c + J_c d`.
+        let mut cone_at = vec![None; working.len()];
+        for (k, (at, _)) in cones.iter().enumerate() {
+            cone_at[*at] = Some(k);
+        }
+        let linear_cone = |k: usize, d: &DVector<f64>| {
+            let cone = &cones[k].1;
+            let moved: [f64; 3] = std::array::from_fn(|j| {
+                cone.values[j]
+                    + cone.gradients[j]
+                        .iter()
+                        .map(|&(col, v)| v * d[col])
+                        .sum::<f64>()
+            });
+            moved
+        };
         let linear_violation: f64 = jd
             .iter()
             .zip(&working)
-            .map(|(jd, &i)| violation(i, c[i] + jd, ne))
+            .zip(&cone_at)
+            .map(|((jd, &i), cone)| match cone {
+                Some(k) => (-bernstein_min(linear_cone(*k, &step.d))).max(0.0),
+                None => violation(i, c[i] + jd, ne),
+            })
             .sum();
         let slope = (g.dot(&step.d) + penalty * (linear_violation - total_violation(&c))).min(0.0);
 
@@ -591,9 +706,34 @@ pub fn solve_warm(
             if alpha == 1.0 && near {
                 // Second-order correction: a step d̂ = d + p whose linearised active
                 // constraints vanish at x + d (see `second_order_correction`).
-                let correction = second_order_correction(
-                    &sub, &working, &step, &ct, &jd, &x, &lower, penalty, settings,
-                );
+                // The cones' correction in the same way: their coefficients at the trial point,
+                // less their linearised change.
+                let trial_cones: Option<Vec<(usize, Cone)>> = cones
+                    .iter()
+                    .map(|(at, cone)| {
+                        let at_trial = problem.cone(&xt, working[*at])?;
+                        let change = linear_cone(cone_at[*at]?, &step.d);
+                        let values = std::array::from_fn(|j| {
+                            at_trial.values[j] - (change[j] - cone.values[j])
+                        });
+                        Some((
+                            *at,
+                            Cone {
+                                values,
+                                gradients: cone.gradients.clone(),
+                            },
+                        ))
+                    })
+                    .collect();
+                let correction = trial_cones.and_then(|trial_cones| {
+                    let sub = Subproblem {
+                        cones: &trial_cones,
+                        ..sub
+                    };
+                    second_order_correction(
+                        &sub, &working, &step, &ct, &jd, &x, &lower, penalty, settings,
+                    )
+                });
                 if let Some(p) = correction {
                     out.qp_solves += usize::from(matches!(model, Model::Exact { .. }));
                     let xs: Vec<f64> = x
@@ -678,16 +818,26 @@ pub fn solve_warm(
                 // they carry no curvature worth the evaluation.
                 let floor =
                     ACTIVE_MULTIPLIER * out.multipliers.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-                let lambda: Vec<f64> = out
+                let mut lambda: Vec<f64> = out
                     .multipliers
                     .iter()
                     .map(|&v| if v.abs() > floor { v } else { 0.0 })
                     .collect();
-                let Some(blocks) = problem.lagrangian_hessian(&x_new, &lambda) else {
+                // A cone row's curvature is its cone's coefficients', weighted by its duals.
+                for (at, _) in &cones {
+                    lambda[working[*at]] = 0.0;
+                }
+                let Some(mut blocks) = problem.lagrangian_hessian(&x_new, &lambda) else {
                     out.status = SqpStatus::Stalled;
                     out.iterations = iteration + 1;
                     break;
                 };
+                for ((at, _), w) in cones.iter().zip(&step.cone_duals) {
+                    if w.iter().sum::<f64>() > floor {
+                        let weights = w.map(|wj| -wj);
+                        blocks.extend(problem.cone_hessian(&x_new, working[*at], weights));
+                    }
+                }
                 model = Model::exact(&blocks, n, settings.convexify);
             }
         }
@@ -710,6 +860,17 @@ pub fn solve_warm(
         working = working_new;
     }
     finish(out, x, f, model)
+}
+
+/// `Σ_k scale_k row_k` for sparse rows, columns ascending.
+fn sparse_sum<'r>(rows: impl Iterator<Item = (&'r [(usize, f64)], f64)>) -> Vec<(usize, f64)> {
+    let mut sum: std::collections::BTreeMap<usize, f64> = Default::default();
+    for (row, scale) in rows {
+        for &(col, v) in row {
+            *sum.entry(col).or_insert(0.0) += scale * v;
+        }
+    }
+    sum.into_iter().collect()
 }
 
 /// Whether every entry of a sparse matrix is finite.
@@ -974,13 +1135,20 @@ fn step_bounds(x: &[f64], lower: &[f64], floors: &[f64], settings: &SqpSettings)
 }
 
 /// One iteration's quadratic subproblem, `min g'd + d'Bd/2 s.t. J_E d = rhs_E, J_I d <= rhs_I`,
-/// step bounds (the first `equalities` rows of `jac` are equalities).
+/// step bounds (the first `equalities` rows of `jac` are equalities), and for each working row
+/// with a cone ([`Nlp::cone`]) that cone on its coefficients' linearisation `c + J_c d` in
+/// place of the row: with one more variable `w` per cone, `c1 + J_1 d + w >= 0` and
+/// `(c0 + c2 + (J_0 + J_2) d, c0 - c2 + (J_0 - J_2) d, 2w)` in the second-order cone, which
+/// is `w² <= c0 c2` with `c0, c2 >= 0`: together, exactly `c1 >= -sqrt(c0 c2)`, the condition
+/// for the quadratic to be nonnegative on `[0, 1]`.
 struct Subproblem<'a> {
     hessian: Hessian<'a>,
     g: &'a DVector<f64>,
     jac: &'a SparseRows,
     equalities: usize,
     bounds: &'a StepBounds,
+    /// The working rows (positions in `jac`) that are cones, with their models.
+    cones: &'a [(usize, Cone)],
 }
 
 impl Subproblem<'_> {
@@ -1038,9 +1206,23 @@ impl Subproblem<'_> {
         {
             return None;
         }
+        if !self.cones.iter().all(|(_, c)| {
+            c.values
+                .iter()
+                .chain(c.gradients.iter().flatten().map(|e| &e.1))
+                .all(finite)
+        }) {
+            return None;
+        }
         let n = g.len();
         let m = jac.len();
-        let nv = n + usize::from(elastic.is_some());
+        let nc = self.cones.len();
+        let nv = n + usize::from(elastic.is_some()) + nc;
+        let w_col = |k: usize| n + usize::from(elastic.is_some()) + k;
+        let mut is_cone = vec![false; m];
+        for &(at, _) in self.cones {
+            is_cone[at] = true;
+        }
         // Rows: [equalities, if not elastic], working inequalities, [equalities mirrored, if
         // elastic: -J_E d - v <= -rhs_E], step lower bounds, step upper bounds, [slack >= 0].
         let mirrored = if elastic.is_some() { equalities } else { 0 };
@@ -1058,6 +1240,11 @@ impl Subproblem<'_> {
                 .map(move |&(col, v)| (at, col, sign * v))
         };
         for r in 0..m {
+            if is_cone[r] {
+                // Its cone stands for it (below): an empty row, `0 <= 1`.
+                b.push(1.0);
+                continue;
+            }
             triplets.extend(row(r, r, 1.0));
             if elastic.is_some() {
                 triplets.push((r, n, -1.0));
@@ -1083,13 +1270,46 @@ impl Subproblem<'_> {
             triplets.push((m_upper + k, i, 1.0));
             b.push(bounds.upper[i]);
         }
-        let rows = m_upper + upper_rows.len() + usize::from(elastic.is_some());
+        let mut rows = m_upper + upper_rows.len() + usize::from(elastic.is_some());
         if elastic.is_some() {
             triplets.push((rows - 1, n, -1.0));
             b.push(0.0);
         }
+        // The cones: `c1 + J_1 d + w (+ v) >= 0` among the nonnegative rows, then the
+        // second-order cones (the elastic slack `v` shifts the quadratic up by `v`).
+        let first_linear = rows;
+        for (k, (_, cone)) in self.cones.iter().enumerate() {
+            let r = first_linear + k;
+            triplets.extend(cone.gradients[1].iter().map(|&(col, v)| (r, col, -v)));
+            triplets.push((r, w_col(k), -1.0));
+            if elastic.is_some() {
+                triplets.push((r, n, -1.0));
+            }
+            b.push(cone.values[1]);
+        }
+        let first_soc = first_linear + nc;
+        for (k, (_, cone)) in self.cones.iter().enumerate() {
+            let r = first_soc + 3 * k;
+            let [c0, _, c2] = cone.values;
+            for &(col, v) in &cone.gradients[0] {
+                triplets.extend([(r, col, -v), (r + 1, col, -v)]);
+            }
+            for &(col, v) in &cone.gradients[2] {
+                triplets.extend([(r, col, -v), (r + 1, col, v)]);
+            }
+            if elastic.is_some() {
+                triplets.push((r, n, -2.0));
+            }
+            triplets.push((r + 2, w_col(k), -2.0));
+            b.extend([c0 + c2, c0 - c2, 0.0]);
+        }
+        rows = first_soc + 3 * nc;
         let a = csc_from_triplets(rows, nv, &triplets);
-        let p = csc_from_triplets(nv, nv, &self.hessian_triplets(n));
+        let mut hessian = self.hessian_triplets(n);
+        // The cones' variables `w` are free between `-c1` and `sqrt(c0 c2)`: a small curvature
+        // makes the subproblem's solution unique (the least `w`).
+        hessian.extend((0..nc).map(|k| (w_col(k), w_col(k), EXACT_REGULARISATION)));
+        let p = csc_from_triplets(nv, nv, &hessian);
         let size = QpSize {
             vars: nv,
             rows,
@@ -1100,6 +1320,7 @@ impl Subproblem<'_> {
         if let Some(weight) = elastic {
             q.push(weight);
         }
+        q.resize(nv, 0.0);
         let settings = DefaultSettingsBuilder::default()
             .verbose(false)
             .max_threads(1)
@@ -1111,11 +1332,12 @@ impl Subproblem<'_> {
             .presolve_enable(false)
             .build()
             .ok()?;
-        let mut cones = Vec::with_capacity(2);
+        let mut cones = Vec::with_capacity(2 + nc);
         if zero_rows > 0 {
             cones.push(ZeroConeT(zero_rows));
         }
-        cones.push(NonnegativeConeT(rows - zero_rows));
+        cones.push(NonnegativeConeT(first_soc - zero_rows));
+        cones.extend((0..nc).map(|_| SecondOrderConeT(3)));
         let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
         solver.solve();
         if sqp.trace {
@@ -1139,6 +1361,19 @@ impl Subproblem<'_> {
         for (k, &i) in lower_rows.iter().enumerate() {
             mu_lower[i] = sol.z[m + k];
         }
+        // A cone's duals as weights on its coefficients; its row's multiplier is their sum
+        // (the row's own where the quadratic's minimum is at one point s: the weights are then
+        // that multiplier times ((1-s)², 2s(1-s), s²), which sum to one).
+        let cone_duals: Vec<[f64; 3]> = (0..nc)
+            .map(|k| {
+                let y = sol.z[first_linear + k];
+                let (z0, z1) = (sol.z[first_soc + 3 * k], sol.z[first_soc + 3 * k + 1]);
+                [z0 + z1, y, z0 - z1]
+            })
+            .collect();
+        for (&(at, _), w) in self.cones.iter().zip(&cone_duals) {
+            lambda[at] = w.iter().sum();
+        }
         let step = QpStep {
             d: DVector::from_column_slice(&sol.x[..n]),
             lambda,
@@ -1148,6 +1383,7 @@ impl Subproblem<'_> {
             } else {
                 0.0
             },
+            cone_duals,
         };
         Some((step, size))
     }
