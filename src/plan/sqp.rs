@@ -652,16 +652,15 @@ pub fn solve_warm(
         for (k, (at, _)) in cones.iter().enumerate() {
             cone_at[*at] = Some(k);
         }
-        let linear_cone = |k: usize, d: &DVector<f64>| {
+        let linear_cone = |k: usize, d: &DVector<f64>| -> [f64; 3] {
             let cone = &cones[k].1;
-            let moved: [f64; 3] = std::array::from_fn(|j| {
+            std::array::from_fn(|j| {
                 cone.values[j]
                     + cone.gradients[j]
                         .iter()
                         .map(|&(col, v)| v * d[col])
                         .sum::<f64>()
-            });
-            moved
+            })
         };
         let linear_violation: f64 = jd
             .iter()
