@@ -8,12 +8,10 @@
 pub const LIMIT_REL_TOL: f64 = 1e-6;
 
 /// Relative feasibility the planner aims for on every constraint of its own plans
-/// (dimensionless), well inside [`LIMIT_REL_TOL`] (1000x) so that an independent re-check
-/// passes. Not tighter: at a segment that cruises at a velocity limit the subproblems are
-/// degenerate (more active rows than the quadratic has coefficients) and solve only to a
-/// residual of 1e-10 to 1e-9, so a target of 1e-10 stalled the long paths' polish there
-/// (`docs/design-planning-at-scale.md`).
-pub const PLAN_FEASIBILITY_TOL: f64 = 1e-9;
+/// (dimensionless), well inside [`LIMIT_REL_TOL`] so that an independent re-check passes.
+/// (1e-9 was measured: faster on most long paths, but one generated 3R path of 100 points no
+/// longer converged within the time limit; `docs/design-planning-at-scale.md`.)
+pub const PLAN_FEASIBILITY_TOL: f64 = 1e-10;
 
 /// First-order optimality (KKT stationarity) residual the planner requires before it reports
 /// `converged`: infinity norm of the Lagrangian's gradient, relative to the objective's
