@@ -4,7 +4,9 @@
 //! horizontal 3R arm, velocity, acceleration, jerk and torque limits) of 10 up to the largest
 //! supported number of points, once each (the plan's own time limit bounds every run), prints
 //! time, iterations and status, fits the slope of log(time) against log(points) over the
-//! converged plans, and draws `docs/planning-scaling.svg` (log-log).
+//! converged plans, and draws `docs/planning-scaling.svg` (log-log). With `-- --seeds N
+//! [POINTS]` it plans instead the paths of seeds 1 to N (default 20) at POINTS points (default
+//! 100), 2R and 3R, and says whether every plan converged (issue 23, item 4).
 
 #[path = "scale/mod.rs"]
 mod scale;
@@ -56,10 +58,14 @@ fn slope(runs: &[Run]) -> Option<f64> {
 }
 
 fn main() {
-    let filter: Vec<usize> = std::env::args()
-        .skip(1)
-        .filter_map(|a| a.parse().ok())
-        .collect();
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if let Some(at) = args.iter().position(|a| a == "--seeds") {
+        let count = args.get(at + 1).and_then(|a| a.parse().ok()).unwrap_or(20);
+        let points = args.get(at + 2).and_then(|a| a.parse().ok()).unwrap_or(100);
+        seeds(count, points);
+        return;
+    }
+    let filter: Vec<usize> = args.iter().filter_map(|a| a.parse().ok()).collect();
     let mut series = Vec::new();
     for joints in [2, 3] {
         println!(
@@ -107,6 +113,45 @@ fn main() {
     let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/planning-scaling.svg");
     draw(&out, &series).expect("draw the plot");
     println!("wrote {}", out.display());
+}
+
+/// `--seeds N [POINTS]`: the generated paths of seeds 1..=N at POINTS points (default 20 and
+/// 100), 2R and 3R, one plan each: whether every plan converges (issue 23, item 4), and the
+/// median and slowest time. Draws nothing.
+fn seeds(count: u64, points: usize) {
+    for joints in [2, 3] {
+        println!("{joints}R arm, {points} points, seeds 1 to {count}, one plan each:");
+        let mut times = Vec::new();
+        let (mut converged, mut rescued) = (0, 0);
+        for seed in 1..=count {
+            let text = scale::path_scenario(joints, points, seed);
+            let name = format!("path-{joints}r-{points}-seed-{seed}.toml");
+            let sc = scenario::parse(&text, Path::new(&name)).expect("generated scenario");
+            let clock = Instant::now();
+            let p = plan::plan(&sc).expect("plans");
+            let seconds = clock.elapsed().as_secs_f64();
+            let rescues: usize = p.starts.iter().map(|s| s.interior_rescues).sum();
+            let ok = p.status == plan::PlanStatus::Converged && seconds < 0.99 * sc.plan.time_limit;
+            converged += usize::from(ok);
+            rescued += usize::from(rescues > 0);
+            times.push(seconds);
+            println!(
+                "  seed {seed:>3}: {:>10.1} ms, T = {:>12.6} s, {:>4} SQP iterations, {} interior-point rescues, {}",
+                seconds * 1e3,
+                p.total_time(),
+                p.iterations,
+                rescues,
+                p.status.name()
+            );
+        }
+        times.sort_by(f64::total_cmp);
+        let median = times.get(times.len() / 2).copied().unwrap_or(f64::NAN);
+        let slowest = times.last().copied().unwrap_or(f64::NAN);
+        println!(
+            "  {converged} of {count} converged ({rescued} through the interior-point rescue); median {:.2} s, slowest {slowest:.2} s",
+            median
+        );
+    }
 }
 
 fn draw(out: &Path, series: &[(usize, Vec<Run>)]) -> Result<(), Box<dyn std::error::Error>> {
