@@ -76,13 +76,7 @@ fn main() {
             if !filter.is_empty() && !filter.contains(&n) {
                 continue;
             }
-            let text = scale::path_scenario(joints, n, 1);
-            let sc = scenario::parse(&text, Path::new(&format!("path-{joints}r-{n}.toml")))
-                .expect("generated scenario");
-            let clock = Instant::now();
-            let p = plan::plan(&sc).expect("plans");
-            let seconds = clock.elapsed().as_secs_f64();
-            let time_limited = seconds >= 0.99 * sc.plan.time_limit;
+            let (sc, p, seconds, time_limited) = plan_path(joints, n, 1);
             let converged = p.status == plan::PlanStatus::Converged && !time_limited;
             println!(
                 "  {n:>5} points: {:>10.1} ms, T = {:>12.6} s, {:>4} SQP iterations, {}{} (binding: {})",
@@ -115,6 +109,23 @@ fn main() {
     println!("wrote {}", out.display());
 }
 
+/// The generated path of `joints` joints, `points` points and `seed`, planned once: its
+/// scenario, the plan, the wall time in seconds, and whether the plan's time limit ended it.
+fn plan_path(
+    joints: usize,
+    points: usize,
+    seed: u64,
+) -> (scenario::Scenario, plan::Plan, f64, bool) {
+    let text = scale::path_scenario(joints, points, seed);
+    let name = format!("path-{joints}r-{points}-seed-{seed}.toml");
+    let sc = scenario::parse(&text, Path::new(&name)).expect("generated scenario");
+    let clock = Instant::now();
+    let p = plan::plan(&sc).expect("plans");
+    let seconds = clock.elapsed().as_secs_f64();
+    let time_limited = seconds >= 0.99 * sc.plan.time_limit;
+    (sc, p, seconds, time_limited)
+}
+
 /// `--seeds N [POINTS]`: the generated paths of seeds 1..=N at POINTS points (default 20 and
 /// 100), 2R and 3R, one plan each: whether every plan converges (issue 23, item 4), and the
 /// median and slowest time. Draws nothing.
@@ -124,14 +135,9 @@ fn seeds(count: u64, points: usize) {
         let mut times = Vec::new();
         let (mut converged, mut rescued) = (0, 0);
         for seed in 1..=count {
-            let text = scale::path_scenario(joints, points, seed);
-            let name = format!("path-{joints}r-{points}-seed-{seed}.toml");
-            let sc = scenario::parse(&text, Path::new(&name)).expect("generated scenario");
-            let clock = Instant::now();
-            let p = plan::plan(&sc).expect("plans");
-            let seconds = clock.elapsed().as_secs_f64();
+            let (_, p, seconds, time_limited) = plan_path(joints, points, seed);
             let rescues: usize = p.starts.iter().map(|s| s.interior_rescues).sum();
-            let ok = p.status == plan::PlanStatus::Converged && seconds < 0.99 * sc.plan.time_limit;
+            let ok = p.status == plan::PlanStatus::Converged && !time_limited;
             converged += usize::from(ok);
             rescued += usize::from(rescues > 0);
             times.push(seconds);
