@@ -151,7 +151,11 @@ fn seeds(count: u64, points: usize) {
             );
         }
         times.sort_by(f64::total_cmp);
-        let median = times.get(times.len() / 2).copied().unwrap_or(f64::NAN);
+        let median = match times.len() {
+            0 => f64::NAN,
+            n if n % 2 == 1 => times[n / 2],
+            n => 0.5 * (times[n / 2 - 1] + times[n / 2]),
+        };
         let slowest = times.last().copied().unwrap_or(f64::NAN);
         println!(
             "  {converged} of {count} converged ({rescued} through the interior-point rescue); median {:.2} s, slowest {slowest:.2} s",
