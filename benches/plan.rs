@@ -1,6 +1,8 @@
 //! Planning time of the benchmark problems (release build, one thread):
 //! `cargo bench --bench plan`. Prints, per problem, the median (and the spread) of repeated
-//! plans, and the independent re-check alone as a baseline measured in the same process.
+//! plans, the same plans with every subproblem solved by Clarabel (the SQP's dense subproblems
+//! go to the active-set method by default) as the baseline, and the independent re-check
+//! alone, all measured in the same process.
 
 use std::hint::black_box;
 use std::path::Path;
@@ -60,6 +62,12 @@ fn main() {
         let [med, lo, hi] = time(|| {
             black_box(plan::plan(black_box(&sc)).expect("plans"));
         });
+        let mut baseline = sc.clone();
+        baseline.plan.active_set = false;
+        let q = plan::plan(&baseline).expect("plans");
+        let [bmed, _, _] = time(|| {
+            black_box(plan::plan(black_box(&baseline)).expect("plans"));
+        });
         let problem = sc.problem();
         let splines = Splines::new(&sc.points, &p.intervals).expect("planned intervals");
         let traj = Trajectory::try_from(&splines).expect("finite");
@@ -87,12 +95,15 @@ fn main() {
         });
         let spans = p.verification.torque_bound.as_ref().map_or(0, |b| b.spans);
         println!(
-            "  {name:<31} plan {:7.3} ms ({:.3}-{:.3}), T = {:.9} s, {}; re-check alone {:6.3} ms ({:.0} % of the plan), of which certifying torque {:6.3} ms ({spans} spans)",
+            "  {name:<31} plan {:7.3} ms ({:.3}-{:.3}), T = {:.9} s, {}; with Clarabel subproblems {:7.3} ms ({:.1}x), T differs by {:.1e}; re-check alone {:6.3} ms ({:.0} % of the plan), of which certifying torque {:6.3} ms ({spans} spans)",
             med * 1e3,
             lo * 1e3,
             hi * 1e3,
             p.total_time(),
             p.status.name(),
+            bmed * 1e3,
+            bmed / med,
+            (q.total_time() - p.total_time()).abs() / p.total_time(),
             vmed * 1e3,
             100.0 * vmed / med,
             cmed * 1e3

@@ -6,6 +6,7 @@
 //! [`sqp::solve`] (generic SQP on Clarabel) -> [`plan`] (starts, torque refinement) ->
 //! [`verify()`] (exact maxima, dense torque, violations).
 
+pub mod activeset;
 pub mod banded;
 pub mod interior;
 pub mod planner;

@@ -498,6 +498,7 @@ fn explore_settings(ctx: &Context) -> SqpSettings {
         qp_tol: EXPLORE_QP_TOL,
         // Loose subproblems need no refined linear solves; polishing refines them.
         qp_refinement: false,
+        active_set: ctx.settings.active_set,
         step_floor: ctx.problem.min_interval,
         trace: ctx.settings.trace,
         deadline: Some(ctx.deadline),
@@ -862,6 +863,7 @@ impl Run {
             max_iterations: ctx.settings.max_iterations,
             feasibility_tol: PLAN_FEASIBILITY_TOL,
             kkt_tol: KKT_TOL,
+            active_set: ctx.settings.active_set,
             step_floor: ctx.problem.min_interval,
             trace: ctx.settings.trace,
             deadline: Some(ctx.deadline),

@@ -98,6 +98,11 @@ pub struct PlanSettings {
     /// (default false; not a scenario key).
     #[serde(skip)]
     pub velocity_cones: bool,
+    /// Whether the SQP solves its dense subproblems by the active-set method
+    /// ([`crate::plan::sqp::SqpSettings::active_set`]; default true; not a scenario key: the
+    /// benches set it false for Clarabel's figures as the baseline).
+    #[serde(skip)]
+    pub active_set: bool,
 }
 
 impl Default for PlanSettings {
@@ -117,6 +122,7 @@ impl Default for PlanSettings {
             formulation: Formulation::Auto,
             solver: Solver::Auto,
             velocity_cones: false,
+            active_set: true,
         }
     }
 }

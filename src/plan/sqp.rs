@@ -36,6 +36,8 @@ use clarabel::solver::{
 };
 use nalgebra::{DMatrix, DVector};
 
+use crate::plan::activeset::{self, ActiveSetError, DenseQp};
+
 /// A sparse matrix by rows: row `r` is its `(column, value)` entries, columns ascending.
 pub type SparseRows = Vec<Vec<(usize, f64)>>;
 
@@ -171,6 +173,10 @@ pub struct SqpSettings {
     pub qp_refinement: bool,
     /// How an exact Hessian is convexified ([`Convexify::Curvature`]).
     pub convexify: Convexify,
+    /// Whether subproblems with the dense BFGS model and no cones are solved by the dense
+    /// active-set method ([`crate::plan::activeset`]) rather than by Clarabel (true; Clarabel
+    /// still takes those the active-set method refuses, and the elastic forms).
+    pub active_set: bool,
     /// Print one line per iteration to stderr (false).
     pub trace: bool,
     /// Wall-clock time after which the solver stops with [`SqpStatus::TimeLimit`] (none).
@@ -192,6 +198,7 @@ impl Default for SqpSettings {
             qp_tol: 1e-12,
             qp_refinement: true,
             convexify: Convexify::Curvature,
+            active_set: true,
             trace: false,
             deadline: None,
         }
@@ -1155,8 +1162,67 @@ impl Subproblem<'_> {
     /// `|J_E d - rhs_E| <= v, J_I d - v <= rhs_I, v >= 0` with `ELASTIC_WEIGHT * max(1, penalty) * v`
     /// added to the objective (which minimises the linearised violation first).
     fn solve(&self, rhs: &[f64], penalty: f64, settings: &SqpSettings) -> Option<(QpStep, QpSize)> {
-        self.solve_qp(rhs, None, settings)
-            .or_else(|| self.solve_qp(rhs, Some(ELASTIC_WEIGHT * penalty.max(1.0)), settings))
+        let elastic = || self.solve_qp(rhs, Some(ELASTIC_WEIGHT * penalty.max(1.0)), settings);
+        if let (Hessian::Dense(hessian), true) = (self.hessian, self.cones.is_empty())
+            && settings.active_set
+        {
+            match self.solve_active_set(hessian, rhs, settings) {
+                Ok(step) => return Some(step),
+                // Inconsistent linearisation: the elastic form, as when Clarabel finds it so.
+                Err(ActiveSetError::Infeasible) => return elastic(),
+                Err(_) => {}
+            }
+        }
+        self.solve_qp(rhs, None, settings).or_else(elastic)
+    }
+
+    /// The subproblem by the dense active-set method (its Hessian is `hessian`, it has no
+    /// cones).
+    fn solve_active_set(
+        &self,
+        hessian: &DMatrix<f64>,
+        rhs: &[f64],
+        settings: &SqpSettings,
+    ) -> Result<(QpStep, QpSize), ActiveSetError> {
+        let n = self.g.len();
+        let qp = DenseQp {
+            hessian,
+            gradient: self.g,
+            rows: self.jac,
+            rhs,
+            equalities: self.equalities,
+            lower: &self.bounds.lower,
+            upper: &self.bounds.upper,
+        };
+        let sol = activeset::solve(&qp)?;
+        if settings.trace {
+            eprintln!(
+                "    subproblem by active set in {} iterations",
+                sol.iterations
+            );
+        }
+        let bounds = (0..n)
+            .map(|i| {
+                usize::from(self.bounds.lower[i].is_finite())
+                    + usize::from(self.bounds.upper[i].is_finite())
+            })
+            .sum::<usize>();
+        let size = QpSize {
+            vars: n,
+            rows: self.jac.len() + bounds,
+            hessian_entries: (0..n)
+                .map(|c| (0..=c).filter(|&r| hessian[(r, c)] != 0.0).count())
+                .sum(),
+            constraint_entries: self.jac.iter().map(Vec::len).sum::<usize>() + bounds,
+        };
+        let step = QpStep {
+            d: sol.x,
+            lambda: sol.row_multipliers,
+            mu_lower: sol.lower_multipliers,
+            slack: 0.0,
+            cone_duals: Vec::new(),
+        };
+        Ok((step, size))
     }
 
     /// The subproblem's Hessian as upper-triangle triplets (with the exact model's
