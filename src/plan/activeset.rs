@@ -129,11 +129,10 @@ impl DenseQp<'_> {
     /// The rounding scale `|b| + Σ_j |a_j| x_scale` of constraint `c`, where `x_scale` is the
     /// largest entry of any iterate so far (the iterates are sums of steps from the
     /// unconstrained minimiser, which may be far larger than the solution).
-    fn scale(&self, c: Constraint, x_scale: f64) -> f64 {
+    /// `row_abs` holds each row's `Σ_j |a_j|`.
+    fn scale(&self, c: Constraint, x_scale: f64, row_abs: &[f64]) -> f64 {
         match c {
-            Constraint::Row(i) => {
-                self.rhs[i].abs() + x_scale * self.rows[i].iter().map(|e| e.1.abs()).sum::<f64>()
-            }
+            Constraint::Row(i) => self.rhs[i].abs() + x_scale * row_abs[i],
             Constraint::Lower(j) => self.lower[j].abs() + x_scale,
             Constraint::Upper(j) => self.upper[j].abs() + x_scale,
         }
@@ -398,9 +397,28 @@ pub fn solve(qp: &DenseQp) -> Result<ActiveSetSolution, ActiveSetError> {
         .collect();
     let limit = ITERATIONS_PER_CONSTRAINT * (m + 2 * n) + 50;
     let mut iterations = 0;
-    // Constraints left out by `FEASIBILITY_REL`.
+    let row_abs: Vec<f64> = qp
+        .rows
+        .iter()
+        .map(|r| r.iter().map(|e| e.1.abs()).sum())
+        .collect();
+    let row_norm: Vec<f64> = qp
+        .rows
+        .iter()
+        .map(|r| r.iter().map(|e| e.1 * e.1).sum::<f64>().sqrt())
+        .collect();
+    // Per constraint (rows, lower bounds, upper bounds): whether it is active, and whether it
+    // is left out by `FEASIBILITY_REL` (those are also listed in `skipped`).
+    let slot = |c: Constraint| match c {
+        Constraint::Row(i) => i,
+        Constraint::Lower(j) => m + j,
+        Constraint::Upper(j) => m + n + j,
+    };
+    let mut is_active = vec![false; m + 2 * n];
+    let mut is_skipped = vec![false; m + 2 * n];
     let mut skipped: Vec<Constraint> = Vec::new();
-    let violated = |c: Constraint, x_scale: f64, s: f64| s > VIOLATION_REL * qp.scale(c, x_scale);
+    let violated =
+        |c: Constraint, x_scale: f64, s: f64| s > VIOLATION_REL * qp.scale(c, x_scale, &row_abs);
 
     // The equalities, each by a full step along its own direction.
     for i in 0..qp.equalities {
@@ -410,7 +428,7 @@ pub fn solve(qp: &DenseQp) -> Result<ActiveSetSolution, ActiveSetError> {
         let s = qp.excess(c, &x);
         if d2 <= (DEPENDENT_REL * d.norm()).powi(2) {
             // In the span of the ones before: consistent (then redundant) or not.
-            if s.abs() > FEASIBILITY_REL * qp.scale(c, x_scale) {
+            if s.abs() > FEASIBILITY_REL * qp.scale(c, x_scale, &row_abs) {
                 return Err(ActiveSetError::Infeasible);
             }
             continue;
@@ -425,6 +443,7 @@ pub fn solve(qp: &DenseQp) -> Result<ActiveSetSolution, ActiveSetError> {
             *uk += t * rk;
         }
         active.add(c, t, d);
+        is_active[slot(c)] = true;
         iterations += 1;
     }
 
@@ -433,7 +452,7 @@ pub fn solve(qp: &DenseQp) -> Result<ActiveSetSolution, ActiveSetError> {
         let mut pick: Option<(Constraint, f64)> = None;
         let mut worst = 0.0;
         for &c in &inequalities {
-            if active.constraints.contains(&c) || skipped.contains(&c) {
+            if is_active[slot(c)] || is_skipped[slot(c)] {
                 continue;
             }
             let s = qp.excess(c, &x);
@@ -441,7 +460,7 @@ pub fn solve(qp: &DenseQp) -> Result<ActiveSetSolution, ActiveSetError> {
                 continue;
             }
             let norm = match c {
-                Constraint::Row(i) => qp.rows[i].iter().map(|e| e.1 * e.1).sum::<f64>().sqrt(),
+                Constraint::Row(i) => row_norm[i],
                 _ => 1.0,
             };
             let score = s / norm;
@@ -472,18 +491,19 @@ pub fn solve(qp: &DenseQp) -> Result<ActiveSetSolution, ActiveSetError> {
             if dependent {
                 // `a_p = -Σ r_k a_k`: the violation is measured against the rounding of that
                 // combination.
-                let scale = qp.scale(p, x_scale)
+                let scale = qp.scale(p, x_scale, &row_abs)
                     + active
                         .constraints
                         .iter()
                         .zip(&r)
-                        .map(|(&c, rk)| rk.abs() * qp.scale(c, x_scale))
+                        .map(|(&c, rk)| rk.abs() * qp.scale(c, x_scale, &row_abs))
                         .sum::<f64>();
                 if s <= FEASIBILITY_REL * scale {
                     if u_p != 0.0 {
                         return Err(ActiveSetError::Degenerate);
                     }
                     skipped.push(p);
+                    is_skipped[slot(p)] = true;
                     break;
                 }
             }
@@ -528,14 +548,18 @@ pub fn solve(qp: &DenseQp) -> Result<ActiveSetSolution, ActiveSetError> {
                     return Err(ActiveSetError::Degenerate);
                 }
                 active.add(p, u_p, d);
+                is_active[slot(p)] = true;
                 // The point moved: what was satisfied to rounding is looked at again.
                 if t > 0.0 {
-                    skipped.clear();
+                    for c in skipped.drain(..) {
+                        is_skipped[slot(c)] = false;
+                    }
                 }
                 break;
             }
             let (l, _) = partial.expect("a partial step has its constraint");
             active.u[l] = 0.0;
+            is_active[slot(active.constraints[l])] = false;
             active.drop(l);
             s = qp.excess(p, &x);
         }
@@ -571,7 +595,7 @@ pub fn solve(qp: &DenseQp) -> Result<ActiveSetSolution, ActiveSetError> {
             } else {
                 s
             };
-            s <= FEASIBILITY_REL * qp.scale(c, sol.x.amax())
+            s <= FEASIBILITY_REL * qp.scale(c, sol.x.amax(), &row_abs)
         });
     if !feasible {
         return Err(ActiveSetError::Degenerate);
