@@ -13,9 +13,11 @@
 //! unconstrained minimiser and adds one violated constraint at a time, dropping active ones
 //! whose multiplier would turn negative, so every iterate is optimal for the constraints it
 //! holds active and the objective grows monotonically. It ends at a vertex of the active set,
-//! with multipliers exact to rounding, in a few dozen rank-one updates of `n x n` matrices:
-//! for the SQP's subproblems of 10-30 variables that is microseconds, where an interior-point
-//! solve costs tenths of a millisecond (measured in `docs/performance.md`).
+//! with multipliers exact to rounding, in a few dozen rank-one updates of `n x n` matrices.
+//! On the thesis problems (4-12 variables, up to 180 rows) that is roughly 10-20 µs a
+//! subproblem (P3: 12 % of the samples of a profile of its plan, 45 subproblems), where
+//! Clarabel took about 0.2 ms (the plans' difference over their subproblems); the plans are
+//! 1.6-2.6x faster (`cargo bench --bench plan`, `docs/performance.md`).
 //!
 //! The factorisation is the one of the original paper (and of `quadprog`): `J = L^-T Q`, with
 //! `H = L L'` and the active normals `N` satisfying `J' N = [R; 0]`, `R` upper triangular; a
@@ -25,9 +27,8 @@
 //!
 //! What it does not do: a problem that is not strictly convex, or whose constraints are
 //! inconsistent, is refused ([`ActiveSetError`]); the SQP then solves it (or its elastic form)
-//! with Clarabel, as before. It does not warm start: from the unconstrained minimiser the
-//! method needs about one update per active constraint, which at these sizes is already
-//! cheaper than anything a warm start would save.
+//! with Clarabel, as before. It does not warm start: from the unconstrained minimiser it
+//! needs about one update per active constraint (not measured against a warm start).
 
 use nalgebra::{DMatrix, DVector};
 

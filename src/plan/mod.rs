@@ -3,8 +3,8 @@
 //!
 //! Data flow: [`Problem`] (built once from the scenario: limits as planned) -> [`Splines`]
 //! (splines from intervals) -> [`TimingProblem`] (constraints and their exact Jacobian) ->
-//! [`sqp::solve`] (generic SQP on Clarabel) -> [`plan`] (starts, torque refinement) ->
-//! [`verify()`] (exact maxima, dense torque, violations).
+//! [`sqp::solve`] (generic SQP; subproblems by [`activeset`] or Clarabel) -> [`plan`] (starts,
+//! torque refinement) -> [`verify()`] (exact maxima, dense torque, violations).
 
 pub mod activeset;
 pub mod banded;

@@ -11,11 +11,13 @@
 //! minimise g'd + d'Bd/2  subject to  c_E + J_E d = 0,  c_W + J_W d <= 0,  max(x_lo - x, -Δ) <= d <= Δ
 //! ```
 //!
-//! with Clarabel, where `B` is either a damped-BFGS (Powell) approximation of the Lagrangian's
-//! Hessian (dense: for small problems whose Jacobian is dense anyway) or, when the problem gives
-//! its exact Hessian as small symmetric blocks ([`Nlp::lagrangian_hessian`]), that Hessian with
-//! each block convexified ([`Convexify`]: acados's per-block projection or mirroring), assembled
-//! sparse. `Δ` is a per-variable step bound relative to `|x|`. If the linearisation is inconsistent, an
+//! where `B` is either a damped-BFGS (Powell) approximation of the Lagrangian's Hessian (dense:
+//! for small problems whose Jacobian is dense anyway; the subproblem then goes to the dense
+//! active-set method of [`crate::plan::activeset`], and to Clarabel if that one refuses it) or,
+//! when the problem gives its exact Hessian as small symmetric blocks
+//! ([`Nlp::lagrangian_hessian`]), that Hessian with each block convexified ([`Convexify`]:
+//! acados's per-block projection or mirroring), assembled sparse and solved by Clarabel. `Δ` is
+//! a per-variable step bound relative to `|x|`. If the linearisation is inconsistent, an
 //! elastic subproblem (one slack, penalised) is solved instead. Globalisation is a backtracking
 //! line search on the exact l1 merit function `f + ν (Σ |c_E| + Σ max(0, c_I))`, with one second-order
 //! correction step when the full step is rejected (against the Maratos effect): the least-norm
