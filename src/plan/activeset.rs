@@ -409,7 +409,7 @@ pub fn solve(qp: &DenseQp) -> Result<ActiveSetSolution, ActiveSetError> {
         .map(|r| r.iter().map(|e| e.1 * e.1).sum::<f64>().sqrt())
         .collect();
     // Per constraint (rows, lower bounds, upper bounds): whether it is active, and whether it
-    // is left out by `FEASIBILITY_REL` (those are also listed in `skipped`).
+    // is left out by `FEASIBILITY_REL`.
     let slot = |c: Constraint| match c {
         Constraint::Row(i) => i,
         Constraint::Lower(j) => m + j,
@@ -417,7 +417,6 @@ pub fn solve(qp: &DenseQp) -> Result<ActiveSetSolution, ActiveSetError> {
     };
     let mut is_active = vec![false; m + 2 * n];
     let mut is_skipped = vec![false; m + 2 * n];
-    let mut skipped: Vec<Constraint> = Vec::new();
     let violated =
         |c: Constraint, x_scale: f64, s: f64| s > VIOLATION_REL * qp.scale(c, x_scale, &row_abs);
 
@@ -503,7 +502,6 @@ pub fn solve(qp: &DenseQp) -> Result<ActiveSetSolution, ActiveSetError> {
                     if u_p != 0.0 {
                         return Err(ActiveSetError::Degenerate);
                     }
-                    skipped.push(p);
                     is_skipped[slot(p)] = true;
                     break;
                 }
@@ -552,9 +550,7 @@ pub fn solve(qp: &DenseQp) -> Result<ActiveSetSolution, ActiveSetError> {
                 is_active[slot(p)] = true;
                 // The point moved: what was satisfied to rounding is looked at again.
                 if t > 0.0 {
-                    for c in skipped.drain(..) {
-                        is_skipped[slot(c)] = false;
-                    }
+                    is_skipped.fill(false);
                 }
                 break;
             }
