@@ -310,11 +310,8 @@ enum Model {
 
 impl Model {
     fn exact(blocks: &[HessianBlock], n: usize, how: Convexify) -> Self {
-        Self::Exact {
-            model: convexified(blocks, n, how),
-            fallback: (how == Convexify::Curvature)
-                .then(|| convexified(blocks, n, Convexify::Project)),
-        }
+        let (model, fallback) = convexified(blocks, n, how);
+        Self::Exact { model, fallback }
     }
 
     /// The Hessian the first subproblem of an iteration uses.
@@ -915,34 +912,64 @@ pub(crate) fn add_transpose_times(
     }
 }
 
-/// The upper triangle of `Σ blocks`, each block convexified, as triplets with duplicates summed
-/// (non-finite blocks are left out: the step bounds keep the subproblem bounded without them).
-fn convexified(blocks: &[HessianBlock], n: usize, how: Convexify) -> Vec<(usize, usize, f64)> {
-    let mut sum: std::collections::BTreeMap<(usize, usize), f64> = Default::default();
-    for block in blocks {
-        let p = block.vars.len();
-        if p == 0 || !block.values.iter().all(|v| v.is_finite()) {
-            continue;
-        }
-        let eig = nalgebra::SymmetricEigen::new(block.values.clone());
-        let lambda = eig.eigenvalues.map(|e| match how {
-            Convexify::Curvature => e,
-            Convexify::Project => e.max(0.0),
-            Convexify::Mirror => e.abs(),
-        });
-        let v = &eig.eigenvectors;
-        let psd = v * DMatrix::from_diagonal(&lambda) * v.transpose();
-        for a in 0..p {
-            for b in 0..p {
-                let (r, col) = (block.vars[a], block.vars[b]);
-                if r <= col && r < n && col < n && psd[(a, b)] != 0.0 {
-                    *sum.entry((r, col)).or_insert(0.0) += psd[(a, b)];
+/// The blocks summed into upper-triangle triplets (duplicates summed in the blocks' order,
+/// sorted), each block as `how` makes it from its symmetric eigendecomposition: as it is
+/// ([`Convexify::Curvature`]), or with its negative eigenvalues projected or mirrored; with
+/// `Curvature` also the projected model, from the same eigendecompositions. Non-finite blocks
+/// are left out: the step bounds keep the subproblem bounded without them.
+///
+/// The model `Curvature` returns is the blocks rebuilt from their eigenpairs, not the blocks
+/// themselves: equal up to rounding, and the long banded paths' SQP is sensitive to that
+/// rounding (summing the blocks directly sent the bench's 2R 40-point path through three
+/// interior-point rescues where this converges without one; `docs/design-planning-at-scale.md`).
+fn convexified(blocks: &[HessianBlock], n: usize, how: Convexify) -> (Triplets, Option<Triplets>) {
+    let mut model = Vec::new();
+    let mut projected = Vec::new();
+    let push = |out: &mut Triplets, vars: &[usize], m: &DMatrix<f64>| {
+        for (a, &r) in vars.iter().enumerate() {
+            for (b, &col) in vars.iter().enumerate() {
+                let v = m[(a, b)];
+                if r <= col && r < n && col < n && v != 0.0 {
+                    out.push((r, col, v));
                 }
             }
         }
+    };
+    for block in blocks {
+        if block.vars.is_empty() || !block.values.iter().all(|v| v.is_finite()) {
+            continue;
+        }
+        let eig = nalgebra::SymmetricEigen::new(block.values.clone());
+        let v = &eig.eigenvectors;
+        let rebuilt =
+            |f: fn(f64) -> f64| v * DMatrix::from_diagonal(&eig.eigenvalues.map(f)) * v.transpose();
+        match how {
+            Convexify::Curvature => {
+                push(&mut model, &block.vars, &rebuilt(|e| e));
+                push(&mut projected, &block.vars, &rebuilt(|e| e.max(0.0)));
+            }
+            Convexify::Project => push(&mut model, &block.vars, &rebuilt(|e| e.max(0.0))),
+            Convexify::Mirror => push(&mut model, &block.vars, &rebuilt(f64::abs)),
+        }
     }
-    sum.into_iter().map(|((r, col), v)| (r, col, v)).collect()
+    let merged = |mut t: Triplets| {
+        // Stable: entries at one place are summed in the blocks' order.
+        t.sort_by_key(|&(r, c, _)| (r, c));
+        let mut out: Triplets = Vec::with_capacity(t.len());
+        for (r, c, v) in t {
+            match out.last_mut() {
+                Some(last) if (last.0, last.1) == (r, c) => last.2 += v,
+                _ => out.push((r, c, v)),
+            }
+        }
+        out
+    };
+    let fallback = (how == Convexify::Curvature).then(|| merged(projected));
+    (merged(model), fallback)
 }
+
+/// Upper-triangle triplets `(row, column, value)` of a sparse symmetric matrix.
+type Triplets = Vec<(usize, usize, f64)>;
 
 /// The correction `p` of a rejected full step `d`: with the BFGS model the least-norm step
 /// `p = -J_A' (J_A J_A')⁺ c_A(x + d)` over the active constraints (variables on their bound
