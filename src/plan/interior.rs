@@ -643,6 +643,60 @@ fn bounded_step(x: &[f64], dx: &[f64], lower: &[f64], tau: f64) -> f64 {
     })
 }
 
+/// Position in `matrix`'s values of each diagonal entry (every one is stored).
+fn diagonal_positions(matrix: &CscMatrix<f64>) -> Vec<usize> {
+    (0..matrix.n)
+        .map(|col| {
+            (matrix.colptr[col]..matrix.colptr[col + 1])
+                .find(|&k| matrix.rowval[k] == col)
+                .expect("every diagonal entry is stored")
+        })
+        .collect()
+}
+
+/// `matrix` on the pattern `(colptr, rowval)` (rows sorted within each column), with zeros at
+/// the pattern's other places; `None` if the matrix has an entry outside it.
+fn embed(matrix: &CscMatrix<f64>, colptr: &[usize], rowval: &[usize]) -> Option<CscMatrix<f64>> {
+    let mut nzval = vec![0.0; rowval.len()];
+    for c in 0..matrix.n {
+        let mut at = colptr[c];
+        for k in matrix.colptr[c]..matrix.colptr[c + 1] {
+            let r = matrix.rowval[k];
+            while at < colptr[c + 1] && rowval[at] < r {
+                at += 1;
+            }
+            if at == colptr[c + 1] || rowval[at] != r {
+                return None;
+            }
+            nzval[at] = matrix.nzval[k];
+        }
+    }
+    Some(CscMatrix::new(
+        matrix.m,
+        matrix.n,
+        colptr.to_vec(),
+        rowval.to_vec(),
+        nzval,
+    ))
+}
+
+/// The union of `matrix`'s pattern and `(colptr, rowval)` (rows sorted within each column).
+fn union(matrix: &CscMatrix<f64>, colptr: &[usize], rowval: &[usize]) -> (Vec<usize>, Vec<usize>) {
+    let mut out_ptr = vec![0];
+    let mut out_rows = Vec::with_capacity(rowval.len());
+    for c in 0..matrix.n {
+        let start = out_rows.len();
+        out_rows.extend_from_slice(&matrix.rowval[matrix.colptr[c]..matrix.colptr[c + 1]]);
+        out_rows.extend_from_slice(&rowval[colptr[c]..colptr[c + 1]]);
+        out_rows[start..].sort_unstable();
+        let mut column: Vec<usize> = out_rows.drain(start..).collect();
+        column.dedup();
+        out_rows.extend(column);
+        out_ptr.push(out_rows.len());
+    }
+    (out_ptr, out_rows)
+}
+
 /// A fill-reducing ordering and the sparsity pattern it was computed for.
 struct Ordering {
     colptr: Vec<usize>,
@@ -694,13 +748,7 @@ impl Kkt {
             triplets.push((n + r, n + r, diag));
         }
         let matrix = sqp::csc_from_triplets(n + m, n + m, &triplets);
-        let diagonal = (0..n + m)
-            .map(|col| {
-                (matrix.colptr[col]..matrix.colptr[col + 1])
-                    .find(|&k| matrix.rowval[k] == col)
-                    .expect("every diagonal entry is stored")
-            })
-            .collect();
+        let diagonal = diagonal_positions(&matrix);
         let hessian_entries = {
             let mut h: Vec<(usize, usize)> = hessian.iter().map(|&(r, c, _)| (r, c)).collect();
             h.sort_unstable();
@@ -730,12 +778,30 @@ impl Kkt {
         ordering: &mut Option<Ordering>,
     ) -> Option<f64> {
         let mut delta_w = 0.0;
-        // The fill-reducing ordering of the last matrix with this pattern (the pattern rarely
-        // changes between iterations: AMD is then paid once).
-        let mut perm = ordering
+        // The fill-reducing ordering of the patterns seen so far (of this dimension): the
+        // matrix goes onto their union, explicit zeros included, so that Hessian blocks coming
+        // and going with their multipliers do not change it (AMD costs as much as several
+        // factorisations, and was 11 % of a plan's profile through the rescue, 3R 100 points
+        // seed 12, when it was computed for every such change); a place not seen before
+        // widens the union and orders it again.
+        let mut perm = None;
+        if let Some(o) = ordering
             .as_ref()
-            .filter(|o| o.colptr == self.matrix.colptr && o.rowval == self.matrix.rowval)
-            .map(|o| o.perm.clone());
+            .filter(|o| o.colptr.len() == self.matrix.colptr.len())
+        {
+            match embed(&self.matrix, &o.colptr, &o.rowval) {
+                Some(m) => {
+                    self.matrix = m;
+                    perm = Some(o.perm.clone());
+                }
+                None => {
+                    let (colptr, rowval) = union(&self.matrix, &o.colptr, &o.rowval);
+                    self.matrix =
+                        embed(&self.matrix, &colptr, &rowval).expect("a union holds its parts");
+                }
+            }
+            self.diagonal = diagonal_positions(&self.matrix);
+        }
         loop {
             let mut values = self.matrix.clone();
             for (k, &pos) in self.diagonal.iter().enumerate() {
