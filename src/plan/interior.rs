@@ -111,9 +111,13 @@ const SOC_MAX: usize = 4;
 const SOC_KAPPA: f64 = 0.99;
 /// Scaling of the barrier error's dual terms (IPOPT's s_max).
 const DUAL_SCALE_MAX: f64 = 100.0;
-/// Multipliers below this fraction of the largest leave the Hessian (their rows' curvature is
-/// then below rounding of the sum).
-const HESSIAN_MULTIPLIER_DROP: f64 = 1e-8;
+/// Multipliers below this fraction of the largest leave the Hessian: the barrier's
+/// multipliers of inactive rows (`μ / s`, never zero), whose curvature changes the Newton
+/// step by about that fraction, and whose nested-dual passes were most of an iteration's
+/// cost. The step is then an inexact Newton step; the convergence test is unchanged (exact
+/// gradients). Measured on the 40 generated paths at 100 points: 1e-8 (rounding) 85.5 s,
+/// 1e-4 60.7 s, 1e-3 62.1 s, every plan converged to the same T (`docs/design-planning-at-scale.md`).
+const HESSIAN_MULTIPLIER_DROP: f64 = 1e-4;
 
 /// The primal-dual iterate.
 #[derive(Clone)]
