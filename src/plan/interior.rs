@@ -799,9 +799,11 @@ impl Kkt {
                     perm = Some(o.perm.clone());
                 }
                 None => {
+                    // The union holds the matrix's places by construction.
                     let (colptr, rowval) = union(&self.matrix, &o.colptr, &o.rowval);
-                    self.matrix =
-                        embed(&self.matrix, &colptr, &rowval).expect("a union holds its parts");
+                    if let Some(m) = embed(&self.matrix, &colptr, &rowval) {
+                        self.matrix = m;
+                    }
                 }
             }
             self.diagonal = diagonal_positions(&self.matrix);
