@@ -13,8 +13,8 @@
 //! ```
 //!
 //! All constraints are scaled to be dimensionless. Their Jacobian is exact: every row is
-//! evaluated on [`Dual`] numbers, once per interval (forward-mode differentiation of the spline
-//! system and of the inverse dynamics). Velocity rows beyond the fixed samples are added by the
+//! evaluated on [`Jet`] numbers, [`JACOBIAN_CHUNK`] intervals per evaluation (forward-mode
+//! differentiation of the spline system and of the inverse dynamics). Velocity rows beyond the fixed samples are added by the
 //! planner's refinement rounds only where a converged plan's interior peak broke the limit:
 //! first at that fraction, held fixed, and at the moving stationary point (where holding the
 //! fraction fixed gives the peak's derivative) only if the peak breaks it again: on a segment
@@ -30,7 +30,7 @@ use crate::model::Arm;
 use crate::plan::splines::Splines;
 use crate::plan::sqp::{Nlp, SparseRows};
 use crate::problem::Problem;
-use crate::scalar::{Dual, Real};
+use crate::scalar::{Dual, Jet, Real};
 use crate::trajectory::JointValues;
 
 /// What one constraint row bounds.
@@ -133,6 +133,11 @@ pub struct TrackedPeak {
     /// The bracket of fractions searched.
     pub bracket: [f64; 2],
 }
+
+/// Jacobian columns one evaluation carries ([`Jet`] width): the value part, the sines and
+/// cosines of the inverse dynamics and the spline's structure are computed once per chunk
+/// instead of once per column. Measured on the thesis problems (4, 8 and 11 intervals).
+const JACOBIAN_CHUNK: usize = 4;
 
 /// Fractions of every segment at which velocity rows sit (besides the knots); a peak between
 /// them that breaks the limit gets a row at its fraction of its own
@@ -474,17 +479,22 @@ impl Nlp for TimingProblem<'_> {
             return failed();
         };
         let peak_at = self.peak_fractions(&traj);
-        let mut h: Vec<Dual> = x.iter().map(|&v| Dual::cst(v)).collect();
-        for col in 0..n {
-            h[col].d = 1.0;
+        // JACOBIAN_CHUNK columns per evaluation.
+        for first in (0..n).step_by(JACOBIAN_CHUNK) {
+            let h: Vec<Jet<JACOBIAN_CHUNK>> = x
+                .iter()
+                .enumerate()
+                .map(|(col, &v)| Jet::seeded(v, col.wrapping_sub(first)))
+                .collect();
             let Some(traj) = self.trajectory(&h) else {
                 return failed();
             };
             let values = self.evaluate(&traj, rows, &peak_at);
             for (r, v) in values.iter().enumerate() {
-                jac[(r, col)] = v.d;
+                for (k, &d) in v.d.iter().enumerate().take(n - first) {
+                    jac[(r, first + k)] = d;
+                }
             }
-            h[col].d = 0.0;
         }
         // Dense in h (every interval moves every knot acceleration); the subproblem drops the
         // entries at rounding level.

@@ -159,6 +159,124 @@ impl<T: Real> SubAssign for Dual<T> {
     }
 }
 
+/// A value and its derivatives along `N` directions at once: the vector form of [`Dual`]
+/// (Ceres's `Jet`). One evaluation on `Jet<N>` gives `N` columns of a Jacobian, with the value
+/// part (and every sine and cosine of it) computed once instead of `N` times; the derivative
+/// arithmetic is the same as `N` evaluations on [`Dual`], operation for operation, so the columns
+/// are bit-identical to the ones `Dual` gives.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Jet<const N: usize> {
+    /// The value.
+    pub v: f64,
+    /// The derivatives along the `N` seeded directions.
+    pub d: [f64; N],
+}
+
+impl<const N: usize> Jet<N> {
+    /// A variable with value `v` and derivative 1 along direction `k` (`k >= N`: a constant).
+    pub fn seeded(v: f64, k: usize) -> Self {
+        let mut d = [0.0; N];
+        if let Some(e) = d.get_mut(k) {
+            *e = 1.0;
+        }
+        Self { v, d }
+    }
+
+    fn map(self, f: impl Fn(f64) -> f64) -> [f64; N] {
+        std::array::from_fn(|k| f(self.d[k]))
+    }
+}
+
+impl<const N: usize> Real for Jet<N> {
+    fn cst(x: f64) -> Self {
+        Self { v: x, d: [0.0; N] }
+    }
+    fn value(self) -> f64 {
+        self.v
+    }
+    fn sin(self) -> Self {
+        let c = self.v.cos();
+        Self {
+            v: self.v.sin(),
+            d: self.map(|d| d * c),
+        }
+    }
+    fn cos(self) -> Self {
+        let s = self.v.sin();
+        Self {
+            v: self.v.cos(),
+            d: self.map(|d| -d * s),
+        }
+    }
+}
+
+impl<const N: usize> Add for Jet<N> {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        Self {
+            v: self.v + o.v,
+            d: std::array::from_fn(|k| self.d[k] + o.d[k]),
+        }
+    }
+}
+
+impl<const N: usize> Sub for Jet<N> {
+    type Output = Self;
+    fn sub(self, o: Self) -> Self {
+        Self {
+            v: self.v - o.v,
+            d: std::array::from_fn(|k| self.d[k] - o.d[k]),
+        }
+    }
+}
+
+// The product and quotient rules mix the operators.
+#[allow(clippy::suspicious_arithmetic_impl)]
+impl<const N: usize> Mul for Jet<N> {
+    type Output = Self;
+    fn mul(self, o: Self) -> Self {
+        Self {
+            v: self.v * o.v,
+            d: std::array::from_fn(|k| self.d[k] * o.v + self.v * o.d[k]),
+        }
+    }
+}
+
+// The product and quotient rules mix the operators.
+#[allow(clippy::suspicious_arithmetic_impl)]
+impl<const N: usize> Div for Jet<N> {
+    type Output = Self;
+    fn div(self, o: Self) -> Self {
+        let v = self.v / o.v;
+        Self {
+            v,
+            d: std::array::from_fn(|k| (self.d[k] - v * o.d[k]) / o.v),
+        }
+    }
+}
+
+impl<const N: usize> Neg for Jet<N> {
+    type Output = Self;
+    fn neg(self) -> Self {
+        Self {
+            v: -self.v,
+            d: self.map(|d| -d),
+        }
+    }
+}
+
+impl<const N: usize> AddAssign for Jet<N> {
+    fn add_assign(&mut self, o: Self) {
+        *self = *self + o;
+    }
+}
+
+impl<const N: usize> SubAssign for Jet<N> {
+    fn sub_assign(&mut self, o: Self) {
+        *self = *self - o;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -171,5 +289,26 @@ mod tests {
         // Exact up to rounding of a handful of operations (dimensionless).
         const ROUNDING_TOL: f64 = 1e-14;
         assert!((f.d - exact).abs() < ROUNDING_TOL);
+    }
+
+    /// The same rational-trigonometric expression on a `Jet<3>` and on three `Dual`s.
+    fn expression<T: Real>(x: [T; 3]) -> T {
+        let [a, b, c] = x;
+        (a * b).sin() / (c + T::cst(2.0)) - (b - c).cos() * a + (a / b).abs() * (-c)
+    }
+
+    #[test]
+    fn jet_columns_are_the_duals_bit_for_bit() {
+        let x = [0.7, -1.3, 0.4];
+        let jet = expression(std::array::from_fn(|i| Jet::<3>::seeded(x[i], i)));
+        for k in 0..3 {
+            let dual = expression(std::array::from_fn(|i| {
+                Dual::new(x[i], if i == k { 1.0 } else { 0.0 })
+            }));
+            assert_eq!(jet.v.to_bits(), dual.v.to_bits());
+            assert_eq!(jet.d[k].to_bits(), dual.d.to_bits());
+        }
+        // A direction past the width seeds nothing.
+        assert_eq!(Jet::<2>::seeded(1.0, 5).d, [0.0; 2]);
     }
 }
