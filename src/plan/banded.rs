@@ -14,7 +14,7 @@
 //! Segment `i` depends on `h_i`, the accelerations of its two knots and, through the virtual
 //! knots' positions (`q_1 = q_0 + h_0² M_1/6`, `q_{S-1} = q_S + h_{S-1}² M_{S-1}/6`), on `h_0`
 //! (segment 1) and `h_{S-1}` (segment S-2): a handful of variables ([`BandedProblem::segment_vars`]).
-//! First derivatives are exact by [`Dual`] numbers seeded on those variables, second
+//! First derivatives are exact by [`Jet`] numbers seeded on those variables, second
 //! derivatives exact by nested duals (`Dual<Dual>`), one evaluation per pair: the SQP gets the
 //! Lagrangian's exact Hessian as one small block per segment and per continuity equation.
 //! A feasible point of this problem is exactly a point of [`TimingProblem`] (the continuity
@@ -27,13 +27,17 @@ use crate::plan::splines::Splines;
 use crate::plan::sqp::{Cone, HessianBlock, Nlp, SparseRows, bernstein_min};
 use crate::plan::timing::{RowKind, TimingProblem};
 use crate::problem::Problem;
-use crate::scalar::{Dual, Real};
+use crate::scalar::{Dual, Hyper, Jet, Real};
 
 /// A moving row's fraction counts as stationary (its curvature then includes the fraction's
 /// own, see [`BandedProblem::lagrangian_hessian`]) where the row's derivative along the
 /// fraction is at most this, relative to `1 + |f_ss|` (dimensionless: the peak locators stop at
 /// 1e-14 of a segment).
 const STATIONARY_TOL: f64 = 1e-8;
+
+/// Directions one first-derivative evaluation carries ([`Jet`] width): a segment of a 2R arm
+/// has 5 to 7 variables, of a 3R arm 7 to 9.
+const FIRST_CHUNK: usize = 8;
 
 /// Rows with their multipliers.
 type Weighted = Vec<(usize, f64)>;
@@ -242,38 +246,70 @@ impl<'a> BandedProblem<'a> {
 
     /// First derivatives of `f` (a vector function of the variables through `val`) along each
     /// of `vars`: `out[a][r]` is `∂f_r/∂vars[a]`.
+    /// [`FIRST_CHUNK`] of them per evaluation.
     fn first<F>(&self, x: &[f64], vars: &[usize], f: F) -> Vec<Vec<f64>>
     where
-        F: Fn(&dyn Fn(usize) -> Dual) -> Vec<Dual>,
+        F: Fn(&dyn Fn(usize) -> Jet<FIRST_CHUNK>) -> Vec<Jet<FIRST_CHUNK>>,
     {
-        vars.iter()
-            .map(|&seed| {
-                let val = |v: usize| Dual::new(x[v], f64::from(u8::from(v == seed)));
-                f(&val).iter().map(|d| d.d).collect()
-            })
-            .collect()
+        let mut out = Vec::with_capacity(vars.len());
+        for chunk in vars.chunks(FIRST_CHUNK) {
+            let val = |v: usize| {
+                let slot = chunk.iter().position(|&c| c == v).unwrap_or(FIRST_CHUNK);
+                Jet::seeded(x[v], slot)
+            };
+            let values = f(&val);
+            out.extend((0..chunk.len()).map(|k| values.iter().map(|d| d.d[k]).collect()));
+        }
+        out
     }
 
-    /// The Hessian of the scalar `f` over `vars` by nested duals, one evaluation per pair.
-    fn second<F>(&self, x: &[f64], vars: &[usize], f: F) -> DMatrix<f64>
-    where
-        F: Fn(&dyn Fn(usize) -> Dual<Dual>) -> Dual<Dual>,
-    {
-        self.second_moving(x, vars, None, |val, _| f(val)).0
-    }
-
-    /// The Hessian of `f(x, s)` over `vars` and, if `s` is given, the fraction `s` last, with
-    /// `∂f/∂s` at that point.
-    fn second_moving<F>(
+    /// The Hessian of `term` over `vars` and, if `s` is given, the fraction `s` last, with
+    /// `∂term/∂s` at that point: by one [`Hyper`] evaluation where the variables fit its width
+    /// (up to 3 joints every block, 4 joints all but a moving row's), else by nested duals, one
+    /// evaluation per pair. Both are exact; they differ by rounding.
+    fn second(
         &self,
         x: &[f64],
         vars: &[usize],
         s: Option<f64>,
-        f: F,
-    ) -> (DMatrix<f64>, f64)
-    where
-        F: Fn(&dyn Fn(usize) -> Dual<Dual>, Option<Dual<Dual>>) -> Dual<Dual>,
-    {
+        term: &Term,
+    ) -> (DMatrix<f64>, f64) {
+        match vars.len() + usize::from(s.is_some()) {
+            p if p <= 6 => self.second_hyper::<6, 21>(x, vars, s, term),
+            p if p <= 10 => self.second_hyper::<10, 55>(x, vars, s, term),
+            _ => self.second_nested(x, vars, s, term),
+        }
+    }
+
+    /// [`Self::second`] by one [`Hyper`] of width `N` (at least the variables and the fraction).
+    fn second_hyper<const N: usize, const M: usize>(
+        &self,
+        x: &[f64],
+        vars: &[usize],
+        s: Option<f64>,
+        term: &Term,
+    ) -> (DMatrix<f64>, f64) {
+        let p = vars.len() + usize::from(s.is_some());
+        let val = |v: usize| {
+            let slot = vars.iter().position(|&c| c == v).unwrap_or(N);
+            Hyper::<N, M>::seeded(x[v], slot)
+        };
+        // Slot `vars.len()` is the fraction.
+        let fraction = s.map(|s| Hyper::seeded(s, vars.len()));
+        let r = term.eval(self, &val, fraction);
+        let hess = DMatrix::from_fn(p, p, |a, b| r.second(a, b));
+        let slope = if s.is_some() { r.g[vars.len()] } else { 0.0 };
+        (hess, slope)
+    }
+
+    /// [`Self::second`] by nested duals.
+    fn second_nested(
+        &self,
+        x: &[f64],
+        vars: &[usize],
+        s: Option<f64>,
+        term: &Term,
+    ) -> (DMatrix<f64>, f64) {
         let p = vars.len() + usize::from(s.is_some());
         let mut hess = DMatrix::zeros(p, p);
         let mut slope = 0.0;
@@ -290,7 +326,7 @@ impl<'a> BandedProblem<'a> {
                     let (da, db) = (unit(a, vars.len()), unit(b, vars.len()));
                     Dual::new(Dual::new(s, da), Dual::new(db, 0.0))
                 });
-                let r = f(&val, fraction);
+                let r = term.eval(self, &val, fraction);
                 hess[(a, b)] = r.d.d;
                 hess[(b, a)] = r.d.d;
                 if a == vars.len() {
@@ -299,6 +335,56 @@ impl<'a> BandedProblem<'a> {
             }
         }
         (hess, slope)
+    }
+}
+
+/// A term of the Lagrangian whose Hessian block [`BandedProblem::second`] takes: generic over
+/// the scalar, so one definition serves [`Hyper`] and nested [`Dual`]s.
+enum Term<'a> {
+    /// `λ` times the continuity row of knot `k`, joint `j`.
+    Continuity { k: usize, j: usize, lambda: f64 },
+    /// The weighted sum of rows at fixed places on segment `i`.
+    Fixed {
+        i: usize,
+        rows: &'a [(usize, f64)],
+        peak_at: &'a [f64],
+    },
+    /// `λ` times one row on segment `i` that follows a moving point (its fraction given).
+    Moving {
+        i: usize,
+        row: usize,
+        lambda: f64,
+        peak_at: &'a [f64],
+    },
+    /// The weighted sum of a velocity cone's Bernstein coefficients.
+    Cone { row: usize, weights: [f64; 3] },
+}
+
+impl Term<'_> {
+    fn eval<T: Real>(&self, p: &BandedProblem, val: &dyn Fn(usize) -> T, s: Option<T>) -> T {
+        match *self {
+            Term::Continuity { k, j, lambda } => p.continuity(k, j, val) * T::cst(lambda),
+            Term::Fixed { i, rows, peak_at } => {
+                let local: Vec<usize> = rows.iter().map(|e| e.0).collect();
+                let c = p.segment_rows(i, &local, peak_at, val, None);
+                c.iter()
+                    .zip(rows)
+                    .fold(T::cst(0.0), |sum, (c, e)| sum + *c * T::cst(e.1))
+            }
+            Term::Moving {
+                i,
+                row,
+                lambda,
+                peak_at,
+            } => p.segment_rows(i, &[row], peak_at, val, s)[0] * T::cst(lambda),
+            Term::Cone { row, weights } => {
+                p.velocity_coefficients(row, val).map_or(T::cst(0.0), |c| {
+                    c.iter()
+                        .zip(weights)
+                        .fold(T::cst(0.0), |sum, (c, w)| sum + *c * T::cst(w))
+                })
+            }
+        }
     }
 }
 
@@ -397,9 +483,7 @@ impl Nlp for BandedProblem<'_> {
             }
             let (k, j) = self.equality(e);
             let vars = self.segment_vars(&[k - 1, k], &[j]);
-            let values = self.second(x, &vars, |val| {
-                self.continuity(k, j, val) * Dual::cst(lambda)
-            });
+            let (values, _) = self.second(x, &vars, None, &Term::Continuity { k, j, lambda });
             blocks.push(HessianBlock { vars, values });
         }
         let peak_at = self.timing.peak_fractions(&splines);
@@ -423,13 +507,12 @@ impl Nlp for BandedProblem<'_> {
                     .is_some()
             });
             if !fixed.is_empty() {
-                let local: Vec<usize> = fixed.iter().map(|e| e.0).collect();
-                let values = self.second(x, &vars, |val| {
-                    let c = self.segment_rows(i, &local, &peak_at, val, None);
-                    c.iter()
-                        .zip(&fixed)
-                        .fold(Dual::cst(0.0), |sum, (c, e)| sum + *c * Dual::cst(e.1))
-                });
+                let term = Term::Fixed {
+                    i,
+                    rows: &fixed,
+                    peak_at: &peak_at,
+                };
+                let (values, _) = self.second(x, &vars, None, &term);
                 blocks.push(HessianBlock {
                     vars: vars.clone(),
                     values,
@@ -437,9 +520,13 @@ impl Nlp for BandedProblem<'_> {
             }
             for &(r, lambda) in &moving {
                 let s = self.timing.moving_fraction(r, &splines, &peak_at);
-                let (full, slope) = self.second_moving(x, &vars, s, |val, s| {
-                    self.segment_rows(i, &[r], &peak_at, val, s)[0] * Dual::cst(lambda)
-                });
+                let term = Term::Moving {
+                    i,
+                    row: r,
+                    lambda,
+                    peak_at: &peak_at,
+                };
+                let (full, slope) = self.second(x, &vars, s, &term);
                 let p = vars.len();
                 let fss = full[(p, p)];
                 let stationary = s.is_some_and(|s| s > 0.0 && s < 1.0)
@@ -581,15 +668,9 @@ impl Nlp for ConicVelocity<'_, '_> {
         let r = row.checked_sub(self.0.num_equalities())?;
         self.0.velocity_coefficients(r, &|v: usize| x[v])?;
         let vars = self.0.cone_vars(r);
-        let values = self.0.second(x, &vars, |val| {
-            self.0
-                .velocity_coefficients(r, val)
-                .map_or(Dual::cst(0.0), |c| {
-                    c.iter()
-                        .zip(weights)
-                        .fold(Dual::cst(0.0), |sum, (c, w)| sum + *c * Dual::cst(w))
-                })
-        });
+        let (values, _) = self
+            .0
+            .second(x, &vars, None, &Term::Cone { row: r, weights });
         Some(HessianBlock { vars, values })
     }
 }

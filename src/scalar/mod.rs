@@ -277,6 +277,169 @@ impl<const N: usize> SubAssign for Jet<N> {
     }
 }
 
+/// A value with its gradient and Hessian along `N` directions at once (second-order forward
+/// mode): `g` the first derivatives, `h` the upper triangle of the second ones, packed by rows
+/// (`(a, b)` with `a <= b` at [`Hyper::slot`]); `M` must be `N (N + 1) / 2`. One evaluation
+/// gives the whole Hessian of a function of `N` variables, where nested [`Dual`]s need one per
+/// pair of directions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hyper<const N: usize, const M: usize> {
+    /// The value.
+    pub v: f64,
+    /// The first derivatives.
+    pub g: [f64; N],
+    /// The second derivatives, upper triangle by rows.
+    pub h: [f64; M],
+}
+
+impl<const N: usize, const M: usize> Hyper<N, M> {
+    const PACKED: () = assert!(M == N * (N + 1) / 2, "M must be N (N + 1) / 2");
+
+    /// Where second derivative `(a, b)` (`a <= b < N`) is in [`Hyper::h`].
+    pub const fn slot(a: usize, b: usize) -> usize {
+        a * N - a * (a + 1) / 2 + b
+    }
+
+    /// A variable with value `v` and derivative 1 along direction `k` (`k >= N`: a constant).
+    pub fn seeded(v: f64, k: usize) -> Self {
+        let () = Self::PACKED;
+        let mut g = [0.0; N];
+        if let Some(e) = g.get_mut(k) {
+            *e = 1.0;
+        }
+        Self { v, g, h: [0.0; M] }
+    }
+
+    /// The second derivative along `a` and `b` (any order).
+    pub fn second(&self, a: usize, b: usize) -> f64 {
+        self.h[Self::slot(a.min(b), a.max(b))]
+    }
+
+    /// The packed second derivatives, `terms(k, a, b)` at slot `k` of pair `(a, b)`.
+    fn packed(terms: impl Fn(usize, usize, usize) -> f64) -> [f64; M] {
+        let mut out = [0.0; M];
+        let mut k = 0;
+        for a in 0..N {
+            for b in a..N {
+                out[k] = terms(k, a, b);
+                k += 1;
+            }
+        }
+        out
+    }
+}
+
+impl<const N: usize, const M: usize> Real for Hyper<N, M> {
+    fn cst(x: f64) -> Self {
+        Self {
+            v: x,
+            g: [0.0; N],
+            h: [0.0; M],
+        }
+    }
+    fn value(self) -> f64 {
+        self.v
+    }
+    fn sin(self) -> Self {
+        let (s, c) = self.v.sin_cos();
+        let g = self.g;
+        Self {
+            v: s,
+            g: std::array::from_fn(|k| c * g[k]),
+            h: Self::packed(|k, a, b| c * self.h[k] - s * g[a] * g[b]),
+        }
+    }
+    fn cos(self) -> Self {
+        let (s, c) = self.v.sin_cos();
+        let g = self.g;
+        Self {
+            v: c,
+            g: std::array::from_fn(|k| -s * g[k]),
+            h: Self::packed(|k, a, b| -s * self.h[k] - c * g[a] * g[b]),
+        }
+    }
+}
+
+impl<const N: usize, const M: usize> Add for Hyper<N, M> {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        Self {
+            v: self.v + o.v,
+            g: std::array::from_fn(|k| self.g[k] + o.g[k]),
+            h: std::array::from_fn(|k| self.h[k] + o.h[k]),
+        }
+    }
+}
+
+impl<const N: usize, const M: usize> Sub for Hyper<N, M> {
+    type Output = Self;
+    fn sub(self, o: Self) -> Self {
+        Self {
+            v: self.v - o.v,
+            g: std::array::from_fn(|k| self.g[k] - o.g[k]),
+            h: std::array::from_fn(|k| self.h[k] - o.h[k]),
+        }
+    }
+}
+
+// The product and quotient rules mix the operators.
+#[allow(clippy::suspicious_arithmetic_impl)]
+impl<const N: usize, const M: usize> Mul for Hyper<N, M> {
+    type Output = Self;
+    fn mul(self, o: Self) -> Self {
+        let (x, y) = (self, o);
+        Self {
+            v: x.v * y.v,
+            g: std::array::from_fn(|k| x.g[k] * y.v + x.v * y.g[k]),
+            h: Self::packed(|k, a, b| {
+                x.h[k] * y.v + x.v * y.h[k] + (x.g[a] * y.g[b] + x.g[b] * y.g[a])
+            }),
+        }
+    }
+}
+
+// The product and quotient rules mix the operators.
+#[allow(clippy::suspicious_arithmetic_impl)]
+impl<const N: usize, const M: usize> Div for Hyper<N, M> {
+    type Output = Self;
+    fn div(self, o: Self) -> Self {
+        // q = x / y, so x = q y: q'' = (x'' - q y'' - q' y' - y' q') / y.
+        let (x, y) = (self, o);
+        let v = x.v / y.v;
+        let g: [f64; N] = std::array::from_fn(|k| (x.g[k] - v * y.g[k]) / y.v);
+        Self {
+            v,
+            g,
+            h: Self::packed(|k, a, b| {
+                (x.h[k] - v * y.h[k] - (g[a] * y.g[b] + g[b] * y.g[a])) / y.v
+            }),
+        }
+    }
+}
+
+impl<const N: usize, const M: usize> Neg for Hyper<N, M> {
+    type Output = Self;
+    fn neg(self) -> Self {
+        Self {
+            v: -self.v,
+            g: self.g.map(|d| -d),
+            h: self.h.map(|d| -d),
+        }
+    }
+}
+
+impl<const N: usize, const M: usize> AddAssign for Hyper<N, M> {
+    fn add_assign(&mut self, o: Self) {
+        *self = *self + o;
+    }
+}
+
+impl<const N: usize, const M: usize> SubAssign for Hyper<N, M> {
+    fn sub_assign(&mut self, o: Self) {
+        *self = *self - o;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -310,5 +473,29 @@ mod tests {
         }
         // A direction past the width seeds nothing.
         assert_eq!(Jet::<2>::seeded(1.0, 5).d, [0.0; 2]);
+    }
+
+    #[test]
+    fn hyper_hessian_matches_nested_duals() {
+        // Every second derivative of the expression against the nested-dual one of its pair,
+        // to rounding of a few dozen operations (dimensionless).
+        const ROUNDING_TOL: f64 = 1e-13;
+        let x = [0.7, -1.3, 0.4];
+        let hyper = expression(std::array::from_fn(|i| Hyper::<3, 6>::seeded(x[i], i)));
+        for a in 0..3 {
+            for b in 0..3 {
+                let unit = |i: usize, k: usize| if i == k { 1.0 } else { 0.0 };
+                let nested = expression(std::array::from_fn(|i| {
+                    Dual::new(Dual::new(x[i], unit(i, a)), Dual::new(unit(i, b), 0.0))
+                }));
+                let (h, n) = (hyper.second(a, b), nested.d.d);
+                assert!(
+                    (h - n).abs() <= ROUNDING_TOL * (1.0 + n.abs()),
+                    "({a}, {b}): {h} vs {n}"
+                );
+                assert!((hyper.g[b] - nested.d.v).abs() <= ROUNDING_TOL * (1.0 + nested.d.v.abs()));
+            }
+        }
+        assert_eq!(hyper.v.to_bits(), expression(x).to_bits());
     }
 }
