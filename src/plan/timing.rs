@@ -13,9 +13,10 @@
 //! ```
 //!
 //! All constraints are scaled to be dimensionless. Their Jacobian is exact: every row is
-//! evaluated on [`Jet`] numbers, [`JACOBIAN_CHUNK`] intervals per evaluation (forward-mode
-//! differentiation of the spline system and of the inverse dynamics). Velocity rows beyond the fixed samples are added by the
-//! planner's refinement rounds only where a converged plan's interior peak broke the limit:
+//! evaluated on [`Jet`] numbers, four intervals per evaluation (forward-mode differentiation of
+//! the spline system and of the inverse dynamics). Velocity rows beyond the fixed samples are
+//! added by the planner's refinement rounds only where a converged plan's interior peak broke
+//! the limit:
 //! first at that fraction, held fixed, and at the moving stationary point (where holding the
 //! fraction fixed gives the peak's derivative) only if the peak breaks it again: on a segment
 //! cruising at the limit the stationary fraction is rounding noise and the derivative at it
