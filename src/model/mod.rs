@@ -367,7 +367,7 @@ impl Arm {
             theta += q[i];
             omega += qd[i];
             al += qdd[i];
-            let (c, s) = (theta.cos(), theta.sin());
+            let (s, c) = theta.sin_cos();
             let w2 = omega * omega;
             let (lc, ll) = (T::cst(joint.body.com[0]), T::cst(length(i)));
             // a + α r n - ω² r e, with n = (-s, c), e = (c, s).
@@ -414,7 +414,10 @@ impl Arm {
             let a = cst3::<T>(joint.axis);
             let mut p = cst3::<T>(joint.translation);
             let (c, s) = match joint.kind {
-                JointKind::Revolute => (q[i].cos(), q[i].sin()),
+                JointKind::Revolute => {
+                    let (s, c) = q[i].sin_cos();
+                    (c, s)
+                }
                 JointKind::Prismatic => {
                     let slide = match &joint.rotation {
                         Some(r) => mat_vec(r, scale(a, q[i])),

@@ -33,6 +33,11 @@ pub trait Real:
     fn sin(self) -> Self;
     /// Cosine.
     fn cos(self) -> Self;
+    /// Sine and cosine together (one evaluation of the value's where a derivative type would
+    /// take two); the same values as [`Real::sin`] and [`Real::cos`].
+    fn sin_cos(self) -> (Self, Self) {
+        (self.sin(), self.cos())
+    }
     /// Absolute value (derivative sign(x) x'; at 0 the derivative of +x is taken).
     fn abs(self) -> Self {
         if self.value() < 0.0 { -self } else { self }
@@ -93,6 +98,19 @@ impl<T: Real> Real for Dual<T> {
             v: self.v.cos(),
             d: -self.d * self.v.sin(),
         }
+    }
+    fn sin_cos(self) -> (Self, Self) {
+        let (s, c) = self.v.sin_cos();
+        (
+            Self {
+                v: s,
+                d: self.d * c,
+            },
+            Self {
+                v: c,
+                d: -self.d * s,
+            },
+        )
     }
 }
 
@@ -207,6 +225,19 @@ impl<const N: usize> Real for Jet<N> {
             v: self.v.cos(),
             d: self.map(|d| -d * s),
         }
+    }
+    fn sin_cos(self) -> (Self, Self) {
+        let (s, c) = self.v.sin_cos();
+        (
+            Self {
+                v: s,
+                d: self.map(|d| d * c),
+            },
+            Self {
+                v: c,
+                d: self.map(|d| -d * s),
+            },
+        )
     }
 }
 
@@ -341,22 +372,26 @@ impl<const N: usize, const M: usize> Real for Hyper<N, M> {
         self.v
     }
     fn sin(self) -> Self {
-        let (s, c) = self.v.sin_cos();
-        let g = self.g;
-        Self {
-            v: s,
-            g: std::array::from_fn(|k| c * g[k]),
-            h: Self::packed(|k, a, b| c * self.h[k] - s * g[a] * g[b]),
-        }
+        self.sin_cos().0
     }
     fn cos(self) -> Self {
+        self.sin_cos().1
+    }
+    fn sin_cos(self) -> (Self, Self) {
         let (s, c) = self.v.sin_cos();
         let g = self.g;
-        Self {
-            v: c,
-            g: std::array::from_fn(|k| -s * g[k]),
-            h: Self::packed(|k, a, b| -s * self.h[k] - c * g[a] * g[b]),
-        }
+        (
+            Self {
+                v: s,
+                g: std::array::from_fn(|k| c * g[k]),
+                h: Self::packed(|k, a, b| c * self.h[k] - s * g[a] * g[b]),
+            },
+            Self {
+                v: c,
+                g: std::array::from_fn(|k| -s * g[k]),
+                h: Self::packed(|k, a, b| -s * self.h[k] - c * g[a] * g[b]),
+            },
+        )
     }
 }
 
@@ -473,6 +508,19 @@ mod tests {
         }
         // A direction past the width seeds nothing.
         assert_eq!(Jet::<2>::seeded(1.0, 5).d, [0.0; 2]);
+    }
+
+    #[test]
+    fn sin_cos_is_sin_and_cos_bit_for_bit() {
+        fn same<T: Real + PartialEq>(x: T) {
+            let (s, c) = x.sin_cos();
+            assert!(s == x.sin() && c == x.cos(), "{x:?}");
+        }
+        same(0.7);
+        same(Dual::new(0.7, -1.3));
+        same(Dual::new(Dual::new(0.7, -1.3), Dual::new(0.2, 0.4)));
+        same(Jet::<3>::seeded(0.7, 1) * Jet::seeded(-1.3, 2));
+        same(Hyper::<3, 6>::seeded(0.7, 1) * Hyper::seeded(-1.3, 2));
     }
 
     #[test]
