@@ -7,7 +7,7 @@
 //! time limit is a failure; failing inputs are kept in `--keep` for replay.
 //!
 //! ```text
-//! cargo run --release --example fuzz -- --seconds 600 [--seed 1] [--jobs 2] [--timeout 60]
+//! cargo run --release --example fuzz -- --seconds 600 [--seed 1] [--jobs 2] [--timeout 360]
 //! ```
 //!
 //! Build the binary first (`cargo build --release`); the example runs the `armcheck` beside
@@ -22,6 +22,13 @@ use std::time::{Duration, Instant};
 use rand::seq::IndexedRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+/// No answer within this is a hang (s): above the longest run the tool's bounds allow, a Monte
+/// Carlo study at `bounds::MAX_STUDY_WORK` (about 4 minutes on one core, which is what each of
+/// two jobs on two cores gets), with room for the machine's variation. A mutated P1 study whose
+/// torque limit became 4e-2 N m plans a 38.6 s motion and its 200 samples take 81 s alone
+/// (seed 25): bounded work, which the former 60 s called a hang.
+const HANG_SECONDS: u64 = 360;
 
 /// Values that break careless arithmetic.
 const HOSTILE_NUMBERS: &[&str] = &[
@@ -135,7 +142,7 @@ fn options() -> Options {
         seconds: 60.0,
         seed: 1,
         jobs: std::thread::available_parallelism().map_or(1, |n| n.get()),
-        timeout: Duration::from_secs(60),
+        timeout: Duration::from_secs(HANG_SECONDS),
         bin: std::env::current_exe()
             .ok()
             .and_then(|p| Some(p.parent()?.parent()?.join("armcheck")))
