@@ -15,8 +15,9 @@
 //! knots' positions (`q_1 = q_0 + h_0² M_1/6`, `q_{S-1} = q_S + h_{S-1}² M_{S-1}/6`), on `h_0`
 //! (segment 1) and `h_{S-1}` (segment S-2): a handful of variables ([`BandedProblem::segment_vars`]).
 //! First derivatives are exact by [`Jet`] numbers seeded on those variables, second
-//! derivatives exact by nested duals (`Dual<Dual>`), one evaluation per pair: the SQP gets the
-//! Lagrangian's exact Hessian as one small block per segment and per continuity equation.
+//! derivatives exact by one [`Hyper`] evaluation per block (nested duals, `Dual<Dual>`, one
+//! evaluation per pair, for blocks of more than 10 variables): the SQP gets the Lagrangian's
+//! exact Hessian as one small block per segment and per continuity equation.
 //! A feasible point of this problem is exactly a point of [`TimingProblem`] (the continuity
 //! equations are the spline system), so both have the same optima.
 
