@@ -344,10 +344,11 @@ impl<'a> BandedProblem<'a> {
 enum Term<'a> {
     /// `λ` times the continuity row of knot `k`, joint `j`.
     Continuity { k: usize, j: usize, lambda: f64 },
-    /// The weighted sum of rows at fixed places on segment `i`.
+    /// The sum of rows at fixed places on segment `i`, each times its weight.
     Fixed {
         i: usize,
-        rows: &'a [(usize, f64)],
+        rows: &'a [usize],
+        weights: &'a [f64],
         peak_at: &'a [f64],
     },
     /// `λ` times one row on segment `i` that follows a moving point (its fraction given).
@@ -365,13 +366,16 @@ impl Term<'_> {
     fn eval<T: Real>(&self, p: &BandedProblem, val: &dyn Fn(usize) -> T, s: Option<T>) -> T {
         match *self {
             Term::Continuity { k, j, lambda } => p.continuity(k, j, val) * T::cst(lambda),
-            Term::Fixed { i, rows, peak_at } => {
-                let local: Vec<usize> = rows.iter().map(|e| e.0).collect();
-                let c = p.segment_rows(i, &local, peak_at, val, None);
-                c.iter()
-                    .zip(rows)
-                    .fold(T::cst(0.0), |sum, (c, e)| sum + *c * T::cst(e.1))
-            }
+            Term::Fixed {
+                i,
+                rows,
+                weights,
+                peak_at,
+            } => p
+                .segment_rows(i, rows, peak_at, val, None)
+                .iter()
+                .zip(weights)
+                .fold(T::cst(0.0), |sum, (c, &w)| sum + *c * T::cst(w)),
             Term::Moving {
                 i,
                 row,
@@ -508,9 +512,11 @@ impl Nlp for BandedProblem<'_> {
                     .is_some()
             });
             if !fixed.is_empty() {
+                let (rows, weights): (Vec<usize>, Vec<f64>) = fixed.iter().copied().unzip();
                 let term = Term::Fixed {
                     i,
-                    rows: &fixed,
+                    rows: &rows,
+                    weights: &weights,
                     peak_at: &peak_at,
                 };
                 let (values, _) = self.second(x, &vars, None, &term);

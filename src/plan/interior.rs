@@ -689,11 +689,12 @@ fn union(matrix: &CscMatrix<f64>, colptr: &[usize], rowval: &[usize]) -> (Vec<us
     let mut out_ptr = vec![0];
     let mut out_rows = Vec::with_capacity(rowval.len());
     for c in 0..matrix.n {
-        let start = out_rows.len();
-        out_rows.extend_from_slice(&matrix.rowval[matrix.colptr[c]..matrix.colptr[c + 1]]);
-        out_rows.extend_from_slice(&rowval[colptr[c]..colptr[c + 1]]);
-        out_rows[start..].sort_unstable();
-        let mut column: Vec<usize> = out_rows.drain(start..).collect();
+        let mut column: Vec<usize> = matrix.rowval[matrix.colptr[c]..matrix.colptr[c + 1]]
+            .iter()
+            .chain(&rowval[colptr[c]..colptr[c + 1]])
+            .copied()
+            .collect();
+        column.sort_unstable();
         column.dedup();
         out_rows.extend(column);
         out_ptr.push(out_rows.len());

@@ -251,6 +251,9 @@ impl Real for Interval {
     fn cos(self) -> Self {
         trig(self, f64::cos, 0.0)
     }
+    fn sin_cos(self) -> (Self, Self) {
+        (self.sin(), self.cos())
+    }
     fn abs(self) -> Self {
         if self.lo >= 0.0 {
             self

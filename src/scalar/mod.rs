@@ -29,14 +29,16 @@ pub trait Real:
     fn cst(x: f64) -> Self;
     /// The value, without derivative.
     fn value(self) -> f64;
-    /// Sine.
-    fn sin(self) -> Self;
-    /// Cosine.
-    fn cos(self) -> Self;
-    /// Sine and cosine together (one evaluation of the value's where a derivative type would
-    /// take two); the same values as [`Real::sin`] and [`Real::cos`].
-    fn sin_cos(self) -> (Self, Self) {
-        (self.sin(), self.cos())
+    /// Sine and cosine together: a derivative type needs both of its value's for either, so
+    /// this is the one it implements.
+    fn sin_cos(self) -> (Self, Self);
+    /// Sine (types whose sine alone is cheaper override it, with the same value).
+    fn sin(self) -> Self {
+        self.sin_cos().0
+    }
+    /// Cosine (as [`Real::sin`]).
+    fn cos(self) -> Self {
+        self.sin_cos().1
     }
     /// Absolute value (derivative sign(x) x'; at 0 the derivative of +x is taken).
     fn abs(self) -> Self {
@@ -56,6 +58,9 @@ impl Real for f64 {
     }
     fn cos(self) -> Self {
         f64::cos(self)
+    }
+    fn sin_cos(self) -> (Self, Self) {
+        f64::sin_cos(self)
     }
 }
 
@@ -86,18 +91,6 @@ impl<T: Real> Real for Dual<T> {
     }
     fn value(self) -> f64 {
         self.v.value()
-    }
-    fn sin(self) -> Self {
-        Self {
-            v: self.v.sin(),
-            d: self.d * self.v.cos(),
-        }
-    }
-    fn cos(self) -> Self {
-        Self {
-            v: self.v.cos(),
-            d: -self.d * self.v.sin(),
-        }
     }
     fn sin_cos(self) -> (Self, Self) {
         let (s, c) = self.v.sin_cos();
@@ -211,20 +204,6 @@ impl<const N: usize> Real for Jet<N> {
     }
     fn value(self) -> f64 {
         self.v
-    }
-    fn sin(self) -> Self {
-        let c = self.v.cos();
-        Self {
-            v: self.v.sin(),
-            d: self.map(|d| d * c),
-        }
-    }
-    fn cos(self) -> Self {
-        let s = self.v.sin();
-        Self {
-            v: self.v.cos(),
-            d: self.map(|d| -d * s),
-        }
     }
     fn sin_cos(self) -> (Self, Self) {
         let (s, c) = self.v.sin_cos();
@@ -371,12 +350,6 @@ impl<const N: usize, const M: usize> Real for Hyper<N, M> {
     fn value(self) -> f64 {
         self.v
     }
-    fn sin(self) -> Self {
-        self.sin_cos().0
-    }
-    fn cos(self) -> Self {
-        self.sin_cos().1
-    }
     fn sin_cos(self) -> (Self, Self) {
         let (s, c) = self.v.sin_cos();
         let g = self.g;
@@ -517,6 +490,7 @@ mod tests {
             assert!(s == x.sin() && c == x.cos(), "{x:?}");
         }
         same(0.7);
+        same(Interval::new(0.3, 0.9));
         same(Dual::new(0.7, -1.3));
         same(Dual::new(Dual::new(0.7, -1.3), Dual::new(0.2, 0.4)));
         same(Jet::<3>::seeded(0.7, 1) * Jet::seeded(-1.3, 2));
