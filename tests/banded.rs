@@ -142,6 +142,28 @@ fn the_sqp_stalls_and_the_interior_point_rescue_converges_the_2r_150_point_path(
 }
 
 #[test]
+fn the_rescue_converges_where_rounding_drove_a_slack_to_zero() {
+    // The bench's 2R and 3R 150-point paths of seed 3 stopped at the SQP's iteration limit:
+    // in the interior-point rescue a slack fell to 1e-19 under a row violated by 1.6e-10, and
+    // the fraction-to-boundary rule held every later step to 1e-9 (the line search failed,
+    // the SQP and the dense fallback could not finish the round). IPOPT's slack move (no
+    // slack below machine epsilon to the power 3/4) keeps the steps whole.
+    for joints in [2, 3] {
+        let text = scale::path_scenario(joints, 150, 3);
+        let mut sc = scenario::parse(&text, Path::new("path-150-seed-3.toml")).expect("generated");
+        sc.plan.time_limit = RESCUE_TIME_LIMIT;
+        let p = plan::plan(&sc).expect("plans");
+        assert_eq!(
+            p.status,
+            PlanStatus::Converged,
+            "{joints}R: {:?}",
+            p.diagnosis
+        );
+        assert!(p.passed(), "{joints}R: {:?}", p.verification.violations);
+    }
+}
+
+#[test]
 fn velocity_peaks_as_cones_reach_the_same_optima() {
     // The SQP with each moving velocity-peak row modelled by its exact cone (the Bernstein
     // coefficients of the segment's quadratic velocity, `PlanSettings::velocity_cones`, not

@@ -87,6 +87,9 @@ const BARRIER_POWER: f64 = 1.5;
 const TAU_MIN: f64 = 0.99;
 /// Slacks and bounded variables start at least this far inside (κ_1, relative to max(1, |v|)).
 const BOUND_PUSH: f64 = 1e-2;
+/// Least slack (IPOPT's `slack_move`, machine epsilon to the power 3/4, about 1.8e-12):
+/// 100 times below the feasibility tolerance, so a row it relaxes still holds to it.
+const SLACK_FLOOR: f64 = 1.818_989_403_545_856e-12;
 /// Bound multipliers are kept within this factor of `μ / slack` (κ_Σ).
 const SIGMA_SAFEGUARD: f64 = 1e10;
 /// Static regularisation of the constraint block (dimensionless; removed by refinement).
@@ -455,6 +458,12 @@ pub fn solve(
                 (1.0 - GAMMA_THETA) * here.theta,
                 here.phi - GAMMA_PHI * here.theta,
             ));
+        }
+        // IPOPT's slack move: a slack is never smaller than SLACK_FLOOR, so one that
+        // rounding has driven to zero under a violated row does not hold every later step at
+        // the fraction-to-boundary (the row's bound moves by at most that much).
+        for v in &mut next.s {
+            *v = v.max(SLACK_FLOOR);
         }
         // Keep each bound multiplier within a factor of its central value.
         for i in 0..mi {

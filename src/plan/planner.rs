@@ -538,6 +538,9 @@ struct Run {
     /// The re-check of the last converged point that no grid faulted, and its intervals: the
     /// plan's own verification when this start is chosen (not paid twice).
     verified: Option<(Vec<f64>, Verification)>,
+    /// Whether a round's SQP stalled and the interior-point solver converged in its place:
+    /// the start's later rounds go to the interior-point solver first.
+    rescued: bool,
 }
 
 impl Run {
@@ -580,6 +583,7 @@ impl Run {
             hessian: None,
             multipliers: None,
             verified: None,
+            rescued: false,
         }
     }
 
@@ -626,12 +630,18 @@ impl Run {
                 let stalled = |r: &sqp::SqpReport| {
                     matches!(r.status, SqpStatus::Stalled | SqpStatus::MaxIterations)
                 };
-                let mut result = match ctx.settings.solver {
+                let solver = match ctx.settings.solver {
+                    Solver::Auto if self.rescued => Solver::Interior,
+                    s => s,
+                };
+                let mut result = match solver {
                     Solver::Auto => {
                         let r = sqp_solve();
                         if stalled(&r) {
                             self.report.interior_rescues += 1;
-                            interior_solve()
+                            let r = interior_solve();
+                            self.rescued = r.status == SqpStatus::Converged;
+                            r
                         } else {
                             r
                         }

@@ -40,7 +40,9 @@ pub enum Solver {
     /// The SQP ([`crate::plan::sqp`]), and the interior-point solver
     /// ([`crate::plan::interior`]) where the SQP stalls (measured: the SQP is faster where it
     /// converges, the interior-point solver converges at degenerate optima where the SQP's
-    /// subproblems cannot: `docs/design-planning-at-scale.md`).
+    /// subproblems cannot: `docs/design-planning-at-scale.md`). Once the interior-point
+    /// solver has converged a round the SQP stalled in, the start's later rounds go to it
+    /// first (the SQP would stall again at the same optimum).
     #[default]
     Auto,
     /// The interior-point solver, the SQP where it stalls.
