@@ -130,7 +130,7 @@ fn the_sqp_stalls_and_the_interior_point_rescue_converges_the_2r_150_point_path(
     // stalls on its degenerate optimum, the interior-point solver takes those solves over, and
     // the rounds with rows at moving velocity peaks converge by the exchange method. The time
     // limit is raised so that the outcome does not depend on the machine's load (the plan takes
-    // about 11 s alone on the 2-core machine; results do not depend on the limit below it).
+    // about 3.6 s alone on the 2-core machine; results do not depend on the limit below it).
     let text = scale::path_scenario(2, 150, 1);
     let mut sc = scenario::parse(&text, Path::new("path-2r-150.toml")).expect("generated scenario");
     sc.plan.time_limit = RESCUE_TIME_LIMIT;
