@@ -590,11 +590,18 @@ impl Run {
     /// One SQP solve with the current torque points, from the current point.
     fn solve(&mut self, ctx: &Context, settings: &SqpSettings) {
         let Some(x) = self.x.take() else { return };
-        // Initial Lagrangian Hessian: the limited quantities scale like h^-p (p = 1..3), so at
-        // a minimum-time point the Lagrangian's curvature in h_i is of order 1/h_i.
-        let hessian = self.hessian.take().unwrap_or_else(|| {
-            DMatrix::from_diagonal(&DVector::from_iterator(x.len(), x.iter().map(|h| 1.0 / h)))
-        });
+        let hessian = self.hessian.take();
+        // The dense formulation, from the last round's quasi-Newton model or else the initial
+        // Lagrangian Hessian: the limited quantities scale like h^-p (p = 1..3), so at a
+        // minimum-time point the Lagrangian's curvature in h_i is of order 1/h_i.
+        let dense = |problem: &TimingProblem, hessian: Option<DMatrix<f64>>| {
+            let b = hessian.unwrap_or_else(|| {
+                DMatrix::from_diagonal(&DVector::from_iterator(x.len(), x.iter().map(|h| 1.0 / h)))
+            });
+            sqp::solve(problem, &x, Some(b), settings)
+        };
+        // Its n x n model and dense Jacobian are not formed for longer paths.
+        let dense_allowed = ctx.problem.points.len() <= MAX_DENSE_POINTS;
         let problem = TimingProblem::new(ctx.problem, self.samples.clone(), self.peaks.clone())
             .with_velocity_points(&self.velocity_points)
             .with_position_points(&self.position_points);
@@ -625,8 +632,9 @@ impl Run {
                         sqp::solve_warm(&banded, &x0, None, warm.as_deref(), settings)
                     }
                 };
-                let interior_solve =
-                    || interior_solve(ctx, &problem, &banded, &x0, warm.as_deref(), settings);
+                let interior_solve = |from: &[f64], warm: Option<&[f64]>| {
+                    interior_solve(ctx, &problem, &banded, from, warm, settings)
+                };
                 let stalled = |r: &sqp::SqpReport| {
                     matches!(r.status, SqpStatus::Stalled | SqpStatus::MaxIterations)
                 };
@@ -639,7 +647,15 @@ impl Run {
                         let r = sqp_solve();
                         if stalled(&r) {
                             self.report.interior_rescues += 1;
-                            let r = interior_solve();
+                            // From where the SQP stalled when that is nearly feasible (it
+                            // stalls short of the last digits), else from the round's start.
+                            let r = if r.kkt.feasibility <= RESCUE_FROM_STALL_FEASIBILITY
+                                && r.multipliers.iter().all(|m| m.is_finite())
+                            {
+                                interior_solve(&r.x, Some(&r.multipliers))
+                            } else {
+                                interior_solve(&x0, warm.as_deref())
+                            };
                             self.rescued = r.status == SqpStatus::Converged;
                             r
                         } else {
@@ -647,7 +663,7 @@ impl Run {
                         }
                     }
                     Solver::Interior => {
-                        let r = interior_solve();
+                        let r = interior_solve(&x0, warm.as_deref());
                         if stalled(&r) {
                             self.report.sqp_fallbacks += 1;
                             sqp_solve()
@@ -672,14 +688,17 @@ impl Run {
                     // A solve the banded formulation stalls in (its interior-point subproblems
                     // end short of the feasibility tolerance at some degenerate optima) is
                     // solved again by the dense one, from the same start.
-                    SqpStatus::Stalled | SqpStatus::MaxIterations => {
+                    SqpStatus::Stalled | SqpStatus::MaxIterations if dense_allowed => {
                         self.report.dense_fallbacks += 1;
-                        sqp::solve(&problem, &x, Some(hessian), settings)
+                        dense(&problem, hessian)
                     }
                     _ => result,
                 }
             }
-            None => sqp::solve(&problem, &x, Some(hessian), settings),
+            None if dense_allowed => dense(&problem, hessian),
+            // No spline through the path at this point (the dense formulation would fail its
+            // first evaluation the same way).
+            None => unsolved(&problem, x.clone()),
         };
         if settings.trace {
             let count =
@@ -1056,6 +1075,36 @@ fn interior_solve(
     trace(" (the SQP from there)", &r);
     r.iterations += iterations;
     r
+}
+
+/// The interior-point rescue starts where the SQP stalled when that point is feasible to
+/// this (the SQP's own scale of constraint violation), else from the round's start.
+const RESCUE_FROM_STALL_FEASIBILITY: f64 = 1e-6;
+
+/// Longest path (points) whose stalled banded solves the dense formulation takes over: its
+/// quasi-Newton model is n x n and its Jacobian dense, 13 MB at 200 points (the path bound
+/// until every generated path of 200 points converged banded), 1.3 GB at 2000.
+const MAX_DENSE_POINTS: usize = 200;
+
+/// The report of a solve that could not start at `x`.
+fn unsolved(problem: &TimingProblem, x: Vec<f64>) -> sqp::SqpReport {
+    let m = problem.rows.len();
+    sqp::SqpReport {
+        status: SqpStatus::Stalled,
+        objective: problem.objective(&x),
+        multipliers: vec![0.0; m],
+        bound_multipliers: vec![0.0; x.len()],
+        x,
+        kkt: KktResiduals {
+            stationarity: f64::INFINITY,
+            feasibility: f64::INFINITY,
+            complementarity: f64::INFINITY,
+        },
+        iterations: 0,
+        qp_solves: 0,
+        hessian: None,
+        largest_qp: sqp::QpSize::default(),
+    }
 }
 
 /// Passes of the exchange at most per interior-point solve (see [`interior_solve`]).
