@@ -34,18 +34,18 @@ fn planned_by(sc: &Scenario, formulation: Formulation, solver: Solver) -> plan::
     sc.plan.formulation = formulation;
     sc.plan.solver = solver;
     let p = plan::plan(&sc).expect("plans");
-    assert_eq!(
-        p.status,
-        PlanStatus::Converged,
-        "{formulation:?}: {:?}",
-        p.diagnosis
-    );
+    assert_converged(&format!("{formulation:?}"), &p);
+    p
+}
+
+/// `p` converged and its re-check found no violation.
+fn assert_converged(what: &str, p: &plan::Plan) {
+    assert_eq!(p.status, PlanStatus::Converged, "{what}: {:?}", p.diagnosis);
     assert!(
         p.verification.violations.is_empty(),
-        "{formulation:?}: {:?}",
+        "{what}: {:?}",
         p.verification.violations
     );
-    p
 }
 
 fn assert_same_optimum(what: &str, a: &plan::Plan, b: &plan::Plan) {
@@ -153,12 +153,7 @@ fn the_rescue_converges_where_rounding_drove_a_slack_to_zero() {
         let mut sc = scenario::parse(&text, Path::new("path-150-seed-3.toml")).expect("generated");
         sc.plan.time_limit = RESCUE_TIME_LIMIT;
         let p = plan::plan(&sc).expect("plans");
-        assert_eq!(
-            p.status,
-            PlanStatus::Converged,
-            "{joints}R: {:?}",
-            p.diagnosis
-        );
+        assert_converged(&format!("{joints}R"), &p);
         assert!(p.passed(), "{joints}R: {:?}", p.verification.violations);
     }
 }
