@@ -2,7 +2,7 @@
 //!
 //! The loader checks each of these before anything runs, so no input can make armcheck
 //! allocate without bound, loop without end or overflow its arithmetic (h³ of an interval, the
-//! step count of a run). They are generous for real cells (a 1 kHz run of 10 minutes, 200 via
+//! step count of a run). They are generous for real cells (a 1 kHz run of 10 minutes, 2000 via
 //! points, 16 joints) and documented in the README; a scenario beyond one is an error naming
 //! the field and the bound, exit 2.
 
@@ -16,9 +16,11 @@ pub const MAX_MESH_BYTES: u64 = 64 << 20;
 /// Most joints of an arm.
 pub const MAX_JOINTS: usize = 16;
 
-/// Most via points of a path (beyond it the planner does not converge within its time limit:
-/// docs/design-planning-at-scale.md).
-pub const MAX_POINTS: usize = 200;
+/// Most via points of a path. Memory grows linearly with the path (112 MB at this bound, a
+/// 2R path with all four limit kinds), and the planner's time limit bounds the rest: beyond
+/// about 300 points a plan needs more than the default 20 s (a generated 2R path of 1000
+/// points converged in 97 s), docs/design-planning-at-scale.md.
+pub const MAX_POINTS: usize = 2000;
 
 /// Largest |angle| of a via point or an initial offset (rad): about 160 turns.
 pub const MAX_ANGLE: f64 = 1e3;

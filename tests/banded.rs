@@ -299,3 +299,26 @@ fn assert_banded_sizes(qp: sqp::QpSize) {
         qp.rows
     );
 }
+
+#[test]
+fn beyond_200_points_a_stopped_banded_solve_is_not_handed_to_the_dense_formulation() {
+    // The dense formulation's quasi-Newton model is n x n (13 MB at 200 points, 1.3 GB at
+    // 2000): a banded solve stopped at its iteration limit goes to it only up to 200 points.
+    // An iteration limit of one stops the first banded solve of either length; the 150-point
+    // path then takes the dense fallback (which stops at the limit too), the 250-point one does
+    // not, and both report the stop honestly.
+    for (points, dense) in [(150, true), (250, false)] {
+        let text = scale::path_scenario(2, points, 1);
+        let mut sc = scenario::parse(&text, Path::new("path-2r.toml")).expect("generated");
+        sc.plan.max_iterations = 1;
+        let p = plan::plan(&sc).expect("plans");
+        assert_eq!(p.status, PlanStatus::MaxIterations, "{points} points");
+        assert!(!p.passed(), "{points} points");
+        let chosen = &p.starts[p.chosen_start.expect("a chosen start")];
+        assert_eq!(
+            chosen.dense_fallbacks > 0,
+            dense,
+            "{points} points: {chosen:?}"
+        );
+    }
+}

@@ -119,19 +119,12 @@ const FD_SCALE_FLOOR: f64 = 1e-2;
 /// 1e-16 / step).
 const FD_HESSIAN_TOL: f64 = 1e-5;
 
-/// The banded formulation ([`armcheck::plan::banded`]) at the intervals `h` with its knot
-/// accelerations pushed off the spline system (so the continuity rows are not zero): every
-/// constraint's Jacobian against central differences of the constraints, and the Lagrangian's
-/// Hessian for fixed, mixed-sign multipliers against central differences of that exact
-/// Jacobian. The rows include all the moving kinds (tracked torque peaks, velocity peaks,
-/// position extrema), whose curvature includes the moving fraction's own.
-fn check_banded(file: &str, h: &[f64]) {
-    use armcheck::plan::banded::BandedProblem;
+/// The timing problem of `planning` with torque samples and every moving kind of row on every
+/// segment, joint and sign: tracked torque peaks, velocity peaks, position extrema.
+fn with_every_moving_row(planning: &armcheck::problem::Problem) -> TimingProblem<'_> {
     use armcheck::plan::timing::{TrackedPeak, VelocityPoint};
 
-    let sc = scenario::load(Path::new(file)).expect("shipped scenario loads");
-    let ns = sc.points.len() + 1;
-    let planning = sc.problem();
+    let ns = planning.num_intervals();
     let nj = planning.num_joints();
     let samples: Vec<Sample> = (0..ns)
         .flat_map(|segment| [0.13, 0.5, 0.91].map(|s| Sample { segment, s }))
@@ -163,9 +156,24 @@ fn check_banded(file: &str, h: &[f64]) {
             }
         }
     }
-    let timing = TimingProblem::new(&planning, samples, peaks)
+    TimingProblem::new(planning, samples, peaks)
         .with_velocity_points(&velocity)
-        .with_position_points(&positions);
+        .with_position_points(&positions)
+}
+
+/// The banded formulation ([`armcheck::plan::banded`]) at the intervals `h` with its knot
+/// accelerations pushed off the spline system (so the continuity rows are not zero): every
+/// constraint's Jacobian against central differences of the constraints, and the Lagrangian's
+/// Hessian for fixed, mixed-sign multipliers against central differences of that exact
+/// Jacobian. The rows include all the moving kinds (tracked torque peaks, velocity peaks,
+/// position extrema), whose curvature includes the moving fraction's own.
+fn check_banded(file: &str, h: &[f64]) {
+    use armcheck::plan::banded::BandedProblem;
+
+    let sc = scenario::load(Path::new(file)).expect("shipped scenario loads");
+    let ns = sc.points.len() + 1;
+    let planning = sc.problem();
+    let timing = with_every_moving_row(&planning);
     let (banded, mut x) = BandedProblem::new(&timing, h).expect("a spline at these intervals");
     check_cones(&banded, &timing, &x, h, file);
     for (k, v) in x.iter_mut().enumerate().skip(ns) {
@@ -368,6 +376,83 @@ fn banded_derivatives_match_finite_differences_on_p3_with_position_limits() {
 #[test]
 fn banded_derivatives_match_finite_differences_on_a_spatial_arm() {
     check_banded(
+        "scenarios/puma560-five-points.toml",
+        &[0.13, 0.64, 0.74, 0.64, 0.68, 0.18],
+    );
+}
+
+/// Agreement required between a moving row and the same row held at its current fraction
+/// (values and Jacobian entries, relative to max(1, |entry|)): the same arithmetic at the same
+/// fraction, so rounding only.
+const HELD_REL_TOL: f64 = 1e-12;
+
+/// The exchange in the planner holds every moving row at its current fraction
+/// ([`TimingProblem::held_at`]): held there, the row has the moving row's value and, the moving
+/// point being stationary (or at its bracket's end), its Jacobian too.
+fn check_held(file: &str, h: &[f64]) {
+    use armcheck::plan::banded::BandedProblem;
+    use armcheck::plan::sqp::SparseRows;
+
+    let sc = scenario::load(Path::new(file)).expect("shipped scenario loads");
+    let planning = sc.problem();
+    let timing = with_every_moving_row(&planning);
+    let traj = armcheck::plan::Splines::new(&planning.points, h).expect("a spline");
+    let peak_at = timing.peak_fractions(&traj);
+    let mut held = timing.clone();
+    let mut count = 0;
+    for r in 0..timing.rows.len() {
+        if let Some(s) = timing.moving_fraction(r, &traj, &peak_at) {
+            held.rows[r] = held.held_at(r, s);
+            assert_eq!(held.rows[r].key().0, timing.rows[r].key().0);
+            assert!(held.moving_fraction(r, &traj, &peak_at).is_none());
+            count += 1;
+        }
+    }
+    assert!(
+        count >= 3 * planning.num_intervals(),
+        "{file}: {count} moving rows"
+    );
+    let (moving, x) = BandedProblem::new(&timing, h).expect("a spline at these intervals");
+    let (fixed, _) = BandedProblem::new(&held, h).expect("a spline at these intervals");
+    let close = |a: f64, b: f64| (a - b).abs() <= HELD_REL_TOL * a.abs().max(1.0);
+    let (cm, cf) = (moving.constraints(&x), fixed.constraints(&x));
+    assert_eq!(cm.len(), cf.len());
+    for (r, (a, b)) in cm.iter().zip(&cf).enumerate() {
+        assert!(close(*a, *b), "{file}: row {r}: moving {a}, held {b}");
+    }
+    let rows: Vec<usize> = (0..cm.len()).collect();
+    let (jm, jf): (SparseRows, SparseRows) =
+        (moving.jacobian(&x, &rows), fixed.jacobian(&x, &rows));
+    for r in rows {
+        for &(col, v) in &jm[r] {
+            let w = entry(&jf, r, col);
+            assert!(
+                close(v, w),
+                "{file}: row {r} column {col}: moving {v}, held {w}"
+            );
+        }
+        for &(col, w) in &jf[r] {
+            assert!(
+                close(entry(&jm, r, col), w),
+                "{file}: row {r} column {col}: held {w}"
+            );
+        }
+    }
+}
+
+#[test]
+fn moving_rows_held_at_their_fraction_keep_value_and_gradient() {
+    check_held(
+        "scenarios/p2-2r-ten-points.toml",
+        &[
+            0.33, 0.75, 0.14, 0.09, 0.068, 0.085, 0.078, 0.096, 0.39, 0.79, 0.02,
+        ],
+    );
+    check_held(
+        "scenarios/p3-3r-circle-position-limit.toml",
+        &[0.31, 4.4, 5.18, 3.74, 3.71, 5.1, 3.85, 0.29],
+    );
+    check_held(
         "scenarios/puma560-five-points.toml",
         &[0.13, 0.64, 0.74, 0.64, 0.68, 0.18],
     );

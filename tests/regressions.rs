@@ -147,7 +147,7 @@ fn many_points_are_an_error_not_a_hang() {
     let path = dir.join("points.toml");
     let body = format!("points = [\n{}\n]", many.join("\n"));
     std::fs::write(&path, format!("{}{}{}", &text[..start], body, &text[end..])).unwrap();
-    rejected(&path, "path.points", "from 2 to 200 points, got 10000");
+    rejected(&path, "path.points", "from 2 to 2000 points, got 10000");
 }
 
 #[test]

@@ -104,7 +104,7 @@ fn one_point_only() {
         "  [-0.1, 2.8],\n  [0.2, 0.65],\n  [0.9, 1.25],\n",
         "  [-0.1, 2.8],\n",
     );
-    expect_error(&text, 12, "path.points", "from 2 to 200 points, got 1");
+    expect_error(&text, 12, "path.points", "from 2 to 2000 points, got 1");
 }
 
 #[test]

@@ -36,7 +36,8 @@ use crate::plan::spline::SplineError;
 use crate::plan::splines::Splines;
 use crate::plan::sqp::{self, KktResiduals, Nlp, SqpSettings, SqpStatus};
 use crate::plan::timing::{
-    PositionPoint, Row, RowKey, RowKind, Sample, TimingProblem, TrackedPeak, VelocityPoint,
+    PositionPoint, RowKey, RowKind, Sample, TimingProblem, TrackedPeak, VelocityPoint,
+    locate_torque_max,
 };
 use crate::problem::Problem;
 use crate::tolerance::{
@@ -923,12 +924,14 @@ impl Run {
 
 /// The banded problem `banded` (of `problem`) by the interior-point solver from `x0`.
 ///
-/// Rows at a moving velocity peak are not smooth where a segment cruises at the limit (the
-/// peak's fraction is then ill-defined and its curvature unbounded), and Newton's method cycles
-/// on them. So each is frozen at its current peak fraction (a fixed row), the frozen problem is
-/// solved, and where a peak still breaks its limit it gets one more fixed row at its new
-/// fraction (an exchange method), until every peak holds within a tenth of the feasibility
-/// tolerance; else, after [`MAX_FREEZES`] passes, the SQP continues from the last point.
+/// Rows at a moving point are not smooth everywhere: a velocity peak where a segment cruises at
+/// the limit (the peak's fraction is then ill-defined and its curvature unbounded), a tracked
+/// torque peak or a position extremum where it meets its bracket's end or another local
+/// maximum overtakes it. Newton's method cycles on them. So each is frozen at its current
+/// fraction (a fixed row, [`TimingProblem::held_at`]), the frozen problem is solved, and where
+/// a peak still breaks its limit it gets one more fixed row at its new fraction (an exchange
+/// method), until every peak holds within a tenth of the feasibility tolerance; else, after
+/// [`MAX_FREEZES`] passes, the SQP continues from the last point.
 fn interior_solve(
     ctx: &Context,
     problem: &TimingProblem,
@@ -949,8 +952,18 @@ fn interior_solve(
             );
         }
     };
+    // Every row that follows a moving point: velocity peaks, tracked torque peaks (a 3R
+    // 300-point path cycled with period 7 at full steps for 200 iterations while only the
+    // velocity peaks were held), position extrema.
     let moving: Vec<usize> = (0..problem.rows.len())
-        .filter(|&r| problem.rows[r].kind == RowKind::PeakVelocity)
+        .filter(|&r| {
+            matches!(
+                problem.rows[r].kind,
+                RowKind::PeakVelocity
+                    | RowKind::TorquePeak { .. }
+                    | RowKind::Position { s: None, .. }
+            )
+        })
         .collect();
     if moving.is_empty() {
         let r = interior::solve(banded, x0, warm, &ip);
@@ -958,7 +971,7 @@ fn interior_solve(
         return r;
     }
     let segments = ctx.problem.num_intervals();
-    // Each moving row's peak fraction at a point.
+    // Each moving row's fraction at a point: where its quantity is largest on its segment.
     let peaks_at = |x: &[f64]| -> Option<Vec<f64>> {
         let splines = Splines::new(&ctx.problem.points, &x[..segments]).ok()?;
         Some(
@@ -966,9 +979,16 @@ fn interior_solve(
                 .iter()
                 .map(|&r| {
                     let row = &problem.rows[r];
-                    splines
-                        .joint(row.joint)
-                        .velocity_max_fraction(row.segment, row.sign)
+                    let spline = splines.joint(row.joint);
+                    match row.kind {
+                        RowKind::TorquePeak { peak } => {
+                            locate_torque_max(&ctx.problem.arm, &splines, &problem.peaks[peak])
+                        }
+                        RowKind::Position { .. } => {
+                            spline.position_extremum_fraction(row.segment, row.sign)
+                        }
+                        _ => spline.velocity_max_fraction(row.segment, row.sign),
+                    }
                 })
                 .collect(),
         )
@@ -988,13 +1008,11 @@ fn interior_solve(
         // multipliers carry over row by row); its further fractions are rows at the end.
         let mut frozen = problem.clone();
         for (&r, held) in moving.iter().zip(&fractions) {
-            frozen.rows[r].kind = RowKind::VelocitySample { s: held[0] };
             for &s in &held[1..] {
-                frozen.rows.push(Row {
-                    kind: RowKind::VelocitySample { s },
-                    ..problem.rows[r]
-                });
+                let row = frozen.held_at(r, s);
+                frozen.rows.push(row);
             }
+            frozen.rows[r] = frozen.held_at(r, held[0]);
         }
         let Some((frozen_banded, _)) = BandedProblem::new(&frozen, &x[..segments]) else {
             break;
@@ -1003,14 +1021,14 @@ fn interior_solve(
             m.resize(ne + frozen.rows.len(), 0.0);
         }
         let mut r = interior::solve(&frozen_banded, &x, multipliers.as_deref(), &ip);
-        trace(" (velocity peaks frozen)", &r);
+        trace(" (peaks frozen)", &r);
         iterations += r.iterations;
         if r.status == SqpStatus::Stalled && ip.initial_barrier < WARM_BARRIER {
             // A pass started close to the boundary can stall (the filter line search has no
             // restoration phase): once more, from the wider barrier.
             ip.initial_barrier = WARM_BARRIER;
             r = interior::solve(&frozen_banded, &x, multipliers.as_deref(), &ip);
-            trace(" (velocity peaks frozen, again)", &r);
+            trace(" (peaks frozen, again)", &r);
             iterations += r.iterations;
         }
         if r.status != SqpStatus::Converged {
@@ -1083,7 +1101,7 @@ const RESCUE_FROM_STALL_FEASIBILITY: f64 = 1e-6;
 
 /// Longest path (points) whose stalled banded solves the dense formulation takes over: its
 /// quasi-Newton model is n x n and its Jacobian dense, 13 MB at 200 points (the path bound
-/// until every generated path of 200 points converged banded), 1.3 GB at 2000.
+/// until the exchange held the tracked torque peaks too), 1.3 GB at 2000 (the path bound).
 const MAX_DENSE_POINTS: usize = 200;
 
 /// The report of a solve that could not start at `x`.

@@ -351,6 +351,29 @@ impl<'a> TimingProblem<'a> {
             .collect()
     }
 
+    /// Row `r` held at fraction `s` of its segment: a row at a fixed place with the same bound
+    /// (a new torque sample for a tracked peak). Every row is a true limit wherever it sits, so
+    /// the row is valid at any `s` in [0, 1]; the exchange in the planner holds moving rows
+    /// this way, where a row that follows its peak is not smooth.
+    pub fn held_at(&mut self, r: usize, s: f64) -> Row {
+        let row = self.rows[r];
+        let kind = match row.kind {
+            RowKind::PeakVelocity => RowKind::VelocitySample { s },
+            RowKind::TorquePeak { .. } => {
+                self.samples.push(Sample {
+                    segment: row.segment,
+                    s,
+                });
+                RowKind::Torque {
+                    sample: self.samples.len() - 1,
+                }
+            }
+            RowKind::Position { s: None, scale } => RowKind::Position { s: Some(s), scale },
+            kind => kind,
+        };
+        Row { kind, ..row }
+    }
+
     /// Values of `rows` (indices into [`Self::rows`]) on trajectory `traj`, with the tracked
     /// peaks at `peak_at` (from [`Self::peak_fractions`]).
     pub fn evaluate<T: Real>(&self, traj: &Splines<T>, rows: &[usize], peak_at: &[f64]) -> Vec<T> {

@@ -252,7 +252,7 @@ case("path-inf-angle", "inf angle", edit("[0.2, 0.65],", "[0.2, -inf],"), 2, "pa
 case("path-huge-angle", "angle 1e11 rad", edit("[0.2, 0.65],", "[1e11, 0.65],"), 2, "path.points[1][0]")
 case("path-angle-string", "angle as string", edit("[0.2, 0.65],", '["0.2", 0.65],'), 2, "path.points[1][0]")
 case("path-many-points", "10000 points", edit(pts, "points = [\n" + "\n".join(f"  [{0.001 * k}, 1.0]," for k in range(10000)) + "\n]\n\n"), 2, "path.points")
-case("path-201-points", "201 points", edit(pts, "points = [\n" + "\n".join(f"  [{0.01 * k}, 1.0]," for k in range(201)) + "\n]\n\n"), 2, "path.points")
+case("path-2001-points", "2001 points", edit(pts, "points = [\n" + "\n".join(f"  [{0.001 * k}, 1.0]," for k in range(2001)) + "\n]\n\n"), 2, "path.points")
 case("path-deg-huge", "degrees beyond the angle bound", edit('angle_unit = "rad"', 'angle_unit = "deg"').replace("[0.2, 0.65],", "[60000.0, 0.65],"), 2, "path.points[1][0]")
 
 # --- per-joint lists and intervals ---------------------------------------------------------
