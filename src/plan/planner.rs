@@ -1054,10 +1054,8 @@ fn interior_solve(
             eprintln!("exchange: largest peak excess {worst:.3e}, {broken} peaks over");
         }
         let mut settled = true;
-        let mut worst = 0.0_f64;
         for (k, &row) in moving.iter().enumerate() {
             if truth[ne + row] > 0.1 * settings.feasibility_tol {
-                worst = worst.max(truth[ne + row]);
                 let held = &mut fractions[k];
                 let last = held[held.len() - 1];
                 // The new peak, and rows either side of it (a row at the peak alone leaves the
@@ -1075,8 +1073,13 @@ fn interior_solve(
                 settled = false;
             }
         }
-        // The next pass's rows are broken by about the largest excess: a barrier of that order.
-        ip.initial_barrier = (EXCHANGE_BARRIER_PER_EXCESS * worst).clamp(1e-8, WARM_BARRIER);
+        // The next pass starts at about the barrier this one ended at: its point is the last
+        // one's optimum with a few rows broken by the peaks' excess. A barrier of the order of
+        // that excess (the rule before: 10 x the largest) pushes the slacks of active rows with small
+        // multipliers (μ / λ) off their rows and makes the pass restore feasibility first:
+        // 26-34 iterations per pass against 11-23, 3R 100 points seed 3.
+        ip.initial_barrier = (EXCHANGE_BARRIER_PER_COMPLEMENTARITY * r.kkt.complementarity)
+            .clamp(0.1 * settings.kkt_tol, WARM_BARRIER);
         if settled {
             let feasibility = truth
                 .iter()
@@ -1131,9 +1134,9 @@ const MAX_FREEZES: usize = 12;
 /// either side (measured on the 2R 150-point path: 0.3 settles in 6-7 passes, a row at the
 /// peak alone in 10-11, 0.15 and 0.5 no faster than that).
 const EXCHANGE_SPREAD: f64 = 0.3;
-/// A pass after the first starts the interior-point solver at this multiple of the largest
-/// peak excess (clamped to 1e-8 ..= [`WARM_BARRIER`]; 10 and 100 measured alike).
-const EXCHANGE_BARRIER_PER_EXCESS: f64 = 10.0;
+/// A pass after the first starts the interior-point solver at this multiple of the last pass's
+/// final complementarity (clamped to its barrier floor ..= [`WARM_BARRIER`]).
+const EXCHANGE_BARRIER_PER_COMPLEMENTARITY: f64 = 10.0;
 
 /// The row a refinement round adds for a peak that broke its limit at fraction `s`, given the
 /// rows the peak already has (their fractions; `None` for a moving row): none when it has a
