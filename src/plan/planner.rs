@@ -1075,9 +1075,9 @@ fn interior_solve(
         }
         // The next pass starts at about the barrier this one ended at: its point is the last
         // one's optimum with a few rows broken by the peaks' excess. A barrier of the order of
-        // that excess (the rule before: 10 x the largest) pushes the slacks of active rows with small
-        // multipliers (μ / λ) off their rows and makes the pass restore feasibility first:
-        // 26-34 iterations per pass against 11-23, 3R 100 points seed 3.
+        // that excess (the rule before: 10 x the largest) pushes the slacks of active rows
+        // with small multipliers (μ / λ) off their rows, and the pass restores feasibility
+        // first: 26-34 iterations per pass against 11-23, 3R 100 points seed 3.
         ip.initial_barrier = (EXCHANGE_BARRIER_PER_COMPLEMENTARITY * r.kkt.complementarity)
             .clamp(0.1 * settings.kkt_tol, WARM_BARRIER);
         if settled {
