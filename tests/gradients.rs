@@ -403,7 +403,12 @@ fn check_held(file: &str, h: &[f64]) {
     for r in 0..timing.rows.len() {
         if let Some(s) = timing.moving_fraction(r, &traj, &peak_at) {
             held.rows[r] = held.held_at(r, s);
-            assert_eq!(held.rows[r].key().0, timing.rows[r].key().0);
+            let (a, b) = (held.rows[r], timing.rows[r]);
+            assert_eq!(
+                (a.segment, a.joint, a.sign, a.limit),
+                (b.segment, b.joint, b.sign, b.limit),
+                "{file}: row {r} held elsewhere"
+            );
             assert!(held.moving_fraction(r, &traj, &peak_at).is_none());
             count += 1;
         }
