@@ -402,7 +402,7 @@ fn check_held(file: &str, h: &[f64]) {
     let mut count = 0;
     for r in 0..timing.rows.len() {
         if let Some(s) = timing.moving_fraction(r, &traj, &peak_at) {
-            held.rows[r] = held.held_at(r, s);
+            held.rows[r] = held.held_at(timing.rows[r], s);
             let (a, b) = (held.rows[r], timing.rows[r]);
             assert_eq!(
                 (a.segment, a.joint, a.sign, a.limit),

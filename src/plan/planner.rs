@@ -1008,11 +1008,11 @@ fn interior_solve(
         // multipliers carry over row by row); its further fractions are rows at the end.
         let mut frozen = problem.clone();
         for (&r, held) in moving.iter().zip(&fractions) {
+            frozen.rows[r] = frozen.held_at(problem.rows[r], held[0]);
             for &s in &held[1..] {
-                let row = frozen.held_at(r, s);
+                let row = frozen.held_at(problem.rows[r], s);
                 frozen.rows.push(row);
             }
-            frozen.rows[r] = frozen.held_at(r, held[0]);
         }
         let Some((frozen_banded, _)) = BandedProblem::new(&frozen, &x[..segments]) else {
             break;

@@ -351,12 +351,11 @@ impl<'a> TimingProblem<'a> {
             .collect()
     }
 
-    /// Row `r` held at fraction `s` of its segment: a row at a fixed place with the same bound
-    /// (a new torque sample for a tracked peak). Every row is a true limit wherever it sits, so
-    /// the row is valid at any `s` in [0, 1]; the exchange in the planner holds moving rows
-    /// this way, where a row that follows its peak is not smooth.
-    pub fn held_at(&mut self, r: usize, s: f64) -> Row {
-        let row = self.rows[r];
+    /// `row` (one of this problem's) held at fraction `s` of its segment: a row at a fixed place
+    /// with the same bound (a new torque sample for a tracked peak). Every row is a true limit
+    /// wherever it sits, so the row is valid at any `s` in [0, 1]; the exchange in the planner
+    /// holds moving rows this way, where a row that follows its peak is not smooth.
+    pub fn held_at(&mut self, row: Row, s: f64) -> Row {
         let kind = match row.kind {
             RowKind::PeakVelocity => RowKind::VelocitySample { s },
             RowKind::TorquePeak { .. } => {
