@@ -2,11 +2,9 @@
 //! inconsistent ones, and a seeded sweep of random QPs against Clarabel (an independent
 //! interior-point solver) and against the KKT conditions computed here.
 
+mod common;
+
 use armcheck::plan::activeset::{self, ActiveSetError, ActiveSetSolution, DenseQp};
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT,
-};
 use nalgebra::{DMatrix, DVector};
 
 /// Agreement with solutions known in closed form (dimensionless, relative to max(1, |value|)).
@@ -358,69 +356,15 @@ fn random_qp(seed: u64) -> Owned {
 /// Clarabel's optimal objective of `p`, if it solves it.
 fn clarabel_objective(p: &Owned) -> Option<f64> {
     let n = p.g.len();
-    let mut triplets: Vec<(usize, usize, f64)> = Vec::new();
-    let mut b = p.b.clone();
-    for (i, row) in p.rows.iter().enumerate() {
-        triplets.extend(row.iter().map(|&(j, v)| (i, j, v)));
-    }
-    let mut r = p.rows.len();
-    for j in 0..n {
-        if p.lower[j].is_finite() {
-            triplets.push((r, j, -1.0));
-            b.push(-p.lower[j]);
-            r += 1;
-        }
-    }
-    for j in 0..n {
-        if p.upper[j].is_finite() {
-            triplets.push((r, j, 1.0));
-            b.push(p.upper[j]);
-            r += 1;
-        }
-    }
-    let a = csc(r, n, &triplets);
     let mut upper = Vec::new();
     for c in 0..n {
         for row in 0..=c {
             upper.push((row, c, p.h[(row, c)]));
         }
     }
-    let hp = csc(n, n, &upper);
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .tol_gap_abs(1e-12)
-        .tol_gap_rel(1e-12)
-        .tol_feas(1e-12)
-        .build()
-        .ok()?;
-    let mut cones = Vec::new();
-    if p.equalities > 0 {
-        cones.push(ZeroConeT(p.equalities));
-    }
-    cones.push(NonnegativeConeT(r - p.equalities));
-    let q: Vec<f64> = p.g.iter().copied().collect();
-    let mut solver = DefaultSolver::new(&hp, &q, &a, &b, &cones, settings).ok()?;
-    solver.solve();
-    matches!(solver.solution.status, SolverStatus::Solved).then(|| solver.solution.obj_val)
-}
-
-fn csc(rows: usize, cols: usize, triplets: &[(usize, usize, f64)]) -> CscMatrix<f64> {
-    let mut t = triplets.to_vec();
-    t.sort_by_key(|&(r, c, _)| (c, r));
-    let mut colptr = vec![0; cols + 1];
-    for &(_, c, _) in &t {
-        colptr[c + 1] += 1;
-    }
-    for c in 0..cols {
-        colptr[c + 1] += colptr[c];
-    }
-    CscMatrix::new(
-        rows,
-        cols,
-        colptr,
-        t.iter().map(|e| e.0).collect(),
-        t.iter().map(|e| e.2).collect(),
-    )
+    let g: Vec<f64> = p.g.iter().copied().collect();
+    common::clarabel_qp::solve(&upper, &g, &p.rows, &p.b, p.equalities, &p.lower, &p.upper)
+        .map(|(_, objective)| objective)
 }
 
 #[test]

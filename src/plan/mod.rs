@@ -3,13 +3,14 @@
 //!
 //! Data flow: [`Problem`] (built once from the scenario: limits as planned) -> [`Splines`]
 //! (splines from intervals) -> [`TimingProblem`] (constraints and their exact Jacobian) ->
-//! [`sqp::solve`] (generic SQP; subproblems by [`activeset`] or Clarabel) -> [`plan`] (starts,
+//! [`sqp::solve`] (generic SQP; subproblems by [`activeset`], [`qp`] or Clarabel) -> [`plan`] (starts,
 //! torque refinement) -> [`verify()`] (exact maxima, dense torque, violations).
 
 pub mod activeset;
 pub mod banded;
 pub mod interior;
 pub mod planner;
+pub mod qp;
 pub mod settings;
 pub mod spline;
 pub mod splines;

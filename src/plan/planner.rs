@@ -500,6 +500,7 @@ fn explore_settings(ctx: &Context) -> SqpSettings {
         // Loose subproblems need no refined linear solves; polishing refines them.
         qp_refinement: false,
         active_set: ctx.settings.active_set,
+        sparse_qp: ctx.settings.sparse_qp,
         step_floor: ctx.problem.min_interval,
         trace: ctx.settings.trace,
         deadline: Some(ctx.deadline),
@@ -894,6 +895,7 @@ impl Run {
             feasibility_tol: PLAN_FEASIBILITY_TOL,
             kkt_tol: KKT_TOL,
             active_set: ctx.settings.active_set,
+            sparse_qp: ctx.settings.sparse_qp,
             step_floor: ctx.problem.min_interval,
             trace: ctx.settings.trace,
             deadline: Some(ctx.deadline),

@@ -105,6 +105,11 @@ pub struct PlanSettings {
     /// benches set it false for Clarabel's figures as the baseline).
     #[serde(skip)]
     pub active_set: bool,
+    /// Whether the SQP solves its sparse subproblems (the banded formulation's) by the
+    /// condensed interior-point method ([`crate::plan::sqp::SqpSettings::sparse_qp`]; default
+    /// true; not a scenario key: the benches set it false for Clarabel's figures).
+    #[serde(skip)]
+    pub sparse_qp: bool,
 }
 
 impl Default for PlanSettings {
@@ -125,6 +130,7 @@ impl Default for PlanSettings {
             solver: Solver::Auto,
             velocity_cones: false,
             active_set: true,
+            sparse_qp: true,
         }
     }
 }

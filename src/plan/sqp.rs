@@ -39,6 +39,7 @@ use clarabel::solver::{
 use nalgebra::{DMatrix, DVector};
 
 use crate::plan::activeset::{self, ActiveSetError, DenseQp};
+use crate::plan::qp;
 
 /// A sparse matrix by rows: row `r` is its `(column, value)` entries, columns ascending.
 pub type SparseRows = Vec<Vec<(usize, f64)>>;
@@ -173,6 +174,9 @@ pub struct SqpSettings {
     /// Whether Clarabel refines each of its linear solves iteratively (true): costs about a
     /// fifth of the solve time, and matters only for tight `qp_tol`.
     pub qp_refinement: bool,
+    /// Subproblems with a sparse (exact) Hessian and no cones by the condensed interior-point
+    /// method ([`qp`]), Clarabel only where it fails (true).
+    pub sparse_qp: bool,
     /// How an exact Hessian is convexified ([`Convexify::Curvature`]).
     pub convexify: Convexify,
     /// Whether subproblems with the dense BFGS model and no cones are solved by the dense
@@ -199,6 +203,7 @@ impl Default for SqpSettings {
             min_step_length: 1e-12,
             qp_tol: 1e-12,
             qp_refinement: true,
+            sparse_qp: true,
             convexify: Convexify::Curvature,
             active_set: true,
             trace: false,
@@ -1146,6 +1151,15 @@ struct StepBounds {
 }
 
 impl StepBounds {
+    /// How many of the bounds are finite (each is a row of a subproblem).
+    fn finite(&self) -> usize {
+        self.lower
+            .iter()
+            .chain(&self.upper)
+            .filter(|b| b.is_finite())
+            .count()
+    }
+
     /// `1 / Δ_i²`: the curvature scale of variable `i` within its step bound (0 where the
     /// step is unbounded).
     fn scale(&self, i: usize) -> f64 {
@@ -1202,7 +1216,71 @@ impl Subproblem<'_> {
                 Err(_) => {}
             }
         }
+        if let (Hessian::Sparse(hessian), true) = (self.hessian, self.cones.is_empty())
+            && settings.sparse_qp
+            && let Some(step) = self.solve_sparse(hessian, rhs, settings)
+        {
+            return Some(step);
+        }
         self.solve_qp(rhs, None, settings).or_else(elastic)
+    }
+
+    /// The subproblem by the condensed interior-point method ([`qp`]); `None` where it fails
+    /// (Clarabel then solves it, and judges an inconsistent one).
+    fn solve_sparse(
+        &self,
+        hessian: &[(usize, usize, f64)],
+        rhs: &[f64],
+        settings: &SqpSettings,
+    ) -> Option<(QpStep, QpSize)> {
+        let n = self.g.len();
+        let mut p = hessian.to_vec();
+        p.extend((0..n).map(|i| (i, i, EXACT_REGULARISATION * self.bounds.scale(i))));
+        // The same rows as Clarabel's (see `QP_JACOBIAN_DROP`).
+        let rows: Vec<Vec<(usize, f64)>> = self
+            .jac
+            .iter()
+            .map(|row| {
+                let floor = QP_JACOBIAN_DROP * row.iter().fold(0.0_f64, |a, e| a.max(e.1.abs()));
+                row.iter().copied().filter(|e| e.1.abs() > floor).collect()
+            })
+            .collect();
+        let g: Vec<f64> = self.g.iter().copied().collect();
+        let problem = qp::SparseQp {
+            hessian: &p,
+            gradient: &g,
+            rows: &rows,
+            rhs,
+            equalities: self.equalities,
+            lower: &self.bounds.lower,
+            upper: &self.bounds.upper,
+        };
+        let solved = qp::solve(&problem, settings.qp_tol);
+        if settings.trace {
+            match &solved {
+                Ok(sol) => eprintln!(
+                    "    subproblem by interior point in {} iterations",
+                    sol.iterations
+                ),
+                Err(e) => eprintln!("    subproblem by interior point failed: {e:?}"),
+            }
+        }
+        let sol = solved.ok()?;
+        let bounds = self.bounds.finite();
+        let size = QpSize {
+            vars: n,
+            rows: rows.len() + bounds,
+            hessian_entries: p.len(),
+            constraint_entries: rows.iter().map(Vec::len).sum::<usize>() + bounds,
+        };
+        let step = QpStep {
+            d: DVector::from_vec(sol.x),
+            lambda: sol.row_multipliers,
+            mu_lower: sol.lower_multipliers,
+            slack: 0.0,
+            cone_duals: Vec::new(),
+        };
+        Some((step, size))
     }
 
     /// The subproblem by the dense active-set method (its Hessian is `hessian`, it has no
@@ -1230,12 +1308,7 @@ impl Subproblem<'_> {
                 sol.iterations
             );
         }
-        let bounds = (0..n)
-            .map(|i| {
-                usize::from(self.bounds.lower[i].is_finite())
-                    + usize::from(self.bounds.upper[i].is_finite())
-            })
-            .sum::<usize>();
+        let bounds = self.bounds.finite();
         let size = QpSize {
             vars: n,
             rows: self.jac.len() + bounds,

@@ -58,5 +58,6 @@ pub fn python_ok(script: &str, args: &[&str]) -> String {
     stdout
 }
 
+pub mod clarabel_qp;
 mod venv;
 pub use venv::venv;

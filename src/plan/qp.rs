@@ -1,0 +1,721 @@
+//! A sparse convex quadratic program by a primal-dual interior-point method (Mehrotra's
+//! predictor-corrector) whose Newton systems keep only the variables and the equalities: the
+//! inequality rows are condensed into the Hessian block. The banded SQP's subproblem (exact
+//! Hessian blocks, every row local to a segment) in place of Clarabel.
+//!
+//! The problem is
+//!
+//! ```text
+//! min  g'x + x'Px/2   s.t.  a_i'x = b_i (i < equalities),  a_i'x <= b_i (the other rows),
+//!                           lower <= x <= upper
+//! ```
+//!
+//! with `P` symmetric positive semidefinite. Every inequality (rows and finite bounds) is
+//! `G x + s = h` with a slack `s >= 0` and a multiplier `z >= 0`. One iteration solves, twice
+//! (predictor and corrector), the condensed system
+//!
+//! ```text
+//! [ P + G' (Z/S) G + εI   A_E' ] [dx]   [ -r_d - G' S⁻¹ (Z r_i - r_c) ]
+//! [ A_E                  -εI   ] [dy] = [ -r_e                        ]
+//! ```
+//!
+//! (`r_d`, `r_e`, `r_i` the dual, equality and inequality residuals, `r_c` the
+//! complementarity target) from one sparse LDL' factorisation (Clarabel's QDLDL, one AMD
+//! ordering per problem, the values refactored each iteration), its static regularisation `ε`
+//! removed again by iterative refinement. Why condensed: Clarabel's system has a row per
+//! inequality (1 800 at 300 variables and 1 500 rows, the SQP's subproblem at 100 points),
+//! this one only `n` plus the equalities, and each row's outer product lands inside the
+//! Hessian's own segment blocks, so the factor is as banded as the problem.
+//!
+//! What it does not do: detect infeasibility (an inconsistent subproblem runs into the
+//! iteration limit, [`QpFailure::NotConverged`]), cones, or a non-convex `P`. The SQP then
+//! solves the subproblem with Clarabel, as before.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
+
+/// Iteration limit: a convex QP converges in 10-30 iterations from the standard start; more
+/// means an infeasible or badly scaled one, which Clarabel judges.
+const MAX_ITERATIONS: usize = 60;
+
+/// Static regularisation of the condensed system (both blocks), as Clarabel's
+/// `static_regularization_constant` (dimensionless, on scaled rows).
+const STATIC_REGULARISATION: f64 = 1e-8;
+
+/// Iterative refinement: at most this many passes, until the residual is below
+/// `REFINEMENT_REL` of the right-hand side's largest entry (dimensionless). The directions need
+/// no more: an inexact Newton step with that forcing term still converges fast, and the
+/// convergence test is on the problem's own residuals. 1e-14 cost 1 500 passes over the 900
+/// solves of a 2R 100-point plan (2.7 matrix products a solve), 1e-8 61, at the same
+/// iteration counts (448 and 449) and the same T.
+const REFINEMENT_PASSES: usize = 4;
+const REFINEMENT_REL: f64 = 1e-8;
+
+/// A run whose best dual residual (and gap) has not improved for this many iterations ends:
+/// with that iterate if it is within [`REDUCED_DUAL_ACCURACY`] times the tolerance (and its
+/// primal residuals within the tolerance itself), else as not converged.
+const STALL_ITERATIONS: usize = 5;
+
+/// How far above the tolerance a stalled run's dual residual and gap may be (dimensionless):
+/// Clarabel's `AlmostSolved`, which the SQP accepts, allows 5e-5 absolute. On seeded random
+/// banded problems the condensed system's dual residual bottoms out at 1e-11 to 1e-10
+/// relative (`tests/qp.rs`) with the gap at 1e-11.
+const REDUCED_DUAL_ACCURACY: f64 = 1e3;
+
+/// Fraction-to-boundary factor of a step.
+const STEP_TO_BOUNDARY: f64 = 0.99;
+
+/// The quadratic program. Rows are sparse `(column, value)` lists over the `n` variables (a
+/// column listed twice in a row counts with the sum of its values).
+#[derive(Clone, Copy)]
+pub struct SparseQp<'a> {
+    /// `P`, upper-triangle triplets (duplicates are summed), positive semidefinite.
+    pub hessian: &'a [(usize, usize, f64)],
+    /// `g`.
+    pub gradient: &'a [f64],
+    /// The rows `a_i`: the first `equalities` are equalities, the others `a_i'x <= b_i`.
+    pub rows: &'a [Vec<(usize, f64)>],
+    /// `b`.
+    pub rhs: &'a [f64],
+    /// How many of the first rows are equalities.
+    pub equalities: usize,
+    /// Lower bounds (`-inf` for none).
+    pub lower: &'a [f64],
+    /// Upper bounds (`inf` for none).
+    pub upper: &'a [f64],
+}
+
+/// The solution and its multipliers, signed as Clarabel's: `P x + g + Σ_i u_i a_i - Σ_j
+/// mu_lower_j e_j + Σ_j mu_upper_j e_j = 0`, `u_i >= 0` on inequalities.
+#[derive(Debug, Clone)]
+pub struct QpSolution {
+    /// `x`.
+    pub x: Vec<f64>,
+    /// One per row.
+    pub row_multipliers: Vec<f64>,
+    /// One per variable (0 where the bound is infinite).
+    pub lower_multipliers: Vec<f64>,
+    /// One per variable (0 where the bound is infinite).
+    pub upper_multipliers: Vec<f64>,
+    /// Interior-point iterations.
+    pub iterations: usize,
+}
+
+/// Why no solution is returned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum QpFailure {
+    /// An input is not finite, a row names a column out of range, or a bound is inverted.
+    Malformed,
+    /// The condensed system could not be factored.
+    Factorisation,
+    /// Not within the tolerances after [`MAX_ITERATIONS`] (an infeasible or unbounded problem
+    /// ends here too), or an iterate stopped being finite.
+    NotConverged,
+}
+
+/// One inequality of `G x <= h`: a row of the problem, or a finite bound.
+#[derive(Clone, Copy)]
+enum Inequality {
+    Row(usize),
+    Lower(usize),
+    Upper(usize),
+}
+
+/// The positions in the condensed matrix's values that each term adds to. Its unknowns are
+/// `[dx; dy]`: the variables and the equalities' multipliers.
+struct Pattern {
+    matrix: CscMatrix<f64>,
+    /// Per Hessian triplet.
+    hessian: Vec<usize>,
+    /// Per unknown, its diagonal entry.
+    diagonal: Vec<usize>,
+    /// Per inequality row (in `Inequality::Row` order), the positions of its outer product's
+    /// upper triangle, pair by pair in the order of [`row_pairs`].
+    outer: Vec<Vec<usize>>,
+    /// Per equality row, the positions of its entries (column `n + e`).
+    equality: Vec<Vec<usize>>,
+}
+
+/// The pairs `(a, b)` with `a <= b` of a row's entries, as (index into the row, index).
+fn row_pairs(len: usize) -> impl Iterator<Item = (usize, usize)> {
+    (0..len).flat_map(move |b| (0..=b).map(move |a| (a, b)))
+}
+
+impl Pattern {
+    /// For the inequality rows `general` (problem rows).
+    fn new(qp: &SparseQp, n: usize, general: &[usize]) -> Self {
+        let ne = qp.equalities;
+        let dim = n + ne;
+        let mut places: Vec<(usize, usize)> = Vec::new(); // (column, row), row <= column
+        let upper = |r: usize, c: usize| if r <= c { (c, r) } else { (r, c) };
+        places.extend(qp.hessian.iter().map(|&(r, c, _)| upper(r, c)));
+        places.extend((0..dim).map(|i| (i, i)));
+        for &r in general {
+            let row = &qp.rows[r];
+            for (a, b) in row_pairs(row.len()) {
+                places.push(upper(row[a].0, row[b].0));
+            }
+        }
+        for (e, row) in qp.rows[..ne].iter().enumerate() {
+            places.extend(row.iter().map(|&(col, _)| (n + e, col)));
+        }
+        places.sort_unstable();
+        places.dedup();
+        let mut colptr = vec![0usize; dim + 1];
+        for &(c, _) in &places {
+            colptr[c + 1] += 1;
+        }
+        for c in 0..dim {
+            colptr[c + 1] += colptr[c];
+        }
+        let rowval: Vec<usize> = places.iter().map(|&(_, r)| r).collect();
+        let at = |r: usize, c: usize| -> usize {
+            let (c, r) = upper(r, c);
+            let column = &rowval[colptr[c]..colptr[c + 1]];
+            colptr[c]
+                + column
+                    .binary_search(&r)
+                    .expect("every place is in the pattern")
+        };
+        let hessian = qp.hessian.iter().map(|&(r, c, _)| at(r, c)).collect();
+        let diagonal = (0..dim).map(|i| at(i, i)).collect();
+        let outer = general
+            .iter()
+            .map(|&r| {
+                let row = &qp.rows[r];
+                row_pairs(row.len())
+                    .map(|(a, b)| at(row[a].0, row[b].0))
+                    .collect()
+            })
+            .collect();
+        let equality = qp.rows[..ne]
+            .iter()
+            .enumerate()
+            .map(|(e, row)| row.iter().map(|&(col, _)| at(col, n + e)).collect())
+            .collect();
+        let nnz = rowval.len();
+        Self {
+            matrix: CscMatrix::new(dim, dim, colptr, rowval, vec![0.0; nnz]),
+            hessian,
+            diagonal,
+            outer,
+            equality,
+        }
+    }
+}
+
+/// The problem's operators: `G` (the inequality rows, then the finite bounds' rows) and `A_E`
+/// in compressed rows.
+struct Operators<'q, 'a> {
+    qp: &'q SparseQp<'a>,
+    n: usize,
+    inequalities: Vec<Inequality>,
+    /// `h`.
+    h: Vec<f64>,
+    g: Csr,
+    a_e: Csr,
+}
+
+/// A sparse matrix in compressed rows.
+struct Csr {
+    start: Vec<usize>,
+    column: Vec<usize>,
+    value: Vec<f64>,
+}
+
+impl Csr {
+    fn new<'r>(rows: impl Iterator<Item = &'r [(usize, f64)]>) -> Self {
+        let mut m = Csr {
+            start: vec![0],
+            column: Vec::new(),
+            value: Vec::new(),
+        };
+        for row in rows {
+            for &(c, v) in row {
+                m.column.push(c);
+                m.value.push(v);
+            }
+            m.start.push(m.column.len());
+        }
+        m
+    }
+
+    /// `M x`.
+    fn times(&self, x: &[f64]) -> Vec<f64> {
+        self.start
+            .windows(2)
+            .map(|w| {
+                (w[0]..w[1])
+                    .map(|k| self.value[k] * x[self.column[k]])
+                    .sum()
+            })
+            .collect()
+    }
+
+    /// `out += M' v`.
+    fn add_transpose_times(&self, v: &[f64], out: &mut [f64]) {
+        for (w, &vi) in self.start.windows(2).zip(v) {
+            for k in w[0]..w[1] {
+                out[self.column[k]] += self.value[k] * vi;
+            }
+        }
+    }
+}
+
+impl Operators<'_, '_> {
+    /// `G x`.
+    fn g_times(&self, x: &[f64]) -> Vec<f64> {
+        self.g.times(x)
+    }
+
+    /// `out += G' v`.
+    fn add_g_transpose(&self, v: &[f64], out: &mut [f64]) {
+        self.g.add_transpose_times(v, out);
+    }
+
+    /// `out += P x`.
+    fn add_p_times(&self, x: &[f64], out: &mut [f64]) {
+        for &(r, c, v) in self.qp.hessian {
+            out[r] += v * x[c];
+            if r != c {
+                out[c] += v * x[r];
+            }
+        }
+    }
+
+    /// `A_E x`.
+    fn equality_times(&self, x: &[f64]) -> Vec<f64> {
+        self.a_e.times(x)
+    }
+
+    /// `out += A_E' y`.
+    fn add_equality_transpose(&self, y: &[f64], out: &mut [f64]) {
+        self.a_e.add_transpose_times(y, out);
+    }
+
+    /// The condensed matrix without regularisation times `[x; y]`, with weights `w = z / s`.
+    fn condensed_times(&self, w: &[f64], v: &[f64]) -> Vec<f64> {
+        let n = self.n;
+        let (x, y) = v.split_at(n);
+        let mut top = vec![0.0; n];
+        self.add_p_times(x, &mut top);
+        let gx: Vec<f64> = self.g_times(x).iter().zip(w).map(|(a, b)| a * b).collect();
+        self.add_g_transpose(&gx, &mut top);
+        self.add_equality_transpose(y, &mut top);
+        top.extend(self.equality_times(x));
+        top
+    }
+}
+
+/// The factored condensed system at one iterate.
+struct System {
+    factor: QDLDLFactorisation<f64>,
+    /// `z / s`.
+    w: Vec<f64>,
+}
+
+impl System {
+    /// `[dx; dy]` for right-hand side `rhs`, refined against the unregularised matrix until
+    /// its residual is within the smaller of `REFINEMENT_REL |rhs|∞` and `accuracy` (the
+    /// residuals' own tolerance): near the solution a direction must not put errors above the
+    /// tolerance into the residuals, however large `rhs` is (its complementarity part).
+    fn solve(&mut self, ops: &Operators, rhs: &[f64], accuracy: f64) -> Option<Vec<f64>> {
+        let mut sol = rhs.to_vec();
+        self.factor.solve(&mut sol);
+        let target = (REFINEMENT_REL * amax(rhs)).min(accuracy);
+        for _ in 0..REFINEMENT_PASSES {
+            let kx = ops.condensed_times(&self.w, &sol);
+            let mut r: Vec<f64> = rhs.iter().zip(&kx).map(|(b, k)| b - k).collect();
+            if amax(&r) <= target {
+                break;
+            }
+            self.factor.solve(&mut r);
+            sol.iter_mut().zip(&r).for_each(|(s, d)| *s += d);
+        }
+        sol.iter().all(|v| v.is_finite()).then_some(sol)
+    }
+}
+
+/// Factors the condensed matrix for weights `w` (a new factorisation, with its ordering, unless
+/// `previous` is given: the pattern never changes within a problem).
+fn factor(
+    ops: &Operators,
+    pattern: &mut Pattern,
+    general: &[usize],
+    w: &[f64],
+    previous: Option<QDLDLFactorisation<f64>>,
+) -> Option<System> {
+    let (qp, n) = (ops.qp, ops.n);
+    let ne = qp.equalities;
+    let values = &mut pattern.matrix.nzval;
+    values.iter_mut().for_each(|v| *v = 0.0);
+    for (&(_, _, v), &at) in qp.hessian.iter().zip(&pattern.hessian) {
+        values[at] += v;
+    }
+    // Weights in `ops.inequalities` order: the general rows first, then the bounds.
+    for (k, &r) in general.iter().enumerate() {
+        let row = &qp.rows[r];
+        for ((a, b), &at) in row_pairs(row.len()).zip(&pattern.outer[k]) {
+            values[at] += w[k] * row[a].1 * row[b].1;
+        }
+    }
+    for (k, &ineq) in ops.inequalities.iter().enumerate().skip(general.len()) {
+        if let Inequality::Lower(j) | Inequality::Upper(j) = ineq {
+            values[pattern.diagonal[j]] += w[k];
+        }
+    }
+    for (e, row) in qp.rows[..ne].iter().enumerate() {
+        for (&(_, v), &at) in row.iter().zip(&pattern.equality[e]) {
+            values[at] += v;
+        }
+    }
+    for &at in &pattern.diagonal[..n] {
+        values[at] += STATIC_REGULARISATION;
+    }
+    for &at in &pattern.diagonal[n..] {
+        values[at] -= STATIC_REGULARISATION;
+    }
+    if !values.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let factor = match previous {
+        Some(mut f) => {
+            let all: Vec<usize> = (0..values.len()).collect();
+            f.update_values(&all, values);
+            f.refactor().ok()?;
+            f
+        }
+        None => {
+            let dim = pattern.diagonal.len();
+            let signs: Vec<i8> = (0..dim).map(|i| if i < n { 1 } else { -1 }).collect();
+            let settings = QDLDLSettingsBuilder::default()
+                .Dsigns(signs)
+                .regularize_enable(true)
+                .build()
+                .ok()?;
+            QDLDLFactorisation::new(&pattern.matrix, Some(settings)).ok()?
+        }
+    };
+    Some(System {
+        factor,
+        w: w.to_vec(),
+    })
+}
+
+fn amax(v: &[f64]) -> f64 {
+    v.iter().fold(0.0_f64, |m, x| m.max(x.abs()))
+}
+
+/// The largest step keeping `v + α dv >= 0` (infinite where no entry decreases).
+fn max_step(v: &[f64], dv: &[f64]) -> f64 {
+    v.iter()
+        .zip(dv)
+        .filter(|(_, d)| **d < 0.0)
+        .map(|(x, d)| -x / d)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Solves `qp` to relative tolerance `tol`: each residual within `tol` times the largest of
+/// its terms and 1 + the data's (Clarabel's test: the dual residual `P x + g + A_E'y + G'z`
+/// against `1 + |g|∞`, `|Px|∞`, `|A_E'y|∞` and `|G'z|∞`, the primal ones against `1 + |b|∞`,
+/// `|A_E x|∞`, `|G x|∞` and `|s|∞`: rounding in a sum of large terms is no error of the
+/// solution), and the duality gap `s'z` within `tol (1 + |g'x + x'Px/2|)`.
+pub fn solve(qp: &SparseQp, tol: f64) -> Result<QpSolution, QpFailure> {
+    let n = qp.gradient.len();
+    let ne = qp.equalities;
+    let m = qp.rows.len();
+    let finite = |v: &f64| v.is_finite();
+    if ne > m
+        || qp.rhs.len() != m
+        || qp.lower.len() != n
+        || qp.upper.len() != n
+        || !qp.gradient.iter().all(finite)
+        || !qp.rhs.iter().all(finite)
+        || qp
+            .hessian
+            .iter()
+            .any(|&(r, c, v)| r >= n || c >= n || !v.is_finite())
+        || qp
+            .rows
+            .iter()
+            .flatten()
+            .any(|&(c, v)| c >= n || !v.is_finite())
+        || qp.lower.iter().zip(qp.upper).any(|(l, u)| {
+            l.is_nan() || u.is_nan() || l > u || *l == f64::INFINITY || *u == f64::NEG_INFINITY
+        })
+    {
+        return Err(QpFailure::Malformed);
+    }
+    // Each row's entries by column, a column once (the outer products below assume it).
+    let merged: Vec<Vec<(usize, f64)>> = qp
+        .rows
+        .iter()
+        .map(|row| {
+            let mut row = row.clone();
+            row.sort_by_key(|e| e.0);
+            row.dedup_by(|later, kept| {
+                let same = later.0 == kept.0;
+                if same {
+                    kept.1 += later.1;
+                }
+                same
+            });
+            row
+        })
+        .collect();
+    let qp = &SparseQp {
+        rows: &merged,
+        ..*qp
+    };
+    let general: Vec<usize> = (ne..m).collect();
+    let mut inequalities: Vec<Inequality> = general.iter().map(|&r| Inequality::Row(r)).collect();
+    let mut h: Vec<f64> = qp.rhs[ne..].to_vec();
+    for j in 0..n {
+        if qp.lower[j].is_finite() {
+            inequalities.push(Inequality::Lower(j));
+            h.push(-qp.lower[j]);
+        }
+    }
+    for j in 0..n {
+        if qp.upper[j].is_finite() {
+            inequalities.push(Inequality::Upper(j));
+            h.push(qp.upper[j]);
+        }
+    }
+    const LOWER: [(usize, f64); 1] = [(0, -1.0)];
+    let bound_rows: Vec<[(usize, f64); 1]> = inequalities
+        .iter()
+        .map(|&k| match k {
+            Inequality::Row(_) => LOWER,
+            Inequality::Lower(j) => [(j, -1.0)],
+            Inequality::Upper(j) => [(j, 1.0)],
+        })
+        .collect();
+    let g = Csr::new(inequalities.iter().zip(&bound_rows).map(|(&k, b)| match k {
+        Inequality::Row(r) => qp.rows[r].as_slice(),
+        Inequality::Lower(_) | Inequality::Upper(_) => b.as_slice(),
+    }));
+    let a_e = Csr::new(qp.rows[..ne].iter().map(Vec::as_slice));
+    let ops = Operators {
+        qp,
+        n,
+        inequalities,
+        h,
+        g,
+        a_e,
+    };
+    let mi = ops.h.len();
+    let b_e = &qp.rhs[..ne];
+    let mut pattern = Pattern::new(qp, n, &general);
+
+    // The start (CVXOPT's): the least-squares point of `G x + s = h` (`w = 1`), then slacks and
+    // multipliers shifted into the positive orthant.
+    let mut system = factor(&ops, &mut pattern, &general, &vec![1.0; mi], None)
+        .ok_or(QpFailure::Factorisation)?;
+    let mut rhs: Vec<f64> = qp.gradient.iter().map(|v| -v).collect();
+    ops.add_g_transpose(&ops.h, &mut rhs);
+    rhs.extend_from_slice(b_e);
+    let start = system
+        .solve(&ops, &rhs, 0.1 * tol)
+        .ok_or(QpFailure::NotConverged)?;
+    let mut x = start[..n].to_vec();
+    let mut y = start[n..].to_vec();
+    let gx = ops.g_times(&x);
+    let residual: Vec<f64> = ops.h.iter().zip(&gx).map(|(h, g)| h - g).collect();
+    let shifted = |v: Vec<f64>| -> Vec<f64> {
+        let least = v.iter().copied().fold(f64::INFINITY, f64::min);
+        if least > 0.0 {
+            v
+        } else {
+            v.iter().map(|x| x + 1.0 - least).collect()
+        }
+    };
+    let mut s = shifted(residual.clone());
+    let mut z = shifted(residual.iter().map(|v| -v).collect());
+
+    let g_scale = 1.0 + amax(qp.gradient);
+    let b_scale = 1.0 + amax(qp.rhs).max(amax(&ops.h));
+    let mut previous = Some(system.factor);
+    let mut best: Option<Best> = None;
+    for iteration in 0..MAX_ITERATIONS {
+        // Residuals, and the scales they are judged on (Clarabel's: the largest term of each).
+        let mut px = vec![0.0; n];
+        ops.add_p_times(&x, &mut px);
+        let mut ay = vec![0.0; n];
+        ops.add_equality_transpose(&y, &mut ay);
+        let mut gz = vec![0.0; n];
+        ops.add_g_transpose(&z, &mut gz);
+        let r_d: Vec<f64> = (0..n)
+            .map(|j| qp.gradient[j] + px[j] + ay[j] + gz[j])
+            .collect();
+        let dual_scale = g_scale.max(amax(&px)).max(amax(&ay)).max(amax(&gz));
+        let ax = ops.equality_times(&x);
+        let r_e: Vec<f64> = ax.iter().zip(b_e).map(|(a, b)| a - b).collect();
+        let gx = ops.g_times(&x);
+        let primal_scale = b_scale.max(amax(&ax)).max(amax(&gx)).max(amax(&s));
+        let r_i: Vec<f64> = gx
+            .iter()
+            .zip(&s)
+            .zip(&ops.h)
+            .map(|((g, s), h)| g + s - h)
+            .collect();
+        let gap: f64 = s.iter().zip(&z).map(|(a, b)| a * b).sum();
+        let objective: f64 = qp
+            .gradient
+            .iter()
+            .zip(&x)
+            .zip(&px)
+            .map(|((g, x), p)| g * x + 0.5 * x * p)
+            .sum();
+        if !(gap.is_finite() && objective.is_finite()) {
+            break;
+        }
+        let primal = amax(&r_e).max(amax(&r_i)) / primal_scale;
+        let dual = (amax(&r_d) / dual_scale).max(gap / (1.0 + objective.abs()));
+        if primal <= tol && dual <= tol {
+            return Ok(solution(&ops, general.len(), x, y, z, iteration));
+        }
+        // The best iterate with the primal residuals at the tolerance, for a run that stalls.
+        if primal <= tol && best.as_ref().is_none_or(|b: &Best| dual < b.dual) {
+            best = Some(Best {
+                dual,
+                at: iteration,
+                x: x.clone(),
+                y: y.clone(),
+                z: z.clone(),
+            });
+        }
+        if let Some(b) = best
+            .as_ref()
+            .filter(|b| iteration >= b.at + STALL_ITERATIONS)
+        {
+            // The condensed system's conditioning (weights `z/s` of 1e12 and more on the active
+            // rows) bounds the dual residual's accuracy near the end.
+            if b.dual <= REDUCED_DUAL_ACCURACY * tol {
+                let b = best.take().expect("just matched");
+                return Ok(solution(&ops, general.len(), b.x, b.y, b.z, iteration));
+            }
+            return Err(QpFailure::NotConverged);
+        }
+        let mu = if mi > 0 { gap / mi as f64 } else { 0.0 };
+        let accuracy = 0.1 * tol * dual_scale.min(primal_scale);
+        let w: Vec<f64> = z.iter().zip(&s).map(|(z, s)| z / s).collect();
+        // A failure from here on ends the run with the best iterate, if there is one.
+        let Some(mut system) = factor(&ops, &mut pattern, &general, &w, previous.take()) else {
+            break;
+        };
+        // The Newton direction for complementarity target `r_c` (`s∘z` less the target).
+        let direction = |system: &mut System, r_c: &[f64]| -> Option<[Vec<f64>; 4]> {
+            // t = S⁻¹ (Z r_i - r_c)
+            let t: Vec<f64> = (0..mi).map(|k| (z[k] * r_i[k] - r_c[k]) / s[k]).collect();
+            let mut top: Vec<f64> = r_d.iter().map(|v| -v).collect();
+            let mut gt = vec![0.0; n];
+            ops.add_g_transpose(&t, &mut gt);
+            top.iter_mut().zip(&gt).for_each(|(a, b)| *a -= b);
+            top.extend(r_e.iter().map(|v| -v));
+            let sol = system.solve(&ops, &top, accuracy)?;
+            let dx = sol[..n].to_vec();
+            let dy = sol[n..].to_vec();
+            let gdx = ops.g_times(&dx);
+            let dz: Vec<f64> = (0..mi).map(|k| t[k] + w[k] * gdx[k]).collect();
+            let ds: Vec<f64> = (0..mi).map(|k| -r_i[k] - gdx[k]).collect();
+            Some([dx, dy, dz, ds])
+        };
+        // Predictor: the affine-scaling direction.
+        let r_c: Vec<f64> = s.iter().zip(&z).map(|(a, b)| a * b).collect();
+        let Some([_, _, dz_a, ds_a]) = direction(&mut system, &r_c) else {
+            break;
+        };
+        let alpha_a = max_step(&s, &ds_a).min(max_step(&z, &dz_a)).min(1.0);
+        let mu_a = if mi > 0 {
+            (0..mi)
+                .map(|k| (s[k] + alpha_a * ds_a[k]) * (z[k] + alpha_a * dz_a[k]))
+                .sum::<f64>()
+                / mi as f64
+        } else {
+            0.0
+        };
+        let sigma = if mu > 0.0 {
+            (mu_a / mu).clamp(0.0, 1.0).powi(3)
+        } else {
+            0.0
+        };
+        // Corrector: centring and Mehrotra's second-order term.
+        let r_c: Vec<f64> = (0..mi)
+            .map(|k| s[k] * z[k] + ds_a[k] * dz_a[k] - sigma * mu)
+            .collect();
+        let Some([dx, dy, dz, ds]) = direction(&mut system, &r_c) else {
+            break;
+        };
+        let alpha = (STEP_TO_BOUNDARY * max_step(&s, &ds).min(max_step(&z, &dz))).min(1.0);
+        for (v, d) in x.iter_mut().zip(&dx) {
+            *v += alpha * d;
+        }
+        for (v, d) in y.iter_mut().zip(&dy) {
+            *v += alpha * d;
+        }
+        for (v, d) in z.iter_mut().zip(&dz) {
+            *v += alpha * d;
+        }
+        for (v, d) in s.iter_mut().zip(&ds) {
+            *v += alpha * d;
+        }
+        if !x
+            .iter()
+            .chain(&y)
+            .chain(&z)
+            .chain(&s)
+            .all(|v| v.is_finite())
+        {
+            break;
+        }
+        previous = Some(system.factor);
+    }
+    match best {
+        Some(b) if b.dual <= REDUCED_DUAL_ACCURACY * tol => {
+            Ok(solution(&ops, general.len(), b.x, b.y, b.z, b.at))
+        }
+        _ => Err(QpFailure::NotConverged),
+    }
+}
+
+/// An iterate kept in case the run stalls.
+struct Best {
+    /// Its dual residual and gap, relative (as in [`solve`]).
+    dual: f64,
+    at: usize,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+}
+
+/// The solution at `(x, y, z)`: the rows' multipliers (the first `general` of `z` are the
+/// inequality rows', the others the bounds').
+fn solution(
+    ops: &Operators,
+    general: usize,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    iterations: usize,
+) -> QpSolution {
+    let n = ops.n;
+    let mut row_multipliers = y;
+    row_multipliers.extend_from_slice(&z[..general]);
+    let mut lower_multipliers = vec![0.0; n];
+    let mut upper_multipliers = vec![0.0; n];
+    for (&k, &zk) in ops.inequalities.iter().zip(&z).skip(general) {
+        match k {
+            Inequality::Lower(j) => lower_multipliers[j] = zk,
+            Inequality::Upper(j) => upper_multipliers[j] = zk,
+            Inequality::Row(_) => {}
+        }
+    }
+    QpSolution {
+        x,
+        row_multipliers,
+        lower_multipliers,
+        upper_multipliers,
+        iterations,
+    }
+}
