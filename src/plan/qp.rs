@@ -108,8 +108,8 @@ pub enum QpFailure {
     Malformed,
     /// The condensed system could not be factored.
     Factorisation,
-    /// Not within the tolerances after [`MAX_ITERATIONS`] (an infeasible or unbounded problem
-    /// ends here too), or an iterate stopped being finite.
+    /// Not within the tolerances after 60 iterations, nor stalled near them (an infeasible or
+    /// unbounded problem ends here too), or an iterate stopped being finite.
     NotConverged,
 }
 
