@@ -292,26 +292,15 @@ impl Operators<'_, '_> {
     fn add_equality_transpose(&self, y: &[f64], out: &mut [f64]) {
         self.a_e.add_transpose_times(y, out);
     }
-
-    /// The condensed matrix without regularisation times `[x; y]`, with weights `w = z / s`.
-    fn condensed_times(&self, w: &[f64], v: &[f64]) -> Vec<f64> {
-        let n = self.n;
-        let (x, y) = v.split_at(n);
-        let mut top = vec![0.0; n];
-        self.add_p_times(x, &mut top);
-        let gx: Vec<f64> = self.g_times(x).iter().zip(w).map(|(a, b)| a * b).collect();
-        self.add_g_transpose(&gx, &mut top);
-        self.add_equality_transpose(y, &mut top);
-        top.extend(self.equality_times(x));
-        top
-    }
 }
 
 /// The factored condensed system at one iterate.
 struct System {
     factor: QDLDLFactorisation<f64>,
-    /// `z / s`.
-    w: Vec<f64>,
+    /// The matrix's values without the regularisation (in the pattern's places): the
+    /// refinement's products go through it, one pass over its upper triangle (3 000 entries at
+    /// 2R 100 points) instead of `P`, `G` twice and `A_E` twice (10 000).
+    values: Vec<f64>,
 }
 
 impl System {
@@ -319,12 +308,23 @@ impl System {
     /// its residual is within the smaller of `REFINEMENT_REL |rhs|∞` and `accuracy` (the
     /// residuals' own tolerance): near the solution a direction must not put errors above the
     /// tolerance into the residuals, however large `rhs` is (its complementarity part).
-    fn solve(&mut self, ops: &Operators, rhs: &[f64], accuracy: f64) -> Option<Vec<f64>> {
+    fn solve(&mut self, pattern: &Pattern, rhs: &[f64], accuracy: f64) -> Option<Vec<f64>> {
         let mut sol = rhs.to_vec();
         self.factor.solve(&mut sol);
         let target = (REFINEMENT_REL * amax(rhs)).min(accuracy);
+        let m = &pattern.matrix;
         for _ in 0..REFINEMENT_PASSES {
-            let kx = ops.condensed_times(&self.w, &sol);
+            // The symmetric product from the upper triangle.
+            let mut kx = vec![0.0; sol.len()];
+            for j in 0..m.n {
+                for k in m.colptr[j]..m.colptr[j + 1] {
+                    let (i, a) = (m.rowval[k], self.values[k]);
+                    kx[i] += a * sol[j];
+                    if i != j {
+                        kx[j] += a * sol[i];
+                    }
+                }
+            }
             let mut r: Vec<f64> = rhs.iter().zip(&kx).map(|(b, k)| b - k).collect();
             if amax(&r) <= target {
                 break;
@@ -369,6 +369,7 @@ fn factor(
             values[at] += v;
         }
     }
+    let unregularised = values.clone();
     for &at in &pattern.diagonal[..n] {
         values[at] += STATIC_REGULARISATION;
     }
@@ -398,7 +399,7 @@ fn factor(
     };
     Some(System {
         factor,
-        w: w.to_vec(),
+        values: unregularised,
     })
 }
 
@@ -516,7 +517,7 @@ pub fn solve(qp: &SparseQp, tol: f64) -> Result<QpSolution, QpFailure> {
     ops.add_g_transpose(&ops.h, &mut rhs);
     rhs.extend_from_slice(b_e);
     let start = system
-        .solve(&ops, &rhs, 0.1 * tol)
+        .solve(&pattern, &rhs, 0.1 * tol)
         .ok_or(QpFailure::NotConverged)?;
     let mut x = start[..n].to_vec();
     let mut y = start[n..].to_vec();
@@ -613,7 +614,7 @@ pub fn solve(qp: &SparseQp, tol: f64) -> Result<QpSolution, QpFailure> {
             ops.add_g_transpose(&t, &mut gt);
             top.iter_mut().zip(&gt).for_each(|(a, b)| *a -= b);
             top.extend(r_e.iter().map(|v| -v));
-            let sol = system.solve(&ops, &top, accuracy)?;
+            let sol = system.solve(&pattern, &top, accuracy)?;
             let dx = sol[..n].to_vec();
             let dy = sol[n..].to_vec();
             let gdx = ops.g_times(&dx);
