@@ -43,11 +43,12 @@ const MAX_ITERATIONS: usize = 60;
 const STATIC_REGULARISATION: f64 = 1e-8;
 
 /// Iterative refinement: at most this many passes, until the residual is below
-/// `REFINEMENT_REL` of the right-hand side's largest entry (dimensionless). The directions need
+/// `REFINEMENT_REL` of the right-hand side's largest entry (dimensionless), or below a tenth of
+/// the residuals' own tolerance where that is smaller (see `System::solve`). The directions need
 /// no more: an inexact Newton step with that forcing term still converges fast, and the
 /// convergence test is on the problem's own residuals. 1e-14 cost 1 500 passes over the 900
 /// solves of a 2R 100-point plan (2.7 matrix products a solve), 1e-8 61, at the same
-/// iteration counts (448 and 449) and the same T.
+/// iteration counts (448 and 449) and the same T (measured before that cap).
 const REFINEMENT_PASSES: usize = 4;
 const REFINEMENT_REL: f64 = 1e-8;
 
@@ -58,8 +59,8 @@ const STALL_ITERATIONS: usize = 5;
 
 /// How far above the tolerance a stalled run's dual residual and gap may be (dimensionless):
 /// Clarabel's `AlmostSolved`, which the SQP accepts, allows 5e-5 absolute. On seeded random
-/// banded problems the condensed system's dual residual bottoms out at 1e-11 to 1e-10
-/// relative (`tests/qp.rs`) with the gap at 1e-11.
+/// banded problems the condensed system's dual residual bottoms out at 1e-11 to 1e-9
+/// relative (`tests/qp.rs`).
 const REDUCED_DUAL_ACCURACY: f64 = 1e3;
 
 /// Fraction-to-boundary factor of a step.
@@ -223,21 +224,25 @@ struct Csr {
     value: Vec<f64>,
 }
 
-impl Csr {
-    fn new<'r>(rows: impl Iterator<Item = &'r [(usize, f64)]>) -> Self {
-        let mut m = Csr {
+impl Default for Csr {
+    /// No rows.
+    fn default() -> Self {
+        Csr {
             start: vec![0],
             column: Vec::new(),
             value: Vec::new(),
-        };
-        for row in rows {
-            for &(c, v) in row {
-                m.column.push(c);
-                m.value.push(v);
-            }
-            m.start.push(m.column.len());
         }
-        m
+    }
+}
+
+impl Csr {
+    /// Appends a row.
+    fn push(&mut self, row: &[(usize, f64)]) {
+        for &(c, v) in row {
+            self.column.push(c);
+            self.value.push(v);
+        }
+        self.start.push(self.column.len());
     }
 
     /// `M x`.
@@ -483,20 +488,18 @@ pub fn solve(qp: &SparseQp, tol: f64) -> Result<QpSolution, QpFailure> {
             h.push(qp.upper[j]);
         }
     }
-    const LOWER: [(usize, f64); 1] = [(0, -1.0)];
-    let bound_rows: Vec<[(usize, f64); 1]> = inequalities
-        .iter()
-        .map(|&k| match k {
-            Inequality::Row(_) => LOWER,
-            Inequality::Lower(j) => [(j, -1.0)],
-            Inequality::Upper(j) => [(j, 1.0)],
-        })
-        .collect();
-    let g = Csr::new(inequalities.iter().zip(&bound_rows).map(|(&k, b)| match k {
-        Inequality::Row(r) => qp.rows[r].as_slice(),
-        Inequality::Lower(_) | Inequality::Upper(_) => b.as_slice(),
-    }));
-    let a_e = Csr::new(qp.rows[..ne].iter().map(Vec::as_slice));
+    let mut g = Csr::default();
+    for &k in &inequalities {
+        match k {
+            Inequality::Row(r) => g.push(&qp.rows[r]),
+            Inequality::Lower(j) => g.push(&[(j, -1.0)]),
+            Inequality::Upper(j) => g.push(&[(j, 1.0)]),
+        }
+    }
+    let mut a_e = Csr::default();
+    for row in &qp.rows[..ne] {
+        a_e.push(row);
+    }
     let ops = Operators {
         qp,
         n,
