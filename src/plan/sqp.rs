@@ -1216,35 +1216,25 @@ impl Subproblem<'_> {
                 Err(_) => {}
             }
         }
-        if let (Hessian::Sparse(hessian), true) = (self.hessian, self.cones.is_empty())
+        if matches!(self.hessian, Hessian::Sparse(_))
+            && self.cones.is_empty()
             && settings.sparse_qp
-            && let Some(step) = self.solve_sparse(hessian, rhs, settings)
+            && let Some(step) = self.solve_sparse(rhs, settings)
         {
             return Some(step);
         }
         self.solve_qp(rhs, None, settings).or_else(elastic)
     }
 
-    /// The subproblem by the condensed interior-point method ([`qp`]); `None` where it fails
-    /// (Clarabel then solves it, and judges an inconsistent one).
-    fn solve_sparse(
-        &self,
-        hessian: &[(usize, usize, f64)],
-        rhs: &[f64],
-        settings: &SqpSettings,
-    ) -> Option<(QpStep, QpSize)> {
+    /// The subproblem (its Hessian sparse, no cones) by the condensed interior-point method
+    /// ([`qp`]); `None` where it fails (Clarabel then solves it, and judges an inconsistent
+    /// one).
+    fn solve_sparse(&self, rhs: &[f64], settings: &SqpSettings) -> Option<(QpStep, QpSize)> {
         let n = self.g.len();
-        let mut p = hessian.to_vec();
-        p.extend((0..n).map(|i| (i, i, EXACT_REGULARISATION * self.bounds.scale(i))));
-        // The same rows as Clarabel's (see `QP_JACOBIAN_DROP`).
-        let rows: Vec<Vec<(usize, f64)>> = self
-            .jac
-            .iter()
-            .map(|row| {
-                let floor = QP_JACOBIAN_DROP * row.iter().fold(0.0_f64, |a, e| a.max(e.1.abs()));
-                row.iter().copied().filter(|e| e.1.abs() > floor).collect()
-            })
-            .collect();
+        let p = self.hessian_triplets(n);
+        // The same rows as Clarabel's.
+        let rows: Vec<Vec<(usize, f64)>> =
+            self.jac.iter().map(|r| significant(r).collect()).collect();
         let g: Vec<f64> = self.g.iter().copied().collect();
         let problem = qp::SparseQp {
             hessian: &p,
@@ -1396,15 +1386,9 @@ impl Subproblem<'_> {
         let zero_rows = equalities - mirrored;
         let mut triplets: Vec<(usize, usize, f64)> = Vec::new();
         let mut b = Vec::with_capacity(m + mirrored + 2 * n + 1);
-        // Entries below rounding level of their row stay out of the subproblem: they add no
-        // information but fill the factorisation (see `QP_JACOBIAN_DROP`).
         // Row `r` of the Jacobian, times `sign`, as row `at` of the constraint matrix.
         let row = |r: usize, at: usize, sign: f64| {
-            let floor = QP_JACOBIAN_DROP * jac[r].iter().fold(0.0_f64, |a, e| a.max(e.1.abs()));
-            jac[r]
-                .iter()
-                .filter(move |e| e.1.abs() > floor)
-                .map(move |&(col, v)| (at, col, sign * v))
+            significant(&jac[r]).map(move |(col, v)| (at, col, sign * v))
         };
         for r in 0..m {
             if is_cone[r] {
@@ -1554,6 +1538,14 @@ impl Subproblem<'_> {
         };
         Some((step, size))
     }
+}
+
+/// A Jacobian row's entries above rounding level of the row: those below stay out of the
+/// subproblem, as they add no information but fill the factorisation (see
+/// `QP_JACOBIAN_DROP`).
+fn significant(row: &[(usize, f64)]) -> impl Iterator<Item = (usize, f64)> + '_ {
+    let floor = QP_JACOBIAN_DROP * row.iter().fold(0.0_f64, |a, e| a.max(e.1.abs()));
+    row.iter().copied().filter(move |e| e.1.abs() > floor)
 }
 
 /// Diagonal added to an exact Hessian's subproblem, per unit of the inverse squared step bound
