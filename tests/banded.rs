@@ -159,6 +159,23 @@ fn the_rescue_converges_where_rounding_drove_a_slack_to_zero() {
 }
 
 #[test]
+fn the_restoration_phase_converges_the_3r_300_point_path_whose_rescue_failed() {
+    // `benches/cases/3r-300-seed-20.toml` (the bench generator's file of one build, its time
+    // limit 120 s): the exploration's SQP diverged, the cold interior-point rescue's filter
+    // line search failed at an infeasibility of 3.6e3, and without a restoration phase the
+    // plan ended max_iterations at T 308 s after a minute. With it: converged in about 16 s
+    // on the 2-core machine, T 177.964 s.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/cases/3r-300-seed-20.toml");
+    let text = std::fs::read_to_string(&path).expect("the bench case");
+    let sc = scenario::parse(&text, &path).expect("the bench case parses");
+    let p = plan::plan(&sc).expect("plans");
+    assert_converged("3R, 300 points, seed 20", &p);
+    assert!(p.passed(), "{:?}", p.verification.violations);
+    let chosen = &p.starts[p.chosen_start.expect("a chosen start")];
+    assert!(chosen.interior_rescues > 0, "{chosen:?}");
+}
+
+#[test]
 fn velocity_peaks_as_cones_reach_the_same_optima() {
     // The SQP with each moving velocity-peak row modelled by its exact cone (the Bernstein
     // coefficients of the segment's quadratic velocity, `PlanSettings::velocity_cones`, not

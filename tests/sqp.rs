@@ -641,6 +641,70 @@ fn interior_point_on_dependent_active_constraints() {
     assert_dependent_disk_solved(|x0| solve_interior(&p, x0));
 }
 
+/// Wächter & Biegler's example (2000, "Failure of global convergence for a class of interior
+/// point methods for nonlinear programming"): min x1 s.t. x1² - x2 + a = 0, x1 - x3 - b = 0,
+/// x2, x3 >= 0. From x1 < 0 the Newton steps, which satisfy the linearised equalities, are cut
+/// short by the fraction-to-boundary rule until a line search without a restoration phase
+/// stops at a point neither feasible nor stationary.
+fn wachter_biegler(a: f64, b: f64) -> Exact {
+    Exact {
+        p: Problem {
+            n: 3,
+            equalities: 2,
+            lower: vec![f64::NEG_INFINITY, 0.0, 0.0],
+            f: Box::new(|x| x[0]),
+            g: Box::new(|_| vec![1.0, 0.0, 0.0]),
+            c: Box::new(move |x| vec![x[0] * x[0] - x[1] + a, x[0] - x[2] - b]),
+            jac: Box::new(|x| vec![vec![2.0 * x[0], -1.0, 0.0], vec![1.0, 0.0, -1.0]]),
+        },
+        hess: Box::new(|_, l| {
+            let mut h = vec![vec![0.0; 3]; 3];
+            h[0][0] = 2.0 * l[0];
+            h
+        }),
+    }
+}
+
+#[test]
+fn interior_point_restores_feasibility_on_the_wachter_biegler_example() {
+    // a = 0, b = 1 from (-2, 1, 1): IPOPT 3.14 (CasADi) enters its restoration phase at
+    // iteration 15 and converges at 25. This solver, before it had one, stopped at its line
+    // search's failure (`Stalled`). The solution is x = (1, 1, 0): x1 = 1 is the least with
+    // x3 = x1 - 1 >= 0; stationarity in x1 (1 + 2 x1 λ1 + λ2 = 0) with x2 off its bound
+    // (λ1 = 0) gives λ2 = -1.
+    let r = solve_interior(&wachter_biegler(0.0, 1.0), &[-2.0, 1.0, 1.0]);
+    assert_converged(&r);
+    let expected = [1.0, 1.0, 0.0];
+    assert!(
+        r.x.iter()
+            .zip(expected)
+            .all(|(a, b)| (a - b).abs() <= EXACT_TOL),
+        "{:?}",
+        r.x
+    );
+    assert!(
+        r.multipliers[0].abs() <= EXACT_TOL && (r.multipliers[1] + 1.0).abs() <= EXACT_TOL,
+        "{:?}",
+        r.multipliers
+    );
+}
+
+#[test]
+fn interior_point_stops_at_a_local_minimum_of_infeasibility() {
+    // a = -1, b = 1/2 from (-2, 1, 1), the example as published: the ℓ1 infeasibility
+    // |x1² - x2 - 1| + |x1 - x3 - 1/2| has a local minimum 3/2 at (-1, 0, 0) (for -1 < x1 < -1/2
+    // it rises: the feasible side x1 >= 1 lies beyond a ridge), where IPOPT 3.14 ends too
+    // ("Converged to a point of local infeasibility", 16 iterations). So does this solver's
+    // restoration phase; the solve then says it stalled (at the point where its line search
+    // failed, x1 about -0.95), with a finite point, well within its iteration limit, rather
+    // than restoring again and again.
+    let r = solve_interior(&wachter_biegler(-1.0, 0.5), &[-2.0, 1.0, 1.0]);
+    assert_eq!(r.status, SqpStatus::Stalled, "{r:?}");
+    assert!(r.x.iter().all(|v| v.is_finite()), "{r:?}");
+    assert!(r.x[0] < 0.0, "{r:?}");
+    assert!(r.iterations <= 50, "{r:?}");
+}
+
 #[test]
 fn interior_point_reports_what_it_cannot_solve() {
     // Inconsistent constraints (x1 + x2 <= -1 with x >= 0): not converged, no panic, finite.

@@ -21,8 +21,11 @@
 //! inertia corrected by `δ_w` until it has exactly `n` positive pivots (IPOPT's Algorithm IC),
 //! the small `δ_c` removed again by iterative refinement. Steps keep `s` and `x - lo` positive
 //! by the fraction-to-boundary rule and are accepted by IPOPT's filter line search, with its
-//! second-order correction. There is no feasibility restoration phase: where the line search
-//! fails the solver reports [`SqpStatus::Stalled`] and the caller falls back on the SQP.
+//! second-order correction. Where the line search finds no acceptable step, IPOPT's feasibility
+//! restoration phase (`plan::restoration`, private) minimises the ℓ1 infeasibility near the point,
+//! by this same solver, until the filter accepts a point; where that fails too (a local
+//! minimum of infeasibility) the solver reports [`SqpStatus::Stalled`] and the caller falls
+//! back on the SQP.
 //!
 //! The barrier handles degenerate optima (many more active rows than degrees of freedom, which
 //! the SQP's subproblems cannot resolve to rounding), and the cost of an iteration is one
@@ -35,6 +38,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
 use nalgebra::DVector;
 
+use crate::plan::restoration::{self, Restoration};
 use crate::plan::sqp::{
     self, KktResiduals, Nlp, QpSize, SparseRows, SqpReport, SqpSettings, SqpStatus,
 };
@@ -161,14 +165,46 @@ pub fn solve(
     multipliers: Option<&[f64]>,
     settings: &InteriorSettings,
 ) -> SqpReport {
+    run(problem, x0, multipliers, settings, Phase::Optimise).report
+}
+
+/// What a run of the solver is for.
+#[derive(Clone, Copy)]
+enum Phase<'e> {
+    /// The problem's own solution, with restorations where the line search fails.
+    Optimise,
+    /// A restoration problem ([`Restoration`]): its start is used as given (interior already),
+    /// it has no restoration of its own, and it ends as soon as `exit` accepts its iterate
+    /// (`x`, the inequalities' slacks).
+    Restore(&'e dyn Fn(&[f64], &[f64]) -> bool),
+}
+
+/// How a run ended.
+struct Outcome {
+    report: SqpReport,
+    /// The inequalities' slacks at the end.
+    slacks: Vec<f64>,
+    /// A restoration run whose `exit` accepted its iterate.
+    restored: bool,
+}
+
+fn run(
+    problem: &dyn Nlp,
+    x0: &[f64],
+    multipliers: Option<&[f64]>,
+    settings: &InteriorSettings,
+    phase: Phase,
+) -> Outcome {
     let n = problem.num_vars();
     let ne = problem.num_equalities();
     let lower = problem.lower_bounds();
     let bounded: Vec<bool> = lower.iter().map(|l| l.is_finite()).collect();
     let mut x: Vec<f64> = x0.to_vec();
-    for j in 0..n {
-        if bounded[j] {
-            x[j] = x[j].max(lower[j] + BOUND_PUSH * lower[j].abs().max(1.0));
+    if matches!(phase, Phase::Optimise) {
+        for j in 0..n {
+            if bounded[j] {
+                x[j] = x[j].max(lower[j] + BOUND_PUSH * lower[j].abs().max(1.0));
+            }
         }
     }
     let c0 = problem.constraints(&x);
@@ -187,7 +223,11 @@ pub fn solve(
         largest_qp: QpSize::default(),
     };
     if !out.objective.is_finite() || c0.iter().any(|v| !v.is_finite()) || ne > m {
-        return out;
+        return Outcome {
+            report: out,
+            slacks: Vec::new(),
+            restored: false,
+        };
     }
     let mut mu = settings.initial_barrier;
     // Complementarity |y_i c_i| ≈ μ at a barrier problem's solution.
@@ -236,9 +276,17 @@ pub fn solve(
     // Seconds in the Jacobians, Hessians, assembly, factorisations and trial points (trace).
     let mut prof = [0.0_f64; 5];
     let mut ordering: Option<Ordering> = None;
+    // Iterations spent in restorations (they count against the limit), and whether this run,
+    // a restoration itself, reached its exit.
+    let mut restoration_iterations = 0;
+    let mut restored = false;
 
     for iteration in 0..settings.max_iterations {
-        out.iterations = iteration;
+        out.iterations = iteration + restoration_iterations;
+        if out.iterations >= settings.max_iterations {
+            out.status = SqpStatus::MaxIterations;
+            break;
+        }
         if settings
             .deadline
             .is_some_and(|d| std::time::Instant::now() >= d)
@@ -450,8 +498,35 @@ pub fn solve(
                     here.theta, dphi, alpha_max
                 );
             }
-            out.status = SqpStatus::Stalled;
-            break;
+            if matches!(phase, Phase::Restore(_)) {
+                out.status = SqpStatus::Stalled;
+                break;
+            }
+            // The feasibility restoration phase, from this point kept in the filter.
+            filter.push((here.theta, here.phi));
+            let budget = InteriorSettings {
+                max_iterations: settings.max_iterations - out.iterations,
+                ..settings.clone()
+            };
+            let (point, spent) = match restore(problem, &it, &here, mu, &filter, theta_max, &budget)
+            {
+                Ok(restored) => restored,
+                Err(status) => {
+                    if settings.trace {
+                        eprintln!("ipm {iteration}: restoration failed ({status:?})");
+                    }
+                    out.status = match status {
+                        SqpStatus::TimeLimit => SqpStatus::TimeLimit,
+                        _ => SqpStatus::Stalled,
+                    };
+                    break;
+                }
+            };
+            restoration_iterations += spent;
+            it = point;
+            here = evaluate(problem, &it.x, &it.s, mu, &lower, ne);
+            out.iterations = iteration + 1 + restoration_iterations;
+            continue;
         };
         if !f_type {
             filter.push((
@@ -485,7 +560,14 @@ pub fn solve(
         }
         it = next;
         here = trial;
-        out.iterations = iteration + 1;
+        out.iterations = iteration + 1 + restoration_iterations;
+        if let Phase::Restore(exit) = phase
+            && exit(&it.x, &it.s)
+        {
+            restored = true;
+            out.status = SqpStatus::Converged;
+            break;
+        }
     }
     if settings.trace {
         let [jac, hess, assemble, factor, eval] = prof.map(|t| t * 1e3);
@@ -497,7 +579,96 @@ pub fn solve(
     out.objective = here.f;
     out.multipliers = it.y;
     out.bound_multipliers = it.z;
-    out
+    Outcome {
+        report: out,
+        slacks: it.s,
+        restored,
+    }
+}
+
+/// IPOPT's feasibility restoration phase from `it` (where the line search failed, `here` its
+/// trial values, `mu` the barrier): minimises the ℓ1 infeasibility near `it.x`
+/// ([`Restoration`]) until the problem's own filter (`filter`, which holds `it` now) accepts a
+/// point that has cut the infeasibility by [`restoration::RESTORED`]. Returns that point, its
+/// multipliers reset (IPOPT's: the equalities' zero, every other one central for `mu`), and
+/// the iterations spent; else how the restoration ended (`Converged` short of that: a local
+/// minimum of infeasibility; or stopped, as by the time limit).
+fn restore(
+    problem: &dyn Nlp,
+    it: &Iterate,
+    here: &Trial,
+    mu: f64,
+    filter: &[(f64, f64)],
+    theta_max: f64,
+    settings: &InteriorSettings,
+) -> Result<(Iterate, usize), SqpStatus> {
+    let n = it.x.len();
+    let ne = problem.num_equalities();
+    let m = here.c.len();
+    let lower = problem.lower_bounds();
+    // IPOPT's barrier for the restoration: the larger of the current one and the largest
+    // residual (an inequality's with its slack: a row that holds has none).
+    let largest = primal_residual(&here.c, &it.s, ne)
+        .iter()
+        .fold(0.0_f64, |a, v| a.max(v.abs()));
+    let mu_r = mu.max(largest);
+    let resto = Restoration::new(problem, &it.x, mu_r, m);
+    let (x0, slacks) = resto.start(&here.c, mu_r);
+    // Multipliers of the start's barrier problem: for an equality, ρ - μ/p; for an
+    // inequality, μ/s (so the warm start keeps the slacks as given).
+    let mut multipliers: Vec<f64> = (0..ne)
+        .map(|e| restoration::PENALTY - mu_r / x0[n + e])
+        .collect();
+    multipliers.extend(slacks.iter().map(|s| mu_r / s));
+    let theta_fail = here.theta;
+    let exit = |x: &[f64], s: &[f64]| {
+        let t = evaluate(problem, &x[..n], s, mu, &lower, ne);
+        t.phi.is_finite()
+            && t.theta <= restoration::RESTORED * theta_fail
+            && t.theta < theta_max
+            && !filter.iter().any(|&(ft, fp)| t.theta >= ft && t.phi >= fp)
+    };
+    let inner = InteriorSettings {
+        initial_barrier: mu_r,
+        ..settings.clone()
+    };
+    let outcome = run(
+        &resto,
+        &x0,
+        Some(&multipliers),
+        &inner,
+        Phase::Restore(&exit),
+    );
+    if settings.trace {
+        eprintln!(
+            "restoration: {} iterations, {}",
+            outcome.report.iterations,
+            if outcome.restored {
+                "restored"
+            } else {
+                "not restored"
+            }
+        );
+    }
+    if !outcome.restored {
+        return Err(outcome.report.status);
+    }
+    let x: Vec<f64> = outcome.report.x[..n].to_vec();
+    let s: Vec<f64> = outcome.slacks.iter().map(|v| v.max(SLACK_FLOOR)).collect();
+    let mut y = vec![0.0; m];
+    for (i, si) in s.iter().enumerate() {
+        y[ne + i] = mu / si;
+    }
+    let z = (0..n)
+        .map(|j| {
+            if lower[j].is_finite() {
+                mu / (x[j] - lower[j])
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    Ok((Iterate { x, s, y, z }, outcome.report.iterations))
 }
 
 /// `c_E`, then `c_I + s`.
@@ -510,7 +681,7 @@ fn primal_residual(c: &[f64], s: &[f64], ne: usize) -> Vec<f64> {
 }
 
 /// The constraints, objective, infeasibility (1-norm) and barrier objective at `(x, s)`.
-fn evaluate(problem: &impl Nlp, x: &[f64], s: &[f64], mu: f64, lower: &[f64], ne: usize) -> Trial {
+fn evaluate(problem: &dyn Nlp, x: &[f64], s: &[f64], mu: f64, lower: &[f64], ne: usize) -> Trial {
     let c = problem.constraints(x);
     let f = problem.objective(x);
     let theta = primal_residual(&c, s, ne).iter().map(|v| v.abs()).sum();

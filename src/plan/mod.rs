@@ -11,6 +11,7 @@ pub mod banded;
 pub mod interior;
 pub mod planner;
 pub mod qp;
+mod restoration;
 pub mod settings;
 pub mod spline;
 pub mod splines;

@@ -1026,8 +1026,8 @@ fn interior_solve(
         trace(" (peaks frozen)", &r);
         iterations += r.iterations;
         if r.status == SqpStatus::Stalled && ip.initial_barrier < WARM_BARRIER {
-            // A pass started close to the boundary can stall (the filter line search has no
-            // restoration phase): once more, from the wider barrier.
+            // A pass started close to the boundary can stall (where even the restoration phase
+            // finds no acceptable point): once more, from the wider barrier.
             ip.initial_barrier = WARM_BARRIER;
             r = interior::solve(&frozen_banded, &x, multipliers.as_deref(), &ip);
             trace(" (peaks frozen, again)", &r);
