@@ -57,6 +57,33 @@ proptest! {
     }
 
     #[test]
+    fn velocity_at_a_fixed_fraction_is_the_time_derivative_of_position(
+        (h, p) in intervals_and_points(),
+        s in 0.01f64..0.99,
+        seeded in 0usize..10,
+    ) {
+        // `velocity_at` (the timing rows' regrouped formula) against the state's velocity and
+        // against a central difference of the position in time; and, with the intervals as
+        // dual numbers, its derivative with respect to one interval against the state's.
+        let sp = JointSpline::new(&p, &h).unwrap();
+        let hmin = h.iter().fold(f64::INFINITY, |m, v| m.min(*v));
+        let scale = p.iter().fold(1.0f64, |m, v| m.max(v.abs())) / hmin.powi(3);
+        let k = seeded % h.len();
+        let hd: Vec<Dual> = h.iter().enumerate().map(|(j, &v)| Dual::new(v, if j == k { 1.0 } else { 0.0 })).collect();
+        let spd = JointSpline::new(&p, &hd).unwrap();
+        for i in 0..sp.num_segments() {
+            let v = sp.velocity_at(i, s);
+            prop_assert!((v - sp.state(i, s).v).abs() <= IDENTITY_REL_TOL * scale);
+            let dq = sp.state(i, s + FD_STEP).q - sp.state(i, s - FD_STEP).q;
+            let fd = dq / (2.0 * FD_STEP * h[i]);
+            prop_assert!((v - fd).abs() <= FD_REL_TOL * scale, "segment {i}: {v} vs {fd}");
+            let (vd, sd) = (spd.velocity_at(i, s), spd.state(i, Dual::new(s, 0.0)).v);
+            prop_assert!((vd.v - sd.v).abs() <= IDENTITY_REL_TOL * scale);
+            prop_assert!((vd.d - sd.d).abs() <= IDENTITY_REL_TOL * scale / hmin, "segment {i}: {:?} vs {:?}", vd, sd);
+        }
+    }
+
+    #[test]
     fn exact_segment_maxima_bound_dense_samples((h, p) in intervals_and_points()) {
         let sp = JointSpline::new(&p, &h).unwrap();
         for i in 0..sp.num_segments() {

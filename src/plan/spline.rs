@@ -256,6 +256,18 @@ impl<T: Real> JointSpline<T> {
         )
     }
 
+    /// Velocity on segment `i` at the fixed fraction `s` (the `v` of [`Self::state`], from
+    /// the same formula regrouped so that the fraction's polynomials are plain numbers): the
+    /// timing problem's velocity rows, most of its rows, need nothing else, and in a
+    /// derivative type each product with a constant skips the product rule's cross terms.
+    pub fn velocity_at(&self, i: usize, s: f64) -> T {
+        let r = 1.0 - s;
+        let (h, mi, mj) = (self.h[i], self.m[i], self.m[i + 1]);
+        // v = h (M_j (s²/2 - 1/6) - M_i (r²/2 - 1/6)) + (q_j - q_i) / h.
+        h * (mj.scale(0.5 * s * s - 1.0 / 6.0) - mi.scale(0.5 * r * r - 1.0 / 6.0))
+            + (self.q[i + 1] - self.q[i]) / h
+    }
+
     /// Fraction of segment `i` at which |velocity| may peak inside the segment: where the linear
     /// acceleration crosses zero, if it does strictly inside; otherwise the segment end with the
     /// larger |velocity|. The velocity is stationary there, so its derivative with respect to the

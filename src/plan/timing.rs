@@ -419,8 +419,8 @@ impl<'a> TimingProblem<'a> {
                 let spline = traj.joint(row.joint);
                 let i = if local { 0 } else { row.segment };
                 let quantity = match row.kind {
-                    RowKind::KnotVelocity => spline.state(i, T::cst(0.0)).v,
-                    RowKind::VelocitySample { s } => spline.state(i, T::cst(s)).v,
+                    RowKind::KnotVelocity => spline.velocity_at(i, 0.0),
+                    RowKind::VelocitySample { s } => spline.velocity_at(i, s),
                     RowKind::PeakVelocity => {
                         let s = moving.unwrap_or_else(|| T::cst(spline.velocity_peak_fraction(i)));
                         spline.state(i, s).v

@@ -44,6 +44,11 @@ pub trait Real:
     fn abs(self) -> Self {
         if self.value() < 0.0 { -self } else { self }
     }
+    /// `self * k` for a constant `k`: the same value as `self * Self::cst(k)`, which
+    /// derivative types compute term by term without the product rule's cross terms.
+    fn scale(self, k: f64) -> Self {
+        self * Self::cst(k)
+    }
 }
 
 impl Real for f64 {
@@ -91,6 +96,12 @@ impl<T: Real> Real for Dual<T> {
     }
     fn value(self) -> f64 {
         self.v.value()
+    }
+    fn scale(self, k: f64) -> Self {
+        Self {
+            v: self.v.scale(k),
+            d: self.d.scale(k),
+        }
     }
     fn sin_cos(self) -> (Self, Self) {
         let (s, c) = self.v.sin_cos();
@@ -204,6 +215,12 @@ impl<const N: usize> Real for Jet<N> {
     }
     fn value(self) -> f64 {
         self.v
+    }
+    fn scale(self, k: f64) -> Self {
+        Self {
+            v: self.v * k,
+            d: self.map(|d| d * k),
+        }
     }
     fn sin_cos(self) -> (Self, Self) {
         let (s, c) = self.v.sin_cos();
@@ -349,6 +366,13 @@ impl<const N: usize, const M: usize> Real for Hyper<N, M> {
     }
     fn value(self) -> f64 {
         self.v
+    }
+    fn scale(self, k: f64) -> Self {
+        Self {
+            v: self.v * k,
+            g: std::array::from_fn(|a| self.g[a] * k),
+            h: std::array::from_fn(|a| self.h[a] * k),
+        }
     }
     fn sin_cos(self) -> (Self, Self) {
         let (s, c) = self.v.sin_cos();
