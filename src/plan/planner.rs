@@ -1003,6 +1003,11 @@ fn interior_solve(
         return interior::solve(banded, x0, warm, &ip);
     };
     let mut fractions: Vec<Vec<f64>> = first.into_iter().map(|s| vec![s]).collect();
+    // The further fractions as rows, in the order they were added (moving row, fraction): each
+    // pass appends its rows after the last pass's, so the multipliers carry over row by row
+    // (grouped by moving row instead, a row added for one peak shifted every later peak's
+    // rows, and their multipliers went to the wrong rows).
+    let mut extras: Vec<(usize, f64)> = Vec::new();
     let ne = banded.num_equalities();
     let mut iterations = 0;
     for _ in 0..MAX_FREEZES {
@@ -1011,10 +1016,10 @@ fn interior_solve(
         let mut frozen = problem.clone();
         for (&r, held) in moving.iter().zip(&fractions) {
             frozen.rows[r] = frozen.held_at(problem.rows[r], held[0]);
-            for &s in &held[1..] {
-                let row = frozen.held_at(problem.rows[r], s);
-                frozen.rows.push(row);
-            }
+        }
+        for &(k, s) in &extras {
+            let row = frozen.held_at(problem.rows[moving[k]], s);
+            frozen.rows.push(row);
         }
         let Some((frozen_banded, _)) = BandedProblem::new(&frozen, &x[..segments]) else {
             break;
@@ -1063,6 +1068,7 @@ fn interior_solve(
                 // The new peak, and rows either side of it (a row at the peak alone leaves the
                 // next peak halfway to the last row: a quarter of the excess per pass).
                 held.push(now[k]);
+                extras.push((k, now[k]));
                 let gap = (now[k] - last).abs();
                 for beside in [
                     now[k] - EXCHANGE_SPREAD * gap,
@@ -1070,6 +1076,7 @@ fn interior_solve(
                 ] {
                     if beside > 0.0 && beside < 1.0 {
                         held.push(beside);
+                        extras.push((k, beside));
                     }
                 }
                 settled = false;
