@@ -34,6 +34,8 @@
 //! The report is the SQP's ([`SqpReport`]), its KKT residuals computed by the same definition,
 //! so a point is `Converged` by the same test whichever solver found it.
 
+use std::collections::HashMap;
+
 use clarabel::algebra::CscMatrix;
 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
 use nalgebra::DVector;
@@ -165,8 +167,41 @@ pub fn solve(
     multipliers: Option<&[f64]>,
     settings: &InteriorSettings,
 ) -> SqpReport {
-    run(problem, x0, multipliers, settings, Phase::Optimise).report
+    solve_reusing(
+        problem,
+        x0,
+        multipliers,
+        settings,
+        &mut KktOrdering::default(),
+    )
 }
+
+/// [`solve`], with the fill-reducing ordering of its KKT systems carried in `ordering` from
+/// one solve to the next: for a sequence of problems whose later ones have rows appended
+/// (the planner's exchange passes), where AMD would otherwise run again for each. A row
+/// appended is ordered beside the earlier row with the same variables; where the systems'
+/// patterns differ otherwise, the ordering is computed anew.
+pub fn solve_reusing(
+    problem: &impl Nlp,
+    x0: &[f64],
+    multipliers: Option<&[f64]>,
+    settings: &InteriorSettings,
+    ordering: &mut KktOrdering,
+) -> SqpReport {
+    run(
+        problem,
+        x0,
+        multipliers,
+        settings,
+        Phase::Optimise,
+        &mut ordering.0,
+    )
+    .report
+}
+
+/// The fill-reducing ordering [`solve_reusing`] carries between solves (empty at first).
+#[derive(Default)]
+pub struct KktOrdering(Option<Ordering>);
 
 /// What a run of the solver is for.
 #[derive(Clone, Copy)]
@@ -194,6 +229,7 @@ fn run(
     multipliers: Option<&[f64]>,
     settings: &InteriorSettings,
     phase: Phase,
+    ordering: &mut Option<Ordering>,
 ) -> Outcome {
     let n = problem.num_vars();
     let ne = problem.num_equalities();
@@ -275,7 +311,6 @@ fn run(
     let all: Vec<usize> = (0..m).collect();
     // Seconds in the Jacobians, Hessians, assembly, factorisations and trial points (trace).
     let mut prof = [0.0_f64; 5];
-    let mut ordering: Option<Ordering> = None;
     // Iterations spent in restorations (they count against the limit), and whether this run,
     // a restoration itself, reached its exit.
     let mut restoration_iterations = 0;
@@ -370,7 +405,7 @@ fn run(
             hessian_entries: system.hessian_entries,
             constraint_entries: system.constraint_entries,
         });
-        let Some(delta_w) = system.factor(n, delta_w_last, mu, &mut ordering) else {
+        let Some(delta_w) = system.factor(n, delta_w_last, mu, ordering) else {
             out.status = SqpStatus::Stalled;
             break;
         };
@@ -638,6 +673,7 @@ fn restore(
         Some(&multipliers),
         &inner,
         Phase::Restore(&exit),
+        &mut None,
     );
     if settings.trace {
         eprintln!(
@@ -889,6 +925,53 @@ struct Ordering {
     perm: Vec<usize>,
 }
 
+/// The ordering of a system with unknowns added at the end (rows appended to the problem,
+/// each a column of the KKT matrix holding its Jacobian entries among the first `n`
+/// unknowns), from `o`, the ordering of its leading part: each new row is eliminated right
+/// after the old row with the same variables (its twin: the exchange adds a moving row's
+/// copy at another fraction), so it fills as that row does; a row without one goes last. The
+/// pattern is `o`'s with the new columns' places taken from `matrix`. Eliminating every new
+/// row last instead would let each collect fill from every later variable along the band.
+fn grow(o: &Ordering, matrix: &CscMatrix<f64>, n: usize) -> Ordering {
+    let old = o.colptr.len() - 1;
+    let columns = |colptr: &[usize], rowval: &[usize], c: usize| -> Vec<usize> {
+        rowval[colptr[c]..colptr[c + 1]]
+            .iter()
+            .copied()
+            .filter(|&r| r < n)
+            .collect()
+    };
+    let mut twins: HashMap<Vec<usize>, usize> = HashMap::new();
+    for c in n..old {
+        twins.entry(columns(&o.colptr, &o.rowval, c)).or_insert(c);
+    }
+    let mut colptr = o.colptr.clone();
+    let mut rowval = o.rowval.clone();
+    let mut after: Vec<Vec<usize>> = vec![Vec::new(); old];
+    let mut orphans = Vec::new();
+    for c in old..matrix.n {
+        rowval.extend_from_slice(&matrix.rowval[matrix.colptr[c]..matrix.colptr[c + 1]]);
+        colptr.push(rowval.len());
+        match twins.get(&columns(&matrix.colptr, &matrix.rowval, c)) {
+            Some(&twin) => after[twin].push(c),
+            None => orphans.push(c),
+        }
+    }
+    let mut perm = Vec::with_capacity(matrix.n);
+    for &p in &o.perm {
+        perm.push(p);
+        if let Some(next) = after.get(p) {
+            perm.extend_from_slice(next);
+        }
+    }
+    perm.extend(orphans);
+    Ordering {
+        colptr,
+        rowval,
+        perm,
+    }
+}
+
 /// The augmented system of one iteration, factored.
 struct Kkt {
     /// Upper-triangle triplets of the matrix without `δ_w` and `δ_c`.
@@ -970,6 +1053,14 @@ impl Kkt {
         // seed 12, when it was computed for every such change); a place not seen before
         // widens the union and orders it again.
         let mut perm = None;
+        // A system with rows added at the end since the ordering was computed (the exchange's
+        // next pass): its new rows placed beside their twins (see `grow`).
+        if let Some(o) = ordering
+            .as_ref()
+            .filter(|o| o.colptr.len() < self.matrix.colptr.len())
+        {
+            *ordering = Some(grow(o, &self.matrix, n));
+        }
         if let Some(o) = ordering
             .as_ref()
             .filter(|o| o.colptr.len() == self.matrix.colptr.len())
@@ -1066,5 +1157,37 @@ impl Kkt {
             }
         }
         sol.iter().all(|v| v.is_finite()).then_some(sol)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_grown_ordering_puts_each_new_row_beside_its_twin() {
+        // Three variables and two rows, x0 x1 in row 0 and x1 x2 in row 1 (unknowns 3 and 4);
+        // then two rows appended: one on x1 x2 (row 1's twin), one on x0 alone (no twin).
+        let triplet = |r, c| (r, c, 1.0);
+        let mut entries: Vec<(usize, usize, f64)> = (0..5).map(|i| triplet(i, i)).collect();
+        entries.extend([triplet(0, 3), triplet(1, 3), triplet(1, 4), triplet(2, 4)]);
+        let small = sqp::csc_from_triplets(5, 5, &entries);
+        let o = Ordering {
+            colptr: small.colptr.clone(),
+            rowval: small.rowval.clone(),
+            perm: vec![4, 2, 0, 3, 1],
+        };
+        entries.extend((5..7).map(|i| triplet(i, i)));
+        entries.extend([triplet(1, 5), triplet(2, 5), triplet(0, 6)]);
+        let large = sqp::csc_from_triplets(7, 7, &entries);
+        let grown = grow(&o, &large, 3);
+        // Row 1's twin right after it, the row without one last.
+        assert_eq!(grown.perm, vec![4, 5, 2, 0, 3, 1, 6]);
+        // The pattern: the old one, then the new columns' places.
+        assert_eq!(grown.colptr.len(), 8);
+        assert!(embed(&large, &grown.colptr, &grown.rowval).is_some());
+        let mut sorted = grown.perm.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, (0..7).collect::<Vec<_>>());
     }
 }

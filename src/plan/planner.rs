@@ -1010,6 +1010,8 @@ fn interior_solve(
     let mut extras: Vec<(usize, f64)> = Vec::new();
     let ne = banded.num_equalities();
     let mut iterations = 0;
+    // Each pass appends rows to the last one's: its KKT systems keep the last one's ordering.
+    let mut ordering = interior::KktOrdering::default();
     for _ in 0..MAX_FREEZES {
         // Each moving row becomes a fixed row at its first fraction, in place (so the
         // multipliers carry over row by row); its further fractions are rows at the end.
@@ -1027,14 +1029,26 @@ fn interior_solve(
         if let Some(m) = multipliers.as_mut() {
             m.resize(ne + frozen.rows.len(), 0.0);
         }
-        let mut r = interior::solve(&frozen_banded, &x, multipliers.as_deref(), &ip);
+        let mut r = interior::solve_reusing(
+            &frozen_banded,
+            &x,
+            multipliers.as_deref(),
+            &ip,
+            &mut ordering,
+        );
         trace(" (peaks frozen)", &r);
         iterations += r.iterations;
         if r.status == SqpStatus::Stalled && ip.initial_barrier < WARM_BARRIER {
             // A pass started close to the boundary can stall (where even the restoration phase
             // finds no acceptable point): once more, from the wider barrier.
             ip.initial_barrier = WARM_BARRIER;
-            r = interior::solve(&frozen_banded, &x, multipliers.as_deref(), &ip);
+            r = interior::solve_reusing(
+                &frozen_banded,
+                &x,
+                multipliers.as_deref(),
+                &ip,
+                &mut ordering,
+            );
             trace(" (peaks frozen, again)", &r);
             iterations += r.iterations;
         }
