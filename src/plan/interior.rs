@@ -543,20 +543,20 @@ fn run(
                 max_iterations: settings.max_iterations - out.iterations,
                 ..settings.clone()
             };
-            let (point, spent) = match restore(problem, &it, &here, mu, &filter, theta_max, &budget)
-            {
-                Ok(restored) => restored,
-                Err(status) => {
-                    if settings.trace {
-                        eprintln!("ipm {iteration}: restoration failed ({status:?})");
+            let (point, spent) =
+                match restore(problem, &it, &here, mu, &filter, theta_max, &lower, &budget) {
+                    Ok(restored) => restored,
+                    Err(status) => {
+                        if settings.trace {
+                            eprintln!("ipm {iteration}: restoration failed ({status:?})");
+                        }
+                        out.status = match status {
+                            SqpStatus::TimeLimit => SqpStatus::TimeLimit,
+                            _ => SqpStatus::Stalled,
+                        };
+                        break;
                     }
-                    out.status = match status {
-                        SqpStatus::TimeLimit => SqpStatus::TimeLimit,
-                        _ => SqpStatus::Stalled,
-                    };
-                    break;
-                }
-            };
+                };
             restoration_iterations += spent;
             it = point;
             here = evaluate(problem, &it.x, &it.s, mu, &lower, ne);
@@ -635,12 +635,12 @@ fn restore(
     mu: f64,
     filter: &[(f64, f64)],
     theta_max: f64,
+    lower: &[f64],
     settings: &InteriorSettings,
 ) -> Result<(Iterate, usize), SqpStatus> {
     let n = it.x.len();
     let ne = problem.num_equalities();
     let m = here.c.len();
-    let lower = problem.lower_bounds();
     // IPOPT's barrier for the restoration: the larger of the current one and the largest
     // residual (an inequality's with its slack: a row that holds has none).
     let largest = primal_residual(&here.c, &it.s, ne)
@@ -657,7 +657,7 @@ fn restore(
     multipliers.extend(slacks.iter().map(|s| mu_r / s));
     let theta_fail = here.theta;
     let exit = |x: &[f64], s: &[f64]| {
-        let t = evaluate(problem, &x[..n], s, mu, &lower, ne);
+        let t = evaluate(problem, &x[..n], s, mu, lower, ne);
         t.phi.is_finite()
             && t.theta <= restoration::RESTORED * theta_fail
             && t.theta < theta_max

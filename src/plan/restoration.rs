@@ -98,7 +98,8 @@ impl<'a> Restoration<'a> {
 /// difference of nearly equal terms is rewritten through the conjugate, so a row violated by
 /// 1e3 at `μ = 1e-9` still gets a positive relaxation of about `μ/k`).
 fn relaxation(c: f64, mu: f64, k: f64) -> (f64, f64) {
-    let r = (k * k * c * c + 4.0 * mu * mu).sqrt();
+    // sqrt(k²c² + 4μ²) without overflow: a row violated by 1e200 still gets its pair.
+    let r = (k * c).hypot(2.0 * mu);
     // (b + r) / 2k, where r² - b² = d: through (r² - b²) / (r - b) when b < 0.
     let half = |b: f64, d: f64| {
         if b >= 0.0 {
@@ -210,7 +211,7 @@ mod tests {
     fn the_start_relaxations_are_positive_and_solve_their_equations() {
         // From rows that hold by far to rows violated by far, at barriers from the end of a
         // solve to its start: p - q = c and μ/p + μ/q = k, both positive.
-        for &c in &[-1e3, -1.0, -1e-6, 0.0, 1e-9, 1e-3, 1.0, 1e3] {
+        for &c in &[-1e200, -1e3, -1.0, -1e-6, 0.0, 1e-9, 1e-3, 1.0, 1e3, 1e200] {
             for &mu in &[1e-10, 1e-6, 1e-2, 1.0] {
                 for &k in &[PENALTY, 2.0 * PENALTY] {
                     let (p, q) = relaxation(c, mu, k);
