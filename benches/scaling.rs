@@ -79,7 +79,7 @@ fn main() {
             let (sc, p, seconds, time_limited) = plan_path(joints, n, 1);
             let converged = p.status == plan::PlanStatus::Converged && !time_limited;
             println!(
-                "  {n:>5} points: {:>10.1} ms, T = {:>12.6} s, {:>4} SQP iterations, {}{} (binding: {})",
+                "  {n:>5} points: {:>10.1} ms, T = {:>12.6} s, {:>4} iterations, {}{} (binding: {})",
                 seconds * 1e3,
                 p.total_time(),
                 p.iterations,
@@ -142,7 +142,7 @@ fn seeds(count: u64, points: usize) {
             rescued += usize::from(rescues > 0);
             times.push(seconds);
             println!(
-                "  seed {seed:>3}: {:>10.1} ms, T = {:>12.6} s, {:>4} SQP iterations, {} interior-point rescues, {}",
+                "  seed {seed:>3}: {:>10.1} ms, T = {:>12.6} s, {:>4} iterations, {} interior-point rescues, {}",
                 seconds * 1e3,
                 p.total_time(),
                 p.iterations,

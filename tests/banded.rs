@@ -164,7 +164,9 @@ fn the_restoration_phase_converges_the_3r_300_point_path_whose_rescue_failed() {
     // limit 120 s): the exploration's SQP diverged, the cold interior-point rescue's filter
     // line search failed at an infeasibility of 3.6e3, and without a restoration phase the
     // plan ended max_iterations at T 308 s after a minute. With it: converged in about 16 s
-    // on the 2-core machine, T 177.964 s.
+    // on the 2-core machine, T 177.964 s. Since paths of more than 250 points go to the
+    // interior-point solver first, the default plans it that way (about 8 s; the rescue
+    // from a stalled SQP is tested at 150 points above).
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/cases/3r-300-seed-20.toml");
     let text = std::fs::read_to_string(&path).expect("the bench case");
     let sc = scenario::parse(&text, &path).expect("the bench case parses");
@@ -172,7 +174,11 @@ fn the_restoration_phase_converges_the_3r_300_point_path_whose_rescue_failed() {
     assert_converged("3R, 300 points, seed 20", &p);
     assert!(p.passed(), "{:?}", p.verification.violations);
     let chosen = &p.starts[p.chosen_start.expect("a chosen start")];
-    assert!(chosen.interior_rescues > 0, "{chosen:?}");
+    assert_eq!(
+        (chosen.interior_rescues, chosen.sqp_fallbacks),
+        (0, 0),
+        "the interior-point solver first, every round its own: {chosen:?}"
+    );
 }
 
 #[test]

@@ -516,6 +516,16 @@ fn explore_settings(ctx: &Context) -> SqpSettings {
 /// 1e-4 stall in a later round, 1e-2 converges all, 0.1 (cold) takes 10-30 % more iterations.
 const WARM_BARRIER: f64 = 1e-2;
 
+/// Paths longer than this (points) are planned by the interior-point solver first, the SQP
+/// its fallback (`Solver::Auto`): there the SQP's exploration crawls (damped steps of 1/16
+/// for up to its iteration limit) or stalls into the rescue on most paths. Measured, each
+/// build on the same files (`examples/formulations`): 2R 1000 points 48.1 s -> 27.4 s (the
+/// same T; 21 s of the 48 were the SQP's 200 crawling iterations); 3R 300 points, 12 paths at
+/// the 20 s limit in one sitting, 9 converged against 4; at 200 points the SQP first is
+/// still faster (12 paths: 46.5 s against 55.6 s; 0.4 s against 2.3-3.2 s where it converges
+/// at once).
+const INTERIOR_FIRST_POINTS: usize = 250;
+
 /// Explored starts whose T are this close (relative) count as the same optimum.
 const SAME_OPTIMUM_REL: f64 = 1e-5;
 
@@ -634,16 +644,34 @@ impl Run {
                         sqp::solve_warm(&banded, &x0, None, warm.as_deref(), settings)
                     }
                 };
-                let interior_solve = |from: &[f64], warm: Option<&[f64]>| {
-                    interior_solve(ctx, &problem, &banded, from, warm, settings)
+                let interior_solve = |from: &[f64], warm: Option<&[f64]>, barrier: Option<f64>| {
+                    interior_solve(ctx, &problem, &banded, from, warm, barrier, settings)
                 };
                 let stalled = |r: &sqp::SqpReport| {
                     matches!(r.status, SqpStatus::Stalled | SqpStatus::MaxIterations)
                 };
                 let solver = match ctx.settings.solver {
                     Solver::Auto if self.rescued => Solver::Interior,
+                    Solver::Auto if ctx.problem.points.len() > INTERIOR_FIRST_POINTS => {
+                        Solver::Interior
+                    }
                     s => s,
                 };
+                // A round after a converged interior-point solve continues from about the
+                // barrier that solve ended at (as an exchange pass does), not from
+                // `WARM_BARRIER`, which moves the point off the last optimum (T 456.2 -> 464.4 s
+                // at the first iteration, 2R 1000 points) for some 36 iterations of return;
+                // where that stalls, the solve is tried again from `WARM_BARRIER`. Measured on
+                // the 40 100-point paths: the 8 rescued ones 1 to 15 % fewer iterations (1760
+                // -> 1611), the same T within 6e-12.
+                let continued = (solver == Solver::Interior
+                    && self.report.status == Some(SqpStatus::Converged))
+                .then_some(self.report.kkt)
+                .flatten()
+                .map(|k| {
+                    (EXCHANGE_BARRIER_PER_COMPLEMENTARITY * k.complementarity)
+                        .clamp(0.1 * settings.kkt_tol, WARM_BARRIER)
+                });
                 let mut result = match solver {
                     Solver::Auto => {
                         let r = sqp_solve();
@@ -654,9 +682,9 @@ impl Run {
                             let r = if r.kkt.feasibility <= RESCUE_FROM_STALL_FEASIBILITY
                                 && r.multipliers.iter().all(|m| m.is_finite())
                             {
-                                interior_solve(&r.x, Some(&r.multipliers))
+                                interior_solve(&r.x, Some(&r.multipliers), None)
                             } else {
-                                interior_solve(&x0, warm.as_deref())
+                                interior_solve(&x0, warm.as_deref(), None)
                             };
                             self.rescued = r.status == SqpStatus::Converged;
                             r
@@ -665,7 +693,7 @@ impl Run {
                         }
                     }
                     Solver::Interior => {
-                        let r = interior_solve(&x0, warm.as_deref());
+                        let r = interior_solve(&x0, warm.as_deref(), continued);
                         if stalled(&r) {
                             self.report.sqp_fallbacks += 1;
                             sqp_solve()
@@ -940,10 +968,13 @@ fn interior_solve(
     banded: &BandedProblem,
     x0: &[f64],
     warm: Option<&[f64]>,
+    barrier: Option<f64>,
     settings: &SqpSettings,
 ) -> sqp::SqpReport {
     let mut ip = InteriorSettings::from_sqp(settings);
-    if warm.is_some() {
+    if let Some(b) = barrier.filter(|_| warm.is_some()) {
+        ip.initial_barrier = b;
+    } else if warm.is_some() {
         ip.initial_barrier = WARM_BARRIER;
     }
     let trace = |what: &str, r: &sqp::SqpReport| {
@@ -968,8 +999,16 @@ fn interior_solve(
         })
         .collect();
     if moving.is_empty() {
-        let r = interior::solve(banded, x0, warm, &ip);
+        let mut r = interior::solve(banded, x0, warm, &ip);
         trace("", &r);
+        if r.status == SqpStatus::Stalled && ip.initial_barrier < WARM_BARRIER {
+            // As an exchange pass (below): once more, from the wider barrier.
+            ip.initial_barrier = WARM_BARRIER;
+            let iterations = r.iterations;
+            r = interior::solve(banded, x0, warm, &ip);
+            trace(" (again)", &r);
+            r.iterations += iterations;
+        }
         return r;
     }
     let segments = ctx.problem.num_intervals();
