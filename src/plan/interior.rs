@@ -875,17 +875,25 @@ fn diagonal_positions(matrix: &CscMatrix<f64>) -> Vec<usize> {
 }
 
 /// `matrix` on the pattern `(colptr, rowval)` (rows sorted within each column), with zeros at
-/// the pattern's other places; `None` if the matrix has an entry outside it.
+/// the pattern's other places; `None` if the matrix has an entry outside it, other than one
+/// within [`NEGLIGIBLE_ENTRY`] of its column's largest, which is left out.
 fn embed(matrix: &CscMatrix<f64>, colptr: &[usize], rowval: &[usize]) -> Option<CscMatrix<f64>> {
     let mut nzval = vec![0.0; rowval.len()];
     for c in 0..matrix.n {
+        let column = matrix.colptr[c]..matrix.colptr[c + 1];
+        let largest = matrix.nzval[column.clone()]
+            .iter()
+            .fold(0.0_f64, |a, v| a.max(v.abs()));
         let mut at = colptr[c];
-        for k in matrix.colptr[c]..matrix.colptr[c + 1] {
+        for k in column {
             let r = matrix.rowval[k];
             while at < colptr[c + 1] && rowval[at] < r {
                 at += 1;
             }
             if at == colptr[c + 1] || rowval[at] != r {
+                if matrix.nzval[k].abs() <= NEGLIGIBLE_ENTRY * largest {
+                    continue;
+                }
                 return None;
             }
             nzval[at] = matrix.nzval[k];
@@ -899,6 +907,13 @@ fn embed(matrix: &CscMatrix<f64>, colptr: &[usize], rowval: &[usize]) -> Option<
         nzval,
     ))
 }
+
+/// An entry outside the ordered pattern this small against its column's largest is left out
+/// of the factored matrix (not out of the residuals, which iterative refinement corrects):
+/// rounding-level Jacobian entries (1e-21, where a derivative was exactly zero at the start),
+/// each of which widened the pattern and cost an AMD ordering (98 of them in a 2R 1000-point
+/// plan, 12 % of its profile).
+const NEGLIGIBLE_ENTRY: f64 = 1e-16;
 
 /// The union of `matrix`'s pattern and `(colptr, rowval)` (rows sorted within each column).
 fn union(matrix: &CscMatrix<f64>, colptr: &[usize], rowval: &[usize]) -> (Vec<usize>, Vec<usize>) {
@@ -1189,5 +1204,17 @@ mod tests {
         let mut sorted = grown.perm.clone();
         sorted.sort_unstable();
         assert_eq!(sorted, (0..7).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn a_negligible_entry_outside_the_pattern_is_left_out_a_real_one_is_not() {
+        // A 2 x 2 diagonal pattern; the matrix has an off-diagonal entry in column 1.
+        let pattern = sqp::csc_from_triplets(2, 2, &[(0, 0, 1.0), (1, 1, 1.0)]);
+        let with = |v: f64| sqp::csc_from_triplets(2, 2, &[(0, 0, 2.0), (0, 1, v), (1, 1, 3.0)]);
+        // Within NEGLIGIBLE_ENTRY of its column's largest (3): left out, the rest kept.
+        let m = embed(&with(1e-20), &pattern.colptr, &pattern.rowval).expect("embeds");
+        assert_eq!(m.nzval, vec![2.0, 3.0]);
+        // Above it: the pattern must widen.
+        assert!(embed(&with(1e-12), &pattern.colptr, &pattern.rowval).is_none());
     }
 }
