@@ -1643,3 +1643,35 @@ pub(crate) fn residuals(
         complementarity: complementarity / scale,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_csc_matrix_from_triplets_sums_duplicates_in_input_order() {
+        // Unsorted, with duplicates; the reference sums each position's values in the order
+        // given (so rounding is the same), from a map ordered by (column, row).
+        let triplets = [
+            (2, 1, 0.1),
+            (0, 0, 1.0),
+            (1, 1, 2.0),
+            (2, 1, 0.2),
+            (0, 2, 3.0),
+            (2, 1, 1e16),
+            (1, 0, -1.0),
+            (1, 1, 0.5),
+        ];
+        let mut reference = std::collections::BTreeMap::new();
+        for &(r, c, v) in &triplets {
+            *reference.entry((c, r)).or_insert(0.0) += v;
+        }
+        let m = csc_from_triplets(3, 3, &triplets);
+        assert_eq!(m.colptr, vec![0, 2, 4, 5]);
+        let entries: Vec<((usize, usize), f64)> = (0..3)
+            .flat_map(|c| (m.colptr[c]..m.colptr[c + 1]).map(move |k| (c, k)))
+            .map(|(c, k)| ((c, m.rowval[k]), m.nzval[k]))
+            .collect();
+        assert_eq!(entries, reference.into_iter().collect::<Vec<_>>());
+    }
+}
