@@ -165,8 +165,9 @@ fn the_restoration_phase_converges_the_3r_300_point_path_whose_rescue_failed() {
     // line search failed at an infeasibility of 3.6e3, and without a restoration phase the
     // plan ended max_iterations at T 308 s after a minute. With it: converged in about 16 s
     // on the 2-core machine, T 177.964 s. Since paths of more than 250 points go to the
-    // interior-point solver first, the default plans it that way (about 8 s; the rescue
-    // from a stalled SQP is tested at 150 points above).
+    // interior-point solver first, the default plans it that way (about 7.5 s, through five
+    // restorations of one iteration each; the rescue from a stalled SQP is tested at 150
+    // points above).
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/cases/3r-300-seed-20.toml");
     let text = std::fs::read_to_string(&path).expect("the bench case");
     let sc = scenario::parse(&text, &path).expect("the bench case parses");

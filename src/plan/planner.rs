@@ -520,10 +520,10 @@ const WARM_BARRIER: f64 = 1e-2;
 /// its fallback (`Solver::Auto`): there the SQP's exploration crawls (damped steps of 1/16
 /// for up to its iteration limit) or stalls into the rescue on most paths. Measured, each
 /// build on the same files (`examples/formulations`): 2R 1000 points 48.1 s -> 27.4 s (the
-/// same T; 21 s of the 48 were the SQP's 200 crawling iterations); 3R 300 points, 12 paths at
-/// the 20 s limit in one sitting, 9 converged against 4; at 200 points the SQP first is
-/// still faster (12 paths: 46.5 s against 55.6 s; 0.4 s against 2.3-3.2 s where it converges
-/// at once).
+/// same T; 21 s of the 48 were the SQP's 200 crawling iterations), 18.2 s with the continued
+/// barrier below; nine 3R 300-point paths at the 20 s limit, 9 converged against 3; at 200
+/// points the SQP first is still faster (12 paths: 46.5 s against 55.6 s; 0.4 s against
+/// 2.3-3.2 s where it converges at once).
 const INTERIOR_FIRST_POINTS: usize = 250;
 
 /// Explored starts whose T are this close (relative) count as the same optimum.
