@@ -999,17 +999,8 @@ fn interior_solve(
         })
         .collect();
     if moving.is_empty() {
-        let mut r = interior::solve(banded, x0, warm, &ip);
-        trace("", &r);
-        if r.status == SqpStatus::Stalled && ip.initial_barrier < WARM_BARRIER {
-            // As an exchange pass (below): once more, from the wider barrier.
-            ip.initial_barrier = WARM_BARRIER;
-            let iterations = r.iterations;
-            r = interior::solve(banded, x0, warm, &ip);
-            trace(" (again)", &r);
-            r.iterations += iterations;
-        }
-        return r;
+        let mut ordering = interior::KktOrdering::default();
+        return solve_from_barrier(banded, x0, warm, &mut ip, &mut ordering, &trace, "");
     }
     let segments = ctx.problem.num_intervals();
     // Each moving row's fraction at a point: where its quantity is largest on its segment.
@@ -1068,29 +1059,16 @@ fn interior_solve(
         if let Some(m) = multipliers.as_mut() {
             m.resize(ne + frozen.rows.len(), 0.0);
         }
-        let mut r = interior::solve_reusing(
+        let r = solve_from_barrier(
             &frozen_banded,
             &x,
             multipliers.as_deref(),
-            &ip,
+            &mut ip,
             &mut ordering,
+            &trace,
+            "peaks frozen",
         );
-        trace(" (peaks frozen)", &r);
         iterations += r.iterations;
-        if r.status == SqpStatus::Stalled && ip.initial_barrier < WARM_BARRIER {
-            // A pass started close to the boundary can stall (where even the restoration phase
-            // finds no acceptable point): once more, from the wider barrier.
-            ip.initial_barrier = WARM_BARRIER;
-            r = interior::solve_reusing(
-                &frozen_banded,
-                &x,
-                multipliers.as_deref(),
-                &ip,
-                &mut ordering,
-            );
-            trace(" (peaks frozen, again)", &r);
-            iterations += r.iterations;
-        }
         if r.status != SqpStatus::Converged {
             return sqp::SqpReport { iterations, ..r };
         }
@@ -1158,6 +1136,37 @@ fn interior_solve(
     trace(" (the SQP from there)", &r);
     r.iterations += iterations;
     r
+}
+
+/// `problem` by the interior-point solver from `x` at `ip`'s first barrier; a solve started
+/// below [`WARM_BARRIER`] that stalls (close to the boundary, where even the restoration phase
+/// finds no acceptable point) is run once more from `WARM_BARRIER`, which `ip` then keeps. The
+/// report counts the iterations of both; `what` names the solve in the trace.
+fn solve_from_barrier(
+    problem: &BandedProblem,
+    x: &[f64],
+    multipliers: Option<&[f64]>,
+    ip: &mut InteriorSettings,
+    ordering: &mut interior::KktOrdering,
+    trace: &dyn Fn(&str, &sqp::SqpReport),
+    what: &str,
+) -> sqp::SqpReport {
+    let label = |again: bool| match (what.is_empty(), again) {
+        (true, false) => String::new(),
+        (true, true) => " (again)".to_string(),
+        (false, false) => format!(" ({what})"),
+        (false, true) => format!(" ({what}, again)"),
+    };
+    let r = interior::solve_reusing(problem, x, multipliers, ip, ordering);
+    trace(&label(false), &r);
+    if r.status != SqpStatus::Stalled || ip.initial_barrier >= WARM_BARRIER {
+        return r;
+    }
+    ip.initial_barrier = WARM_BARRIER;
+    let mut again = interior::solve_reusing(problem, x, multipliers, ip, ordering);
+    trace(&label(true), &again);
+    again.iterations += r.iterations;
+    again
 }
 
 /// The interior-point rescue starts where the SQP stalled when that point is feasible to
