@@ -68,13 +68,14 @@ fn main() {
             );
             for s in &p.starts {
                 println!(
-                    "      start {}: {} iterations, {} rounds, {} interior rescues, {} dense / {} SQP fallbacks, polished {}",
+                    "      start {}: {} iterations, {} rounds, {} interior rescues, {} dense / {} SQP fallbacks, {} live, polished {}",
                     s.shape,
                     s.iterations,
                     s.rounds,
                     s.interior_rescues,
                     s.dense_fallbacks,
                     s.sqp_fallbacks,
+                    s.live_solves,
                     s.polished
                 );
             }

@@ -180,6 +180,9 @@ fn the_restoration_phase_converges_the_3r_300_point_path_whose_rescue_failed() {
         (0, 0),
         "the interior-point solver first, every round its own: {chosen:?}"
     );
+    // Its exchange ends by solving with the moving rows live (each round with rows at
+    // moving peaks did, measured), and the re-check above is that solve's independent check.
+    assert!(chosen.live_solves >= 1, "{chosen:?}");
 }
 
 #[test]

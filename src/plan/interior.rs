@@ -93,6 +93,13 @@ const BARRIER_POWER: f64 = 1.5;
 const TAU_MIN: f64 = 0.99;
 /// Slacks and bounded variables start at least this far inside (κ_1, relative to max(1, |v|)).
 const BOUND_PUSH: f64 = 1e-2;
+/// The filter's bound on the violation (L1, over rows normalised by their limits) is
+/// `1e4 max(θ0, THETA_MAX_FLOOR)` (IPOPT's 1e4 max(θ0, 1)). From a feasible start (θ0 ≈ 0),
+/// IPOPT's bound let the first steps reach θ = 3.2e3 on a 3R 300-point path, and 120
+/// iterations went to coming back. Measured on 12 3R 300-point paths: 1 -> 2646 iterations
+/// in all, 0.1 -> 2446, 0.01 -> 1971, 0.001 -> 2067; at 1e-4 the 3R path's first solve
+/// stalls.
+const THETA_MAX_FLOOR: f64 = 1e-2;
 /// Least slack (IPOPT's `slack_move`, machine epsilon to the power 3/4, about 1.8e-12):
 /// 100 times below the feasibility tolerance, so a row it relaxes still holds to it.
 const SLACK_FLOOR: f64 = 1.818_989_403_545_856e-12;
@@ -304,7 +311,13 @@ fn run(
     let mut it = Iterate { x, s, y, z };
     let mut here = evaluate(problem, &it.x, &it.s, mu, &lower, ne);
     let theta0 = here.theta;
-    let theta_max = 1e4 * theta0.max(1.0);
+    // IPOPT's bound on the violation, 1e4 max(θ0, 1), with a lower floor for the problem's
+    // own solve (see [`THETA_MAX_FLOOR`]).
+    let floor = match phase {
+        Phase::Optimise => THETA_MAX_FLOOR,
+        Phase::Restore(_) => 1.0,
+    };
+    let theta_max = 1e4 * theta0.max(floor);
     let theta_min = 1e-4 * theta0.max(1.0);
     let mut filter: Vec<(f64, f64)> = Vec::new();
     let mut delta_w_last = 0.0_f64;

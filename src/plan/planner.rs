@@ -21,6 +21,7 @@
 //! 5. The polished plan is re-checked by [`verify()`](crate::plan::verify()): exact kinematic
 //!    maxima, torque on [`crate::tolerance::DENSE_SAMPLES_PER_SEGMENT`] points per segment.
 
+use std::cell::Cell;
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
@@ -126,6 +127,9 @@ pub struct StartReport {
     /// Solves of the banded formulation the interior-point solver stalled in and the SQP took
     /// over (only with [`crate::plan::settings::Solver::Interior`]).
     pub sqp_fallbacks: usize,
+    /// Interior-point solves with rows at moving peaks that the exchange ended by solving with
+    /// those rows live, from one of its passes' optimum (see `live_solve` in the planner).
+    pub live_solves: usize,
     /// Whether the start was polished to the full tolerance; an unpolished start was only
     /// explored (KKT and feasibility to 1e-6, base torque grid), and its T is known to that
     /// accuracy: within 1e-5 of the chosen plan's it counts as the same optimum.
@@ -521,10 +525,13 @@ const WARM_BARRIER: f64 = 1e-2;
 /// for up to its iteration limit) or stalls into the rescue on most paths. Measured, each
 /// build on the same files (`examples/formulations`): 2R 1000 points 48.1 s -> 27.4 s (the
 /// same T; 21 s of the 48 were the SQP's 200 crawling iterations), 18.2 s with the continued
-/// barrier below; nine 3R 300-point paths at the 20 s limit, 9 converged against 3; at 200
-/// points the SQP first is still faster (12 paths: 46.5 s against 55.6 s; 0.4 s against
-/// 2.3-3.2 s where it converges at once).
-const INTERIOR_FIRST_POINTS: usize = 250;
+/// barrier below; nine 3R 300-point paths at the 20 s limit, 9 converged against 3. With the
+/// exchange's live solve and the filter's lower bound for feasible starts, the crossover moved
+/// from between 200 and 300 points to between 150 and 175 (6 2R and 6 3R generated paths
+/// each, SQP first against interior-point first): 150 points 13.8 s against 20.6 s, 175
+/// points 30.9 s against 20.0 s, 200 points 43.6 s against 22.4 s. Where the SQP converges at
+/// once it still wins at any of these lengths (0.3 s against 1.0 s at 150 points).
+const INTERIOR_FIRST_POINTS: usize = 160;
 
 /// Explored starts whose T are this close (relative) count as the same optimum.
 const SAME_OPTIMUM_REL: f64 = 1e-5;
@@ -584,6 +591,7 @@ impl Run {
                 dense_fallbacks: 0,
                 interior_rescues: 0,
                 sqp_fallbacks: 0,
+                live_solves: 0,
                 polished: false,
                 intervals: None,
             },
@@ -644,8 +652,9 @@ impl Run {
                         sqp::solve_warm(&banded, &x0, None, warm.as_deref(), settings)
                     }
                 };
+                let live = Cell::new(0);
                 let interior_solve = |from: &[f64], warm: Option<&[f64]>, barrier: Option<f64>| {
-                    interior_solve(ctx, &problem, &banded, from, warm, barrier, settings)
+                    interior_solve(ctx, &problem, &banded, from, warm, barrier, settings, &live)
                 };
                 let stalled = |r: &sqp::SqpReport| {
                     matches!(r.status, SqpStatus::Stalled | SqpStatus::MaxIterations)
@@ -703,6 +712,7 @@ impl Run {
                     }
                     Solver::Sqp => sqp_solve(),
                 };
+                self.report.live_solves += live.get();
                 result.x.truncate(x.len());
                 if result.multipliers.len() == ne + problem.rows.len() {
                     let rows = problem
@@ -970,6 +980,7 @@ fn interior_solve(
     warm: Option<&[f64]>,
     barrier: Option<f64>,
     settings: &SqpSettings,
+    live_solves: &Cell<usize>,
 ) -> sqp::SqpReport {
     let mut ip = InteriorSettings::from_sqp(settings);
     if let Some(b) = barrier.filter(|_| warm.is_some()) {
@@ -1042,7 +1053,9 @@ fn interior_solve(
     let mut iterations = 0;
     // Each pass appends rows to the last one's: its KKT systems keep the last one's ordering.
     let mut ordering = interior::KktOrdering::default();
-    for _ in 0..MAX_FREEZES {
+    // The problem with its moving rows live is the same in every pass: so is its ordering.
+    let mut live_ordering = interior::KktOrdering::default();
+    for pass in 0..MAX_FREEZES {
         // Each moving row becomes a fixed row at its first fraction, in place (so the
         // multipliers carry over row by row); its further fractions are rows at the end.
         let mut frozen = problem.clone();
@@ -1080,16 +1093,31 @@ fn interior_solve(
         // row, the moving row has that row's value and gradient).
         let truth = banded.constraints(&x);
         let Some(now) = peaks_at(&x) else { break };
+        let over = |row: &usize| truth[ne + row] > 0.1 * settings.feasibility_tol;
+        let worst = moving
+            .iter()
+            .map(|&row| truth[ne + row])
+            .fold(f64::NEG_INFINITY, f64::max);
         if settings.trace {
-            let worst = moving
-                .iter()
-                .map(|&row| truth[ne + row])
-                .fold(f64::NEG_INFINITY, f64::max);
-            let broken = moving
-                .iter()
-                .filter(|&&row| truth[ne + row] > 0.1 * settings.feasibility_tol)
-                .count();
+            let broken = moving.iter().filter(|row| over(row)).count();
             eprintln!("exchange: largest peak excess {worst:.3e}, {broken} peaks over");
+        }
+        // The next solve starts at about the barrier this pass ended at: its point is this
+        // pass's optimum with a few rows broken by the peaks' excess. A barrier of the order of
+        // that excess (the rule before: 10 x the largest) pushes the slacks of active rows
+        // with small multipliers (μ / λ) off their rows, and the pass restores feasibility
+        // first: 26-34 iterations per pass against 11-23, 3R 100 points seed 3.
+        ip.initial_barrier = (EXCHANGE_BARRIER_PER_COMPLEMENTARITY * r.kkt.complementarity)
+            .clamp(0.1 * settings.kkt_tol, WARM_BARRIER);
+        if moving.iter().any(over) && (pass >= LIVE_FROM_PASS || worst <= LIVE_EXCESS) {
+            let nr = problem.rows.len();
+            let live = live_solve(banded, &r, &moving, &extras, nr, &ip, &mut live_ordering);
+            trace(" (peaks live)", &live);
+            iterations += live.iterations;
+            if live.status == SqpStatus::Converged {
+                live_solves.set(live_solves.get() + 1);
+                return sqp::SqpReport { iterations, ..live };
+            }
         }
         let mut settled = true;
         for (k, &row) in moving.iter().enumerate() {
@@ -1113,13 +1141,6 @@ fn interior_solve(
                 settled = false;
             }
         }
-        // The next pass starts at about the barrier this one ended at: its point is the last
-        // one's optimum with a few rows broken by the peaks' excess. A barrier of the order of
-        // that excess (the rule before: 10 x the largest) pushes the slacks of active rows
-        // with small multipliers (μ / λ) off their rows, and the pass restores feasibility
-        // first: 26-34 iterations per pass against 11-23, 3R 100 points seed 3.
-        ip.initial_barrier = (EXCHANGE_BARRIER_PER_COMPLEMENTARITY * r.kkt.complementarity)
-            .clamp(0.1 * settings.kkt_tol, WARM_BARRIER);
         if settled {
             let feasibility = truth
                 .iter()
@@ -1137,6 +1158,49 @@ fn interior_solve(
     r.iterations += iterations;
     r
 }
+
+/// The banded problem `banded` with its moving rows live (each at its peak, with the exact
+/// second derivatives that follow the peak, [`crate::plan::banded`]), by the interior-point
+/// solver from an exchange pass's optimum `pass`, for at most [`LIVE_MAX_ITERATIONS`]. Each
+/// moving row (`moving[k]`, of the `rows` rows) starts with the sum of its frozen rows'
+/// multipliers: the one in its place and its further fractions (`extras`, after the `rows`).
+///
+/// Newton's method cycles on the live rows far from their solution (see [`interior_solve`]),
+/// but converges fast near it, where the exchange's own passes cut a peak's excess by only
+/// 5-8x each: 2R 1000 points took 12 passes of 12-39 iterations, 236 of the plan's 327.
+fn live_solve(
+    banded: &BandedProblem,
+    pass: &sqp::SqpReport,
+    moving: &[usize],
+    extras: &[(usize, f64)],
+    rows: usize,
+    ip: &InteriorSettings,
+    ordering: &mut interior::KktOrdering,
+) -> sqp::SqpReport {
+    let ne = banded.num_equalities();
+    let mut multipliers = pass.multipliers[..ne + rows].to_vec();
+    for (j, &(k, _)) in extras.iter().enumerate() {
+        multipliers[ne + moving[k]] += pass.multipliers[ne + rows + j];
+    }
+    let settings = InteriorSettings {
+        max_iterations: LIVE_MAX_ITERATIONS.min(ip.max_iterations),
+        ..ip.clone()
+    };
+    interior::solve_reusing(banded, &pass.x, Some(&multipliers), &settings, ordering)
+}
+
+/// The exchange tries the moving rows live ([`live_solve`]) after this many passes, or
+/// earlier where no peak is over its limit by more than [`LIVE_EXCESS`] (normalised, as the
+/// rows are). Measured with the live solve from the first pass: it stalled where peaks broke
+/// their limits by 1e-4 (2R 1000 points) and converged from 1e-5 down; on 12 3R 300-point
+/// paths 2680 iterations in all against 2628 from the first pass and 4018 without it. The
+/// excess rule saves one more pass on later rounds (2646 iterations).
+const LIVE_FROM_PASS: usize = 1;
+/// See [`LIVE_FROM_PASS`].
+const LIVE_EXCESS: f64 = 1e-6;
+/// Iterations of a live solve at most: those that converged took 12-18 from an exchange pass's
+/// optimum; the ones that did not had made no progress by 20.
+const LIVE_MAX_ITERATIONS: usize = 20;
 
 /// `problem` by the interior-point solver from `x` at `ip`'s first barrier; a solve started
 /// below [`WARM_BARRIER`] that stalls (close to the boundary, where even the restoration phase
