@@ -42,7 +42,7 @@ pub enum Solver {
     /// converges, the interior-point solver converges at degenerate optima where the SQP's
     /// subproblems cannot: `docs/design-planning-at-scale.md`). Once the interior-point
     /// solver has converged a round the SQP stalled in, the start's later rounds go to it
-    /// first (the SQP would stall again at the same optimum). Paths of more than 250 points
+    /// first (the SQP would stall again at the same optimum). Paths of more than 160 points
     /// go to the interior-point solver first from the start, as with [`Solver::Interior`]
     /// (there the SQP's exploration crawls or stalls into the rescue on most paths).
     #[default]
