@@ -446,7 +446,7 @@ fn run(
         };
         let residual_now = primal_residual(&here.c, &it.s, ne);
         let Some(dir) = system
-            .solve(&constraint_rhs(&residual_now))
+            .solve(&constraint_rhs(&residual_now), ordering)
             .map(|sol| direction(&sol, &jac, &it, &residual_now, mu, &lower, ne))
         else {
             out.status = SqpStatus::Stalled;
@@ -514,7 +514,7 @@ fn run(
                     for (a, b) in soc_c.iter_mut().zip(&trial_resid) {
                         *a += b;
                     }
-                    let Some(sol) = system.solve(&constraint_rhs(&soc_c)) else {
+                    let Some(sol) = system.solve(&constraint_rhs(&soc_c), ordering) else {
                         break;
                     };
                     let d = direction(&sol, &jac, &it, &soc_c, mu, &lower, ne);
@@ -946,11 +946,16 @@ fn union(matrix: &CscMatrix<f64>, colptr: &[usize], rowval: &[usize]) -> (Vec<us
     (out_ptr, out_rows)
 }
 
-/// A fill-reducing ordering and the sparsity pattern it was computed for.
+/// A fill-reducing ordering and the sparsity pattern it was computed for, with the last
+/// factorisation of a matrix of that pattern: its symbolic part (the permuted pattern, the
+/// elimination tree, the factor's columns) is the same for the next one, which only refactors
+/// the values (`_qdldl_new`, the symbolic part, was 17 % of the 2R 1000-point plan's profile
+/// when every factorisation built it anew).
 struct Ordering {
     colptr: Vec<usize>,
     rowval: Vec<usize>,
     perm: Vec<usize>,
+    factor: Option<QDLDLFactorisation<f64>>,
 }
 
 /// The ordering of a system with unknowns added at the end (rows appended to the problem,
@@ -997,6 +1002,7 @@ fn grow(o: &Ordering, matrix: &CscMatrix<f64>, n: usize) -> Ordering {
         colptr,
         rowval,
         perm,
+        factor: None,
     }
 }
 
@@ -1007,7 +1013,6 @@ struct Kkt {
     matrix: CscMatrix<f64>,
     /// Position in `matrix`'s values of each diagonal entry.
     diagonal: Vec<usize>,
-    factor: Option<QDLDLFactorisation<f64>>,
     n: usize,
     delta_w: f64,
     delta_c: f64,
@@ -1055,7 +1060,6 @@ impl Kkt {
             triplets,
             matrix,
             diagonal,
-            factor: None,
             n,
             delta_w: 0.0,
             delta_c: DUAL_REGULARISATION,
@@ -1090,7 +1094,7 @@ impl Kkt {
             *ordering = Some(grow(o, &self.matrix, n));
         }
         if let Some(o) = ordering
-            .as_ref()
+            .as_mut()
             .filter(|o| o.colptr.len() == self.matrix.colptr.len())
         {
             match embed(&self.matrix, &o.colptr, &o.rowval) {
@@ -1104,40 +1108,69 @@ impl Kkt {
                     if let Some(m) = embed(&self.matrix, &colptr, &rowval) {
                         self.matrix = m;
                     }
+                    o.factor = None;
                 }
             }
             self.diagonal = diagonal_positions(&self.matrix);
         }
+        // The last factorisation of this pattern, refactored with the new values; else a new
+        // one (with the ordering's permutation, or AMD's).
+        let mut reused = ordering
+            .as_mut()
+            .filter(|_| perm.is_some())
+            .and_then(|o| o.factor.take());
+        let places: Vec<usize> = (0..self.matrix.nzval.len()).collect();
         loop {
-            let mut values = self.matrix.clone();
+            let mut values = self.matrix.nzval.clone();
             for (k, &pos) in self.diagonal.iter().enumerate() {
                 if k < n {
-                    values.nzval[pos] += delta_w;
+                    values[pos] += delta_w;
                 } else {
-                    values.nzval[pos] -= self.delta_c;
+                    values[pos] -= self.delta_c;
                 }
             }
-            let mut builder = QDLDLSettingsBuilder::default();
-            builder.regularize_enable(false);
-            if let Some(p) = &perm {
-                builder.perm(p.clone());
-            }
-            let settings = builder.build().ok()?;
-            match QDLDLFactorisation::new(&values, Some(settings)) {
+            let factored = match reused.take() {
+                Some(mut f) => {
+                    f.update_values(&places, &values);
+                    f.refactor().map(|()| f)
+                }
+                None => {
+                    let mut builder = QDLDLSettingsBuilder::default();
+                    builder.regularize_enable(false);
+                    if let Some(p) = &perm {
+                        builder.perm(p.clone());
+                    }
+                    let settings = builder.build().ok()?;
+                    let matrix = CscMatrix {
+                        m: self.matrix.m,
+                        n: self.matrix.n,
+                        colptr: self.matrix.colptr.clone(),
+                        rowval: self.matrix.rowval.clone(),
+                        nzval: values,
+                    };
+                    QDLDLFactorisation::new(&matrix, Some(settings))
+                }
+            };
+            match factored {
                 Ok(f) => {
+                    let inertia = f.positive_inertia();
                     if perm.is_none() {
                         perm = Some(f.perm.clone());
                         *ordering = Some(Ordering {
                             colptr: self.matrix.colptr.clone(),
                             rowval: self.matrix.rowval.clone(),
                             perm: f.perm.clone(),
+                            factor: None,
                         });
                     }
-                    if f.positive_inertia() == n {
-                        self.factor = Some(f);
+                    if inertia == n {
                         self.delta_w = delta_w;
+                        if let Some(o) = ordering.as_mut() {
+                            o.factor = Some(f);
+                        }
                         return Some(delta_w);
                     }
+                    reused = Some(f);
                 }
                 // A zero pivot: the constraints' rows are dependent; regularise them more.
                 Err(_) => self.delta_c = self.delta_c.max(1e-8 * mu.powf(0.25)),
@@ -1159,9 +1192,10 @@ impl Kkt {
         }
     }
 
-    /// Solves the system (with `δ_w`, without `δ_c`) for `rhs`, refining iteratively.
-    fn solve(&mut self, rhs: &[f64]) -> Option<Vec<f64>> {
-        let factor = self.factor.as_mut()?;
+    /// Solves the system (with `δ_w`, without `δ_c`) for `rhs`, refining iteratively, by the
+    /// factorisation [`Self::factor`] left in `ordering`.
+    fn solve(&self, rhs: &[f64], ordering: &mut Option<Ordering>) -> Option<Vec<f64>> {
+        let factor = ordering.as_mut()?.factor.as_mut()?;
         let mut sol = rhs.to_vec();
         factor.solve(&mut sol);
         let scale = rhs.iter().fold(1.0_f64, |a, v| a.max(v.abs()));
@@ -1204,6 +1238,7 @@ mod tests {
             colptr: small.colptr.clone(),
             rowval: small.rowval.clone(),
             perm: vec![4, 2, 0, 3, 1],
+            factor: None,
         };
         entries.extend((5..7).map(|i| triplet(i, i)));
         entries.extend([triplet(1, 5), triplet(2, 5), triplet(0, 6)]);
