@@ -928,6 +928,46 @@ fn embed(matrix: &CscMatrix<f64>, colptr: &[usize], rowval: &[usize]) -> Option<
 /// plan, 12 % of its profile).
 const NEGLIGIBLE_ENTRY: f64 = 1e-16;
 
+/// The upper-triangle `triplets` (row <= column) summed into the pattern `(colptr, rowval)`
+/// (rows sorted within each column), zeros at the pattern's other places: the values
+/// [`embed`] gives the matrix [`sqp::csc_from_triplets`] makes of them, to the bit
+/// (duplicates summed in input order, and a place outside the pattern left out where its sum
+/// is within [`NEGLIGIBLE_ENTRY`] of its column's largest); `None` where [`embed`] would give
+/// none.
+fn scatter(
+    triplets: &[(usize, usize, f64)],
+    colptr: &[usize],
+    rowval: &[usize],
+) -> Option<Vec<f64>> {
+    let mut nzval = vec![0.0; rowval.len()];
+    let mut outside: Vec<(usize, usize, f64)> = Vec::new();
+    for &(r, c, v) in triplets {
+        let (first, end) = (colptr[c], colptr[c + 1]);
+        match rowval[first..end].binary_search(&r) {
+            Ok(k) => nzval[first + k] += v,
+            Err(_) => outside.push((r, c, v)),
+        }
+    }
+    if outside.is_empty() {
+        return Some(nzval);
+    }
+    let outside = sqp::csc_from_triplets(colptr.len() - 1, colptr.len() - 1, &outside);
+    for c in 0..outside.n {
+        let missed = &outside.nzval[outside.colptr[c]..outside.colptr[c + 1]];
+        if missed.is_empty() {
+            continue;
+        }
+        let largest = nzval[colptr[c]..colptr[c + 1]]
+            .iter()
+            .chain(missed)
+            .fold(0.0_f64, |a, v| a.max(v.abs()));
+        if missed.iter().any(|v| v.abs() > NEGLIGIBLE_ENTRY * largest) {
+            return None;
+        }
+    }
+    Some(nzval)
+}
+
 /// The union of `matrix`'s pattern and `(colptr, rowval)` (rows sorted within each column).
 fn union(matrix: &CscMatrix<f64>, colptr: &[usize], rowval: &[usize]) -> (Vec<usize>, Vec<usize>) {
     let mut out_ptr = vec![0];
@@ -1048,8 +1088,6 @@ impl Kkt {
             let diag = if r < ne { 0.0 } else { -it.s[r - ne] / it.y[r] };
             triplets.push((n + r, n + r, diag));
         }
-        let matrix = sqp::csc_from_triplets(n + m, n + m, &triplets);
-        let diagonal = diagonal_positions(&matrix);
         let hessian_entries = {
             let mut h: Vec<(usize, usize)> = hessian.iter().map(|&(r, c, _)| (r, c)).collect();
             h.sort_unstable();
@@ -1058,8 +1096,9 @@ impl Kkt {
         };
         Self {
             triplets,
-            matrix,
-            diagonal,
+            // Built by `factor`, on the ordered pattern where it can be.
+            matrix: CscMatrix::new(n + m, n + m, vec![0; n + m + 1], Vec::new(), Vec::new()),
+            diagonal: Vec::new(),
             n,
             delta_w: 0.0,
             delta_c: DUAL_REGULARISATION,
@@ -1085,17 +1124,37 @@ impl Kkt {
         // seed 12, when it was computed for every such change); a place not seen before
         // widens the union and orders it again.
         let mut perm = None;
+        let dim = self.matrix.n;
+        // The triplets summed straight into the pattern of the last factorisation, which is
+        // then refactored: no sort of the triplets (`sqp::csc_from_triplets`), no embedding.
+        let scattered = ordering
+            .as_ref()
+            .filter(|o| o.colptr.len() == dim + 1 && o.factor.is_some())
+            .and_then(|o| {
+                let nzval = scatter(&self.triplets, &o.colptr, &o.rowval)?;
+                Some((
+                    CscMatrix::new(dim, dim, o.colptr.clone(), o.rowval.clone(), nzval),
+                    o,
+                ))
+            });
+        if let Some((matrix, o)) = scattered {
+            perm = Some(o.perm.clone());
+            self.matrix = matrix;
+        } else {
+            self.matrix = sqp::csc_from_triplets(dim, dim, &self.triplets);
+        }
+        self.diagonal = diagonal_positions(&self.matrix);
         // A system with rows added at the end since the ordering was computed (the exchange's
         // next pass): its new rows placed beside their twins (see `grow`).
         if let Some(o) = ordering
             .as_ref()
-            .filter(|o| o.colptr.len() < self.matrix.colptr.len())
+            .filter(|o| perm.is_none() && o.colptr.len() < self.matrix.colptr.len())
         {
             *ordering = Some(grow(o, &self.matrix, n));
         }
         if let Some(o) = ordering
             .as_mut()
-            .filter(|o| o.colptr.len() == self.matrix.colptr.len())
+            .filter(|o| perm.is_none() && o.colptr.len() == self.matrix.colptr.len())
         {
             match embed(&self.matrix, &o.colptr, &o.rowval) {
                 Some(m) => {
@@ -1264,5 +1323,55 @@ mod tests {
         assert_eq!(m.nzval, vec![2.0, 3.0]);
         // Above it: the pattern must widen.
         assert!(embed(&with(1e-12), &pattern.colptr, &pattern.rowval).is_none());
+    }
+
+    #[test]
+    fn triplets_scattered_into_a_pattern_are_the_embedded_matrix_to_the_bit() {
+        // An 8 x 8 upper-triangle pattern, and triplet lists on it in a scrambled order with
+        // duplicates (summed in input order), some with places outside it: negligible ones,
+        // a pair that cancels to a negligible sum although each is not, and a real one.
+        type Triplets = Vec<(usize, usize, f64)>;
+        let n = 8;
+        let mut places: Vec<(usize, usize)> = (0..n).map(|i| (i, i)).collect();
+        places.extend([(0, 3), (1, 3), (2, 5), (4, 6), (0, 7), (5, 7), (6, 7)]);
+        let ones: Vec<(usize, usize, f64)> = places.iter().map(|&(r, c)| (r, c, 1.0)).collect();
+        let pattern = sqp::csc_from_triplets(n, n, &ones);
+        let mut state = 0x2545_f491_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % 2000) as f64 / 1000.0 - 1.0
+        };
+        let mut inside: Triplets = Vec::new();
+        for k in 0..60 {
+            let (r, c) = places[(k * 7 + 3) % places.len()];
+            inside.push((r, c, next() * 10f64.powi((k % 5) as i32 - 2)));
+        }
+        let cases: [(&str, Triplets, bool); 4] = [
+            ("inside only", vec![], true),
+            (
+                "negligible outside",
+                vec![(1, 2, 1e-21), (3, 4, -1e-22), (1, 2, 1e-21)],
+                true,
+            ),
+            ("cancelling pair", vec![(2, 6, 1e-3), (2, 6, -1e-3)], true),
+            ("a real entry outside", vec![(2, 4, 1e-3)], false),
+        ];
+        for (what, extra, fits) in cases {
+            let mut triplets = inside.clone();
+            for (i, t) in extra.into_iter().enumerate() {
+                triplets.insert((i * 17) % triplets.len(), t);
+            }
+            let matrix = sqp::csc_from_triplets(n, n, &triplets);
+            let embedded = embed(&matrix, &pattern.colptr, &pattern.rowval);
+            let scattered = scatter(&triplets, &pattern.colptr, &pattern.rowval);
+            assert_eq!(embedded.is_some(), fits, "{what}: embed");
+            assert_eq!(scattered.is_some(), fits, "{what}: scatter");
+            if let (Some(e), Some(s)) = (embedded, scattered) {
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&e.nzval), bits(&s), "{what}");
+            }
+        }
     }
 }
