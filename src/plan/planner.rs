@@ -971,7 +971,9 @@ impl Run {
 /// fraction (a fixed row, [`TimingProblem::held_at`]), the frozen problem is solved, and where
 /// a peak still breaks its limit it gets one more fixed row at its new fraction (an exchange
 /// method), until every peak holds within a tenth of the feasibility tolerance; else, after
-/// [`MAX_FREEZES`] passes, the SQP continues from the last point.
+/// [`MAX_FREEZES`] passes, the SQP continues from the last point. Near the solution Newton's
+/// method no longer cycles, so after a pass the problem with its moving rows live is tried
+/// ([`live_solve`], counted in `live_solves`); where it converges, the exchange ends there.
 fn interior_solve(
     ctx: &Context,
     problem: &TimingProblem,
@@ -1120,8 +1122,8 @@ fn interior_solve(
             }
         }
         let mut settled = true;
-        for (k, &row) in moving.iter().enumerate() {
-            if truth[ne + row] > 0.1 * settings.feasibility_tol {
+        for (k, row) in moving.iter().enumerate() {
+            if over(row) {
                 let held = &mut fractions[k];
                 let last = held[held.len() - 1];
                 // The new peak, and rows either side of it (a row at the peak alone leaves the
@@ -1191,15 +1193,16 @@ fn live_solve(
 
 /// The exchange tries the moving rows live ([`live_solve`]) after this many passes, or
 /// earlier where no peak is over its limit by more than [`LIVE_EXCESS`] (normalised, as the
-/// rows are). Measured with the live solve from the first pass: it stalled where peaks broke
-/// their limits by 1e-4 (2R 1000 points) and converged from 1e-5 down; on 12 3R 300-point
-/// paths 2680 iterations in all against 2628 from the first pass and 4018 without it. The
-/// excess rule saves one more pass on later rounds (2646 iterations).
+/// rows are). The live solve from the first pass stalled where peaks broke their limits by
+/// 1e-4 (2R 1000 points) and converged from 1e-5 down. On 12 3R 300-point paths: 4018
+/// iterations without it, 2628 from the first pass but 85.6 s, 2680 from the second and
+/// 66.8 s (the stalled tries are the costly iterations); the excess rule saves one more pass
+/// on later rounds (2646 iterations).
 const LIVE_FROM_PASS: usize = 1;
 /// See [`LIVE_FROM_PASS`].
 const LIVE_EXCESS: f64 = 1e-6;
 /// Iterations of a live solve at most: those that converged took 12-18 from an exchange pass's
-/// optimum; the ones that did not had made no progress by 20.
+/// optimum; the ones that did not were still far at 20 (stationarity 9e-3 to 0.7).
 const LIVE_MAX_ITERATIONS: usize = 20;
 
 /// `problem` by the interior-point solver from `x` at `ip`'s first barrier; a solve started
