@@ -1142,36 +1142,35 @@ impl Kkt {
             self.matrix = matrix;
         } else {
             self.matrix = sqp::csc_from_triplets(dim, dim, &self.triplets);
-        }
-        self.diagonal = diagonal_positions(&self.matrix);
-        // A system with rows added at the end since the ordering was computed (the exchange's
-        // next pass): its new rows placed beside their twins (see `grow`).
-        if let Some(o) = ordering
-            .as_ref()
-            .filter(|o| perm.is_none() && o.colptr.len() < self.matrix.colptr.len())
-        {
-            *ordering = Some(grow(o, &self.matrix, n));
-        }
-        if let Some(o) = ordering
-            .as_mut()
-            .filter(|o| perm.is_none() && o.colptr.len() == self.matrix.colptr.len())
-        {
-            match embed(&self.matrix, &o.colptr, &o.rowval) {
-                Some(m) => {
-                    self.matrix = m;
-                    perm = Some(o.perm.clone());
-                }
-                None => {
-                    // The union holds the matrix's places by construction.
-                    let (colptr, rowval) = union(&self.matrix, &o.colptr, &o.rowval);
-                    if let Some(m) = embed(&self.matrix, &colptr, &rowval) {
+            // A system with rows added at the end since the ordering was computed (the
+            // exchange's next pass): its new rows placed beside their twins (see `grow`).
+            if let Some(o) = ordering
+                .as_ref()
+                .filter(|o| o.colptr.len() < self.matrix.colptr.len())
+            {
+                *ordering = Some(grow(o, &self.matrix, n));
+            }
+            if let Some(o) = ordering
+                .as_mut()
+                .filter(|o| o.colptr.len() == self.matrix.colptr.len())
+            {
+                match embed(&self.matrix, &o.colptr, &o.rowval) {
+                    Some(m) => {
                         self.matrix = m;
+                        perm = Some(o.perm.clone());
                     }
-                    o.factor = None;
+                    None => {
+                        // The union holds the matrix's places by construction.
+                        let (colptr, rowval) = union(&self.matrix, &o.colptr, &o.rowval);
+                        if let Some(m) = embed(&self.matrix, &colptr, &rowval) {
+                            self.matrix = m;
+                        }
+                        o.factor = None;
+                    }
                 }
             }
-            self.diagonal = diagonal_positions(&self.matrix);
         }
+        self.diagonal = diagonal_positions(&self.matrix);
         // The last factorisation of this pattern, refactored with the new values; else a new
         // one (with the ordering's permutation, or AMD's).
         let mut reused = ordering
