@@ -1,10 +1,12 @@
 //! The condensed interior-point QP (`armcheck::plan::qp`), the banded SQP's subproblem solver:
 //! closed-form problems, and seeded random banded problems checked two ways, by their KKT
-//! conditions directly and against Clarabel's solution of the same problem.
+//! conditions directly and against Clarabel's solution of the same problem; and the same
+//! problems from a predicted active set (`qp::solve_predicted`): right, wrong, or a nearby
+//! problem's.
 
 mod common;
 
-use armcheck::plan::qp::{self, QpFailure, QpSolution, SparseQp};
+use armcheck::plan::qp::{self, ActiveSet, QpFailure, QpSolution, SparseQp};
 
 /// The solver's relative tolerance in these tests (the SQP's polish uses the same).
 const TOL: f64 = 1e-12;
@@ -453,4 +455,183 @@ fn the_same_problem_gives_the_same_bits() {
     assert_eq!(a.x, b.x);
     assert_eq!(a.row_multipliers, b.row_multipliers);
     assert_eq!(a.iterations, b.iterations);
+}
+
+/// Checks `sol` as the random problems' solutions are checked: KKT conditions, and the
+/// objective against Clarabel's.
+fn assert_optimal(qp: &SparseQp, sol: &QpSolution, what: &str) {
+    assert_kkt(qp, sol, what);
+    let (_, f_ref) = clarabel(qp);
+    let f = objective(qp, &sol.x);
+    assert!(
+        (f - f_ref).abs() <= OBJECTIVE_REL * (1.0 + f_ref.abs()),
+        "{what}: objective {f} against Clarabel's {f_ref}"
+    );
+}
+
+/// The random problems of `random_banded_problems_meet_their_kkt_conditions_and_clarabels_optimum`.
+fn random_problems() -> impl Iterator<Item = (String, Banded)> {
+    (1..=40).map(|seed| {
+        let stages = 5 + (seed as usize * 7) % 60;
+        let width = 2 + seed as usize % 3;
+        (
+            format!("seed {seed} ({stages} stages of {width})"),
+            Banded::new(seed, stages, width),
+        )
+    })
+}
+
+#[test]
+fn the_solutions_own_active_set_solves_it_in_one_factorisation() {
+    let mut degenerate = 0;
+    for (what, problem) in random_problems() {
+        let qp = problem.qp();
+        let cold = qp::solve(&qp, TOL).unwrap_or_else(|e| panic!("{what}: {e:?}"));
+        assert!(cold.iterations > 0 && cold.predicted_passes == 0, "{what}");
+        let warm = qp::solve_predicted(&qp, TOL, Some(&cold.active))
+            .unwrap_or_else(|e| panic!("{what}: {e:?}"));
+        assert_optimal(&qp, &warm, &format!("{what}, predicted"));
+        if !independent(&qp, &cold.active) {
+            // Dependent active rows (more than the variables, or locally): the multipliers
+            // are not unique and the equality-constrained solve's least-squares ones need not
+            // be of one sign; the passes or the interior-point method take over.
+            degenerate += 1;
+            continue;
+        }
+        assert_eq!(
+            (warm.iterations, warm.predicted_passes),
+            (0, 1),
+            "{what}: not solved by its own active set"
+        );
+        // The predicted solution's active set is the one it was given.
+        assert_eq!(
+            qp::solve_predicted(&qp, TOL, Some(&warm.active))
+                .expect("solves")
+                .predicted_passes,
+            1,
+            "{what}"
+        );
+    }
+    eprintln!("{degenerate} of 40 degenerate");
+    // Measured: 14 of the 40 (the 13 of width 2, and seed 31); the others are the test.
+    assert!(degenerate <= 20, "{degenerate} of 40 degenerate");
+}
+
+/// Relative singular value below which the active rows count as dependent.
+const RANK_REL: f64 = 1e-9;
+
+/// Whether the equalities and the active inequalities of `qp` have independent gradients (the
+/// linear independence constraint qualification), by the singular values of their dense
+/// matrix.
+fn independent(qp: &SparseQp, active: &ActiveSet) -> bool {
+    let n = qp.gradient.len();
+    let mut rows: Vec<Vec<f64>> = Vec::new();
+    for (i, row) in qp.rows.iter().enumerate() {
+        if i < qp.equalities || active.rows[i] {
+            let mut dense = vec![0.0; n];
+            for &(c, v) in row {
+                dense[c] += v;
+            }
+            rows.push(dense);
+        }
+    }
+    for j in 0..n {
+        if active.lower[j] || active.upper[j] {
+            let mut dense = vec![0.0; n];
+            dense[j] = 1.0;
+            rows.push(dense);
+        }
+    }
+    if rows.len() > n {
+        return false;
+    }
+    let a = nalgebra::DMatrix::from_fn(rows.len(), n, |r, c| rows[r][c]);
+    let sv = a.singular_values();
+    let largest = sv.max();
+    sv.iter().all(|&s| s > RANK_REL * largest)
+}
+
+#[test]
+fn a_wrong_or_misshapen_guess_still_gives_the_optimum() {
+    let mut rng = Rng(0x5eed);
+    for (what, problem) in random_problems().step_by(3) {
+        let qp = problem.qp();
+        let (m, n) = (qp.rows.len(), qp.gradient.len());
+        let right = qp::solve(&qp, TOL).expect("solves").active;
+        let flipped = |p: f64, rng: &mut Rng, v: &[bool]| -> Vec<bool> {
+            v.iter().map(|&b| b ^ (rng.uniform() < p)).collect()
+        };
+        let guesses = [
+            (
+                "all active",
+                ActiveSet {
+                    rows: vec![true; m],
+                    lower: vec![true; n],
+                    upper: vec![true; n],
+                },
+            ),
+            (
+                "none active",
+                ActiveSet {
+                    rows: vec![false; m],
+                    lower: vec![false; n],
+                    upper: vec![false; n],
+                },
+            ),
+            (
+                "a third flipped",
+                ActiveSet {
+                    rows: flipped(0.3, &mut rng, &right.rows),
+                    lower: flipped(0.3, &mut rng, &right.lower),
+                    upper: flipped(0.3, &mut rng, &right.upper),
+                },
+            ),
+            (
+                "one row short",
+                ActiveSet {
+                    rows: right.rows[1..].to_vec(),
+                    ..right.clone()
+                },
+            ),
+        ];
+        for (how, guess) in &guesses {
+            let sol = qp::solve_predicted(&qp, TOL, Some(guess))
+                .unwrap_or_else(|e| panic!("{what}, {how}: {e:?}"));
+            assert_optimal(&qp, &sol, &format!("{what}, {how}"));
+        }
+        // A guess of the wrong shape is ignored, not indexed.
+        let short = qp::solve_predicted(&qp, TOL, Some(&guesses[3].1)).expect("solves");
+        assert_eq!(short.predicted_passes, 0, "{what}");
+    }
+}
+
+#[test]
+fn a_nearby_problems_active_set_solves_it_without_the_interior_point_method() {
+    // The SQP's use: the last subproblem's set for the next, whose data moved a little.
+    let (mut predicted, mut independent_sets) = (0, 0);
+    for (what, problem) in random_problems() {
+        let before = qp::solve(&problem.qp(), TOL).expect("solves");
+        let mut moved = problem;
+        let mut rng = Rng(0xabc);
+        for g in &mut moved.gradient {
+            *g *= 1.0 + 1e-3 * rng.symmetric();
+        }
+        let qp = moved.qp();
+        let sol = qp::solve_predicted(&qp, TOL, Some(&before.active))
+            .unwrap_or_else(|e| panic!("{what}: {e:?}"));
+        assert_optimal(&qp, &sol, &format!("{what}, moved"));
+        if independent(&qp, &before.active) {
+            independent_sets += 1;
+            predicted += usize::from(sol.iterations == 0);
+        }
+    }
+    eprintln!("{predicted} of {independent_sets} predicted");
+    assert!(
+        independent_sets >= 20,
+        "{independent_sets} of 40 independent"
+    );
+    assert_eq!(
+        predicted, independent_sets,
+        "not every independent set predicted"
+    );
 }

@@ -27,12 +27,22 @@
 //! this one only `n` plus the equalities, and each row's outer product lands inside the
 //! Hessian's own segment blocks, so the factor is as banded as the problem.
 //!
+//! A guess of the active set (the last SQP subproblem's, [`solve_predicted`]) is tried first:
+//! the problem with those inequalities held as equalities is one sparse KKT solve, taken where
+//! it passes the same residual test on the whole problem, corrected by a few primal-dual
+//! active-set passes where it nearly does. Near an SQP's solution the active set stops
+//! changing and most subproblems end there, without the interior-point iterations (15-25 of
+//! them at the SQP's tolerance, 1e-12); a degenerate set (dependent active rows, whose
+//! multipliers are not unique) or a far guess falls through to them.
+//!
 //! What it does not do: detect infeasibility (an inconsistent subproblem runs into the
 //! iteration limit, [`QpFailure::NotConverged`]), cones, or a non-convex `P`. The SQP then
 //! solves the subproblem with Clarabel, as before.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
+
+use crate::plan::sqp;
 
 /// Iteration limit: a convex QP converges in 10-30 iterations from the standard start; more
 /// means an infeasible or badly scaled one, which Clarabel judges.
@@ -98,8 +108,25 @@ pub struct QpSolution {
     pub lower_multipliers: Vec<f64>,
     /// One per variable (0 where the bound is infinite).
     pub upper_multipliers: Vec<f64>,
-    /// Interior-point iterations.
+    /// Interior-point iterations (0 where the predicted active set solved it).
     pub iterations: usize,
+    /// Equality-constrained solves spent on a predicted active set ([`solve_predicted`]),
+    /// whether or not one of them solved the problem.
+    pub predicted_passes: usize,
+    /// The inequalities active at the solution: the guess for a nearby problem.
+    pub active: ActiveSet,
+}
+
+/// Which inequalities hold with equality: per row (equalities' entries are ignored) and per
+/// variable's lower and upper bound.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct ActiveSet {
+    /// One per row of [`SparseQp::rows`].
+    pub rows: Vec<bool>,
+    /// One per variable.
+    pub lower: Vec<bool>,
+    /// One per variable.
+    pub upper: Vec<bool>,
 }
 
 /// Why no solution is returned.
@@ -215,6 +242,9 @@ struct Operators<'q, 'a> {
     h: Vec<f64>,
     g: Csr,
     a_e: Csr,
+    /// `1 + |g|∞` and `1 + max(|b|∞, |h|∞)`: the dual and primal residuals' least scales.
+    g_scale: f64,
+    b_scale: f64,
 }
 
 /// A sparse matrix in compressed rows.
@@ -313,11 +343,12 @@ impl System {
     /// its residual is within the smaller of `REFINEMENT_REL |rhs|∞` and `accuracy` (the
     /// residuals' own tolerance): near the solution a direction must not put errors above the
     /// tolerance into the residuals, however large `rhs` is (its complementarity part).
-    fn solve(&mut self, pattern: &Pattern, rhs: &[f64], accuracy: f64) -> Option<Vec<f64>> {
+    /// `matrix` gives the places of `values` (its own values are not read).
+    fn solve(&mut self, matrix: &CscMatrix<f64>, rhs: &[f64], accuracy: f64) -> Option<Vec<f64>> {
         let mut sol = rhs.to_vec();
         self.factor.solve(&mut sol);
         let target = (REFINEMENT_REL * amax(rhs)).min(accuracy);
-        let m = &pattern.matrix;
+        let m = matrix;
         for _ in 0..REFINEMENT_PASSES {
             // The symmetric product from the upper triangle.
             let mut kx = vec![0.0; sol.len()];
@@ -391,16 +422,7 @@ fn factor(
             f.refactor().ok()?;
             f
         }
-        None => {
-            let dim = pattern.diagonal.len();
-            let signs: Vec<i8> = (0..dim).map(|i| if i < n { 1 } else { -1 }).collect();
-            let settings = QDLDLSettingsBuilder::default()
-                .Dsigns(signs)
-                .regularize_enable(true)
-                .build()
-                .ok()?;
-            QDLDLFactorisation::new(&pattern.matrix, Some(settings)).ok()?
-        }
+        None => new_factorisation(&pattern.matrix, n)?,
     };
     Some(System {
         factor,
@@ -427,6 +449,22 @@ fn max_step(v: &[f64], dv: &[f64]) -> f64 {
 /// `|A_E x|∞`, `|G x|∞` and `|s|∞`: rounding in a sum of large terms is no error of the
 /// solution), and the duality gap `s'z` within `tol (1 + |g'x + x'Px/2|)`.
 pub fn solve(qp: &SparseQp, tol: f64) -> Result<QpSolution, QpFailure> {
+    solve_predicted(qp, tol, None)
+}
+
+/// As [`solve`], trying first the active set `guess` (a nearby problem's
+/// [`QpSolution::active`], such as the last subproblem's in an SQP): the equality-constrained
+/// problem with those inequalities held as equalities is solved by one factorisation, and its
+/// solution is taken where it passes [`solve`]'s own test on the whole problem. Where it does
+/// not, the rows it violates join the set and those with a negative multiplier leave it (the
+/// primal-dual active-set method of Hintermüller, Ito and Kunisch, 2002), for at most
+/// [`PREDICTION_PASSES`] solves; then the interior-point method solves it from its standard
+/// start. A guess of the wrong size is ignored.
+pub fn solve_predicted(
+    qp: &SparseQp,
+    tol: f64,
+    guess: Option<&ActiveSet>,
+) -> Result<QpSolution, QpFailure> {
     let n = qp.gradient.len();
     let ne = qp.equalities;
     let m = qp.rows.len();
@@ -473,54 +511,310 @@ pub fn solve(qp: &SparseQp, tol: f64) -> Result<QpSolution, QpFailure> {
         rows: &merged,
         ..*qp
     };
-    let general: Vec<usize> = (ne..m).collect();
-    let mut inequalities: Vec<Inequality> = general.iter().map(|&r| Inequality::Row(r)).collect();
-    let mut h: Vec<f64> = qp.rhs[ne..].to_vec();
-    for j in 0..n {
-        if qp.lower[j].is_finite() {
-            inequalities.push(Inequality::Lower(j));
-            h.push(-qp.lower[j]);
+    let ops = Operators::new(qp);
+    let mut passes = 0;
+    if let Some(guess) =
+        guess.filter(|g| g.rows.len() == m && g.lower.len() == n && g.upper.len() == n)
+    {
+        let (solved, spent) = predicted(&ops, guess, tol);
+        if let Some(solution) = solved {
+            return Ok(solution);
+        }
+        passes = spent;
+    }
+    interior_point(&ops, tol).map(|solution| QpSolution {
+        predicted_passes: passes,
+        ..solution
+    })
+}
+
+/// How many equality-constrained solves a predicted active set gets ([`solve_predicted`]).
+/// On the 40 generated 100-point paths' SQP subproblems (the planner's trace) one solve
+/// settles most predictions that settle at all.
+/// How many equality-constrained solves a predicted active set gets ([`solve_predicted`]),
+/// and how many changes of the set a pass may make without making fewer than the last one
+/// (a few rows of nearly dependent constraints leave one at a time). Measured on the 40
+/// generated 100-point paths (`examples/formulations --banded`): with at most 3 passes and no
+/// such allowance 14 of a 2R path's 25 subproblems were predicted; with these, 2R seed 1's 15
+/// of 25 and 3R seed 15's 12 of 22 (4 of 22 without the allowance).
+const PREDICTION_PASSES: usize = 8;
+const SMALL_CHANGES: usize = 3;
+
+/// Static regularisation of the equality-constrained KKT matrix (dimensionless): smaller than
+/// the condensed system's, as its refinement converges at a rate of about this times the
+/// matrix's inverse (1e-8 left a 2R path's last subproblems at 1.7e-10 after four passes and
+/// the SQP stalled short of its tolerances; 1e-10 and 1e-12 reach 1e-15).
+const PREDICTED_REGULARISATION: f64 = 1e-10;
+
+/// An inequality of an interior-point solution counts as active where its multiplier exceeds
+/// its slack and this fraction of the largest multiplier (dimensionless): nearly degenerate
+/// rows (both small) otherwise enter the next prediction, with multipliers of the wrong sign
+/// that the passes then remove one by one (3R seed 12: 3 of 54 subproblems predicted with no
+/// floor, 37 with 1e-5; at 1e-4 2R seed 1 falls from 15 to 6).
+const ACTIVE_FLOOR: f64 = 1e-5;
+
+/// The residuals at `(x, y, z, s)` and how they compare with the tolerance (see [`solve`]).
+struct Residuals {
+    r_d: Vec<f64>,
+    r_e: Vec<f64>,
+    r_i: Vec<f64>,
+    gap: f64,
+    dual_scale: f64,
+    primal_scale: f64,
+    /// The largest primal residual, relative to its scale.
+    primal: f64,
+    /// The larger of the dual residual and the gap, relative to their scales.
+    dual: f64,
+}
+
+impl Residuals {
+    fn within(&self, tol: f64) -> bool {
+        self.primal <= tol && self.dual <= tol
+    }
+}
+
+impl<'q, 'a> Operators<'q, 'a> {
+    /// `G`, `h` and `A_E` of `qp` (its rows merged: a column once per row).
+    fn new(qp: &'q SparseQp<'a>) -> Self {
+        let n = qp.gradient.len();
+        let ne = qp.equalities;
+        let mut inequalities: Vec<Inequality> = (ne..qp.rows.len()).map(Inequality::Row).collect();
+        let mut h: Vec<f64> = qp.rhs[ne..].to_vec();
+        for j in 0..n {
+            if qp.lower[j].is_finite() {
+                inequalities.push(Inequality::Lower(j));
+                h.push(-qp.lower[j]);
+            }
+        }
+        for j in 0..n {
+            if qp.upper[j].is_finite() {
+                inequalities.push(Inequality::Upper(j));
+                h.push(qp.upper[j]);
+            }
+        }
+        let mut g = Csr::default();
+        for &k in &inequalities {
+            match k {
+                Inequality::Row(r) => g.push(&qp.rows[r]),
+                Inequality::Lower(j) => g.push(&[(j, -1.0)]),
+                Inequality::Upper(j) => g.push(&[(j, 1.0)]),
+            }
+        }
+        let mut a_e = Csr::default();
+        for row in &qp.rows[..ne] {
+            a_e.push(row);
+        }
+        let g_scale = 1.0 + amax(qp.gradient);
+        let b_scale = 1.0 + amax(qp.rhs).max(amax(&h));
+        Operators {
+            qp,
+            n,
+            inequalities,
+            h,
+            g,
+            a_e,
+            g_scale,
+            b_scale,
         }
     }
-    for j in 0..n {
-        if qp.upper[j].is_finite() {
-            inequalities.push(Inequality::Upper(j));
-            h.push(qp.upper[j]);
+
+    /// The residuals at `(x, y, z, s)`; `None` where one of them, the gap or the objective is
+    /// not finite.
+    fn residuals(&self, x: &[f64], y: &[f64], z: &[f64], s: &[f64]) -> Option<Residuals> {
+        let (qp, n) = (self.qp, self.n);
+        let mut px = vec![0.0; n];
+        self.add_p_times(x, &mut px);
+        let mut ay = vec![0.0; n];
+        self.add_equality_transpose(y, &mut ay);
+        let mut gz = vec![0.0; n];
+        self.add_g_transpose(z, &mut gz);
+        let r_d: Vec<f64> = (0..n)
+            .map(|j| qp.gradient[j] + px[j] + ay[j] + gz[j])
+            .collect();
+        let dual_scale = self.g_scale.max(amax(&px)).max(amax(&ay)).max(amax(&gz));
+        let ax = self.equality_times(x);
+        let r_e: Vec<f64> = ax
+            .iter()
+            .zip(&qp.rhs[..qp.equalities])
+            .map(|(a, b)| a - b)
+            .collect();
+        let gx = self.g_times(x);
+        let primal_scale = self.b_scale.max(amax(&ax)).max(amax(&gx)).max(amax(s));
+        let r_i: Vec<f64> = gx
+            .iter()
+            .zip(s)
+            .zip(&self.h)
+            .map(|((g, s), h)| g + s - h)
+            .collect();
+        let gap: f64 = s.iter().zip(z).map(|(a, b)| a * b).sum();
+        let objective: f64 = qp
+            .gradient
+            .iter()
+            .zip(x)
+            .zip(&px)
+            .map(|((g, x), p)| g * x + 0.5 * x * p)
+            .sum();
+        // `amax` passes over NaN: a residual that overflowed must not read as small.
+        let finite = r_d.iter().chain(&r_e).chain(&r_i).all(|v| v.is_finite());
+        if !(finite && gap.is_finite() && objective.is_finite()) {
+            return None;
         }
+        let primal = amax(&r_e).max(amax(&r_i)) / primal_scale;
+        let dual = (amax(&r_d) / dual_scale).max(gap / (1.0 + objective.abs()));
+        Some(Residuals {
+            r_d,
+            r_e,
+            r_i,
+            gap,
+            dual_scale,
+            primal_scale,
+            primal,
+            dual,
+        })
     }
-    let mut g = Csr::default();
-    for &k in &inequalities {
-        match k {
-            Inequality::Row(r) => g.push(&qp.rows[r]),
-            Inequality::Lower(j) => g.push(&[(j, -1.0)]),
-            Inequality::Upper(j) => g.push(&[(j, 1.0)]),
+}
+
+/// The predicted active set's passes (see [`solve_predicted`]): the solution if one passes,
+/// and how many solves were spent.
+fn predicted(ops: &Operators, guess: &ActiveSet, tol: f64) -> (Option<QpSolution>, usize) {
+    let (qp, n) = (ops.qp, ops.n);
+    let ne = qp.equalities;
+    let mi = ops.h.len();
+    let mut working: Vec<bool> = ops
+        .inequalities
+        .iter()
+        .map(|&k| match k {
+            Inequality::Row(r) => guess.rows[r],
+            Inequality::Lower(j) => guess.lower[j],
+            Inequality::Upper(j) => guess.upper[j],
+        })
+        .collect();
+    // Each inequality's largest coefficient: its multiplier's weight in the dual residual.
+    let row_scale: Vec<f64> = ops
+        .g
+        .start
+        .windows(2)
+        .map(|w| amax(&ops.g.value[w[0]..w[1]]))
+        .collect();
+    let accuracy = 0.1 * tol * ops.g_scale.min(ops.b_scale);
+    let mut last_changes = usize::MAX;
+    for pass in 1..=PREDICTION_PASSES {
+        let active: Vec<usize> = (0..mi).filter(|&k| working[k]).collect();
+        // The equality-constrained problem's KKT matrix, upper triangle, unknowns
+        // `[x; y_E; z_active]`, every diagonal place present (the regularisation's).
+        let dim = n + ne + active.len();
+        let mut triplets: Vec<(usize, usize, f64)> = qp
+            .hessian
+            .iter()
+            .map(|&(r, c, v)| (r.min(c), r.max(c), v))
+            .collect();
+        triplets.extend((0..dim).map(|i| (i, i, 0.0)));
+        for (e, row) in qp.rows[..ne].iter().enumerate() {
+            triplets.extend(row.iter().map(|&(j, v)| (j, n + e, v)));
         }
+        for (a, &k) in active.iter().enumerate() {
+            let (from, to) = (ops.g.start[k], ops.g.start[k + 1]);
+            triplets.extend((from..to).map(|p| (ops.g.column[p], n + ne + a, ops.g.value[p])));
+        }
+        let matrix = sqp::csc_from_triplets(dim, dim, &triplets);
+        let mut regularised = matrix.clone();
+        for i in 0..dim {
+            // The diagonal is each column's last entry (rows ascend, the triangle is upper).
+            regularised.nzval[matrix.colptr[i + 1] - 1] += if i < n {
+                PREDICTED_REGULARISATION
+            } else {
+                -PREDICTED_REGULARISATION
+            };
+        }
+        let Some(factor) = new_factorisation(&regularised, n) else {
+            return (None, pass);
+        };
+        let mut system = System {
+            factor,
+            values: matrix.nzval.clone(),
+        };
+        let mut rhs: Vec<f64> = qp.gradient.iter().map(|v| -v).collect();
+        rhs.extend_from_slice(&qp.rhs[..ne]);
+        rhs.extend(active.iter().map(|&k| ops.h[k]));
+        let Some(sol) = system.solve(&matrix, &rhs, accuracy) else {
+            return (None, pass);
+        };
+        let x = sol[..n].to_vec();
+        let y = sol[n..n + ne].to_vec();
+        let mut z = vec![0.0; mi];
+        for (a, &k) in active.iter().enumerate() {
+            z[k] = sol[n + ne + a];
+        }
+        let gx = ops.g_times(&x);
+        let s: Vec<f64> = (0..mi).map(|k| (ops.h[k] - gx[k]).max(0.0)).collect();
+        // A multiplier below zero by rounding counts as zero (the residuals judge the rest).
+        let z_plus: Vec<f64> = z.iter().map(|v| v.max(0.0)).collect();
+        let Some(res) = ops.residuals(&x, &y, &z_plus, &s) else {
+            return (None, pass);
+        };
+        if res.within(tol) {
+            return (Some(solution(ops, x, y, z_plus, &s, 0, pass)), pass);
+        }
+        let mut changes = 0;
+        for k in 0..mi {
+            let leaves = working[k] && -z[k] * row_scale[k] > tol * res.dual_scale;
+            let joins = !working[k] && gx[k] - ops.h[k] > tol * res.primal_scale;
+            if leaves || joins {
+                working[k] = !working[k];
+                changes += 1;
+            }
+        }
+        if changes == 0 {
+            // The set is consistent (no row violated, no multiplier negative, beyond the
+            // tolerance): what is left is the equality-constrained solve's own accuracy, which
+            // the KKT matrix's conditioning bounds as it bounds the interior-point method's.
+            let solved = res.primal <= REDUCED_DUAL_ACCURACY * tol
+                && res.dual <= REDUCED_DUAL_ACCURACY * tol;
+            return (
+                solved.then(|| solution(ops, x, y, z_plus, &s, 0, pass)),
+                pass,
+            );
+        }
+        // The method converges where the guess is near (the changes shrink pass by pass); where
+        // they do not, the guess is far and the interior-point method does better.
+        if changes >= last_changes && changes > SMALL_CHANGES {
+            return (None, pass);
+        }
+        last_changes = changes;
     }
-    let mut a_e = Csr::default();
-    for row in &qp.rows[..ne] {
-        a_e.push(row);
-    }
-    let ops = Operators {
-        qp,
-        n,
-        inequalities,
-        h,
-        g,
-        a_e,
-    };
+    (None, PREDICTION_PASSES)
+}
+
+/// A new LDL' factorisation of `matrix` (AMD ordering), quasi-definite with the first `n`
+/// pivots positive and the others negative.
+fn new_factorisation(matrix: &CscMatrix<f64>, n: usize) -> Option<QDLDLFactorisation<f64>> {
+    let signs: Vec<i8> = (0..matrix.n).map(|i| if i < n { 1 } else { -1 }).collect();
+    let settings = QDLDLSettingsBuilder::default()
+        .Dsigns(signs)
+        .regularize_enable(true)
+        .build()
+        .ok()?;
+    QDLDLFactorisation::new(matrix, Some(settings)).ok()
+}
+
+/// The interior-point method from the standard start (see the module's documentation).
+fn interior_point(ops: &Operators, tol: f64) -> Result<QpSolution, QpFailure> {
+    let (qp, n) = (ops.qp, ops.n);
+    let ne = qp.equalities;
+    let general: Vec<usize> = (ne..qp.rows.len()).collect();
     let mi = ops.h.len();
     let b_e = &qp.rhs[..ne];
     let mut pattern = Pattern::new(qp, n, &general);
 
     // The start (CVXOPT's): the least-squares point of `G x + s = h` (`w = 1`), then slacks and
     // multipliers shifted into the positive orthant.
-    let mut system = factor(&ops, &mut pattern, &general, &vec![1.0; mi], None)
+    let mut system = factor(ops, &mut pattern, &general, &vec![1.0; mi], None)
         .ok_or(QpFailure::Factorisation)?;
     let mut rhs: Vec<f64> = qp.gradient.iter().map(|v| -v).collect();
     ops.add_g_transpose(&ops.h, &mut rhs);
     rhs.extend_from_slice(b_e);
     let start = system
-        .solve(&pattern, &rhs, 0.1 * tol)
+        .solve(&pattern.matrix, &rhs, 0.1 * tol)
         .ok_or(QpFailure::NotConverged)?;
     let mut x = start[..n].to_vec();
     let mut y = start[n..].to_vec();
@@ -537,48 +831,16 @@ pub fn solve(qp: &SparseQp, tol: f64) -> Result<QpSolution, QpFailure> {
     let mut s = shifted(residual.clone());
     let mut z = shifted(residual.iter().map(|v| -v).collect());
 
-    let g_scale = 1.0 + amax(qp.gradient);
-    let b_scale = 1.0 + amax(qp.rhs).max(amax(&ops.h));
     let mut previous = Some(system.factor);
     let mut best: Option<Best> = None;
     for iteration in 0..MAX_ITERATIONS {
-        // Residuals, and the scales they are judged on (Clarabel's: the largest term of each).
-        let mut px = vec![0.0; n];
-        ops.add_p_times(&x, &mut px);
-        let mut ay = vec![0.0; n];
-        ops.add_equality_transpose(&y, &mut ay);
-        let mut gz = vec![0.0; n];
-        ops.add_g_transpose(&z, &mut gz);
-        let r_d: Vec<f64> = (0..n)
-            .map(|j| qp.gradient[j] + px[j] + ay[j] + gz[j])
-            .collect();
-        let dual_scale = g_scale.max(amax(&px)).max(amax(&ay)).max(amax(&gz));
-        let ax = ops.equality_times(&x);
-        let r_e: Vec<f64> = ax.iter().zip(b_e).map(|(a, b)| a - b).collect();
-        let gx = ops.g_times(&x);
-        let primal_scale = b_scale.max(amax(&ax)).max(amax(&gx)).max(amax(&s));
-        let r_i: Vec<f64> = gx
-            .iter()
-            .zip(&s)
-            .zip(&ops.h)
-            .map(|((g, s), h)| g + s - h)
-            .collect();
-        let gap: f64 = s.iter().zip(&z).map(|(a, b)| a * b).sum();
-        let objective: f64 = qp
-            .gradient
-            .iter()
-            .zip(&x)
-            .zip(&px)
-            .map(|((g, x), p)| g * x + 0.5 * x * p)
-            .sum();
-        if !(gap.is_finite() && objective.is_finite()) {
+        let Some(res) = ops.residuals(&x, &y, &z, &s) else {
             break;
+        };
+        if res.within(tol) {
+            return Ok(solution(ops, x, y, z, &s, iteration, 0));
         }
-        let primal = amax(&r_e).max(amax(&r_i)) / primal_scale;
-        let dual = (amax(&r_d) / dual_scale).max(gap / (1.0 + objective.abs()));
-        if primal <= tol && dual <= tol {
-            return Ok(solution(&ops, general.len(), x, y, z, iteration));
-        }
+        let (primal, dual) = (res.primal, res.dual);
         // The best iterate with the primal residuals at the tolerance, for a run that stalls.
         if primal <= tol && best.as_ref().is_none_or(|b: &Best| dual < b.dual) {
             best = Some(Best {
@@ -587,6 +849,7 @@ pub fn solve(qp: &SparseQp, tol: f64) -> Result<QpSolution, QpFailure> {
                 x: x.clone(),
                 y: y.clone(),
                 z: z.clone(),
+                s: s.clone(),
             });
         }
         if let Some(b) = best
@@ -597,15 +860,18 @@ pub fn solve(qp: &SparseQp, tol: f64) -> Result<QpSolution, QpFailure> {
             // rows) bounds the dual residual's accuracy near the end.
             if b.dual <= REDUCED_DUAL_ACCURACY * tol {
                 let b = best.take().expect("just matched");
-                return Ok(solution(&ops, general.len(), b.x, b.y, b.z, iteration));
+                return Ok(solution(ops, b.x, b.y, b.z, &b.s, iteration, 0));
             }
             return Err(QpFailure::NotConverged);
         }
+        let Residuals {
+            r_d, r_e, r_i, gap, ..
+        } = &res;
         let mu = if mi > 0 { gap / mi as f64 } else { 0.0 };
-        let accuracy = 0.1 * tol * dual_scale.min(primal_scale);
+        let accuracy = 0.1 * tol * res.dual_scale.min(res.primal_scale);
         let w: Vec<f64> = z.iter().zip(&s).map(|(z, s)| z / s).collect();
         // A failure from here on ends the run with the best iterate, if there is one.
-        let Some(mut system) = factor(&ops, &mut pattern, &general, &w, previous.take()) else {
+        let Some(mut system) = factor(ops, &mut pattern, &general, &w, previous.take()) else {
             break;
         };
         // The Newton direction for complementarity target `r_c` (`s∘z` less the target).
@@ -617,7 +883,7 @@ pub fn solve(qp: &SparseQp, tol: f64) -> Result<QpSolution, QpFailure> {
             ops.add_g_transpose(&t, &mut gt);
             top.iter_mut().zip(&gt).for_each(|(a, b)| *a -= b);
             top.extend(r_e.iter().map(|v| -v));
-            let sol = system.solve(&pattern, &top, accuracy)?;
+            let sol = system.solve(&pattern.matrix, &top, accuracy)?;
             let dx = sol[..n].to_vec();
             let dy = sol[n..].to_vec();
             let gdx = ops.g_times(&dx);
@@ -677,7 +943,7 @@ pub fn solve(qp: &SparseQp, tol: f64) -> Result<QpSolution, QpFailure> {
     }
     match best {
         Some(b) if b.dual <= REDUCED_DUAL_ACCURACY * tol => {
-            Ok(solution(&ops, general.len(), b.x, b.y, b.z, b.at))
+            Ok(solution(ops, b.x, b.y, b.z, &b.s, b.at, 0))
         }
         _ => Err(QpFailure::NotConverged),
     }
@@ -691,28 +957,48 @@ struct Best {
     x: Vec<f64>,
     y: Vec<f64>,
     z: Vec<f64>,
+    s: Vec<f64>,
 }
 
-/// The solution at `(x, y, z)`: the rows' multipliers (the first `general` of `z` are the
-/// inequality rows', the others the bounds').
+/// The solution at `(x, y, z)` with slacks `s`: the rows' multipliers (`z` in
+/// `ops.inequalities` order, the general rows first), and as active the inequalities whose
+/// multiplier exceeds their slack.
 fn solution(
     ops: &Operators,
-    general: usize,
     x: Vec<f64>,
     y: Vec<f64>,
     z: Vec<f64>,
+    s: &[f64],
     iterations: usize,
+    predicted_passes: usize,
 ) -> QpSolution {
     let n = ops.n;
+    let m = ops.qp.rows.len();
     let mut row_multipliers = y;
-    row_multipliers.extend_from_slice(&z[..general]);
+    row_multipliers.resize(m, 0.0);
     let mut lower_multipliers = vec![0.0; n];
     let mut upper_multipliers = vec![0.0; n];
-    for (&k, &zk) in ops.inequalities.iter().zip(&z).skip(general) {
+    let mut active = ActiveSet {
+        rows: vec![false; m],
+        lower: vec![false; n],
+        upper: vec![false; n],
+    };
+    let zmax = amax(&z);
+    for ((&k, &zk), &sk) in ops.inequalities.iter().zip(&z).zip(s) {
+        let on = zk > sk && zk > ACTIVE_FLOOR * zmax;
         match k {
-            Inequality::Lower(j) => lower_multipliers[j] = zk,
-            Inequality::Upper(j) => upper_multipliers[j] = zk,
-            Inequality::Row(_) => {}
+            Inequality::Row(r) => {
+                row_multipliers[r] = zk;
+                active.rows[r] = on;
+            }
+            Inequality::Lower(j) => {
+                lower_multipliers[j] = zk;
+                active.lower[j] = on;
+            }
+            Inequality::Upper(j) => {
+                upper_multipliers[j] = zk;
+                active.upper[j] = on;
+            }
         }
     }
     QpSolution {
@@ -721,5 +1007,7 @@ fn solution(
         lower_multipliers,
         upper_multipliers,
         iterations,
+        predicted_passes,
+        active,
     }
 }

@@ -361,6 +361,8 @@ struct QpStep {
     /// Multipliers of the subproblem's cones, as weights on their coefficients (the
     /// Lagrangian's term is `-Σ_j weights_j c_j`), in the subproblem's order.
     cone_duals: Vec<[f64; 3]>,
+    /// The active set, per working row and step bound, where the sparse QP solver gave one.
+    active: Option<qp::ActiveSet>,
 }
 
 /// Minimises `problem` from `x0` (which need not be feasible). `hessian`, if given, starts the
@@ -461,6 +463,21 @@ pub fn solve_warm(
     }
     // The last iteration that made progress (see `STALL_WINDOW`), its KKT error and objective.
     let mut progress = (0, f64::INFINITY, f);
+    // The last sparse subproblem's active set, by constraint (`rows`) and variable; at the
+    // start, the inequalities with a warm multiplier (the step bounds' are not known).
+    let mut last_active: Option<qp::ActiveSet> = multipliers.map(|_| {
+        let floor = ACTIVE_MULTIPLIER
+            * first_multipliers
+                .iter()
+                .fold(0.0_f64, |m, v| m.max(v.abs()));
+        qp::ActiveSet {
+            rows: (0..c.len())
+                .map(|i| i >= ne && first_multipliers[i] > floor)
+                .collect(),
+            lower: vec![false; n],
+            upper: vec![false; n],
+        }
+    });
     for iteration in 0..settings.max_iterations {
         if settings
             .deadline
@@ -482,6 +499,11 @@ pub fn solve_warm(
                 .collect(),
             Model::Bfgs(_) => Vec::new(),
         };
+        // The last subproblem's active set on this one's rows (by constraint) and bounds.
+        let guess = last_active.as_ref().map(|last| qp::ActiveSet {
+            rows: working.iter().map(|&i| last.rows[i]).collect(),
+            ..last.clone()
+        });
         // The equalities are always in the working set, and first: its first `ne` rows.
         let mut sub = Subproblem {
             hessian: model.first(),
@@ -490,6 +512,7 @@ pub fn solve_warm(
             equalities: ne,
             bounds: &step_bounds,
             cones: &cones,
+            guess: guess.as_ref(),
         };
         let mut solved = sub.solve(&rhs, penalty, settings);
         if let Model::Exact {
@@ -516,6 +539,17 @@ pub fn solve_warm(
             out.iterations = iteration;
             break;
         };
+        if let Some(active) = &step.active {
+            // Kept by constraint: the next working set may hold other rows.
+            let mut rows = vec![false; c.len()];
+            for (&on, &i) in active.rows.iter().zip(&working) {
+                rows[i] = on;
+            }
+            last_active = Some(qp::ActiveSet {
+                rows,
+                ..active.clone()
+            });
+        }
         out.largest_qp = out.largest_qp.max(size);
         let small = |d: &DVector<f64>| {
             d.iter()
@@ -1198,6 +1232,9 @@ struct Subproblem<'a> {
     bounds: &'a StepBounds,
     /// The working rows (positions in `jac`) that are cones, with their models.
     cones: &'a [(usize, Cone)],
+    /// The last subproblem's active set on these rows and bounds, for the sparse QP solver to
+    /// try first ([`qp::solve_predicted`]).
+    guess: Option<&'a qp::ActiveSet>,
 }
 
 impl Subproblem<'_> {
@@ -1245,12 +1282,16 @@ impl Subproblem<'_> {
             lower: &self.bounds.lower,
             upper: &self.bounds.upper,
         };
-        let solved = qp::solve(&problem, settings.qp_tol);
+        let solved = qp::solve_predicted(&problem, settings.qp_tol, self.guess);
         if settings.trace {
             match &solved {
+                Ok(sol) if sol.iterations == 0 => eprintln!(
+                    "    subproblem by its predicted active set in {} solves",
+                    sol.predicted_passes
+                ),
                 Ok(sol) => eprintln!(
-                    "    subproblem by interior point in {} iterations",
-                    sol.iterations
+                    "    subproblem by interior point in {} iterations ({} predicted solves)",
+                    sol.iterations, sol.predicted_passes
                 ),
                 Err(e) => eprintln!("    subproblem by interior point failed: {e:?}"),
             }
@@ -1269,6 +1310,7 @@ impl Subproblem<'_> {
             mu_lower: sol.lower_multipliers,
             slack: 0.0,
             cone_duals: Vec::new(),
+            active: Some(sol.active),
         };
         Some((step, size))
     }
@@ -1313,6 +1355,7 @@ impl Subproblem<'_> {
             mu_lower: sol.lower_multipliers,
             slack: 0.0,
             cone_duals: Vec::new(),
+            active: None,
         };
         Ok((step, size))
     }
@@ -1535,6 +1578,7 @@ impl Subproblem<'_> {
                 0.0
             },
             cone_duals,
+            active: None,
         };
         Some((step, size))
     }
