@@ -458,7 +458,7 @@ pub fn solve(qp: &SparseQp, tol: f64) -> Result<QpSolution, QpFailure> {
 /// solution is taken where it passes [`solve`]'s own test on the whole problem. Where it does
 /// not, the rows it violates join the set and those with a negative multiplier leave it (the
 /// primal-dual active-set method of Hintermüller, Ito and Kunisch, 2002), for at most
-/// [`PREDICTION_PASSES`] solves; then the interior-point method solves it from its standard
+/// 8 solves (`PREDICTION_PASSES`); then the interior-point method solves it from its standard
 /// start. A guess of the wrong size is ignored.
 pub fn solve_predicted(
     qp: &SparseQp,
