@@ -540,6 +540,12 @@ pub fn solve_predicted(
 const PREDICTION_PASSES: usize = 8;
 const SMALL_CHANGES: usize = 3;
 
+/// A first pass whose primal residual (relative, as in [`solve`]) is above this ends the
+/// prediction. Measured on the 40 paths' 1 335 predictions (530 successful in 1 017 passes,
+/// 805 going on to the interior-point method after 1 629): it spares 660 of those 1 629
+/// passes and loses 9 successes (1e-1: 638 and 9; 1e-3: 687 and 23).
+const FAR_GUESS_PRIMAL: f64 = 1e-2;
+
 /// Static regularisation of the equality-constrained KKT matrix (dimensionless): smaller than
 /// the condensed system's, as its refinement converges at a rate of about this times the
 /// matrix's inverse (1e-8 left a 2R path's last subproblems at 1.7e-10 after four passes and
@@ -776,8 +782,10 @@ fn predicted(ops: &Operators, guess: &ActiveSet, tol: f64) -> (Option<QpSolution
             );
         }
         // The method converges where the guess is near (the changes shrink pass by pass); where
-        // they do not, the guess is far and the interior-point method does better.
-        if changes >= last_changes && changes > SMALL_CHANGES {
+        // they do not, or the first pass leaves rows far outside, the guess is far and the
+        // interior-point method does better.
+        let far = pass == 1 && res.primal > FAR_GUESS_PRIMAL;
+        if far || (changes >= last_changes && changes > SMALL_CHANGES) {
             return (None, pass);
         }
         last_changes = changes;
