@@ -503,14 +503,13 @@ fn the_solutions_own_active_set_solves_it_in_one_factorisation() {
             (0, 1),
             "{what}: not solved by its own active set"
         );
-        // The predicted solution's active set is the one it was given.
-        assert_eq!(
-            qp::solve_predicted(&qp, TOL, Some(&warm.active))
-                .expect("solves")
-                .predicted_passes,
-            1,
-            "{what}"
-        );
+        // The predicted solution's active set is the one it was given, with its matrix's
+        // ordering: solved again in that order (no new AMD ordering), to the same bits.
+        assert!(warm.active.ordering.is_some(), "{what}");
+        let again = qp::solve_predicted(&qp, TOL, Some(&warm.active)).expect("solves");
+        assert_eq!(again.predicted_passes, 1, "{what}");
+        assert_eq!(again.x, warm.x, "{what}");
+        assert_eq!(again.row_multipliers, warm.row_multipliers, "{what}");
     }
     eprintln!("{degenerate} of 40 degenerate");
     // Measured: 14 of the 40 (the 13 of width 2, and seed 31); the others are the test.
@@ -568,6 +567,7 @@ fn a_wrong_or_misshapen_guess_still_gives_the_optimum() {
                     rows: vec![true; m],
                     lower: vec![true; n],
                     upper: vec![true; n],
+                    ordering: None,
                 },
             ),
             (
@@ -576,6 +576,7 @@ fn a_wrong_or_misshapen_guess_still_gives_the_optimum() {
                     rows: vec![false; m],
                     lower: vec![false; n],
                     upper: vec![false; n],
+                    ordering: None,
                 },
             ),
             (
@@ -584,6 +585,7 @@ fn a_wrong_or_misshapen_guess_still_gives_the_optimum() {
                     rows: flipped(0.3, &mut rng, &right.rows),
                     lower: flipped(0.3, &mut rng, &right.lower),
                     upper: flipped(0.3, &mut rng, &right.upper),
+                    ordering: None,
                 },
             ),
             (

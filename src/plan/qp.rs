@@ -127,6 +127,19 @@ pub struct ActiveSet {
     pub lower: Vec<bool>,
     /// One per variable.
     pub upper: Vec<bool>,
+    /// The last predicted KKT matrix's ordering, reused where the next one has its pattern.
+    pub ordering: Option<KktOrdering>,
+}
+
+/// A predicted KKT matrix's pattern and the elimination order AMD gave it: a prediction whose
+/// matrix has the same pattern (an SQP's last iterations, where the active set and the rows
+/// repeat) is factored in that order without ordering it again (AMD was a third of the
+/// prediction's cost).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct KktOrdering {
+    colptr: Vec<usize>,
+    rowval: Vec<usize>,
+    perm: Vec<usize>,
 }
 
 /// Why no solution is returned.
@@ -422,7 +435,7 @@ fn factor(
             f.refactor().ok()?;
             f
         }
-        None => new_factorisation(&pattern.matrix, n)?,
+        None => new_factorisation(&pattern.matrix, n, None)?,
     };
     Some(System {
         factor,
@@ -703,6 +716,7 @@ fn predicted(ops: &Operators, guess: &ActiveSet, tol: f64) -> (Option<QpSolution
         .map(|w| amax(&ops.g.value[w[0]..w[1]]))
         .collect();
     let accuracy = 0.1 * tol * ops.g_scale.min(ops.b_scale);
+    let mut known = guess.ordering.clone();
     let mut last_changes = usize::MAX;
     for pass in 1..=PREDICTION_PASSES {
         let active: Vec<usize> = (0..mi).filter(|&k| working[k]).collect();
@@ -732,9 +746,17 @@ fn predicted(ops: &Operators, guess: &ActiveSet, tol: f64) -> (Option<QpSolution
                 -PREDICTED_REGULARISATION
             };
         }
-        let Some(factor) = new_factorisation(&regularised, n) else {
+        let same = known
+            .take()
+            .filter(|k| k.colptr == regularised.colptr && k.rowval == regularised.rowval);
+        let Some(factor) = new_factorisation(&regularised, n, same.map(|k| k.perm)) else {
             return (None, pass);
         };
+        known = Some(KktOrdering {
+            colptr: regularised.colptr.clone(),
+            rowval: regularised.rowval.clone(),
+            perm: factor.perm.clone(),
+        });
         let mut system = System {
             factor,
             values: matrix.nzval.clone(),
@@ -759,7 +781,10 @@ fn predicted(ops: &Operators, guess: &ActiveSet, tol: f64) -> (Option<QpSolution
             return (None, pass);
         };
         if res.within(tol) {
-            return (Some(solution(ops, x, y, z_plus, &s, 0, pass)), pass);
+            return (
+                Some(solution(ops, x, y, z_plus, &s, (0, pass), known)),
+                pass,
+            );
         }
         let mut changes = 0;
         for k in 0..mi {
@@ -777,7 +802,7 @@ fn predicted(ops: &Operators, guess: &ActiveSet, tol: f64) -> (Option<QpSolution
             let solved = res.primal <= REDUCED_DUAL_ACCURACY * tol
                 && res.dual <= REDUCED_DUAL_ACCURACY * tol;
             return (
-                solved.then(|| solution(ops, x, y, z_plus, &s, 0, pass)),
+                solved.then(|| solution(ops, x, y, z_plus, &s, (0, pass), known)),
                 pass,
             );
         }
@@ -793,16 +818,20 @@ fn predicted(ops: &Operators, guess: &ActiveSet, tol: f64) -> (Option<QpSolution
     (None, PREDICTION_PASSES)
 }
 
-/// A new LDL' factorisation of `matrix` (AMD ordering), quasi-definite with the first `n`
-/// pivots positive and the others negative.
-fn new_factorisation(matrix: &CscMatrix<f64>, n: usize) -> Option<QDLDLFactorisation<f64>> {
+/// A new LDL' factorisation of `matrix` in the order `perm` (AMD's where `None`),
+/// quasi-definite with the first `n` pivots positive and the others negative.
+fn new_factorisation(
+    matrix: &CscMatrix<f64>,
+    n: usize,
+    perm: Option<Vec<usize>>,
+) -> Option<QDLDLFactorisation<f64>> {
     let signs: Vec<i8> = (0..matrix.n).map(|i| if i < n { 1 } else { -1 }).collect();
-    let settings = QDLDLSettingsBuilder::default()
-        .Dsigns(signs)
-        .regularize_enable(true)
-        .build()
-        .ok()?;
-    QDLDLFactorisation::new(matrix, Some(settings)).ok()
+    let mut settings = QDLDLSettingsBuilder::default();
+    settings.Dsigns(signs).regularize_enable(true);
+    if let Some(perm) = perm {
+        settings.perm(perm);
+    }
+    QDLDLFactorisation::new(matrix, Some(settings.build().ok()?)).ok()
 }
 
 /// The interior-point method from the standard start (see the module's documentation).
@@ -846,7 +875,7 @@ fn interior_point(ops: &Operators, tol: f64) -> Result<QpSolution, QpFailure> {
             break;
         };
         if res.within(tol) {
-            return Ok(solution(ops, x, y, z, &s, iteration, 0));
+            return Ok(solution(ops, x, y, z, &s, (iteration, 0), None));
         }
         let (primal, dual) = (res.primal, res.dual);
         // The best iterate with the primal residuals at the tolerance, for a run that stalls.
@@ -868,7 +897,7 @@ fn interior_point(ops: &Operators, tol: f64) -> Result<QpSolution, QpFailure> {
             // rows) bounds the dual residual's accuracy near the end.
             if b.dual <= REDUCED_DUAL_ACCURACY * tol {
                 let b = best.take().expect("just matched");
-                return Ok(solution(ops, b.x, b.y, b.z, &b.s, iteration, 0));
+                return Ok(solution(ops, b.x, b.y, b.z, &b.s, (iteration, 0), None));
             }
             return Err(QpFailure::NotConverged);
         }
@@ -951,7 +980,7 @@ fn interior_point(ops: &Operators, tol: f64) -> Result<QpSolution, QpFailure> {
     }
     match best {
         Some(b) if b.dual <= REDUCED_DUAL_ACCURACY * tol => {
-            Ok(solution(ops, b.x, b.y, b.z, &b.s, b.at, 0))
+            Ok(solution(ops, b.x, b.y, b.z, &b.s, (b.at, 0), None))
         }
         _ => Err(QpFailure::NotConverged),
     }
@@ -977,8 +1006,8 @@ fn solution(
     y: Vec<f64>,
     z: Vec<f64>,
     s: &[f64],
-    iterations: usize,
-    predicted_passes: usize,
+    (iterations, predicted_passes): (usize, usize),
+    ordering: Option<KktOrdering>,
 ) -> QpSolution {
     let n = ops.n;
     let m = ops.qp.rows.len();
@@ -990,6 +1019,7 @@ fn solution(
         rows: vec![false; m],
         lower: vec![false; n],
         upper: vec![false; n],
+        ordering,
     };
     let zmax = amax(&z);
     for ((&k, &zk), &sk) in ops.inequalities.iter().zip(&z).zip(s) {

@@ -476,6 +476,7 @@ pub fn solve_warm(
                 .collect(),
             lower: vec![false; n],
             upper: vec![false; n],
+            ordering: None,
         }
     });
     for iteration in 0..settings.max_iterations {
