@@ -487,7 +487,10 @@ fn the_solutions_own_active_set_solves_it_in_one_factorisation() {
     for (what, problem) in random_problems() {
         let qp = problem.qp();
         let cold = qp::solve(&qp, TOL).unwrap_or_else(|e| panic!("{what}: {e:?}"));
-        assert!(cold.iterations > 0 && cold.predicted_passes == 0, "{what}");
+        assert!(
+            cold.iterations > 0 && cold.predicted_passes == 0 && !cold.predicted,
+            "{what}"
+        );
         let warm = qp::solve_predicted(&qp, TOL, Some(&cold.active))
             .unwrap_or_else(|e| panic!("{what}: {e:?}"));
         assert_optimal(&qp, &warm, &format!("{what}, predicted"));
@@ -499,8 +502,8 @@ fn the_solutions_own_active_set_solves_it_in_one_factorisation() {
             continue;
         }
         assert_eq!(
-            (warm.iterations, warm.predicted_passes),
-            (0, 1),
+            (warm.predicted, warm.iterations, warm.predicted_passes),
+            (true, 0, 1),
             "{what}: not solved by its own active set"
         );
         // The predicted solution's active set is the one it was given, with its matrix's
@@ -624,7 +627,7 @@ fn a_nearby_problems_active_set_solves_it_without_the_interior_point_method() {
         assert_optimal(&qp, &sol, &format!("{what}, moved"));
         if independent(&qp, &before.active) {
             independent_sets += 1;
-            predicted += usize::from(sol.iterations == 0);
+            predicted += usize::from(sol.predicted);
         }
     }
     eprintln!("{predicted} of {independent_sets} predicted");

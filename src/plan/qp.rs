@@ -110,6 +110,9 @@ pub struct QpSolution {
     pub upper_multipliers: Vec<f64>,
     /// Interior-point iterations (0 where the predicted active set solved it).
     pub iterations: usize,
+    /// Whether the predicted active set solved it ([`solve_predicted`]), not the
+    /// interior-point method (which can also end at its start, in 0 iterations).
+    pub predicted: bool,
     /// Equality-constrained solves spent on a predicted active set ([`solve_predicted`]),
     /// whether or not one of them solved the problem.
     pub predicted_passes: usize,
@@ -781,8 +784,12 @@ fn predicted(ops: &Operators, guess: &ActiveSet, tol: f64) -> (Option<QpSolution
             return (None, pass);
         };
         if res.within(tol) {
+            let solved = solution(ops, x, y, z_plus, &s, (0, pass), known);
             return (
-                Some(solution(ops, x, y, z_plus, &s, (0, pass), known)),
+                Some(QpSolution {
+                    predicted: true,
+                    ..solved
+                }),
                 pass,
             );
         }
@@ -802,7 +809,10 @@ fn predicted(ops: &Operators, guess: &ActiveSet, tol: f64) -> (Option<QpSolution
             let solved = res.primal <= REDUCED_DUAL_ACCURACY * tol
                 && res.dual <= REDUCED_DUAL_ACCURACY * tol;
             return (
-                solved.then(|| solution(ops, x, y, z_plus, &s, (0, pass), known)),
+                solved.then(|| QpSolution {
+                    predicted: true,
+                    ..solution(ops, x, y, z_plus, &s, (0, pass), known)
+                }),
                 pass,
             );
         }
@@ -1041,6 +1051,7 @@ fn solution(
     }
     QpSolution {
         x,
+        predicted: false,
         row_multipliers,
         lower_multipliers,
         upper_multipliers,

@@ -1286,7 +1286,7 @@ impl Subproblem<'_> {
         let solved = qp::solve_predicted(&problem, settings.qp_tol, self.guess);
         if settings.trace {
             match &solved {
-                Ok(sol) if sol.iterations == 0 => eprintln!(
+                Ok(sol) if sol.predicted => eprintln!(
                     "    subproblem by its predicted active set in {} solves",
                     sol.predicted_passes
                 ),
