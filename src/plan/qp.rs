@@ -544,9 +544,6 @@ pub fn solve_predicted(
     })
 }
 
-/// How many equality-constrained solves a predicted active set gets ([`solve_predicted`]).
-/// On the 40 generated 100-point paths' SQP subproblems (the planner's trace) one solve
-/// settles most predictions that settle at all.
 /// How many equality-constrained solves a predicted active set gets ([`solve_predicted`]),
 /// and how many changes of the set a pass may make without making fewer than the last one
 /// (a few rows of nearly dependent constraints leave one at a time). Measured on the 40
