@@ -17,6 +17,8 @@
 //! [ J_I               0     -S/Y - δ_c I ] [dy_I]     [ c_I + μ/y             ]
 //! ```
 //!
+//! its inequality rows condensed into the first block (`dy_I = (Y/S)(J_I dx - r_I)`, a system
+//! of `n + n_E` unknowns whose pattern the rows added between solves leave as it was),
 //! factored sparse by LDL' (Clarabel's QDLDL with an approximate-minimum-degree ordering), its
 //! inertia corrected by `δ_w` until it has exactly `n` positive pivots (IPOPT's Algorithm IC),
 //! the small `δ_c` removed again by iterative refinement. Steps keep `s` and `x - lo` positive
@@ -33,8 +35,6 @@
 //!
 //! The report is the SQP's ([`SqpReport`]), its KKT residuals computed by the same definition,
 //! so a point is `Converged` by the same test whichever solver found it.
-
-use std::collections::HashMap;
 
 use clarabel::algebra::CscMatrix;
 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
@@ -185,9 +185,10 @@ pub fn solve(
 
 /// [`solve`], with the fill-reducing ordering of its KKT systems carried in `ordering` from
 /// one solve to the next: for a sequence of problems whose later ones have rows appended
-/// (the planner's exchange passes), where AMD would otherwise run again for each. A row
-/// appended is ordered beside the earlier row with the same variables; where the systems'
-/// patterns differ otherwise, the ordering is computed anew.
+/// (the planner's exchange passes), where AMD would otherwise run again for each. The
+/// systems are condensed to the variables and equalities, so a row appended on the variables
+/// of earlier rows leaves their pattern as it was; where it differs, the pattern widens to
+/// the union and is ordered anew.
 pub fn solve_reusing(
     problem: &impl Nlp,
     x0: &[f64],
@@ -409,7 +410,7 @@ fn run(
             }
         }
         let t0 = std::time::Instant::now();
-        let mut system = Kkt::assemble(&hessian, &jac, &it, &lower, ne);
+        let mut system = Kkt::assemble(hessian, &jac, &it, &lower, ne);
         prof[2] += t0.elapsed().as_secs_f64();
         let t0 = std::time::Instant::now();
         out.largest_qp = out.largest_qp.max(QpSize {
@@ -998,62 +999,45 @@ struct Ordering {
     factor: Option<QDLDLFactorisation<f64>>,
 }
 
-/// The ordering of a system with unknowns added at the end (rows appended to the problem,
-/// each a column of the KKT matrix holding its Jacobian entries among the first `n`
-/// unknowns), from `o`, the ordering of its leading part: each new row is eliminated right
-/// after the old row with the same variables (its twin: the exchange adds a moving row's
-/// copy at another fraction), so it fills as that row does; a row without one goes last. The
-/// pattern is `o`'s with the new columns' places taken from `matrix`. Eliminating every new
-/// row last instead would let each collect fill from every later variable along the band.
-fn grow(o: &Ordering, matrix: &CscMatrix<f64>, n: usize) -> Ordering {
-    let old = o.colptr.len() - 1;
-    let columns = |colptr: &[usize], rowval: &[usize], c: usize| -> Vec<usize> {
-        rowval[colptr[c]..colptr[c + 1]]
-            .iter()
-            .copied()
-            .filter(|&r| r < n)
-            .collect()
-    };
-    let mut twins: HashMap<Vec<usize>, usize> = HashMap::new();
-    for c in n..old {
-        twins.entry(columns(&o.colptr, &o.rowval, c)).or_insert(c);
-    }
-    let mut colptr = o.colptr.clone();
-    let mut rowval = o.rowval.clone();
-    let mut after: Vec<Vec<usize>> = vec![Vec::new(); old];
-    let mut orphans = Vec::new();
-    for c in old..matrix.n {
-        rowval.extend_from_slice(&matrix.rowval[matrix.colptr[c]..matrix.colptr[c + 1]]);
-        colptr.push(rowval.len());
-        match twins.get(&columns(&matrix.colptr, &matrix.rowval, c)) {
-            Some(&twin) => after[twin].push(c),
-            None => orphans.push(c),
-        }
-    }
-    let mut perm = Vec::with_capacity(matrix.n);
-    for &p in &o.perm {
-        perm.push(p);
-        if let Some(next) = after.get(p) {
-            perm.extend_from_slice(next);
-        }
-    }
-    perm.extend(orphans);
-    Ordering {
-        colptr,
-        rowval,
-        perm,
-        factor: None,
-    }
-}
-
-/// The augmented system of one iteration, factored.
+/// The augmented system of one iteration, its inequality rows condensed, factored.
+///
+/// An inequality row's unknown is `dy_i = D_i (J_i dx - r_i)`, `D_i = y_i / s_i` (its diagonal
+/// `-s_i / y_i` is negative), so what is factored is
+///
+/// ```text
+/// [ W + Σ_x + J_I' D J_I + δ_w I   J_E'   ]
+/// [ J_E                           -δ_c I  ]
+/// ```
+///
+/// of dimension `n + n_E`, whose inertia is the full system's less the `m_I` negative pivots
+/// of the rows condensed: IPOPT's test (exactly `n` positive) is unchanged. Its pattern is the
+/// Hessian's blocks, each row's own block and the equalities, so rows added on the variables
+/// of existing rows (an exchange pass's, a refinement round's samples) leave it as it was and
+/// one ordering serves them all. Iterative refinement is against the full system.
+///
+/// Factoring the full system instead (`n + m` unknowns, every row a column of its own), its
+/// factorisations, solves and refinement were 22 % of the 2R 1000-point plan's profile
+/// (45 029 unknowns there against 5 001 condensed), and each exchange pass's new rows
+/// changed its pattern.
 struct Kkt {
-    /// Upper-triangle triplets of the matrix without `δ_w` and `δ_c`.
+    /// The Lagrangian's Hessian (upper-triangle triplets) and `Σ_x`: with the rows below, the
+    /// full system, which iterative refinement is against.
+    hessian: Vec<(usize, usize, f64)>,
+    sigma: Vec<f64>,
+    /// Every row's Jacobian entries (row `r` at `row_start[r]..row_start[r + 1]`, equalities
+    /// first).
+    entries: Vec<(usize, f64)>,
+    row_start: Vec<usize>,
+    /// Each inequality's `D_i = y_i / s_i` and `s_i / y_i` (the negated diagonal of its row).
+    weights: Vec<f64>,
+    ratios: Vec<f64>,
+    /// Upper-triangle triplets of the condensed matrix without `δ_w` and `δ_c`.
     triplets: Vec<(usize, usize, f64)>,
     matrix: CscMatrix<f64>,
     /// Position in `matrix`'s values of each diagonal entry.
     diagonal: Vec<usize>,
     n: usize,
+    ne: usize,
     delta_w: f64,
     delta_c: f64,
     hessian_entries: usize,
@@ -1062,7 +1046,7 @@ struct Kkt {
 
 impl Kkt {
     fn assemble(
-        hessian: &[(usize, usize, f64)],
+        hessian: Vec<(usize, usize, f64)>,
         jac: &SparseRows,
         it: &Iterate,
         lower: &[f64],
@@ -1070,36 +1054,86 @@ impl Kkt {
     ) -> Self {
         let n = it.x.len();
         let m = jac.len();
-        let mut triplets: Vec<(usize, usize, f64)> = hessian.to_vec();
-        for j in 0..n {
-            let sigma = if lower[j].is_finite() {
-                it.z[j] / (it.x[j] - lower[j])
-            } else {
-                0.0
-            };
-            triplets.push((j, j, sigma));
+        let ne = ne.min(m);
+        let sigma: Vec<f64> = (0..n)
+            .map(|j| {
+                if lower[j].is_finite() {
+                    it.z[j] / (it.x[j] - lower[j])
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let mut entries = Vec::with_capacity(jac.iter().map(Vec::len).sum());
+        let mut row_start = Vec::with_capacity(m + 1);
+        row_start.push(0);
+        for row in jac {
+            entries.extend_from_slice(row);
+            row_start.push(entries.len());
         }
-        let mut constraint_entries = 0;
-        for (r, row) in jac.iter().enumerate() {
-            for &(col, v) in row {
-                triplets.push((col, n + r, v));
-                constraint_entries += 1;
+        let constraint_entries = entries.len();
+        let mut triplets = hessian.clone();
+        triplets.extend(sigma.iter().enumerate().map(|(j, &v)| (j, j, v)));
+        for (r, row) in jac.iter().enumerate().take(ne) {
+            triplets.extend(row.iter().map(|&(col, v)| (col, n + r, v)));
+            triplets.push((n + r, n + r, 0.0));
+        }
+        // Consecutive rows on the same variables (a segment's rows of one kind) share one
+        // dense block of J' D J, written out once.
+        let mut weights = Vec::with_capacity(m - ne);
+        let mut ratios = Vec::with_capacity(m - ne);
+        let mut group: &[(usize, f64)] = &[];
+        let mut block: Vec<f64> = Vec::new();
+        let flush = |group: &[(usize, f64)], block: &[f64], out: &mut Vec<(usize, usize, f64)>| {
+            let k = group.len();
+            for a in 0..k {
+                for b in a..k {
+                    let (ca, cb) = (group[a].0, group[b].0);
+                    out.push((ca.min(cb), ca.max(cb), block[a * k + b]));
+                }
             }
-            let diag = if r < ne { 0.0 } else { -it.s[r - ne] / it.y[r] };
-            triplets.push((n + r, n + r, diag));
+        };
+        for (r, row) in jac.iter().enumerate().skip(ne) {
+            let (s, y) = (it.s[r - ne], it.y[r]);
+            let d = y / s;
+            weights.push(d);
+            ratios.push(s / y);
+            let same = row.len() == group.len() && row.iter().zip(group).all(|(a, b)| a.0 == b.0);
+            if !same {
+                flush(group, &block, &mut triplets);
+                group = row;
+                block.clear();
+                block.resize(row.len() * row.len(), 0.0);
+            }
+            let k = row.len();
+            for a in 0..k {
+                let da = d * row[a].1;
+                for b in a..k {
+                    block[a * k + b] += da * row[b].1;
+                }
+            }
         }
+        flush(group, &block, &mut triplets);
         let hessian_entries = {
             let mut h: Vec<(usize, usize)> = hessian.iter().map(|&(r, c, _)| (r, c)).collect();
             h.sort_unstable();
             h.dedup();
             h.len()
         };
+        let dim = n + ne;
         Self {
+            hessian,
+            sigma,
+            entries,
+            row_start,
+            weights,
+            ratios,
             triplets,
             // Built by `factor`, on the ordered pattern where it can be.
-            matrix: CscMatrix::new(n + m, n + m, vec![0; n + m + 1], Vec::new(), Vec::new()),
+            matrix: CscMatrix::new(dim, dim, vec![0; dim + 1], Vec::new(), Vec::new()),
             diagonal: Vec::new(),
             n,
+            ne,
             delta_w: 0.0,
             delta_c: DUAL_REGULARISATION,
             hessian_entries,
@@ -1116,6 +1150,9 @@ impl Kkt {
         mu: f64,
         ordering: &mut Option<Ordering>,
     ) -> Option<f64> {
+        if !self.weights.iter().all(|d| d.is_finite()) {
+            return None;
+        }
         let mut delta_w = 0.0;
         // The fill-reducing ordering of the patterns seen so far (of this dimension): the
         // matrix goes onto their union, explicit zeros included, so that Hessian blocks coming
@@ -1142,14 +1179,6 @@ impl Kkt {
             self.matrix = matrix;
         } else {
             self.matrix = sqp::csc_from_triplets(dim, dim, &self.triplets);
-            // A system with rows added at the end since the ordering was computed (the
-            // exchange's next pass): its new rows placed beside their twins (see `grow`).
-            if let Some(o) = ordering
-                .as_ref()
-                .filter(|o| o.colptr.len() < self.matrix.colptr.len())
-            {
-                *ordering = Some(grow(o, &self.matrix, n));
-            }
             if let Some(o) = ordering
                 .as_mut()
                 .filter(|o| o.colptr.len() == self.matrix.colptr.len())
@@ -1250,33 +1279,82 @@ impl Kkt {
         }
     }
 
-    /// Solves the system (with `δ_w`, without `δ_c`) for `rhs`, refining iteratively, by the
-    /// factorisation [`Self::factor`] left in `ordering`.
+    /// Solves the full system (with `δ_w`, without `δ_c`) for `rhs`, refining iteratively, by
+    /// the factorisation [`Self::factor`] left in `ordering`.
     fn solve(&self, rhs: &[f64], ordering: &mut Option<Ordering>) -> Option<Vec<f64>> {
         let factor = ordering.as_mut()?.factor.as_mut()?;
-        let mut sol = rhs.to_vec();
-        factor.solve(&mut sol);
+        let mut sol = self.condensed_solve(rhs, factor);
         let scale = rhs.iter().fold(1.0_f64, |a, v| a.max(v.abs()));
         for _ in 0..REFINEMENT_STEPS {
-            let mut r = rhs.to_vec();
-            for &(row, col, v) in &self.triplets {
-                r[row] -= v * sol[col];
-                if row != col {
-                    r[col] -= v * sol[row];
-                }
-            }
-            for j in 0..self.n {
-                r[j] -= self.delta_w * sol[j];
-            }
+            let r = self.residual(rhs, &sol);
             if r.iter().fold(0.0_f64, |a, v| a.max(v.abs())) <= 1e-14 * scale {
                 break;
             }
-            factor.solve(&mut r);
-            for (s, d) in sol.iter_mut().zip(&r) {
+            let d = self.condensed_solve(&r, factor);
+            for (s, d) in sol.iter_mut().zip(&d) {
                 *s += d;
             }
         }
         sol.iter().all(|v| v.is_finite()).then_some(sol)
+    }
+
+    /// The rows of the Jacobian, each with its index.
+    fn rows(&self) -> impl Iterator<Item = (usize, &[(usize, f64)])> {
+        self.row_start
+            .windows(2)
+            .map(|w| &self.entries[w[0]..w[1]])
+            .enumerate()
+    }
+
+    /// `rhs - K sol` for the full system `K` (with `δ_w`, without `δ_c`).
+    fn residual(&self, rhs: &[f64], sol: &[f64]) -> Vec<f64> {
+        let n = self.n;
+        let mut r = rhs.to_vec();
+        for &(a, b, v) in &self.hessian {
+            r[a] -= v * sol[b];
+            if a != b {
+                r[b] -= v * sol[a];
+            }
+        }
+        for j in 0..n {
+            r[j] -= (self.sigma[j] + self.delta_w) * sol[j];
+        }
+        for (k, row) in self.rows() {
+            let y = sol[n + k];
+            let mut jd = 0.0;
+            for &(col, v) in row {
+                jd += v * sol[col];
+                r[col] -= v * y;
+            }
+            let diagonal = if k < self.ne {
+                0.0
+            } else {
+                -self.ratios[k - self.ne] * y
+            };
+            r[n + k] -= jd + diagonal;
+        }
+        r
+    }
+
+    /// The full system's solution for `rhs` through the condensed one: its right-hand side
+    /// `(r_x + J_I' D r_I, r_E)`, then each inequality's `dy_i = D_i (J_i dx - r_i)`.
+    fn condensed_solve(&self, rhs: &[f64], factor: &mut QDLDLFactorisation<f64>) -> Vec<f64> {
+        let (n, ne) = (self.n, self.ne);
+        let mut sol = rhs[..n + ne].to_vec();
+        for (k, row) in self.rows().skip(ne) {
+            let ri = self.weights[k - ne] * rhs[n + k];
+            if ri != 0.0 {
+                for &(col, v) in row {
+                    sol[col] += v * ri;
+                }
+            }
+        }
+        factor.solve(&mut sol);
+        for (k, row) in self.rows().skip(ne) {
+            let jd: f64 = row.iter().map(|&(col, v)| v * sol[col]).sum();
+            sol.push(self.weights[k - ne] * (jd - rhs[n + k]));
+        }
+        sol
     }
 }
 
@@ -1284,32 +1362,101 @@ impl Kkt {
 mod tests {
     use super::*;
 
+    /// Backward error of a solve (dimensionless: the residual against the matrix's and the
+    /// solution's largest entries), and its difference from a dense LU solve relative to that
+    /// solution's largest entry (the systems' condition numbers are about 1e7).
+    const BACKWARD_TOL: f64 = 1e-14;
+    const FORWARD_TOL: f64 = 1e-8;
+
     #[test]
-    fn a_grown_ordering_puts_each_new_row_beside_its_twin() {
-        // Three variables and two rows, x0 x1 in row 0 and x1 x2 in row 1 (unknowns 3 and 4);
-        // then two rows appended: one on x1 x2 (row 1's twin), one on x0 alone (no twin).
-        let triplet = |r, c| (r, c, 1.0);
-        let mut entries: Vec<(usize, usize, f64)> = (0..5).map(|i| triplet(i, i)).collect();
-        entries.extend([triplet(0, 3), triplet(1, 3), triplet(1, 4), triplet(2, 4)]);
-        let small = sqp::csc_from_triplets(5, 5, &entries);
-        let o = Ordering {
-            colptr: small.colptr.clone(),
-            rowval: small.rowval.clone(),
-            perm: vec![4, 2, 0, 3, 1],
-            factor: None,
+    fn the_condensed_system_solves_the_full_one_and_has_its_inertia() {
+        // Five variables (two bounded below), two equalities and six inequalities on two or
+        // three variables each (the first two on the same ones, as a segment's rows are),
+        // with multipliers over slacks from 3e-4 (inactive) to 2e6 (active).
+        let n = 5;
+        let ne = 2;
+        let jac: SparseRows = vec![
+            vec![(0, 1.0), (1, -0.5), (2, 0.3)],
+            vec![(2, 0.7), (3, 1.2)],
+            vec![(0, 0.4), (1, 1.1)],
+            vec![(0, -0.9), (1, 0.2)],
+            vec![(1, 0.5), (3, -1.3), (4, 0.8)],
+            vec![(2, 2.0)],
+            vec![(3, 0.6), (4, -0.4)],
+            vec![(0, 0.3), (4, 1.5)],
+        ];
+        let it = Iterate {
+            x: vec![0.5, 1.0, -0.2, 0.3, 2.0],
+            s: vec![1e-6, 0.3, 2.0, 1e-3, 0.05, 1.0],
+            y: vec![0.7, -0.2, 2.0, 1e-4, 0.5, 3.0, 1e-2, 0.8],
+            z: vec![0.1, 0.0, 0.0, 0.0, 0.02],
         };
-        entries.extend((5..7).map(|i| triplet(i, i)));
-        entries.extend([triplet(1, 5), triplet(2, 5), triplet(0, 6)]);
-        let large = sqp::csc_from_triplets(7, 7, &entries);
-        let grown = grow(&o, &large, 3);
-        // Row 1's twin right after it, the row without one last.
-        assert_eq!(grown.perm, vec![4, 5, 2, 0, 3, 1, 6]);
-        // The pattern: the old one, then the new columns' places.
-        assert_eq!(grown.colptr.len(), 8);
-        assert!(embed(&large, &grown.colptr, &grown.rowval).is_some());
-        let mut sorted = grown.perm.clone();
-        sorted.sort_unstable();
-        assert_eq!(sorted, (0..7).collect::<Vec<_>>());
+        let lower = [
+            0.0,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+            1.5,
+        ];
+        let convex = vec![
+            (0, 0, 2.0),
+            (0, 1, 0.5),
+            (1, 1, 1.0),
+            (2, 2, 0.5),
+            (3, 3, 1.5),
+        ];
+        // Negative curvature along x4, which no equality involves.
+        let mut indefinite = convex.clone();
+        indefinite.push((4, 4, -50.0));
+        indefinite.push((3, 4, 2.0));
+        for (case, hessian) in [("convex", convex), ("indefinite", indefinite)] {
+            let mut system = Kkt::assemble(hessian.clone(), &jac, &it, &lower, ne);
+            let mut ordering = None;
+            let delta_w = system.factor(n, 0.0, 0.1, &mut ordering).expect("factors");
+            assert_eq!(delta_w == 0.0, case == "convex", "{case}: δ_w {delta_w}");
+            // The full system of the module's docs, dense, with that δ_w (without δ_c).
+            let dim = n + jac.len();
+            let mut k = nalgebra::DMatrix::<f64>::zeros(dim, dim);
+            for &(a, b, v) in &hessian {
+                k[(a, b)] += v;
+                if a != b {
+                    k[(b, a)] += v;
+                }
+            }
+            for j in 0..n {
+                if lower[j].is_finite() {
+                    k[(j, j)] += it.z[j] / (it.x[j] - lower[j]);
+                }
+                k[(j, j)] += delta_w;
+            }
+            for (r, row) in jac.iter().enumerate() {
+                for &(c, v) in row {
+                    k[(c, n + r)] += v;
+                    k[(n + r, c)] += v;
+                }
+                if r >= ne {
+                    k[(n + r, n + r)] = -it.s[r - ne] / it.y[r];
+                }
+            }
+            // IPOPT's inertia: exactly n positive eigenvalues, none zero.
+            let eigen = k.clone().symmetric_eigen().eigenvalues;
+            assert_eq!(eigen.iter().filter(|&&e| e > 0.0).count(), n, "{case}");
+            assert!(eigen.iter().all(|e| e.abs() > 1e-12), "{case}");
+            let rhs: Vec<f64> = (0..dim)
+                .map(|i| ((i * 7 + 3) % 11) as f64 / 5.0 - 1.0)
+                .collect();
+            let sol = system.solve(&rhs, &mut ordering).expect("solves");
+            let sol = DVector::from_vec(sol);
+            let rhs = DVector::from_vec(rhs);
+            let backward = (&k * &sol - &rhs).amax() / (k.amax() * sol.amax());
+            assert!(
+                backward <= BACKWARD_TOL,
+                "{case}: backward error {backward:e}"
+            );
+            let dense = k.lu().solve(&rhs).expect("regular");
+            let forward = (&sol - &dense).amax() / dense.amax();
+            assert!(forward <= FORWARD_TOL, "{case}: against LU {forward:e}");
+        }
     }
 
     #[test]
