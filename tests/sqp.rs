@@ -598,6 +598,71 @@ fn interior_point_on_hock_schittkowski_71() {
 }
 
 #[test]
+fn interior_point_continues_a_loose_solve_where_it_stopped() {
+    // HS71 to a loose tolerance, then to the default one: continued from the loose solve's
+    // last iterate (its slacks, multipliers and barrier), and, for comparison, started warm
+    // from its point and multipliers alone.
+    let p = exact_hs71();
+    let x0 = [1.0, 5.0, 5.0, 1.0];
+    let tight = InteriorSettings::default();
+    let loose = InteriorSettings {
+        feasibility_tol: 1e-5,
+        kkt_tol: 1e-5,
+        ..tight.clone()
+    };
+    let mut ordering = interior::KktOrdering::default();
+    let (first, state) = interior::solve_continuing(&p, &x0, None, None, &loose, &mut ordering);
+    assert_eq!(first.status, SqpStatus::Converged);
+    let state = state.expect("a converged solve leaves its iterate");
+    let (continued, again) = interior::solve_continuing(
+        &p,
+        &first.x,
+        Some(&first.multipliers),
+        Some(&state),
+        &tight,
+        &mut ordering,
+    );
+    assert_hs71_solution(&continued);
+    assert!(again.is_some());
+    let warm = interior::solve(
+        &p,
+        &first.x,
+        Some(&first.multipliers),
+        &InteriorSettings {
+            initial_barrier: 1e-2,
+            ..tight.clone()
+        },
+    );
+    assert_hs71_solution(&warm);
+    assert!(
+        continued.iterations < warm.iterations,
+        "continued {} iterations, warm {}",
+        continued.iterations,
+        warm.iterations
+    );
+    // Another problem's iterate (of other sizes) is ignored: the solve goes as without one.
+    let (_, other) = interior::solve_continuing(
+        &exact_rosenbrock_on_disk(),
+        &[-0.5, 0.5],
+        None,
+        None,
+        &loose,
+        &mut interior::KktOrdering::default(),
+    );
+    let (ignoring, _) = interior::solve_continuing(
+        &p,
+        &x0,
+        None,
+        other.as_ref(),
+        &tight,
+        &mut interior::KktOrdering::default(),
+    );
+    let plain = solve_interior(&p, &x0);
+    assert_eq!(ignoring.iterations, plain.iterations);
+    assert_eq!(ignoring.x, plain.x);
+}
+
+#[test]
 fn interior_point_on_the_minimum_time_toy() {
     // `minimum_time_toy_with_linear_objective` with its Hessian: λ diag(6/h1⁴, 6/h2⁴).
     let p = Exact {

@@ -196,15 +196,46 @@ pub fn solve_reusing(
     settings: &InteriorSettings,
     ordering: &mut KktOrdering,
 ) -> SqpReport {
-    run(
+    solve_continuing(problem, x0, multipliers, None, settings, ordering).0
+}
+
+/// [`solve_reusing`], continued from `from` where given: the last iterate of a converged solve
+/// of the same problem (its rows, in their order) at about `x0`, whose slacks, multipliers and
+/// barrier are taken as they were, so a solve to a tighter tolerance goes on where that one
+/// stopped. The warm start from multipliers alone pushes each slack to `μ / λ` (the room the
+/// rows added between solves need), which moved the 2R 1000-point plan's polish round (the
+/// exploration's rows) off its point: 23 iterations against 11 continued. `from` is ignored
+/// where its sizes are not the problem's or a value is not finite (or a slack or an
+/// inequality's multiplier not positive). Returns the report and, where it converged, the
+/// final iterate to continue from.
+pub fn solve_continuing(
+    problem: &impl Nlp,
+    x0: &[f64],
+    multipliers: Option<&[f64]>,
+    from: Option<&InteriorState>,
+    settings: &InteriorSettings,
+    ordering: &mut KktOrdering,
+) -> (SqpReport, Option<InteriorState>) {
+    let outcome = run(
         problem,
         x0,
         multipliers,
+        from,
         settings,
         Phase::Optimise,
         &mut ordering.0,
-    )
-    .report
+    );
+    (outcome.report, outcome.state)
+}
+
+/// The last iterate of a converged solve ([`solve_continuing`]): the inequalities' slacks, the
+/// multipliers, the bounds' multipliers and the barrier parameter.
+#[derive(Clone, Debug)]
+pub struct InteriorState {
+    s: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    mu: f64,
 }
 
 /// The fill-reducing ordering [`solve_reusing`] carries between solves (empty at first).
@@ -229,12 +260,15 @@ struct Outcome {
     slacks: Vec<f64>,
     /// A restoration run whose `exit` accepted its iterate.
     restored: bool,
+    /// The final iterate of a converged solve of the problem itself.
+    state: Option<InteriorState>,
 }
 
 fn run(
     problem: &dyn Nlp,
     x0: &[f64],
     multipliers: Option<&[f64]>,
+    from: Option<&InteriorState>,
     settings: &InteriorSettings,
     phase: Phase,
     ordering: &mut Option<Ordering>,
@@ -271,6 +305,7 @@ fn run(
             report: out,
             slacks: Vec::new(),
             restored: false,
+            state: None,
         };
     }
     let mut mu = settings.initial_barrier;
@@ -310,6 +345,24 @@ fn run(
         })
         .collect();
     let mut it = Iterate { x, s, y, z };
+    // Continued: the last iterate's slacks and multipliers at its barrier.
+    if let Some(f) = from.filter(|f| {
+        let finite = |v: &[f64]| v.iter().all(|e| e.is_finite());
+        f.s.len() == mi
+            && f.y.len() == m
+            && f.z.len() == n
+            && finite(&f.s)
+            && finite(&f.y)
+            && finite(&f.z)
+            && f.s.iter().chain(&f.y[ne..]).all(|&v| v > 0.0)
+            && f.mu.is_finite()
+            && f.mu > 0.0
+    }) {
+        it.s.clone_from(&f.s);
+        it.y.clone_from(&f.y);
+        it.z.clone_from(&f.z);
+        mu = f.mu.max(mu_min);
+    }
     let mut here = evaluate(problem, &it.x, &it.s, mu, &lower, ne);
     let theta0 = here.theta;
     // IPOPT's bound on the violation, 1e4 max(θ0, 1), with a lower floor for the problem's
@@ -624,6 +677,15 @@ fn run(
             "ipm time: Jacobians {jac:.1} ms, Hessians {hess:.1} ms, assembly {assemble:.1} ms, factorisations {factor:.1} ms, line search {eval:.1} ms"
         );
     }
+    let state =
+        (matches!(phase, Phase::Optimise) && out.status == SqpStatus::Converged).then(|| {
+            InteriorState {
+                s: it.s.clone(),
+                y: it.y.clone(),
+                z: it.z.clone(),
+                mu,
+            }
+        });
     out.x = it.x;
     out.objective = here.f;
     out.multipliers = it.y;
@@ -632,6 +694,7 @@ fn run(
         report: out,
         slacks: it.s,
         restored,
+        state,
     }
 }
 
@@ -685,6 +748,7 @@ fn restore(
         &resto,
         &x0,
         Some(&multipliers),
+        None,
         &inner,
         Phase::Restore(&exit),
         &mut None,

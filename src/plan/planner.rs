@@ -31,7 +31,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::format;
 use crate::plan::banded::{BandedProblem, ConicVelocity};
-use crate::plan::interior::{self, InteriorSettings};
+use crate::plan::interior::{self, InteriorSettings, InteriorState};
 use crate::plan::settings::{Formulation, PlanSettings, Solver};
 use crate::plan::spline::SplineError;
 use crate::plan::splines::Splines;
@@ -560,6 +560,9 @@ struct Run {
     /// Whether a round's SQP stalled and the interior-point solver converged in its place:
     /// the start's later rounds go to the interior-point solver first.
     rescued: bool,
+    /// The last round's interior-point iterate and its rows, where that round's problem was
+    /// solved by it and converged: the next round continues it if its rows are the same.
+    interior: Option<(Vec<RowKey>, InteriorState)>,
 }
 
 impl Run {
@@ -604,6 +607,7 @@ impl Run {
             multipliers: None,
             verified: None,
             rescued: false,
+            interior: None,
         }
     }
 
@@ -611,6 +615,7 @@ impl Run {
     fn solve(&mut self, ctx: &Context, settings: &SqpSettings) {
         let Some(x) = self.x.take() else { return };
         let hessian = self.hessian.take();
+        let previous = self.interior.take();
         // The dense formulation, from the last round's quasi-Newton model or else the initial
         // Lagrangian Hessian: the limited quantities scale like h^-p (p = 1..3), so at a
         // minimum-time point the Lagrangian's curvature in h_i is of order 1/h_i.
@@ -653,9 +658,20 @@ impl Run {
                     }
                 };
                 let live = Cell::new(0);
-                let interior_solve = |from: &[f64], warm: Option<&[f64]>, barrier: Option<f64>| {
-                    interior_solve(ctx, &problem, &banded, from, warm, barrier, settings, &live)
-                };
+                // The last round's final iterate, where this round's rows are its rows: the
+                // polish round after the exploration continues it (see
+                // [`interior::solve_continuing`]).
+                let keys: Vec<RowKey> = problem.rows.iter().map(|r| r.key()).collect();
+                let mut state = previous.filter(|(k, _)| *k == keys).map(|(_, s)| s);
+                let interior_solve =
+                    |from: &[f64],
+                     warm: Option<&[f64]>,
+                     barrier: Option<f64>,
+                     state: &mut Option<InteriorState>| {
+                        interior_solve(
+                            ctx, &problem, &banded, from, warm, barrier, settings, &live, state,
+                        )
+                    };
                 let stalled = |r: &sqp::SqpReport| {
                     matches!(r.status, SqpStatus::Stalled | SqpStatus::MaxIterations)
                 };
@@ -681,8 +697,11 @@ impl Run {
                     (EXCHANGE_BARRIER_PER_COMPLEMENTARITY * k.complementarity)
                         .clamp(0.1 * settings.kkt_tol, WARM_BARRIER)
                 });
+                // Only the interior-point solve of this round's own problem leaves an iterate
+                // to continue from.
                 let mut result = match solver {
                     Solver::Auto => {
+                        state = None;
                         let r = sqp_solve();
                         if stalled(&r) {
                             self.report.interior_rescues += 1;
@@ -691,9 +710,9 @@ impl Run {
                             let r = if r.kkt.feasibility <= RESCUE_FROM_STALL_FEASIBILITY
                                 && r.multipliers.iter().all(|m| m.is_finite())
                             {
-                                interior_solve(&r.x, Some(&r.multipliers), None)
+                                interior_solve(&r.x, Some(&r.multipliers), None, &mut None)
                             } else {
-                                interior_solve(&x0, warm.as_deref(), None)
+                                interior_solve(&x0, warm.as_deref(), None, &mut None)
                             };
                             self.rescued = r.status == SqpStatus::Converged;
                             r
@@ -702,16 +721,21 @@ impl Run {
                         }
                     }
                     Solver::Interior => {
-                        let r = interior_solve(&x0, warm.as_deref(), continued);
+                        let r = interior_solve(&x0, warm.as_deref(), continued, &mut state);
                         if stalled(&r) {
                             self.report.sqp_fallbacks += 1;
+                            state = None;
                             sqp_solve()
                         } else {
                             r
                         }
                     }
-                    Solver::Sqp => sqp_solve(),
+                    Solver::Sqp => {
+                        state = None;
+                        sqp_solve()
+                    }
                 };
+                self.interior = state.map(|s| (keys, s));
                 self.report.live_solves += live.get();
                 result.x.truncate(x.len());
                 if result.multipliers.len() == ne + problem.rows.len() {
@@ -983,6 +1007,7 @@ fn interior_solve(
     barrier: Option<f64>,
     settings: &SqpSettings,
     live_solves: &Cell<usize>,
+    state: &mut Option<InteriorState>,
 ) -> sqp::SqpReport {
     let mut ip = InteriorSettings::from_sqp(settings);
     if let Some(b) = barrier.filter(|_| warm.is_some()) {
@@ -1013,8 +1038,10 @@ fn interior_solve(
         .collect();
     if moving.is_empty() {
         let mut ordering = interior::KktOrdering::default();
-        return solve_from_barrier(banded, x0, warm, &mut ip, &mut ordering, &trace, "");
+        return solve_from_barrier(banded, x0, warm, state, &mut ip, &mut ordering, &trace, "");
     }
+    // The exchange's problems are not this one: nothing to continue from or to.
+    *state = None;
     let segments = ctx.problem.num_intervals();
     // Each moving row's fraction at a point: where its quantity is largest on its segment.
     let peaks_at = |x: &[f64]| -> Option<Vec<f64>> {
@@ -1078,6 +1105,7 @@ fn interior_solve(
             &frozen_banded,
             &x,
             multipliers.as_deref(),
+            &mut None,
             &mut ip,
             &mut ordering,
             &trace,
@@ -1205,14 +1233,18 @@ const LIVE_EXCESS: f64 = 1e-6;
 /// optimum; the ones that did not were still far at 20 (stationarity 9e-3 to 0.7).
 const LIVE_MAX_ITERATIONS: usize = 20;
 
-/// `problem` by the interior-point solver from `x` at `ip`'s first barrier; a solve started
-/// below [`WARM_BARRIER`] that stalls (close to the boundary, where even the restoration phase
-/// finds no acceptable point) is run once more from `WARM_BARRIER`, which `ip` then keeps. The
-/// report counts the iterations of both; `what` names the solve in the trace.
+/// `problem` by the interior-point solver from `x` at `ip`'s first barrier, or continued from
+/// `state` (taken) where given; a solve started below [`WARM_BARRIER`] or continued that stalls
+/// (close to the boundary, where even the restoration phase finds no acceptable point) is run
+/// once more from `WARM_BARRIER`, which `ip` then keeps. The report counts the iterations of
+/// both; `state` is left with the final iterate where the solve converged; `what` names the
+/// solve in the trace.
+#[allow(clippy::too_many_arguments)]
 fn solve_from_barrier(
     problem: &BandedProblem,
     x: &[f64],
     multipliers: Option<&[f64]>,
+    state: &mut Option<InteriorState>,
     ip: &mut InteriorSettings,
     ordering: &mut interior::KktOrdering,
     trace: &dyn Fn(&str, &sqp::SqpReport),
@@ -1224,13 +1256,16 @@ fn solve_from_barrier(
         (false, false) => format!(" ({what})"),
         (false, true) => format!(" ({what}, again)"),
     };
-    let r = interior::solve_reusing(problem, x, multipliers, ip, ordering);
+    let from = state.take();
+    let (r, end) = interior::solve_continuing(problem, x, multipliers, from.as_ref(), ip, ordering);
     trace(&label(false), &r);
-    if r.status != SqpStatus::Stalled || ip.initial_barrier >= WARM_BARRIER {
+    if r.status != SqpStatus::Stalled || (from.is_none() && ip.initial_barrier >= WARM_BARRIER) {
+        *state = end;
         return r;
     }
     ip.initial_barrier = WARM_BARRIER;
-    let mut again = interior::solve_reusing(problem, x, multipliers, ip, ordering);
+    let (mut again, end) = interior::solve_continuing(problem, x, multipliers, None, ip, ordering);
+    *state = end;
     trace(&label(true), &again);
     again.iterations += r.iterations;
     again
