@@ -563,25 +563,15 @@ fn a_wrong_or_misshapen_guess_still_gives_the_optimum() {
         let flipped = |p: f64, rng: &mut Rng, v: &[bool]| -> Vec<bool> {
             v.iter().map(|&b| b ^ (rng.uniform() < p)).collect()
         };
+        let every = |active: bool| ActiveSet {
+            rows: vec![active; m],
+            lower: vec![active; n],
+            upper: vec![active; n],
+            ordering: None,
+        };
         let guesses = [
-            (
-                "all active",
-                ActiveSet {
-                    rows: vec![true; m],
-                    lower: vec![true; n],
-                    upper: vec![true; n],
-                    ordering: None,
-                },
-            ),
-            (
-                "none active",
-                ActiveSet {
-                    rows: vec![false; m],
-                    lower: vec![false; n],
-                    upper: vec![false; n],
-                    ordering: None,
-                },
-            ),
+            ("all active", every(true)),
+            ("none active", every(false)),
             (
                 "a third flipped",
                 ActiveSet {
