@@ -5,6 +5,7 @@
 mod common;
 
 use armcheck::plan::activeset::{self, ActiveSetError, ActiveSetSolution, DenseQp};
+use armcheck::plan::sparse::SparseRows;
 use nalgebra::{DMatrix, DVector};
 
 /// Agreement with solutions known in closed form (dimensionless, relative to max(1, |value|)).
@@ -17,7 +18,7 @@ const CLARABEL_OBJECTIVE_TOL: f64 = 1e-8;
 const KKT_TOL: f64 = 1e-9;
 
 /// Rows from dense vectors.
-fn rows(dense: &[&[f64]]) -> Vec<Vec<(usize, f64)>> {
+fn rows(dense: &[&[f64]]) -> SparseRows {
     dense
         .iter()
         .map(|r| {
@@ -25,7 +26,7 @@ fn rows(dense: &[&[f64]]) -> Vec<Vec<(usize, f64)>> {
                 .enumerate()
                 .filter(|e| *e.1 != 0.0)
                 .map(|(j, &v)| (j, v))
-                .collect()
+                .collect::<Vec<_>>()
         })
         .collect()
 }
@@ -37,7 +38,7 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
 struct Owned {
     h: DMatrix<f64>,
     g: DVector<f64>,
-    rows: Vec<Vec<(usize, f64)>>,
+    rows: SparseRows,
     b: Vec<f64>,
     equalities: usize,
     lower: Vec<f64>,
@@ -160,7 +161,7 @@ fn lower_bounds_by_hand() {
     let p = Owned {
         h: DMatrix::identity(2, 2) * 2.0,
         g: DVector::from_vec(vec![2.0, -2.0]),
-        rows: vec![],
+        rows: SparseRows::new(),
         b: vec![],
         equalities: 0,
         lower: vec![0.0; 2],
@@ -239,7 +240,7 @@ fn indefinite_and_non_finite_data_are_refused() {
     let mut p = Owned {
         h: DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -1.0]),
         g: DVector::zeros(2),
-        rows: vec![],
+        rows: SparseRows::new(),
         b: vec![],
         equalities: 0,
         lower: vec![f64::NEG_INFINITY; 2],
@@ -345,7 +346,7 @@ fn random_qp(seed: u64) -> Owned {
     Owned {
         h,
         g,
-        rows,
+        rows: rows.into(),
         b,
         equalities,
         lower,
@@ -363,8 +364,16 @@ fn clarabel_objective(p: &Owned) -> Option<f64> {
         }
     }
     let g: Vec<f64> = p.g.iter().copied().collect();
-    common::clarabel_qp::solve(&upper, &g, &p.rows, &p.b, p.equalities, &p.lower, &p.upper)
-        .map(|(_, objective)| objective)
+    common::clarabel_qp::solve(
+        &upper,
+        &g,
+        &p.rows.iter().map(<[_]>::to_vec).collect::<Vec<_>>(),
+        &p.b,
+        p.equalities,
+        &p.lower,
+        &p.upper,
+    )
+    .map(|(_, objective)| objective)
 }
 
 #[test]

@@ -51,7 +51,7 @@ impl Nlp for Problem {
     fn jacobian(&self, x: &[f64], rows: &[usize]) -> sqp::SparseRows {
         let all = (self.jac)(x);
         rows.iter()
-            .map(|&r| all[r].iter().copied().enumerate().collect())
+            .map(|&r| all[r].iter().copied().enumerate().collect::<Vec<_>>())
             .collect()
     }
 }
@@ -864,7 +864,7 @@ impl Nlp for Peak {
     fn jacobian(&self, x: &[f64], rows: &[usize]) -> sqp::SparseRows {
         // The row's own gradient is not needed where its cone stands for it; a finite one.
         rows.iter()
-            .map(|_| (0..self.n).map(|i| (i, 0.0 * x[i])).collect())
+            .map(|_| (0..self.n).map(|i| (i, 0.0 * x[i])).collect::<Vec<_>>())
             .collect()
     }
     fn lagrangian_hessian(&self, _x: &[f64], _m: &[f64]) -> Option<Vec<sqp::HessianBlock>> {

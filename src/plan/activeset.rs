@@ -32,6 +32,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::plan::sparse::SparseRows;
+
 /// A row's normal is treated as in the span of the active normals when the part of it outside
 /// (in the metric of `H`) is below this fraction of its whole (dimensionless).
 const DEPENDENT_REL: f64 = 1e-12;
@@ -65,7 +67,7 @@ pub struct DenseQp<'a> {
     /// `g`.
     pub gradient: &'a DVector<f64>,
     /// The rows `a_i`: the first `equalities` are equalities, the others `a_i'x <= b_i`.
-    pub rows: &'a [Vec<(usize, f64)>],
+    pub rows: &'a SparseRows,
     /// `b`.
     pub rhs: &'a [f64],
     /// How many of the first rows are equalities.

@@ -437,10 +437,11 @@ impl Nlp for BandedProblem<'_> {
     fn jacobian(&self, x: &[f64], rows: &[usize]) -> SparseRows {
         let ne = self.num_equalities();
         let Some(splines) = self.splines(x) else {
-            return vec![vec![(0, f64::NAN)]; rows.len()];
+            return SparseRows::not_finite(rows.len());
         };
         let peak_at = self.timing.peak_fractions(&splines);
-        let mut out: SparseRows = vec![Vec::new(); rows.len()];
+        // Rows have 3 to 9 entries (2R and 3R arms).
+        let mut out = SparseRows::with_empty_rows(rows.len(), 6 * rows.len());
         // Inequality rows by segment: one evaluation per segment and variable serves them all.
         let mut wanted: Vec<Vec<(usize, usize)>> = vec![Vec::new(); self.segments];
         for (slot, &r) in rows.iter().enumerate() {
@@ -448,7 +449,7 @@ impl Nlp for BandedProblem<'_> {
                 let (k, j) = self.equality(r);
                 let vars = self.segment_vars(&[k - 1, k], &[j]);
                 let d = self.first(x, &vars, |val| vec![self.continuity(k, j, val)]);
-                out[slot] = vars.iter().zip(&d).map(|(&v, d)| (v, d[0])).collect();
+                out.set(slot, vars.iter().zip(&d).map(|(&v, d)| (v, d[0])));
             } else {
                 let row = r - ne;
                 wanted[self.timing.rows[row].segment].push((slot, row));
@@ -465,12 +466,13 @@ impl Nlp for BandedProblem<'_> {
                 self.segment_rows(i, &local, &peak_at, val, None)
             });
             for (n, &(slot, _)) in list.iter().enumerate() {
-                out[slot] = vars
-                    .iter()
-                    .zip(&d)
-                    .map(|(&v, d)| (v, d[n]))
-                    .filter(|e| e.1 != 0.0)
-                    .collect();
+                out.set(
+                    slot,
+                    vars.iter()
+                        .zip(&d)
+                        .map(|(&v, d)| (v, d[n]))
+                        .filter(|e| e.1 != 0.0),
+                );
             }
         }
         out

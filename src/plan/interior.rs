@@ -400,7 +400,7 @@ fn run(
         let t0 = std::time::Instant::now();
         let jac = problem.jacobian(&it.x, &all);
         prof[0] += t0.elapsed().as_secs_f64();
-        if !g.iter().all(|v| v.is_finite()) || !jac.iter().flatten().all(|e| e.1.is_finite()) {
+        if !g.iter().all(|v| v.is_finite()) || !jac.all_finite() {
             out.status = SqpStatus::Stalled;
             break;
         }
@@ -1128,7 +1128,7 @@ impl Kkt {
                 }
             })
             .collect();
-        let mut entries = Vec::with_capacity(jac.iter().map(Vec::len).sum());
+        let mut entries = Vec::with_capacity(jac.num_entries());
         let mut row_start = Vec::with_capacity(m + 1);
         row_start.push(0);
         for row in jac {
@@ -1448,7 +1448,8 @@ mod tests {
             vec![(2, 2.0)],
             vec![(3, 0.6), (4, -0.4)],
             vec![(0, 0.3), (4, 1.5)],
-        ];
+        ]
+        .into();
         let it = Iterate {
             x: vec![0.5, 1.0, -0.2, 0.3, 2.0],
             s: vec![1e-6, 0.3, 2.0, 1e-3, 0.05, 1.0],

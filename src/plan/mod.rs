@@ -13,6 +13,7 @@ pub mod planner;
 pub mod qp;
 mod restoration;
 pub mod settings;
+pub mod sparse;
 pub mod spline;
 pub mod splines;
 pub mod sqp;

@@ -162,16 +162,17 @@ impl Nlp for Restoration<'_> {
 
     fn jacobian(&self, x: &[f64], rows: &[usize]) -> SparseRows {
         let (n, ne) = (self.n, self.ne);
-        let mut jac = self.problem.jacobian(&x[..n], rows);
-        for (row, &r) in jac.iter_mut().zip(rows) {
-            if r < ne {
-                row.push((n + r, -1.0));
-                row.push((n + ne + r, 1.0));
+        let jac = self.problem.jacobian(&x[..n], rows);
+        let mut out = SparseRows::with_empty_rows(0, jac.num_entries() + 2 * jac.len());
+        for (row, &r) in jac.iter().zip(rows) {
+            let elastic: &[(usize, f64)] = if r < ne {
+                &[(n + r, -1.0), (n + ne + r, 1.0)]
             } else {
-                row.push((n + ne + r, -1.0));
-            }
+                &[(n + ne + r, -1.0)]
+            };
+            out.push(row.iter().chain(elastic).copied());
         }
-        jac
+        out
     }
 
     /// The constraints' curvature alone (the problem's Lagrangian less its objective's

@@ -40,9 +40,9 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::plan::activeset::{self, ActiveSetError, DenseQp};
 use crate::plan::qp;
+use crate::plan::sparse::SparseRow;
 
-/// A sparse matrix by rows: row `r` is its `(column, value)` entries, columns ascending.
-pub type SparseRows = Vec<Vec<(usize, f64)>>;
+pub use crate::plan::sparse::SparseRows;
 
 /// One term of a sparse symmetric matrix: the dense symmetric `values` over the variables
 /// `vars` (distinct), added at `(vars[a], vars[b])`.
@@ -596,11 +596,14 @@ pub fn solve_warm(
                         .abs(),
                 );
                 if total > 0.0 {
-                    conic_jac[*at] = sparse_sum(
-                        cone.gradients
-                            .iter()
-                            .zip(w)
-                            .map(|(row, &wj)| (row.as_slice(), -wj / total)),
+                    conic_jac.set(
+                        *at,
+                        sparse_sum(
+                            cone.gradients
+                                .iter()
+                                .zip(w)
+                                .map(|(row, &wj)| (row.as_slice(), -wj / total)),
+                        ),
                     );
                 }
             }
@@ -845,7 +848,7 @@ pub fn solve_warm(
             Model::Bfgs(hessian) => {
                 let lambda: Vec<f64> = working.iter().map(|&i| out.multipliers[i]).collect();
                 let s = DVector::from_iterator(n, x_new.iter().zip(&x).map(|(a, b)| a - b));
-                let y = (&g_new + transpose_times(&jac_all[..old], &lambda, n))
+                let y = (&g_new + transpose_times(&jac_all, &lambda, n))
                     - (&g + transpose_times(&jac, &lambda, n));
                 damped_bfgs_update(hessian, &s, &y);
                 if hessian.amax() > HESSIAN_RESET * initial_curvature {
@@ -895,7 +898,7 @@ pub fn solve_warm(
                     extra += 1;
                     extra - 1
                 });
-                jac_all[k].clone()
+                &jac_all[k]
             })
             .collect();
         x = x_new;
@@ -908,7 +911,7 @@ pub fn solve_warm(
 }
 
 /// `Σ_k scale_k row_k` for sparse rows, columns ascending.
-fn sparse_sum<'r>(rows: impl Iterator<Item = (&'r [(usize, f64)], f64)>) -> Vec<(usize, f64)> {
+fn sparse_sum<'r>(rows: impl Iterator<Item = (&'r SparseRow, f64)>) -> Vec<(usize, f64)> {
     let mut sum: std::collections::BTreeMap<usize, f64> = Default::default();
     for (row, scale) in rows {
         for &(col, v) in row {
@@ -920,11 +923,11 @@ fn sparse_sum<'r>(rows: impl Iterator<Item = (&'r [(usize, f64)], f64)>) -> Vec<
 
 /// Whether every entry of a sparse matrix is finite.
 fn sparse_finite(rows: &SparseRows) -> bool {
-    rows.iter().flatten().all(|(_, v)| v.is_finite())
+    rows.all_finite()
 }
 
 /// `J d` for sparse rows `J`.
-fn sparse_times(rows: &[Vec<(usize, f64)>], d: &DVector<f64>) -> DVector<f64> {
+fn sparse_times(rows: &SparseRows, d: &DVector<f64>) -> DVector<f64> {
     DVector::from_iterator(
         rows.len(),
         rows.iter()
@@ -933,18 +936,14 @@ fn sparse_times(rows: &[Vec<(usize, f64)>], d: &DVector<f64>) -> DVector<f64> {
 }
 
 /// `J' λ` for sparse rows `J` of `n` columns.
-fn transpose_times(rows: &[Vec<(usize, f64)>], lambda: &[f64], n: usize) -> DVector<f64> {
+fn transpose_times(rows: &SparseRows, lambda: &[f64], n: usize) -> DVector<f64> {
     let mut out = DVector::zeros(n);
     add_transpose_times(&mut out, rows, lambda);
     out
 }
 
 /// `out += J' λ` for sparse rows `J`, row by row.
-pub(crate) fn add_transpose_times(
-    out: &mut DVector<f64>,
-    rows: &[Vec<(usize, f64)>],
-    lambda: &[f64],
-) {
+pub(crate) fn add_transpose_times(out: &mut DVector<f64>, rows: &SparseRows, lambda: &[f64]) {
     for (r, &l) in rows.iter().zip(lambda) {
         for &(col, v) in r {
             out[col] += v * l;
@@ -1348,7 +1347,7 @@ impl Subproblem<'_> {
             hessian_entries: (0..n)
                 .map(|c| (0..=c).filter(|&r| hessian[(r, c)] != 0.0).count())
                 .sum(),
-            constraint_entries: self.jac.iter().map(Vec::len).sum::<usize>() + bounds,
+            constraint_entries: self.jac.num_entries() + bounds,
         };
         let step = QpStep {
             d: sol.x,

@@ -496,7 +496,7 @@ impl Nlp for TimingProblem<'_> {
         let n = x.len();
         // Not differentiable where there is no trajectory: NaN, which the SQP treats as a
         // failed evaluation.
-        let failed = || vec![vec![(0, f64::NAN)]; rows.len()];
+        let failed = || SparseRows::not_finite(rows.len());
         let mut jac = DMatrix::zeros(rows.len(), n);
         let Some(traj) = self.trajectory(x) else {
             return failed();
@@ -521,15 +521,16 @@ impl Nlp for TimingProblem<'_> {
         }
         // Dense in h (every interval moves every knot acceleration); the subproblem drops the
         // entries at rounding level.
-        jac.row_iter()
-            .map(|row| {
+        let mut out = SparseRows::new();
+        for row in jac.row_iter() {
+            out.push(
                 row.iter()
                     .enumerate()
                     .filter(|e| *e.1 != 0.0)
-                    .map(|(col, &v)| (col, v))
-                    .collect()
-            })
-            .collect()
+                    .map(|(col, &v)| (col, v)),
+            );
+        }
+        out
     }
 }
 
