@@ -36,8 +36,8 @@ use crate::scalar::{Dual, Hyper, Jet, Real};
 /// 1e-14 of a segment).
 const STATIONARY_TOL: f64 = 1e-8;
 
-/// Directions one first-derivative evaluation carries ([`Jet`] width): a segment of a 2R arm
-/// has 5 to 7 variables, of a 3R arm 7 to 9.
+/// Directions one first-derivative evaluation carries ([`Jet`] width) where a segment's
+/// variables are more than 6: a segment of a 2R arm has 5 to 7 variables, of a 3R arm 7 to 9.
 const FIRST_CHUNK: usize = 8;
 
 /// Rows with their multipliers.
@@ -245,20 +245,34 @@ impl<'a> BandedProblem<'a> {
         (e / self.joints + 1, e % self.joints)
     }
 
-    /// First derivatives of `f` (a vector function of the variables through `val`) along each
-    /// of `vars`: `out[a][r]` is `∂f_r/∂vars[a]`.
-    /// [`FIRST_CHUNK`] of them per evaluation.
-    fn first<F>(&self, x: &[f64], vars: &[usize], f: F) -> Vec<Vec<f64>>
-    where
-        F: Fn(&dyn Fn(usize) -> Jet<FIRST_CHUNK>) -> Vec<Jet<FIRST_CHUNK>>,
-    {
+    /// First derivatives of the rows `which` along each of `vars`: `out[a][r]` is
+    /// `∂row_r/∂vars[a]`. By jets of width 6 where the variables fit (a 2R arm's segment has 5
+    /// to 7), else [`FIRST_CHUNK`] of them per evaluation.
+    fn first(&self, x: &[f64], vars: &[usize], which: &Rows) -> Vec<Vec<f64>> {
+        if vars.len() <= 6 {
+            self.first_by::<6>(x, vars, which)
+        } else {
+            self.first_by::<FIRST_CHUNK>(x, vars, which)
+        }
+    }
+
+    /// [`Self::first`] by jets of width `N`.
+    fn first_by<const N: usize>(&self, x: &[f64], vars: &[usize], which: &Rows) -> Vec<Vec<f64>> {
         let mut out = Vec::with_capacity(vars.len());
-        for chunk in vars.chunks(FIRST_CHUNK) {
+        for chunk in vars.chunks(N) {
             let val = |v: usize| {
-                let slot = chunk.iter().position(|&c| c == v).unwrap_or(FIRST_CHUNK);
-                Jet::seeded(x[v], slot)
+                let slot = chunk.iter().position(|&c| c == v).unwrap_or(N);
+                Jet::<N>::seeded(x[v], slot)
             };
-            let values = f(&val);
+            let values = match *which {
+                Rows::Continuity { k, j } => vec![self.continuity(k, j, &val)],
+                Rows::Segment { i, rows, peak_at } => {
+                    self.segment_rows(i, rows, peak_at, &val, None)
+                }
+                Rows::Cone { row } => self
+                    .velocity_coefficients(row, &val)
+                    .map_or_else(Vec::new, |c| c.to_vec()),
+            };
             out.extend((0..chunk.len()).map(|k| values.iter().map(|d| d.d[k]).collect()));
         }
         out
@@ -266,7 +280,8 @@ impl<'a> BandedProblem<'a> {
 
     /// The Hessian of `term` over `vars` and, if `s` is given, the fraction `s` last, with
     /// `∂term/∂s` at that point: by one [`Hyper`] evaluation where the variables fit its width
-    /// (up to 3 joints every block, 4 joints all but a moving row's), else by nested duals, one
+    /// (up to 3 joints every block, 4 joints all but a moving row's; the narrowest of 5, 6 and
+    /// 10 that fits, as a 2R arm's interior segment has 5 variables), else by nested duals, one
     /// evaluation per pair. Both are exact; they differ by rounding.
     fn second(
         &self,
@@ -276,6 +291,7 @@ impl<'a> BandedProblem<'a> {
         term: &Term,
     ) -> (DMatrix<f64>, f64) {
         match vars.len() + usize::from(s.is_some()) {
+            p if p <= 5 => self.second_hyper::<5, 15>(x, vars, s, term),
             p if p <= 6 => self.second_hyper::<6, 21>(x, vars, s, term),
             p if p <= 10 => self.second_hyper::<10, 55>(x, vars, s, term),
             _ => self.second_nested(x, vars, s, term),
@@ -337,6 +353,20 @@ impl<'a> BandedProblem<'a> {
         }
         (hess, slope)
     }
+}
+
+/// Rows whose first derivatives [`BandedProblem::first`] takes.
+enum Rows<'a> {
+    /// The continuity row of knot `k`, joint `j`.
+    Continuity { k: usize, j: usize },
+    /// The inequality rows `rows`, all on segment `i`.
+    Segment {
+        i: usize,
+        rows: &'a [usize],
+        peak_at: &'a [f64],
+    },
+    /// The Bernstein coefficients of velocity row `row`'s cone.
+    Cone { row: usize },
 }
 
 /// A term of the Lagrangian whose Hessian block [`BandedProblem::second`] takes: generic over
@@ -448,7 +478,7 @@ impl Nlp for BandedProblem<'_> {
             if r < ne {
                 let (k, j) = self.equality(r);
                 let vars = self.segment_vars(&[k - 1, k], &[j]);
-                let d = self.first(x, &vars, |val| vec![self.continuity(k, j, val)]);
+                let d = self.first(x, &vars, &Rows::Continuity { k, j });
                 out.set(slot, vars.iter().zip(&d).map(|(&v, d)| (v, d[0])));
             } else {
                 let row = r - ne;
@@ -462,9 +492,12 @@ impl Nlp for BandedProblem<'_> {
             }
             let local: Vec<usize> = list.iter().map(|&(_, row)| row).collect();
             let vars = self.segment_vars(&[i], &all_joints);
-            let d = self.first(x, &vars, |val| {
-                self.segment_rows(i, &local, &peak_at, val, None)
-            });
+            let which = Rows::Segment {
+                i,
+                rows: &local,
+                peak_at: &peak_at,
+            };
+            let d = self.first(x, &vars, &which);
             for (n, &(slot, _)) in list.iter().enumerate() {
                 out.set(
                     slot,
@@ -658,11 +691,7 @@ impl Nlp for ConicVelocity<'_, '_> {
         let r = row.checked_sub(self.0.num_equalities())?;
         let values = self.0.velocity_coefficients(r, &|v: usize| x[v])?;
         let vars = self.0.cone_vars(r);
-        let d = self.0.first(x, &vars, |val| {
-            self.0
-                .velocity_coefficients(r, val)
-                .map_or_else(Vec::new, |c| c.to_vec())
-        });
+        let d = self.0.first(x, &vars, &Rows::Cone { row: r });
         let gradients = std::array::from_fn(|j| {
             vars.iter()
                 .zip(&d)
