@@ -31,6 +31,25 @@ fn intervals_and_points() -> impl Strategy<Value = (Vec<f64>, Vec<f64>)> {
     })
 }
 
+/// The spline through `p` at intervals `h`, and again with one interval (picked by `seeded`) a
+/// dual number; the shortest interval, and the scale of the states' rounding (rad/s³ at most).
+fn plain_and_dual(
+    h: &[f64],
+    p: &[f64],
+    seeded: usize,
+) -> (JointSpline<f64>, JointSpline<Dual>, f64, f64) {
+    let sp = JointSpline::new(p, h).unwrap();
+    let hmin = h.iter().fold(f64::INFINITY, |m, v| m.min(*v));
+    let scale = p.iter().fold(1.0f64, |m, v| m.max(v.abs())) / hmin.powi(3);
+    let k = seeded % h.len();
+    let hd: Vec<Dual> = h
+        .iter()
+        .enumerate()
+        .map(|(j, &v)| Dual::new(v, if j == k { 1.0 } else { 0.0 }))
+        .collect();
+    (sp, JointSpline::new(p, &hd).unwrap(), hmin, scale)
+}
+
 proptest! {
     #[test]
     fn boundary_conditions_and_interpolation((h, p) in intervals_and_points()) {
@@ -65,12 +84,7 @@ proptest! {
         // `velocity_at` (the timing rows' regrouped formula) against the state's velocity and
         // against a central difference of the position in time; and, with the intervals as
         // dual numbers, its derivative with respect to one interval against the state's.
-        let sp = JointSpline::new(&p, &h).unwrap();
-        let hmin = h.iter().fold(f64::INFINITY, |m, v| m.min(*v));
-        let scale = p.iter().fold(1.0f64, |m, v| m.max(v.abs())) / hmin.powi(3);
-        let k = seeded % h.len();
-        let hd: Vec<Dual> = h.iter().enumerate().map(|(j, &v)| Dual::new(v, if j == k { 1.0 } else { 0.0 })).collect();
-        let spd = JointSpline::new(&p, &hd).unwrap();
+        let (sp, spd, hmin, scale) = plain_and_dual(&h, &p, seeded);
         for i in 0..sp.num_segments() {
             let v = sp.velocity_at(i, s);
             prop_assert!((v - sp.state(i, s).v).abs() <= IDENTITY_REL_TOL * scale);
@@ -80,6 +94,28 @@ proptest! {
             let (vd, sd) = (spd.velocity_at(i, s), spd.state(i, Dual::new(s, 0.0)).v);
             prop_assert!((vd.v - sd.v).abs() <= IDENTITY_REL_TOL * scale);
             prop_assert!((vd.d - sd.d).abs() <= IDENTITY_REL_TOL * scale / hmin, "segment {i}: {:?} vs {:?}", vd, sd);
+        }
+    }
+
+    #[test]
+    fn the_state_at_a_fixed_fraction_is_the_state(
+        (h, p) in intervals_and_points(),
+        s in 0.0f64..=1.0,
+        seeded in 0usize..10,
+    ) {
+        // `fixed_state` (the torque samples' regrouped formulas) against the generic state, in
+        // plain numbers and with one interval as a dual number (its derivative too).
+        let (sp, spd, hmin, scale) = plain_and_dual(&h, &p, seeded);
+        for i in 0..sp.num_segments() {
+            let (f, g) = (sp.fixed_state(i, s), sp.state(i, s));
+            for (a, b) in [(f.q, g.q), (f.v, g.v), (f.a, g.a), (f.j, g.j)] {
+                prop_assert!((a - b).abs() <= IDENTITY_REL_TOL * scale, "segment {i}: {a} vs {b}");
+            }
+            let (f, g) = (spd.fixed_state(i, s), spd.state(i, Dual::new(s, 0.0)));
+            for (a, b) in [(f.q, g.q), (f.v, g.v), (f.a, g.a), (f.j, g.j)] {
+                prop_assert!((a.v - b.v).abs() <= IDENTITY_REL_TOL * scale);
+                prop_assert!((a.d - b.d).abs() <= IDENTITY_REL_TOL * scale / hmin, "segment {i}: {a:?} vs {b:?}");
+            }
         }
     }
 

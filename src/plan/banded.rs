@@ -53,6 +53,8 @@ pub struct BandedProblem<'a> {
     velocity_scale: Vec<f64>,
     /// The inequality rows of each segment (indices into the timing problem's rows).
     by_segment: Vec<Vec<usize>>,
+    /// The variables each segment depends on, all joints ([`Self::segment_vars`]).
+    vars_of_segment: Vec<Vec<usize>>,
     /// Step floors: `h_min` for intervals, none (infinite) for accelerations.
     floors: Vec<f64>,
 }
@@ -94,14 +96,19 @@ impl<'a> BandedProblem<'a> {
         for (r, row) in timing.rows.iter().enumerate() {
             by_segment[row.segment].push(r);
         }
-        let banded = Self {
+        let mut banded = Self {
             timing,
             joints,
             segments,
             velocity_scale,
             by_segment,
+            vars_of_segment: Vec::new(),
             floors,
         };
+        let all_joints: Vec<usize> = (0..joints).collect();
+        banded.vars_of_segment = (0..segments)
+            .map(|i| banded.segment_vars(&[i], &all_joints))
+            .collect();
         Some((banded, x))
     }
 
@@ -245,10 +252,10 @@ impl<'a> BandedProblem<'a> {
         (e / self.joints + 1, e % self.joints)
     }
 
-    /// First derivatives of the rows `which` along each of `vars`: `out[a][r]` is
-    /// `∂row_r/∂vars[a]`. By jets of width 6 where the variables fit (a 2R arm's segment has 5
-    /// to 7), else [`FIRST_CHUNK`] of them per evaluation.
-    fn first(&self, x: &[f64], vars: &[usize], which: &Rows) -> Vec<Vec<f64>> {
+    /// First derivatives of the rows `which` along each of `vars`, flat: `out[a * rows + r]`
+    /// is `∂row_r/∂vars[a]`, with the number of rows. By jets of width 6 where the variables
+    /// fit (a 2R arm's segment has 5 to 7), else [`FIRST_CHUNK`] of them per evaluation.
+    fn first(&self, x: &[f64], vars: &[usize], which: &Rows) -> (Vec<f64>, usize) {
         if vars.len() <= 6 {
             self.first_by::<6>(x, vars, which)
         } else {
@@ -257,8 +264,14 @@ impl<'a> BandedProblem<'a> {
     }
 
     /// [`Self::first`] by jets of width `N`.
-    fn first_by<const N: usize>(&self, x: &[f64], vars: &[usize], which: &Rows) -> Vec<Vec<f64>> {
-        let mut out = Vec::with_capacity(vars.len());
+    fn first_by<const N: usize>(
+        &self,
+        x: &[f64],
+        vars: &[usize],
+        which: &Rows,
+    ) -> (Vec<f64>, usize) {
+        let mut out = Vec::new();
+        let mut rows = 0;
         for chunk in vars.chunks(N) {
             let val = |v: usize| {
                 let slot = chunk.iter().position(|&c| c == v).unwrap_or(N);
@@ -273,9 +286,11 @@ impl<'a> BandedProblem<'a> {
                     .velocity_coefficients(row, &val)
                     .map_or_else(Vec::new, |c| c.to_vec()),
             };
-            out.extend((0..chunk.len()).map(|k| values.iter().map(|d| d.d[k]).collect()));
+            rows = values.len();
+            out.reserve(vars.len() * rows);
+            out.extend((0..chunk.len()).flat_map(|k| values.iter().map(move |d| d.d[k])));
         }
-        out
+        (out, rows)
     }
 
     /// The Hessian of `term` over `vars` and, if `s` is given, the fraction `s` last, with
@@ -472,38 +487,50 @@ impl Nlp for BandedProblem<'_> {
         let peak_at = self.timing.peak_fractions(&splines);
         // Rows have 3 to 9 entries (2R and 3R arms).
         let mut out = SparseRows::with_empty_rows(rows.len(), 6 * rows.len());
-        // Inequality rows by segment: one evaluation per segment and variable serves them all.
-        let mut wanted: Vec<Vec<(usize, usize)>> = vec![Vec::new(); self.segments];
+        // Inequality rows by segment (a counting sort: `start[i]..start[i + 1]` of `slots` and
+        // `local` are segment i's), so that one evaluation per segment serves them all.
+        let segment_of = |r: usize| self.timing.rows[r - ne].segment;
+        let mut start = vec![0_usize; self.segments + 1];
+        for &r in rows.iter().filter(|&&r| r >= ne) {
+            start[segment_of(r) + 1] += 1;
+        }
+        for i in 0..self.segments {
+            start[i + 1] += start[i];
+        }
+        let mut next = start.clone();
+        let mut slots = vec![0; start[self.segments]];
+        let mut local = vec![0; start[self.segments]];
         for (slot, &r) in rows.iter().enumerate() {
             if r < ne {
                 let (k, j) = self.equality(r);
                 let vars = self.segment_vars(&[k - 1, k], &[j]);
-                let d = self.first(x, &vars, &Rows::Continuity { k, j });
-                out.set(slot, vars.iter().zip(&d).map(|(&v, d)| (v, d[0])));
+                let (d, _) = self.first(x, &vars, &Rows::Continuity { k, j });
+                out.set(slot, vars.iter().zip(&d).map(|(&v, &d)| (v, d)));
             } else {
-                let row = r - ne;
-                wanted[self.timing.rows[row].segment].push((slot, row));
+                let at = &mut next[segment_of(r)];
+                slots[*at] = slot;
+                local[*at] = r - ne;
+                *at += 1;
             }
         }
-        let all_joints: Vec<usize> = (0..self.joints).collect();
-        for (i, list) in wanted.iter().enumerate() {
-            if list.is_empty() {
+        for i in 0..self.segments {
+            let (a, b) = (start[i], start[i + 1]);
+            if a == b {
                 continue;
             }
-            let local: Vec<usize> = list.iter().map(|&(_, row)| row).collect();
-            let vars = self.segment_vars(&[i], &all_joints);
+            let vars = &self.vars_of_segment[i];
             let which = Rows::Segment {
                 i,
-                rows: &local,
+                rows: &local[a..b],
                 peak_at: &peak_at,
             };
-            let d = self.first(x, &vars, &which);
-            for (n, &(slot, _)) in list.iter().enumerate() {
+            let (d, count) = self.first(x, vars, &which);
+            for (n, &slot) in slots[a..b].iter().enumerate() {
                 out.set(
                     slot,
                     vars.iter()
-                        .zip(&d)
-                        .map(|(&v, d)| (v, d[n]))
+                        .enumerate()
+                        .map(|(k, &v)| (v, d[k * count + n]))
                         .filter(|e| e.1 != 0.0),
                 );
             }
@@ -527,7 +554,6 @@ impl Nlp for BandedProblem<'_> {
             blocks.push(HessianBlock { vars, values });
         }
         let peak_at = self.timing.peak_fractions(&splines);
-        let all_joints: Vec<usize> = (0..self.joints).collect();
         for (i, rows) in self.by_segment.iter().enumerate() {
             let active: Vec<(usize, f64)> = rows
                 .iter()
@@ -537,7 +563,7 @@ impl Nlp for BandedProblem<'_> {
             if active.is_empty() {
                 continue;
             }
-            let vars = self.segment_vars(&[i], &all_joints);
+            let vars = &self.vars_of_segment[i];
             // Rows at fixed places in one pass; a row that follows a moving point with its
             // fraction as one more variable, eliminated: at a stationary fraction s*(x) the
             // row's curvature is f_xx - f_xs f_sx / f_ss (implicit function theorem).
@@ -554,7 +580,7 @@ impl Nlp for BandedProblem<'_> {
                     weights: &weights,
                     peak_at: &peak_at,
                 };
-                let (values, _) = self.second(x, &vars, None, &term);
+                let (values, _) = self.second(x, vars, None, &term);
                 blocks.push(HessianBlock {
                     vars: vars.clone(),
                     values,
@@ -568,7 +594,7 @@ impl Nlp for BandedProblem<'_> {
                     lambda,
                     peak_at: &peak_at,
                 };
-                let (full, slope) = self.second(x, &vars, s, &term);
+                let (full, slope) = self.second(x, vars, s, &term);
                 let p = vars.len();
                 let fss = full[(p, p)];
                 let stationary = s.is_some_and(|s| s > 0.0 && s < 1.0)
@@ -691,11 +717,11 @@ impl Nlp for ConicVelocity<'_, '_> {
         let r = row.checked_sub(self.0.num_equalities())?;
         let values = self.0.velocity_coefficients(r, &|v: usize| x[v])?;
         let vars = self.0.cone_vars(r);
-        let d = self.0.first(x, &vars, &Rows::Cone { row: r });
+        let (d, count) = self.0.first(x, &vars, &Rows::Cone { row: r });
         let gradients = std::array::from_fn(|j| {
             vars.iter()
-                .zip(&d)
-                .map(|(&v, d)| (v, d[j]))
+                .enumerate()
+                .map(|(a, &v)| (v, d.get(a * count + j).copied().unwrap_or(f64::NAN)))
                 .filter(|e| e.1 != 0.0)
                 .collect()
         });

@@ -256,6 +256,31 @@ impl<T: Real> JointSpline<T> {
         )
     }
 
+    /// State on segment `i` at the fixed fraction `s` ([`Self::state`], from the same formulas
+    /// regrouped so that the fraction's polynomials are plain numbers, as in
+    /// [`Self::velocity_at`]): the timing problem's torque samples. In a derivative type the
+    /// generic state costs 14 full products and the regrouped one 4.
+    pub fn fixed_state(&self, i: usize, s: f64) -> JointState<T> {
+        let r = 1.0 - s;
+        let (h, mi, mj, qi, qj) = (
+            self.h[i],
+            self.m[i],
+            self.m[i + 1],
+            self.q[i],
+            self.q[i + 1],
+        );
+        // Q = h² (M_i (r³ - r) + M_j (s³ - s)) / 6 + q_i r + q_j s.
+        let q = h * h * (mi.scale((r * r * r - r) / 6.0) + mj.scale((s * s * s - s) / 6.0))
+            + qi.scale(r)
+            + qj.scale(s);
+        JointState {
+            q,
+            v: self.velocity_at(i, s),
+            a: mi.scale(r) + mj.scale(s),
+            j: (mj - mi) / h,
+        }
+    }
+
     /// Velocity on segment `i` at the fixed fraction `s` (the `v` of [`Self::state`], from
     /// the same formula regrouped so that the fraction's polynomials are plain numbers): the
     /// timing problem's velocity rows, most of its rows, need nothing else, and in a

@@ -72,6 +72,12 @@ impl<T: Real> Splines<T> {
     pub fn state(&self, i: usize, s: T) -> ArmState<T> {
         gather(self.joints.iter().map(|spline| spline.state(i, s)))
     }
+
+    /// State of every joint on segment `i` at the fixed fraction `s`
+    /// ([`JointSpline::fixed_state`]).
+    pub fn fixed_state(&self, i: usize, s: f64) -> ArmState<T> {
+        gather(self.joints.iter().map(|spline| spline.fixed_state(i, s)))
+    }
 }
 
 impl Splines<f64> {

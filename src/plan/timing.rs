@@ -426,11 +426,11 @@ impl<'a> TimingProblem<'a> {
                         spline.state(i, s).v
                     }
                     RowKind::KnotAcceleration => spline.knot_accelerations()[i],
-                    RowKind::Jerk => spline.state(i, T::cst(0.0)).j,
+                    RowKind::Jerk => spline.fixed_state(i, 0.0).j,
                     RowKind::Torque { sample } => {
                         if sample != tau_sample {
                             let sm = self.samples[sample];
-                            let st = traj.state(i, T::cst(sm.s));
+                            let st = traj.fixed_state(i, sm.s);
                             arm.inverse_dynamics(&st.q, &st.qd, &st.qdd, &mut tau);
                             tau_sample = sample;
                         }
