@@ -485,8 +485,6 @@ impl Nlp for BandedProblem<'_> {
             return SparseRows::not_finite(rows.len());
         };
         let peak_at = self.timing.peak_fractions(&splines);
-        // Rows have 3 to 9 entries (2R and 3R arms).
-        let mut out = SparseRows::with_empty_rows(rows.len(), 6 * rows.len());
         // Inequality rows by segment (a counting sort: `start[i]..start[i + 1]` of `slots` and
         // `local` are segment i's), so that one evaluation per segment serves them all.
         let segment_of = |r: usize| self.timing.rows[r - ne].segment;
@@ -497,6 +495,13 @@ impl Nlp for BandedProblem<'_> {
         for i in 0..self.segments {
             start[i + 1] += start[i];
         }
+        // Room for every row's entries: at most its segment's variables (a continuity row's
+        // at most 7).
+        let room = (0..self.segments)
+            .map(|i| (start[i + 1] - start[i]) * self.vars_of_segment[i].len())
+            .sum::<usize>()
+            + 7 * (rows.len() - start[self.segments]);
+        let mut out = SparseRows::with_empty_rows(rows.len(), room);
         let mut next = start.clone();
         let mut slots = vec![0; start[self.segments]];
         let mut local = vec![0; start[self.segments]];
