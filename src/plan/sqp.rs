@@ -419,7 +419,7 @@ pub fn solve_warm(
     let evaluable = f.is_finite()
         && g.iter().all(|v| v.is_finite())
         && c.iter().all(|v| v.is_finite())
-        && sparse_finite(&jac);
+        && jac.all_finite();
 
     let g_scale = g.amax().max(1.0);
     let x_scale = x.iter().fold(settings.step_floor, |m, v| m.max(v.abs()));
@@ -838,7 +838,7 @@ pub fn solve_warm(
         let mut rows = working.clone();
         rows.extend(working_new.iter().filter(|i| !position.contains_key(i)));
         let jac_all = problem.jacobian(&x_new, &rows);
-        if !sparse_finite(&jac_all) || !g_new.iter().all(|v| v.is_finite()) {
+        if !jac_all.all_finite() || !g_new.iter().all(|v| v.is_finite()) {
             // Accepted, but not differentiable there: stop at the last good point.
             out.status = SqpStatus::Stalled;
             out.iterations = iteration + 1;
@@ -848,6 +848,7 @@ pub fn solve_warm(
             Model::Bfgs(hessian) => {
                 let lambda: Vec<f64> = working.iter().map(|&i| out.multipliers[i]).collect();
                 let s = DVector::from_iterator(n, x_new.iter().zip(&x).map(|(a, b)| a - b));
+                // `jac_all`'s first `old` rows are the working set's (`lambda` has `old`).
                 let y = (&g_new + transpose_times(&jac_all, &lambda, n))
                     - (&g + transpose_times(&jac, &lambda, n));
                 damped_bfgs_update(hessian, &s, &y);
@@ -919,11 +920,6 @@ fn sparse_sum<'r>(rows: impl Iterator<Item = (&'r SparseRow, f64)>) -> Vec<(usiz
         }
     }
     sum.into_iter().collect()
-}
-
-/// Whether every entry of a sparse matrix is finite.
-fn sparse_finite(rows: &SparseRows) -> bool {
-    rows.all_finite()
 }
 
 /// `J d` for sparse rows `J`.
@@ -1400,7 +1396,7 @@ impl Subproblem<'_> {
         };
         if !(model_finite
             && g.iter().all(finite)
-            && sparse_finite(jac)
+            && jac.all_finite()
             && rhs.iter().all(finite)
             && !bounds.lower.iter().chain(&bounds.upper).any(|v| v.is_nan()))
         {
