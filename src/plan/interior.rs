@@ -1088,10 +1088,8 @@ struct Kkt {
     /// full system, which iterative refinement is against.
     hessian: Vec<(usize, usize, f64)>,
     sigma: Vec<f64>,
-    /// Every row's Jacobian entries (row `r` at `row_start[r]..row_start[r + 1]`, equalities
-    /// first).
-    entries: Vec<(usize, f64)>,
-    row_start: Vec<usize>,
+    /// The Jacobian's rows, equalities first.
+    jac: SparseRows,
     /// Each inequality's `D_i = y_i / s_i` and `s_i / y_i` (the negated diagonal of its row).
     weights: Vec<f64>,
     ratios: Vec<f64>,
@@ -1128,14 +1126,7 @@ impl Kkt {
                 }
             })
             .collect();
-        let mut entries = Vec::with_capacity(jac.num_entries());
-        let mut row_start = Vec::with_capacity(m + 1);
-        row_start.push(0);
-        for row in jac {
-            entries.extend_from_slice(row);
-            row_start.push(entries.len());
-        }
-        let constraint_entries = entries.len();
+        let constraint_entries = jac.num_entries();
         let mut triplets = hessian.clone();
         triplets.extend(sigma.iter().enumerate().map(|(j, &v)| (j, j, v)));
         for (r, row) in jac.iter().enumerate().take(ne) {
@@ -1188,8 +1179,7 @@ impl Kkt {
         Self {
             hessian,
             sigma,
-            entries,
-            row_start,
+            jac: jac.clone(),
             weights,
             ratios,
             triplets,
@@ -1364,10 +1354,7 @@ impl Kkt {
 
     /// The rows of the Jacobian, each with its index.
     fn rows(&self) -> impl Iterator<Item = (usize, &[(usize, f64)])> {
-        self.row_start
-            .windows(2)
-            .map(|w| &self.entries[w[0]..w[1]])
-            .enumerate()
+        self.jac.iter().enumerate()
     }
 
     /// `rhs - K sol` for the full system `K` (with `δ_w`, without `δ_c`).
