@@ -463,7 +463,9 @@ fn run(
             }
         }
         let t0 = std::time::Instant::now();
-        let mut system = Kkt::assemble(hessian, &jac, &it, &lower, ne);
+        // The restoration problem's relaxations are eliminated (see [`Eliminated`]).
+        let eliminate = matches!(phase, Phase::Restore(_));
+        let mut system = Kkt::assemble(hessian, &jac, &it, &lower, ne, eliminate);
         prof[2] += t0.elapsed().as_secs_f64();
         let t0 = std::time::Instant::now();
         out.largest_qp = out.largest_qp.max(QpSize {
@@ -472,7 +474,7 @@ fn run(
             hessian_entries: system.hessian_entries,
             constraint_entries: system.constraint_entries,
         });
-        let Some(delta_w) = system.factor(n, delta_w_last, mu, ordering) else {
+        let Some(delta_w) = system.factor(delta_w_last, mu, ordering) else {
             out.status = SqpStatus::Stalled;
             break;
         };
@@ -610,20 +612,21 @@ fn run(
                 max_iterations: settings.max_iterations - out.iterations,
                 ..settings.clone()
             };
-            let (point, spent) =
-                match restore(problem, &it, &here, mu, &filter, theta_max, &lower, &budget) {
-                    Ok(restored) => restored,
-                    Err(status) => {
-                        if settings.trace {
-                            eprintln!("ipm {iteration}: restoration failed ({status:?})");
-                        }
-                        out.status = match status {
-                            SqpStatus::TimeLimit => SqpStatus::TimeLimit,
-                            _ => SqpStatus::Stalled,
-                        };
-                        break;
+            let (point, spent) = match restore(
+                problem, &it, &here, mu, &filter, theta_max, &lower, &budget, ordering,
+            ) {
+                Ok(restored) => restored,
+                Err(status) => {
+                    if settings.trace {
+                        eprintln!("ipm {iteration}: restoration failed ({status:?})");
                     }
-                };
+                    out.status = match status {
+                        SqpStatus::TimeLimit => SqpStatus::TimeLimit,
+                        _ => SqpStatus::Stalled,
+                    };
+                    break;
+                }
+            };
             restoration_iterations += spent;
             it = point;
             here = evaluate(problem, &it.x, &it.s, mu, &lower, ne);
@@ -714,6 +717,7 @@ fn restore(
     theta_max: f64,
     lower: &[f64],
     settings: &InteriorSettings,
+    ordering: &mut Option<Ordering>,
 ) -> Result<(Iterate, usize), SqpStatus> {
     let n = it.x.len();
     let ne = problem.num_equalities();
@@ -751,7 +755,7 @@ fn restore(
         None,
         &inner,
         Phase::Restore(&exit),
-        &mut None,
+        ordering,
     );
     if settings.trace {
         eprintln!(
@@ -1098,26 +1102,90 @@ struct Kkt {
     matrix: CscMatrix<f64>,
     /// Position in `matrix`'s values of each diagonal entry.
     diagonal: Vec<usize>,
+    /// The variables of the system (the problem's less those eliminated).
     n: usize,
     ne: usize,
+    /// Each equality's diagonal in the full system: zero, or minus the `a² / Σ_j` of its
+    /// eliminated variables.
+    equality_diagonal: Vec<f64>,
+    /// The problem's variables, and the ones eliminated (see [`Eliminated`]); `kept[j]` is
+    /// variable `j`'s unknown in the system, `usize::MAX` where eliminated.
+    full_n: usize,
+    eliminated: Vec<Eliminated>,
+    kept: Vec<usize>,
     delta_w: f64,
     delta_c: f64,
     hessian_entries: usize,
     constraint_entries: usize,
 }
 
+/// A variable eliminated from the full system before it is condensed: one bounded below, with
+/// no curvature, in exactly one row (the restoration problem's relaxations, one per row, which
+/// would otherwise make its system 49 029 unknowns against the problem's 5 001 at 2R 1000
+/// points, with a pattern of its own to order). Its equation `Σ_j dx_j + a dy_k = r_j` gives
+/// `dx_j = (r_j - a dy_k) / Σ_j`, and its row `k` loses the column and has `a² / Σ_j` more
+/// on its (negated) diagonal and `a r_j / Σ_j` less on its right-hand side: the system left
+/// is the problem's own pattern. Its pivot `Σ_j > 0` is not counted in the inertia, and it
+/// takes no `δ_w` (it needs none).
+#[derive(Clone, Copy)]
+struct Eliminated {
+    var: usize,
+    row: usize,
+    a: f64,
+    sigma: f64,
+}
+
+/// The variables [`Kkt`] may eliminate (see [`Eliminated`]): bounded below with `Σ_j > 0`, no
+/// Hessian entry (`hessian`'s triplets), one entry in the Jacobian, and `a² / Σ_j` finite.
+fn singletons(hessian: &[(usize, usize, f64)], jac: &SparseRows, sigma: &[f64]) -> Vec<Eliminated> {
+    let n = sigma.len();
+    // Per variable: the entries seen (capped at 2), the last one's row and coefficient.
+    let mut count = vec![0u8; n];
+    let mut last = vec![(0usize, 0.0f64); n];
+    for &(a, b, _) in hessian {
+        count[a] = 2;
+        count[b] = 2;
+    }
+    for (r, row) in jac.iter().enumerate() {
+        for &(col, v) in row {
+            if count[col] < 2 {
+                count[col] += 1;
+                last[col] = (r, v);
+            }
+        }
+    }
+    (0..n)
+        .filter(|&j| count[j] == 1)
+        .filter_map(|j| {
+            let (row, a) = last[j];
+            let sigma = sigma[j];
+            (sigma > 0.0 && sigma.is_finite() && (a * a / sigma).is_finite() && a != 0.0).then_some(
+                Eliminated {
+                    var: j,
+                    row,
+                    a,
+                    sigma,
+                },
+            )
+        })
+        .collect()
+}
+
 impl Kkt {
+    /// The system at `it`, with the variables [`singletons`] finds eliminated where
+    /// `eliminate` (see [`Eliminated`]).
     fn assemble(
         hessian: Vec<(usize, usize, f64)>,
         jac: &SparseRows,
         it: &Iterate,
         lower: &[f64],
         ne: usize,
+        eliminate: bool,
     ) -> Self {
-        let n = it.x.len();
+        let full_n = it.x.len();
         let m = jac.len();
         let ne = ne.min(m);
-        let sigma: Vec<f64> = (0..n)
+        let full_sigma: Vec<f64> = (0..full_n)
             .map(|j| {
                 if lower[j].is_finite() {
                     it.z[j] / (it.x[j] - lower[j])
@@ -1127,11 +1195,56 @@ impl Kkt {
             })
             .collect();
         let constraint_entries = jac.num_entries();
+        let hessian_entries = {
+            let mut h: Vec<(usize, usize)> = hessian.iter().map(|&(r, c, _)| (r, c)).collect();
+            h.sort_unstable();
+            h.dedup();
+            h.len()
+        };
+        let eliminated = if eliminate {
+            singletons(&hessian, jac, &full_sigma)
+        } else {
+            Vec::new()
+        };
+        // Each row's diagonal from its eliminated variables, and the system's unknowns.
+        let mut extra = vec![0.0; m];
+        let mut kept: Vec<usize> = (0..full_n).collect();
+        for e in &eliminated {
+            extra[e.row] += e.a * e.a / e.sigma;
+            kept[e.var] = usize::MAX;
+        }
+        let mut n = 0;
+        for k in kept.iter_mut().filter(|k| **k != usize::MAX) {
+            *k = n;
+            n += 1;
+        }
+        let (hessian, sigma, jac) = if eliminated.is_empty() {
+            (hessian, full_sigma, jac.clone())
+        } else {
+            let hessian = hessian
+                .into_iter()
+                .map(|(a, b, v)| (kept[a], kept[b], v))
+                .collect();
+            let sigma = (0..full_n)
+                .filter(|&j| kept[j] != usize::MAX)
+                .map(|j| full_sigma[j])
+                .collect();
+            let mut rows = SparseRows::with_empty_rows(0, constraint_entries);
+            for row in jac {
+                rows.push(
+                    row.iter()
+                        .filter(|e| kept[e.0] != usize::MAX)
+                        .map(|&(col, v)| (kept[col], v)),
+                );
+            }
+            (hessian, sigma, rows)
+        };
+        let equality_diagonal: Vec<f64> = extra[..ne].iter().map(|e| -e).collect();
         let mut triplets = hessian.clone();
         triplets.extend(sigma.iter().enumerate().map(|(j, &v)| (j, j, v)));
         for (r, row) in jac.iter().enumerate().take(ne) {
             triplets.extend(row.iter().map(|&(col, v)| (col, n + r, v)));
-            triplets.push((n + r, n + r, 0.0));
+            triplets.push((n + r, n + r, equality_diagonal[r]));
         }
         // Consecutive rows on the same variables (a segment's rows of one kind) share one
         // dense block of J' D J, written out once.
@@ -1150,9 +1263,14 @@ impl Kkt {
         };
         for (r, row) in jac.iter().enumerate().skip(ne) {
             let (s, y) = (it.s[r - ne], it.y[r]);
-            let d = y / s;
+            let (d, ratio) = if extra[r] == 0.0 {
+                (y / s, s / y)
+            } else {
+                let ratio = s / y + extra[r];
+                (1.0 / ratio, ratio)
+            };
             weights.push(d);
-            ratios.push(s / y);
+            ratios.push(ratio);
             let same = row.len() == group.len() && row.iter().zip(group).all(|(a, b)| a.0 == b.0);
             if !same {
                 flush(group, &block, &mut triplets);
@@ -1169,17 +1287,11 @@ impl Kkt {
             }
         }
         flush(group, &block, &mut triplets);
-        let hessian_entries = {
-            let mut h: Vec<(usize, usize)> = hessian.iter().map(|&(r, c, _)| (r, c)).collect();
-            h.sort_unstable();
-            h.dedup();
-            h.len()
-        };
         let dim = n + ne;
         Self {
             hessian,
             sigma,
-            jac: jac.clone(),
+            jac,
             weights,
             ratios,
             triplets,
@@ -1188,6 +1300,10 @@ impl Kkt {
             diagonal: Vec::new(),
             n,
             ne,
+            equality_diagonal,
+            full_n,
+            eliminated,
+            kept,
             delta_w: 0.0,
             delta_c: DUAL_REGULARISATION,
             hessian_entries,
@@ -1196,14 +1312,15 @@ impl Kkt {
     }
 
     /// Factors with the smallest `δ_w` (IPOPT's rule, from the last one `delta_w_last`) that
-    /// gives exactly `n` positive pivots; `None` if none up to [`DELTA_W_MAX`] does.
+    /// gives exactly one positive pivot per variable of the system; `None` if none up to
+    /// [`DELTA_W_MAX`] does.
     fn factor(
         &mut self,
-        n: usize,
         delta_w_last: f64,
         mu: f64,
         ordering: &mut Option<Ordering>,
     ) -> Option<f64> {
+        let n = self.n;
         if !self.weights.iter().all(|d| d.is_finite()) {
             return None;
         }
@@ -1336,6 +1453,36 @@ impl Kkt {
     /// Solves the full system (with `δ_w`, without `δ_c`) for `rhs`, refining iteratively, by
     /// the factorisation [`Self::factor`] left in `ordering`.
     fn solve(&self, rhs: &[f64], ordering: &mut Option<Ordering>) -> Option<Vec<f64>> {
+        if self.eliminated.is_empty() {
+            return self.reduced_solve(rhs, ordering);
+        }
+        // The right-hand side without the eliminated variables' equations, which then give
+        // their unknowns from the rows' (see [`Eliminated`]).
+        let full_n = self.full_n;
+        let mut reduced: Vec<f64> = (0..full_n)
+            .filter(|&j| self.kept[j] != usize::MAX)
+            .map(|j| rhs[j])
+            .collect();
+        reduced.extend_from_slice(&rhs[full_n..]);
+        for e in &self.eliminated {
+            reduced[self.n + e.row] -= e.a * rhs[e.var] / e.sigma;
+        }
+        let sol = self.reduced_solve(&reduced, ordering)?;
+        let mut full = vec![0.0; rhs.len()];
+        for j in 0..full_n {
+            if self.kept[j] != usize::MAX {
+                full[j] = sol[self.kept[j]];
+            }
+        }
+        full[full_n..].copy_from_slice(&sol[self.n..]);
+        for e in &self.eliminated {
+            full[e.var] = (rhs[e.var] - e.a * sol[self.n + e.row]) / e.sigma;
+        }
+        full.iter().all(|v| v.is_finite()).then_some(full)
+    }
+
+    /// [`Self::solve`] of the system without the eliminated variables.
+    fn reduced_solve(&self, rhs: &[f64], ordering: &mut Option<Ordering>) -> Option<Vec<f64>> {
         let factor = ordering.as_mut()?.factor.as_mut()?;
         let mut sol = self.condensed_solve(rhs, factor);
         let scale = rhs.iter().fold(1.0_f64, |a, v| a.max(v.abs()));
@@ -1378,7 +1525,7 @@ impl Kkt {
                 r[col] -= v * y;
             }
             let diagonal = if k < self.ne {
-                0.0
+                self.equality_diagonal[k] * y
             } else {
                 -self.ratios[k - self.ne] * y
             };
@@ -1419,14 +1566,14 @@ mod tests {
     const BACKWARD_TOL: f64 = 1e-14;
     const FORWARD_TOL: f64 = 1e-8;
 
-    #[test]
-    fn the_condensed_system_solves_the_full_one_and_has_its_inertia() {
-        // Five variables (two bounded below), two equalities and six inequalities on two or
-        // three variables each (the first two on the same ones, as a segment's rows are),
-        // with multipliers over slacks from 3e-4 (inactive) to 2e6 (active).
-        let n = 5;
-        let ne = 2;
-        let jac: SparseRows = vec![
+    /// Five variables (two bounded below), two equalities and six inequalities on two or
+    /// three variables each (the first two on the same ones, as a segment's rows are), with
+    /// multipliers over slacks from 3e-4 (inactive) to 2e6 (active); with `elastic`, three
+    /// more variables bounded below at 0 with no curvature, each in one row (as the
+    /// restoration problem's relaxations are): two in the first equality, one in the third
+    /// inequality. Returns the Jacobian, the iterate and the lower bounds.
+    fn small_system(elastic: bool) -> (SparseRows, Iterate, Vec<f64>) {
+        let mut rows = vec![
             vec![(0, 1.0), (1, -0.5), (2, 0.3)],
             vec![(2, 0.7), (3, 1.2)],
             vec![(0, 0.4), (1, 1.1)],
@@ -1435,21 +1582,33 @@ mod tests {
             vec![(2, 2.0)],
             vec![(3, 0.6), (4, -0.4)],
             vec![(0, 0.3), (4, 1.5)],
-        ]
-        .into();
-        let it = Iterate {
+        ];
+        let mut it = Iterate {
             x: vec![0.5, 1.0, -0.2, 0.3, 2.0],
             s: vec![1e-6, 0.3, 2.0, 1e-3, 0.05, 1.0],
             y: vec![0.7, -0.2, 2.0, 1e-4, 0.5, 3.0, 1e-2, 0.8],
             z: vec![0.1, 0.0, 0.0, 0.0, 0.02],
         };
-        let lower = [
+        let mut lower = vec![
             0.0,
             f64::NEG_INFINITY,
             f64::NEG_INFINITY,
             f64::NEG_INFINITY,
             1.5,
         ];
+        if elastic {
+            rows[0].extend([(5, -1.0), (6, 1.0)]);
+            rows[4].push((7, -1.0));
+            it.x.extend([1e-3, 0.2, 1e-7]);
+            it.z.extend([0.5, 2e-3, 3.0]);
+            lower.extend([0.0; 3]);
+        }
+        (rows.into(), it, lower)
+    }
+
+    #[test]
+    fn the_condensed_system_solves_the_full_one_and_has_its_inertia() {
+        let ne = 2;
         let convex = vec![
             (0, 0, 2.0),
             (0, 1, 0.5),
@@ -1461,53 +1620,67 @@ mod tests {
         let mut indefinite = convex.clone();
         indefinite.push((4, 4, -50.0));
         indefinite.push((3, 4, 2.0));
-        for (case, hessian) in [("convex", convex), ("indefinite", indefinite)] {
-            let mut system = Kkt::assemble(hessian.clone(), &jac, &it, &lower, ne);
-            let mut ordering = None;
-            let delta_w = system.factor(n, 0.0, 0.1, &mut ordering).expect("factors");
-            assert_eq!(delta_w == 0.0, case == "convex", "{case}: δ_w {delta_w}");
-            // The full system of the module's docs, dense, with that δ_w (without δ_c).
-            let dim = n + jac.len();
-            let mut k = nalgebra::DMatrix::<f64>::zeros(dim, dim);
-            for &(a, b, v) in &hessian {
-                k[(a, b)] += v;
-                if a != b {
-                    k[(b, a)] += v;
+        for elastic in [false, true] {
+            let (jac, it, lower) = small_system(elastic);
+            let n = it.x.len();
+            for (case, hessian) in [("convex", &convex), ("indefinite", &indefinite)] {
+                let case = format!("{case}, elastic {elastic}");
+                let mut system = Kkt::assemble(hessian.clone(), &jac, &it, &lower, ne, elastic);
+                // The elastic variables are eliminated, and only they.
+                assert_eq!(system.n, 5, "{case}");
+                let mut ordering = None;
+                let delta_w = system.factor(0.0, 0.1, &mut ordering).expect("factors");
+                assert_eq!(
+                    delta_w == 0.0,
+                    case.starts_with("convex"),
+                    "{case}: δ_w {delta_w}"
+                );
+                // The full system of the module's docs, dense, with that δ_w (without δ_c) on
+                // the variables not eliminated.
+                let dim = n + jac.len();
+                let mut k = nalgebra::DMatrix::<f64>::zeros(dim, dim);
+                for &(a, b, v) in hessian {
+                    k[(a, b)] += v;
+                    if a != b {
+                        k[(b, a)] += v;
+                    }
                 }
+                for j in 0..n {
+                    if lower[j].is_finite() {
+                        k[(j, j)] += it.z[j] / (it.x[j] - lower[j]);
+                    }
+                    if j < 5 {
+                        k[(j, j)] += delta_w;
+                    }
+                }
+                for (r, row) in jac.iter().enumerate() {
+                    for &(c, v) in row {
+                        k[(c, n + r)] += v;
+                        k[(n + r, c)] += v;
+                    }
+                    if r >= ne {
+                        k[(n + r, n + r)] = -it.s[r - ne] / it.y[r];
+                    }
+                }
+                // IPOPT's inertia: exactly n positive eigenvalues, none zero.
+                let eigen = k.clone().symmetric_eigen().eigenvalues;
+                assert_eq!(eigen.iter().filter(|&&e| e > 0.0).count(), n, "{case}");
+                assert!(eigen.iter().all(|e| e.abs() > 1e-12), "{case}");
+                let rhs: Vec<f64> = (0..dim)
+                    .map(|i| ((i * 7 + 3) % 11) as f64 / 5.0 - 1.0)
+                    .collect();
+                let sol = system.solve(&rhs, &mut ordering).expect("solves");
+                let sol = DVector::from_vec(sol);
+                let rhs = DVector::from_vec(rhs);
+                let backward = (&k * &sol - &rhs).amax() / (k.amax() * sol.amax());
+                assert!(
+                    backward <= BACKWARD_TOL,
+                    "{case}: backward error {backward:e}"
+                );
+                let dense = k.lu().solve(&rhs).expect("regular");
+                let forward = (&sol - &dense).amax() / dense.amax();
+                assert!(forward <= FORWARD_TOL, "{case}: against LU {forward:e}");
             }
-            for j in 0..n {
-                if lower[j].is_finite() {
-                    k[(j, j)] += it.z[j] / (it.x[j] - lower[j]);
-                }
-                k[(j, j)] += delta_w;
-            }
-            for (r, row) in jac.iter().enumerate() {
-                for &(c, v) in row {
-                    k[(c, n + r)] += v;
-                    k[(n + r, c)] += v;
-                }
-                if r >= ne {
-                    k[(n + r, n + r)] = -it.s[r - ne] / it.y[r];
-                }
-            }
-            // IPOPT's inertia: exactly n positive eigenvalues, none zero.
-            let eigen = k.clone().symmetric_eigen().eigenvalues;
-            assert_eq!(eigen.iter().filter(|&&e| e > 0.0).count(), n, "{case}");
-            assert!(eigen.iter().all(|e| e.abs() > 1e-12), "{case}");
-            let rhs: Vec<f64> = (0..dim)
-                .map(|i| ((i * 7 + 3) % 11) as f64 / 5.0 - 1.0)
-                .collect();
-            let sol = system.solve(&rhs, &mut ordering).expect("solves");
-            let sol = DVector::from_vec(sol);
-            let rhs = DVector::from_vec(rhs);
-            let backward = (&k * &sol - &rhs).amax() / (k.amax() * sol.amax());
-            assert!(
-                backward <= BACKWARD_TOL,
-                "{case}: backward error {backward:e}"
-            );
-            let dense = k.lu().solve(&rhs).expect("regular");
-            let forward = (&sol - &dense).amax() / dense.amax();
-            assert!(forward <= FORWARD_TOL, "{case}: against LU {forward:e}");
         }
     }
 
