@@ -1481,19 +1481,26 @@ impl Kkt {
         full.iter().all(|v| v.is_finite()).then_some(full)
     }
 
-    /// [`Self::solve`] of the system without the eliminated variables.
+    /// [`Self::solve`] of the system without the eliminated variables. Each solve (the first
+    /// from zero, then each refinement's correction) is one pass over the rows for the
+    /// condensed right-hand side and one that takes the inequalities' `dy_i` and the new
+    /// residual together ([`Self::correct`]).
     fn reduced_solve(&self, rhs: &[f64], ordering: &mut Option<Ordering>) -> Option<Vec<f64>> {
         let factor = ordering.as_mut()?.factor.as_mut()?;
-        let mut sol = self.condensed_solve(rhs, factor);
+        let mut sol = vec![0.0; self.n + self.jac.len()];
         let scale = rhs.iter().fold(1.0_f64, |a, v| a.max(v.abs()));
-        for _ in 0..REFINEMENT_STEPS {
-            let r = self.residual(rhs, &sol);
+        // The residual of `sol`: at zero, the right-hand side.
+        let mut r = rhs.to_vec();
+        for step in 0..=REFINEMENT_STEPS {
+            let mut d = self.condensed_rhs(&r);
+            factor.solve(&mut d);
+            // The last correction's residual is not needed.
+            match self.correct(rhs, &r, &d, &mut sol, step < REFINEMENT_STEPS) {
+                Some(next) => r = next,
+                None => break,
+            }
             if r.iter().fold(0.0_f64, |a, v| a.max(v.abs())) <= 1e-14 * scale {
                 break;
-            }
-            let d = self.condensed_solve(&r, factor);
-            for (s, d) in sol.iter_mut().zip(&d) {
-                *s += d;
             }
         }
         sol.iter().all(|v| v.is_finite()).then_some(sol)
@@ -1504,55 +1511,76 @@ impl Kkt {
         self.jac.iter().enumerate()
     }
 
-    /// `rhs - K sol` for the full system `K` (with `δ_w`, without `δ_c`).
-    fn residual(&self, rhs: &[f64], sol: &[f64]) -> Vec<f64> {
-        let n = self.n;
-        let mut r = rhs.to_vec();
+    /// The condensed system's right-hand side for the full system's `r`:
+    /// `(r_x + J_I' D r_I, r_E)`.
+    fn condensed_rhs(&self, r: &[f64]) -> Vec<f64> {
+        let (n, ne) = (self.n, self.ne);
+        let mut out = r[..n + ne].to_vec();
+        for (k, row) in self.rows().skip(ne) {
+            let ri = self.weights[k - ne] * r[n + k];
+            if ri != 0.0 {
+                for &(col, v) in row {
+                    out[col] += v * ri;
+                }
+            }
+        }
+        out
+    }
+
+    /// Adds to `sol` the full system's solution for `r` from the condensed one's `d`: `d`
+    /// itself, then each inequality's `dy_i = D_i (J_i d_x - r_i)`. Where `residual`, returns
+    /// `rhs - K sol` for the new `sol` (`K` the full system, with `δ_w`, without `δ_c`),
+    /// computed in the same pass over the rows.
+    fn correct(
+        &self,
+        rhs: &[f64],
+        r: &[f64],
+        d: &[f64],
+        sol: &mut [f64],
+        residual: bool,
+    ) -> Option<Vec<f64>> {
+        let (n, ne) = (self.n, self.ne);
+        for (s, d) in sol.iter_mut().zip(d) {
+            *s += d;
+        }
+        let dual = |k: usize, row: &[(usize, f64)]| {
+            let jd: f64 = row.iter().map(|&(col, v)| v * d[col]).sum();
+            self.weights[k - ne] * (jd - r[n + k])
+        };
+        if !residual {
+            for (k, row) in self.rows().skip(ne) {
+                sol[n + k] += dual(k, row);
+            }
+            return None;
+        }
+        let mut out = rhs.to_vec();
         for &(a, b, v) in &self.hessian {
-            r[a] -= v * sol[b];
+            out[a] -= v * sol[b];
             if a != b {
-                r[b] -= v * sol[a];
+                out[b] -= v * sol[a];
             }
         }
         for j in 0..n {
-            r[j] -= (self.sigma[j] + self.delta_w) * sol[j];
+            out[j] -= (self.sigma[j] + self.delta_w) * sol[j];
         }
         for (k, row) in self.rows() {
+            if k >= ne {
+                sol[n + k] += dual(k, row);
+            }
             let y = sol[n + k];
             let mut jd = 0.0;
             for &(col, v) in row {
                 jd += v * sol[col];
-                r[col] -= v * y;
+                out[col] -= v * y;
             }
-            let diagonal = if k < self.ne {
+            let diagonal = if k < ne {
                 self.equality_diagonal[k] * y
             } else {
-                -self.ratios[k - self.ne] * y
+                -self.ratios[k - ne] * y
             };
-            r[n + k] -= jd + diagonal;
+            out[n + k] -= jd + diagonal;
         }
-        r
-    }
-
-    /// The full system's solution for `rhs` through the condensed one: its right-hand side
-    /// `(r_x + J_I' D r_I, r_E)`, then each inequality's `dy_i = D_i (J_i dx - r_i)`.
-    fn condensed_solve(&self, rhs: &[f64], factor: &mut QDLDLFactorisation<f64>) -> Vec<f64> {
-        let (n, ne) = (self.n, self.ne);
-        let mut sol = rhs[..n + ne].to_vec();
-        for (k, row) in self.rows().skip(ne) {
-            let ri = self.weights[k - ne] * rhs[n + k];
-            if ri != 0.0 {
-                for &(col, v) in row {
-                    sol[col] += v * ri;
-                }
-            }
-        }
-        factor.solve(&mut sol);
-        for (k, row) in self.rows().skip(ne) {
-            let jd: f64 = row.iter().map(|&(col, v)| v * sol[col]).sum();
-            sol.push(self.weights[k - ne] * (jd - rhs[n + k]));
-        }
-        sol
+        Some(out)
     }
 }
 
