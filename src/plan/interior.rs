@@ -1481,22 +1481,26 @@ impl Kkt {
         full.iter().all(|v| v.is_finite()).then_some(full)
     }
 
-    /// [`Self::solve`] of the system without the eliminated variables. Each solve (the first
-    /// from zero, then each refinement's correction) is one pass over the rows for the
-    /// condensed right-hand side and one that takes the inequalities' `dy_i` and the new
-    /// residual together ([`Self::correct`]).
+    /// [`Self::solve`] of the system without the eliminated variables. The first solve's
+    /// condensed right-hand side is one pass over the rows; then each solve (the first, from
+    /// zero, and each refinement's correction) is one more, which takes the inequalities'
+    /// `dy_i`, the new residual and the next correction's condensed right-hand side together
+    /// ([`Self::correct`]).
     fn reduced_solve(&self, rhs: &[f64], ordering: &mut Option<Ordering>) -> Option<Vec<f64>> {
         let factor = ordering.as_mut()?.factor.as_mut()?;
         let mut sol = vec![0.0; self.n + self.jac.len()];
         let scale = rhs.iter().fold(1.0_f64, |a, v| a.max(v.abs()));
         // The residual of `sol`: at zero, the right-hand side.
         let mut r = rhs.to_vec();
+        let mut d = self.condensed_rhs(&r);
         for step in 0..=REFINEMENT_STEPS {
-            let mut d = self.condensed_rhs(&r);
             factor.solve(&mut d);
             // The last correction's residual is not needed.
             match self.correct(rhs, &r, &d, &mut sol, step < REFINEMENT_STEPS) {
-                Some(next) => r = next,
+                Some((next, condensed)) => {
+                    r = next;
+                    d = condensed;
+                }
                 None => break,
             }
             if r.iter().fold(0.0_f64, |a, v| a.max(v.abs())) <= 1e-14 * scale {
@@ -1529,8 +1533,9 @@ impl Kkt {
 
     /// Adds to `sol` the full system's solution for `r` from the condensed one's `d`: `d`
     /// itself, then each inequality's `dy_i = D_i (J_i d_x - r_i)`. Where `residual`, returns
-    /// `rhs - K sol` for the new `sol` (`K` the full system, with `δ_w`, without `δ_c`),
-    /// computed in the same pass over the rows.
+    /// `rhs - K sol` for the new `sol` (`K` the full system, with `δ_w`, without `δ_c`) and
+    /// its condensed right-hand side ([`Self::condensed_rhs`], its terms summed in another
+    /// order), computed in the same pass over the rows.
     fn correct(
         &self,
         rhs: &[f64],
@@ -1538,7 +1543,7 @@ impl Kkt {
         d: &[f64],
         sol: &mut [f64],
         residual: bool,
-    ) -> Option<Vec<f64>> {
+    ) -> Option<(Vec<f64>, Vec<f64>)> {
         let (n, ne) = (self.n, self.ne);
         for (s, d) in sol.iter_mut().zip(d) {
             *s += d;
@@ -1554,6 +1559,8 @@ impl Kkt {
             return None;
         }
         let mut out = rhs.to_vec();
+        // The next correction's condensed right-hand side, `J_I' D r_I` first.
+        let mut condensed = vec![0.0; n + ne];
         for &(a, b, v) in &self.hessian {
             out[a] -= v * sol[b];
             if a != b {
@@ -1579,8 +1586,19 @@ impl Kkt {
                 -self.ratios[k - ne] * y
             };
             out[n + k] -= jd + diagonal;
+            if k >= ne {
+                let ri = self.weights[k - ne] * out[n + k];
+                if ri != 0.0 {
+                    for &(col, v) in row {
+                        condensed[col] += v * ri;
+                    }
+                }
+            }
         }
-        Some(out)
+        for (c, o) in condensed.iter_mut().zip(&out) {
+            *c += o;
+        }
+        Some((out, condensed))
     }
 }
 
