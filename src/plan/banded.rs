@@ -55,6 +55,8 @@ pub struct BandedProblem<'a> {
     by_segment: Vec<Vec<usize>>,
     /// The variables each segment depends on, all joints ([`Self::segment_vars`]).
     vars_of_segment: Vec<Vec<usize>>,
+    /// The variables each continuity row depends on (its two segments, its joint).
+    vars_of_equality: Vec<Vec<usize>>,
     /// Step floors: `h_min` for intervals, none (infinite) for accelerations.
     floors: Vec<f64>,
 }
@@ -103,11 +105,18 @@ impl<'a> BandedProblem<'a> {
             velocity_scale,
             by_segment,
             vars_of_segment: Vec::new(),
+            vars_of_equality: Vec::new(),
             floors,
         };
         let all_joints: Vec<usize> = (0..joints).collect();
         banded.vars_of_segment = (0..segments)
             .map(|i| banded.segment_vars(&[i], &all_joints))
+            .collect();
+        banded.vars_of_equality = (0..banded.num_equalities())
+            .map(|e| {
+                let (k, j) = banded.equality(e);
+                banded.segment_vars(&[k - 1, k], &[j])
+            })
             .collect();
         Some((banded, x))
     }
@@ -508,8 +517,8 @@ impl Nlp for BandedProblem<'_> {
         for (slot, &r) in rows.iter().enumerate() {
             if r < ne {
                 let (k, j) = self.equality(r);
-                let vars = self.segment_vars(&[k - 1, k], &[j]);
-                let (d, _) = self.first(x, &vars, &Rows::Continuity { k, j });
+                let vars = &self.vars_of_equality[r];
+                let (d, _) = self.first(x, vars, &Rows::Continuity { k, j });
                 out.set(slot, vars.iter().zip(&d).map(|(&v, &d)| (v, d)));
             } else {
                 let at = &mut next[segment_of(r)];
@@ -554,9 +563,12 @@ impl Nlp for BandedProblem<'_> {
                 continue;
             }
             let (k, j) = self.equality(e);
-            let vars = self.segment_vars(&[k - 1, k], &[j]);
-            let (values, _) = self.second(x, &vars, None, &Term::Continuity { k, j, lambda });
-            blocks.push(HessianBlock { vars, values });
+            let vars = &self.vars_of_equality[e];
+            let (values, _) = self.second(x, vars, None, &Term::Continuity { k, j, lambda });
+            blocks.push(HessianBlock {
+                vars: vars.clone(),
+                values,
+            });
         }
         let peak_at = self.timing.peak_fractions(&splines);
         for (i, rows) in self.by_segment.iter().enumerate() {

@@ -36,6 +36,8 @@
 //! The report is the SQP's ([`SqpReport`]), its KKT residuals computed by the same definition,
 //! so a point is `Converged` by the same test whichever solver found it.
 
+use std::borrow::Cow;
+
 use clarabel::algebra::CscMatrix;
 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
 use nalgebra::DVector;
@@ -446,7 +448,12 @@ fn run(
             out.status = SqpStatus::Stalled;
             break;
         };
-        let mut hessian: Vec<(usize, usize, f64)> = Vec::new();
+        let mut hessian: Vec<(usize, usize, f64)> = Vec::with_capacity(
+            blocks
+                .iter()
+                .map(|b| b.vars.len() * (b.vars.len() + 1) / 2)
+                .sum(),
+        );
         for b in &blocks {
             // A block that is not finite is left out of the step's model (as the SQP does): it
             // can only cost the step, never the verdict, which the KKT residuals of finite
@@ -1087,13 +1094,14 @@ struct Ordering {
 /// factorisations, solves and refinement were 22 % of the 2R 1000-point plan's profile
 /// (45 029 unknowns there against 5 001 condensed), and each exchange pass's new rows
 /// changed its pattern.
-struct Kkt {
+struct Kkt<'a> {
     /// The Lagrangian's Hessian (upper-triangle triplets) and `Σ_x`: with the rows below, the
     /// full system, which iterative refinement is against.
     hessian: Vec<(usize, usize, f64)>,
     sigma: Vec<f64>,
-    /// The Jacobian's rows, equalities first.
-    jac: SparseRows,
+    /// The Jacobian's rows, equalities first (the iteration's own, unless variables are
+    /// eliminated).
+    jac: Cow<'a, SparseRows>,
     /// Each inequality's `D_i = y_i / s_i` and `s_i / y_i` (the negated diagonal of its row).
     weights: Vec<f64>,
     ratios: Vec<f64>,
@@ -1171,12 +1179,12 @@ fn singletons(hessian: &[(usize, usize, f64)], jac: &SparseRows, sigma: &[f64]) 
         .collect()
 }
 
-impl Kkt {
+impl<'a> Kkt<'a> {
     /// The system at `it`, with the variables [`singletons`] finds eliminated where
     /// `eliminate` (see [`Eliminated`]).
     fn assemble(
         hessian: Vec<(usize, usize, f64)>,
-        jac: &SparseRows,
+        jac: &'a SparseRows,
         it: &Iterate,
         lower: &[f64],
         ne: usize,
@@ -1219,7 +1227,7 @@ impl Kkt {
             n += 1;
         }
         let (hessian, sigma, jac) = if eliminated.is_empty() {
-            (hessian, full_sigma, jac.clone())
+            (hessian, full_sigma, Cow::Borrowed(jac))
         } else {
             let hessian = hessian
                 .into_iter()
@@ -1237,10 +1245,14 @@ impl Kkt {
                         .map(|&(col, v)| (kept[col], v)),
                 );
             }
-            (hessian, sigma, rows)
+            (hessian, sigma, Cow::Owned(rows))
         };
         let equality_diagonal: Vec<f64> = extra[..ne].iter().map(|e| -e).collect();
-        let mut triplets = hessian.clone();
+        // Room for the Hessian, the diagonal and the equalities, and half a place per entry
+        // of the rows for their blocks (a segment's rows of one kind share one: 2R 1000
+        // points, 90 694 triplets for 197 202 entries).
+        let mut triplets = Vec::with_capacity(hessian.len() + n + ne + constraint_entries / 2);
+        triplets.extend_from_slice(&hessian);
         triplets.extend(sigma.iter().enumerate().map(|(j, &v)| (j, j, v)));
         for (r, row) in jac.iter().enumerate().take(ne) {
             triplets.extend(row.iter().map(|&(col, v)| (col, n + r, v)));
