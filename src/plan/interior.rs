@@ -1143,6 +1143,36 @@ struct Eliminated {
     sigma: f64,
 }
 
+/// How many distinct places the triplets `(row, column, _)` (each index below `n`) fill:
+/// grouped by column with a counting sort, each column's rows counted once by a stamp (a sort
+/// of the pairs was 3.7 % of the 2R 1000-point plan's instructions).
+fn distinct_places(triplets: &[(usize, usize, f64)], n: usize) -> usize {
+    let mut start = vec![0usize; n + 1];
+    for &(_, c, _) in triplets {
+        start[c + 1] += 1;
+    }
+    for c in 0..n {
+        start[c + 1] += start[c];
+    }
+    let mut next = start.clone();
+    let mut rows = vec![0usize; triplets.len()];
+    for &(r, c, _) in triplets {
+        rows[next[c]] = r;
+        next[c] += 1;
+    }
+    let mut stamp = vec![usize::MAX; n];
+    let mut count = 0;
+    for c in 0..n {
+        for &r in &rows[start[c]..start[c + 1]] {
+            if stamp[r] != c {
+                stamp[r] = c;
+                count += 1;
+            }
+        }
+    }
+    count
+}
+
 /// The variables [`Kkt`] may eliminate (see [`Eliminated`]): bounded below with `Σ_j > 0`, no
 /// Hessian entry (`hessian`'s triplets), one entry in the Jacobian, and `a² / Σ_j` finite.
 fn singletons(hessian: &[(usize, usize, f64)], jac: &SparseRows, sigma: &[f64]) -> Vec<Eliminated> {
@@ -1203,12 +1233,7 @@ impl<'a> Kkt<'a> {
             })
             .collect();
         let constraint_entries = jac.num_entries();
-        let hessian_entries = {
-            let mut h: Vec<(usize, usize)> = hessian.iter().map(|&(r, c, _)| (r, c)).collect();
-            h.sort_unstable();
-            h.dedup();
-            h.len()
-        };
+        let hessian_entries = distinct_places(&hessian, full_n);
         let eliminated = if eliminate {
             singletons(&hessian, jac, &full_sigma)
         } else {
@@ -1740,6 +1765,24 @@ mod tests {
                 assert!(forward <= FORWARD_TOL, "{case}: against LU {forward:e}");
             }
         }
+    }
+
+    #[test]
+    fn distinct_places_are_the_sorted_deduplicated_pairs() {
+        // Scrambled triplets with repeats, on 13 columns: against sorting the pairs.
+        let triplets: Vec<(usize, usize, f64)> = (0..120)
+            .map(|k: usize| ((k * k * 7 + 3) % 13, (k / 5) % 13, k as f64))
+            .collect();
+        let mut pairs: Vec<(usize, usize)> = triplets.iter().map(|&(r, c, _)| (r, c)).collect();
+        pairs.sort_unstable();
+        pairs.dedup();
+        assert!(
+            pairs.len() > 40 && pairs.len() < 120,
+            "{} pairs",
+            pairs.len()
+        );
+        assert_eq!(distinct_places(&triplets, 13), pairs.len());
+        assert_eq!(distinct_places(&[], 3), 0);
     }
 
     #[test]
