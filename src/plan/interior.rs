@@ -25,7 +25,8 @@
 //! by the fraction-to-boundary rule and are accepted by IPOPT's filter line search, with its
 //! second-order correction. Where the line search finds no acceptable step, IPOPT's feasibility
 //! restoration phase (`plan::restoration`, private) minimises the ℓ1 infeasibility near the point,
-//! by this same solver, until the filter accepts a point; where that fails too (a local
+//! by this same solver (its relaxations eliminated from its KKT systems, which then have the
+//! problem's own pattern and ordering), until the filter accepts a point; where that fails too (a local
 //! minimum of infeasibility) the solver reports [`SqpStatus::Stalled`] and the caller falls
 //! back on the SQP.
 //!
@@ -714,7 +715,9 @@ fn run(
 /// point that has cut the infeasibility by [`restoration::RESTORED`]. Returns that point, its
 /// multipliers reset (IPOPT's: the equalities' zero, every other one central for `mu`), and
 /// the iterations spent; else how the restoration ended (`Converged` short of that: a local
-/// minimum of infeasibility; or stopped, as by the time limit).
+/// minimum of infeasibility; or stopped, as by the time limit). Its KKT systems, their
+/// relaxations eliminated, have the problem's pattern: they are factored on `ordering`, the
+/// problem's own.
 fn restore(
     problem: &dyn Nlp,
     it: &Iterate,
