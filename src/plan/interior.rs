@@ -26,9 +26,9 @@
 //! second-order correction. Where the line search finds no acceptable step, IPOPT's feasibility
 //! restoration phase (`plan::restoration`, private) minimises the ℓ1 infeasibility near the point,
 //! by this same solver (its relaxations eliminated from its KKT systems, which then have the
-//! problem's own pattern and ordering), until the filter accepts a point; where that fails too (a local
-//! minimum of infeasibility) the solver reports [`SqpStatus::Stalled`] and the caller falls
-//! back on the SQP.
+//! problem's own pattern and ordering), until the filter accepts a point; where that fails too
+//! (a local minimum of infeasibility) the solver reports [`SqpStatus::Stalled`] and the caller
+//! falls back on the SQP.
 //!
 //! The barrier handles degenerate optima (many more active rows than degrees of freedom, which
 //! the SQP's subproblems cannot resolve to rounding), and the cost of an iteration is one
