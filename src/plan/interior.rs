@@ -425,7 +425,9 @@ fn run(
             reduced = true;
         }
         if reduced {
-            here = evaluate(problem, &it.x, &it.s, mu, &lower, ne);
+            // The same point and constraint values: its infeasibility against the slacks as
+            // they are now (floored since its evaluation) and its barrier objective.
+            here = Trial::of(here.c, here.f, &it.x, &it.s, mu, &lower, ne);
             filter.clear();
         }
         let tau = TAU_MIN.max(1.0 - mu);
@@ -810,24 +812,37 @@ fn primal_residual(c: &[f64], s: &[f64], ne: usize) -> Vec<f64> {
 
 /// The constraints, objective, infeasibility (1-norm) and barrier objective at `(x, s)`.
 fn evaluate(problem: &dyn Nlp, x: &[f64], s: &[f64], mu: f64, lower: &[f64], ne: usize) -> Trial {
-    let c = problem.constraints(x);
-    let f = problem.objective(x);
-    let theta = primal_residual(&c, s, ne).iter().map(|v| v.abs()).sum();
-    let mut phi = f;
-    for &si in s {
-        phi -= mu * si.ln();
-    }
-    for (xj, lo) in x.iter().zip(lower) {
-        if lo.is_finite() {
-            phi -= mu * (xj - lo).ln();
+    Trial::of(
+        problem.constraints(x),
+        problem.objective(x),
+        x,
+        s,
+        mu,
+        lower,
+        ne,
+    )
+}
+
+impl Trial {
+    /// The trial values of `(x, s)` whose constraint values are `c` and objective `f`.
+    fn of(c: Vec<f64>, f: f64, x: &[f64], s: &[f64], mu: f64, lower: &[f64], ne: usize) -> Self {
+        let theta = primal_residual(&c, s, ne).iter().map(|v| v.abs()).sum();
+        let mut phi = f;
+        for &si in s {
+            phi -= mu * si.ln();
         }
-    }
-    let finite = c.iter().all(|v| v.is_finite());
-    Trial {
-        c,
-        f,
-        theta: if finite { theta } else { f64::INFINITY },
-        phi: if finite { phi } else { f64::NAN },
+        for (xj, lo) in x.iter().zip(lower) {
+            if lo.is_finite() {
+                phi -= mu * (xj - lo).ln();
+            }
+        }
+        let finite = c.iter().all(|v| v.is_finite());
+        Trial {
+            c,
+            f,
+            theta: if finite { theta } else { f64::INFINITY },
+            phi: if finite { phi } else { f64::NAN },
+        }
     }
 }
 
