@@ -261,8 +261,8 @@ impl<'a> BandedProblem<'a> {
         (e / self.joints + 1, e % self.joints)
     }
 
-    /// First derivatives of the rows `which` along each of `vars`, flat: `out[a * rows + r]`
-    /// is `∂row_r/∂vars[a]`, with the number of rows. By jets of width 6 where the variables
+    /// First derivatives of the rows `which` along each of `vars`, flat by row:
+    /// `out[r * vars.len() + a]` is `∂row_r/∂vars[a]`, with the number of rows. By jets of width 6 where the variables
     /// fit (a 2R arm's segment has 5 to 7), else [`FIRST_CHUNK`] of them per evaluation.
     fn first(&self, x: &[f64], vars: &[usize], which: &Rows) -> (Vec<f64>, usize) {
         if vars.len() <= 6 {
@@ -279,9 +279,10 @@ impl<'a> BandedProblem<'a> {
         vars: &[usize],
         which: &Rows,
     ) -> (Vec<f64>, usize) {
+        let nv = vars.len();
         let mut out = Vec::new();
         let mut rows = 0;
-        for chunk in vars.chunks(N) {
+        for (c, chunk) in vars.chunks(N).enumerate() {
             let val = |v: usize| {
                 let slot = chunk.iter().position(|&c| c == v).unwrap_or(N);
                 Jet::<N>::seeded(x[v], slot)
@@ -295,9 +296,14 @@ impl<'a> BandedProblem<'a> {
                     .velocity_coefficients(row, &val)
                     .map_or_else(Vec::new, |c| c.to_vec()),
             };
-            rows = values.len();
-            out.reserve(vars.len() * rows);
-            out.extend((0..chunk.len()).flat_map(|k| values.iter().map(move |d| d.d[k])));
+            if c == 0 {
+                rows = values.len();
+                out = vec![0.0; rows * nv];
+            }
+            for (r, d) in values.iter().enumerate().take(rows) {
+                out[r * nv + c * N..r * nv + c * N + chunk.len()]
+                    .copy_from_slice(&d.d[..chunk.len()]);
+            }
         }
         (out, rows)
     }
@@ -538,13 +544,13 @@ impl Nlp for BandedProblem<'_> {
                 rows: &local[a..b],
                 peak_at: &peak_at,
             };
-            let (d, count) = self.first(x, vars, &which);
-            for (n, &slot) in slots[a..b].iter().enumerate() {
+            let (d, _) = self.first(x, vars, &which);
+            for (&slot, row) in slots[a..b].iter().zip(d.chunks_exact(vars.len())) {
                 out.set(
                     slot,
                     vars.iter()
-                        .enumerate()
-                        .map(|(k, &v)| (v, d[k * count + n]))
+                        .zip(row)
+                        .map(|(&v, &d)| (v, d))
                         .filter(|e| e.1 != 0.0),
                 );
             }
@@ -734,11 +740,11 @@ impl Nlp for ConicVelocity<'_, '_> {
         let r = row.checked_sub(self.0.num_equalities())?;
         let values = self.0.velocity_coefficients(r, &|v: usize| x[v])?;
         let vars = self.0.cone_vars(r);
-        let (d, count) = self.0.first(x, &vars, &Rows::Cone { row: r });
+        let (d, _) = self.0.first(x, &vars, &Rows::Cone { row: r });
         let gradients = std::array::from_fn(|j| {
             vars.iter()
                 .enumerate()
-                .map(|(a, &v)| (v, d.get(a * count + j).copied().unwrap_or(f64::NAN)))
+                .map(|(a, &v)| (v, d.get(j * vars.len() + a).copied().unwrap_or(f64::NAN)))
                 .filter(|e| e.1 != 0.0)
                 .collect()
         });

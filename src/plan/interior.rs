@@ -1135,7 +1135,7 @@ struct Kkt<'a> {
     /// eliminated variables.
     equality_diagonal: Vec<f64>,
     /// The problem's variables, and the ones eliminated (see [`Eliminated`]); `kept[j]` is
-    /// variable `j`'s unknown in the system, `usize::MAX` where eliminated.
+    /// variable `j`'s unknown in the system, `usize::MAX` where eliminated (empty where none is).
     full_n: usize,
     eliminated: Vec<Eliminated>,
     kept: Vec<usize>,
@@ -1257,17 +1257,23 @@ impl<'a> Kkt<'a> {
         } else {
             Vec::new()
         };
-        // Each row's diagonal from its eliminated variables, and the system's unknowns.
-        let mut extra = vec![0.0; m];
-        let mut kept: Vec<usize> = (0..full_n).collect();
-        for e in &eliminated {
-            extra[e.row] += e.a * e.a / e.sigma;
-            kept[e.var] = usize::MAX;
-        }
-        let mut n = 0;
-        for k in kept.iter_mut().filter(|k| **k != usize::MAX) {
-            *k = n;
-            n += 1;
+        // Each row's diagonal from its eliminated variables, and the system's unknowns (both
+        // empty where none is eliminated, as in every solve but a restoration's).
+        let mut extra = Vec::new();
+        let mut kept: Vec<usize> = Vec::new();
+        let mut n = full_n;
+        if !eliminated.is_empty() {
+            extra = vec![0.0; m];
+            kept = (0..full_n).collect();
+            for e in &eliminated {
+                extra[e.row] += e.a * e.a / e.sigma;
+                kept[e.var] = usize::MAX;
+            }
+            n = 0;
+            for k in kept.iter_mut().filter(|k| **k != usize::MAX) {
+                *k = n;
+                n += 1;
+            }
         }
         let (hessian, sigma, jac) = if eliminated.is_empty() {
             (hessian, full_sigma, Cow::Borrowed(jac))
@@ -1290,7 +1296,9 @@ impl<'a> Kkt<'a> {
             }
             (hessian, sigma, Cow::Owned(rows))
         };
-        let equality_diagonal: Vec<f64> = extra[..ne].iter().map(|e| -e).collect();
+        let equality_diagonal: Vec<f64> = (0..ne)
+            .map(|r| -extra.get(r).copied().unwrap_or(0.0))
+            .collect();
         // Room for the Hessian, the diagonal and the equalities, and half a place per entry
         // of the rows for their blocks (a segment's rows of one kind share one: 2R 1000
         // points, 90 694 triplets for 197 202 entries).
@@ -1318,10 +1326,11 @@ impl<'a> Kkt<'a> {
         };
         for (r, row) in jac.iter().enumerate().skip(ne) {
             let (s, y) = (it.s[r - ne], it.y[r]);
-            let (d, ratio) = if extra[r] == 0.0 {
+            let extra = extra.get(r).copied().unwrap_or(0.0);
+            let (d, ratio) = if extra == 0.0 {
                 (y / s, s / y)
             } else {
-                let ratio = s / y + extra[r];
+                let ratio = s / y + extra;
                 (1.0 / ratio, ratio)
             };
             weights.push(d);
