@@ -1225,10 +1225,12 @@ fn live_solve(
 /// 1e-4 (2R 1000 points) and converged from 1e-5 down. On 12 3R 300-point paths: 4018
 /// iterations without it, 2628 from the first pass but 85.6 s, 2680 from the second and
 /// 66.8 s (the stalled tries are the costly iterations); the excess rule saves one more pass
-/// on later rounds (2646 iterations).
+/// on later rounds (2646 iterations). The excess bound went from 1e-6 to 1e-5 on 2026-12-25:
+/// the 12 3R 300-point paths of today's build 1808 -> 1775 iterations, six 2R ones 638 -> 623,
+/// the 40 100-point paths and three 2R 1000-point ones unchanged, the same T to the bit.
 const LIVE_FROM_PASS: usize = 1;
 /// See [`LIVE_FROM_PASS`].
-const LIVE_EXCESS: f64 = 1e-6;
+const LIVE_EXCESS: f64 = 1e-5;
 /// Iterations of a live solve at most: those that converged took 12-18 from an exchange pass's
 /// optimum; the ones that did not were still far at 20 (stationarity 9e-3 to 0.7).
 const LIVE_MAX_ITERATIONS: usize = 20;
