@@ -369,25 +369,26 @@ impl Arm {
             al += qdd[i];
             let (s, c) = theta.sin_cos();
             let w2 = omega * omega;
-            let (lc, ll) = (T::cst(joint.body.com[0]), T::cst(length(i)));
+            // Products with constants by `Real::scale` (the same values, without the product
+            // rule's zero terms).
+            let (lc, ll) = (joint.body.com[0], length(i));
             // a + α r n - ω² r e, with n = (-s, c), e = (c, s).
-            let acx = ax - al * lc * s - w2 * lc * c;
-            let acy = ay + al * lc * c - w2 * lc * s;
-            ax = ax - al * ll * s - w2 * ll * c;
-            ay = ay + al * ll * c - w2 * ll * s;
+            let acx = ax - al.scale(lc) * s - w2.scale(lc) * c;
+            let acy = ay + al.scale(lc) * c - w2.scale(lc) * s;
+            ax = ax - al.scale(ll) * s - w2.scale(ll) * c;
+            ay = ay + al.scale(ll) * c - w2.scale(ll) * s;
             kin.push([c, s, al, acx, acy]);
         }
         let (mut fx, mut fy, mut moment) = (zero, zero, zero);
         for i in (0..n).rev() {
             let body = &self.joints[i].body;
             let [ex, ey, alpha, acx, acy] = kin[i];
-            let m = T::cst(body.mass);
-            let (mx, my) = (m * acx, m * acy);
-            let (lc, ll) = (T::cst(body.com[0]), T::cst(length(i)));
+            let (mx, my) = (acx.scale(body.mass), acy.scale(body.mass));
+            let (lc, ll) = (body.com[0], length(i));
             // (l e) × f_{i+1} uses the child's force before it is accumulated.
-            moment = T::cst(body.inertia[2][2]) * alpha
-                + lc * (ex * my - ey * mx)
-                + ll * (ex * fy - ey * fx)
+            moment = alpha.scale(body.inertia[2][2])
+                + (ex * my - ey * mx).scale(lc)
+                + (ex * fy - ey * fx).scale(ll)
                 + moment;
             fx += mx;
             fy += my;

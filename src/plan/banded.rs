@@ -225,7 +225,7 @@ impl<'a> BandedProblem<'a> {
     fn continuity<T: Real>(&self, k: usize, j: usize, val: &(impl Fn(usize) -> T + ?Sized)) -> T {
         let left = self.joint_segment(k - 1, j, val).state(0, T::cst(1.0)).v;
         let right = self.joint_segment(k, j, val).state(0, T::cst(0.0)).v;
-        (left - right) / T::cst(self.velocity_scale[j])
+        (left - right).divided(self.velocity_scale[j])
     }
 
     /// Values of the inequality rows `rows` (all on segment `i`).
@@ -425,7 +425,7 @@ enum Term<'a> {
 impl Term<'_> {
     fn eval<T: Real>(&self, p: &BandedProblem, val: &dyn Fn(usize) -> T, s: Option<T>) -> T {
         match *self {
-            Term::Continuity { k, j, lambda } => p.continuity(k, j, val) * T::cst(lambda),
+            Term::Continuity { k, j, lambda } => p.continuity(k, j, val).scale(lambda),
             Term::Fixed {
                 i,
                 rows,
@@ -435,18 +435,18 @@ impl Term<'_> {
                 .segment_rows(i, rows, peak_at, val, None)
                 .iter()
                 .zip(weights)
-                .fold(T::cst(0.0), |sum, (c, &w)| sum + *c * T::cst(w)),
+                .fold(T::cst(0.0), |sum, (c, &w)| sum + c.scale(w)),
             Term::Moving {
                 i,
                 row,
                 lambda,
                 peak_at,
-            } => p.segment_rows(i, &[row], peak_at, val, s)[0] * T::cst(lambda),
+            } => p.segment_rows(i, &[row], peak_at, val, s)[0].scale(lambda),
             Term::Cone { row, weights } => {
                 p.velocity_coefficients(row, val).map_or(T::cst(0.0), |c| {
                     c.iter()
                         .zip(weights)
-                        .fold(T::cst(0.0), |sum, (c, w)| sum + *c * T::cst(w))
+                        .fold(T::cst(0.0), |sum, (c, w)| sum + c.scale(w))
                 })
             }
         }

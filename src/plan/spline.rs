@@ -428,17 +428,18 @@ impl JointSpline<f64> {
 /// `qi`, `qj`, at fraction `s`.
 fn segment_state<T: Real>(h: T, mi: T, mj: T, qi: T, qj: T, s: T) -> JointState<T> {
     let one = T::cst(1.0);
-    let half = T::cst(0.5);
-    let sixth = T::cst(1.0 / 6.0);
+    let sixth = 1.0 / 6.0;
     let r = one - s;
     let h2 = h * h;
-    let q = mi * h2 * r * r * r * sixth
-        + mj * h2 * s * s * s * sixth
-        + (qj - h2 * mj * sixth) * s
-        + (qi - h2 * mi * sixth) * r;
+    // Products with constants by `Real::scale` (the same values, without the product rule's
+    // zero terms).
+    let q = (mi * h2 * r * r * r).scale(sixth)
+        + (mj * h2 * s * s * s).scale(sixth)
+        + (qj - (h2 * mj).scale(sixth)) * s
+        + (qi - (h2 * mi).scale(sixth)) * r;
     // dQ/dt = (dQ/ds) / h.
-    let v =
-        -(mi * h * r * r * half) + mj * h * s * s * half + (qj - qi) / h - h * (mj - mi) * sixth;
+    let v = -(mi * h * r * r).scale(0.5) + (mj * h * s * s).scale(0.5) + (qj - qi) / h
+        - (h * (mj - mi)).scale(sixth);
     let a = mi * r + mj * s;
     let j = (mj - mi) / h;
     JointState { q, v, a, j }

@@ -450,10 +450,10 @@ impl<'a> TimingProblem<'a> {
                             }),
                         };
                         let q = spline.state(i, s).q;
-                        return (T::cst(row.sign) * q - T::cst(row.limit)) / T::cst(scale);
+                        return (q.scale(row.sign) - T::cst(row.limit)).divided(scale);
                     }
                 };
-                T::cst(row.sign) * quantity / T::cst(row.limit) - one
+                quantity.scale(row.sign).divided(row.limit) - one
             })
             .collect()
     }

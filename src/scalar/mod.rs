@@ -49,6 +49,11 @@ pub trait Real:
     fn scale(self, k: f64) -> Self {
         self * Self::cst(k)
     }
+    /// `self / k` for a constant `k`: the same value as `self / Self::cst(k)`, which
+    /// derivative types compute term by term without the quotient rule's other terms.
+    fn divided(self, k: f64) -> Self {
+        self / Self::cst(k)
+    }
 }
 
 impl Real for f64 {
@@ -101,6 +106,12 @@ impl<T: Real> Real for Dual<T> {
         Self {
             v: self.v.scale(k),
             d: self.d.scale(k),
+        }
+    }
+    fn divided(self, k: f64) -> Self {
+        Self {
+            v: self.v.divided(k),
+            d: self.d.divided(k),
         }
     }
     fn sin_cos(self) -> (Self, Self) {
@@ -220,6 +231,12 @@ impl<const N: usize> Real for Jet<N> {
         Self {
             v: self.v * k,
             d: self.map(|d| d * k),
+        }
+    }
+    fn divided(self, k: f64) -> Self {
+        Self {
+            v: self.v / k,
+            d: self.map(|d| d / k),
         }
     }
     fn sin_cos(self) -> (Self, Self) {
@@ -374,6 +391,13 @@ impl<const N: usize, const M: usize> Real for Hyper<N, M> {
             h: std::array::from_fn(|a| self.h[a] * k),
         }
     }
+    fn divided(self, k: f64) -> Self {
+        Self {
+            v: self.v / k,
+            g: self.g.map(|d| d / k),
+            h: self.h.map(|d| d / k),
+        }
+    }
     fn sin_cos(self) -> (Self, Self) {
         let (s, c) = self.v.sin_cos();
         let g = self.g;
@@ -515,6 +539,24 @@ mod tests {
         }
         same(0.7);
         same(Interval::new(0.3, 0.9));
+        same(Dual::new(0.7, -1.3));
+        same(Dual::new(Dual::new(0.7, -1.3), Dual::new(0.2, 0.4)));
+        same(Jet::<3>::seeded(0.7, 1) * Jet::seeded(-1.3, 2));
+        same(Hyper::<3, 6>::seeded(0.7, 1) * Hyper::seeded(-1.3, 2));
+    }
+
+    #[test]
+    fn scale_and_divided_are_the_product_and_quotient_by_a_constant() {
+        // `==` on every part (a zero derivative may differ in its sign: the full rules add
+        // the other terms, zeros, to it).
+        fn same<T: Real + PartialEq>(x: T) {
+            for k in [3.0, -0.7, 1e-300, -2.5e8] {
+                assert!(x.scale(k) == x * T::cst(k), "{x:?} * {k}");
+                assert!(x.scale(k) == T::cst(k) * x, "{k} * {x:?}");
+                assert!(x.divided(k) == x / T::cst(k), "{x:?} / {k}");
+            }
+        }
+        same(0.7);
         same(Dual::new(0.7, -1.3));
         same(Dual::new(Dual::new(0.7, -1.3), Dual::new(0.2, 0.4)));
         same(Jet::<3>::seeded(0.7, 1) * Jet::seeded(-1.3, 2));
