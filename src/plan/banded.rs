@@ -262,8 +262,9 @@ impl<'a> BandedProblem<'a> {
     }
 
     /// First derivatives of the rows `which` along each of `vars`, flat by row:
-    /// `out[r * vars.len() + a]` is `∂row_r/∂vars[a]`, with the number of rows. By jets of width 6 where the variables
-    /// fit (a 2R arm's segment has 5 to 7), else [`FIRST_CHUNK`] of them per evaluation.
+    /// `out[r * vars.len() + a]` is `∂row_r/∂vars[a]`, with the number of rows (so a row's
+    /// derivatives are contiguous). By jets of width 6 where the variables fit (a 2R arm's
+    /// segment has 5 to 7), else [`FIRST_CHUNK`] of them per evaluation.
     fn first(&self, x: &[f64], vars: &[usize], which: &Rows) -> (Vec<f64>, usize) {
         if vars.len() <= 6 {
             self.first_by::<6>(x, vars, which)
