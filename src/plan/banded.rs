@@ -262,10 +262,10 @@ impl<'a> BandedProblem<'a> {
     }
 
     /// First derivatives of the rows `which` along each of `vars`, flat by row:
-    /// `out[r * vars.len() + a]` is `∂row_r/∂vars[a]`, with the number of rows (so a row's
-    /// derivatives are contiguous). By jets of width 6 where the variables fit (a 2R arm's
+    /// `out[r * vars.len() + a]` is `∂row_r/∂vars[a]` (so a row's derivatives are
+    /// contiguous). By jets of width 6 where the variables fit (a 2R arm's
     /// segment has 5 to 7), else [`FIRST_CHUNK`] of them per evaluation.
-    fn first(&self, x: &[f64], vars: &[usize], which: &Rows) -> (Vec<f64>, usize) {
+    fn first(&self, x: &[f64], vars: &[usize], which: &Rows) -> Vec<f64> {
         if vars.len() <= 6 {
             self.first_by::<6>(x, vars, which)
         } else {
@@ -274,12 +274,7 @@ impl<'a> BandedProblem<'a> {
     }
 
     /// [`Self::first`] by jets of width `N`.
-    fn first_by<const N: usize>(
-        &self,
-        x: &[f64],
-        vars: &[usize],
-        which: &Rows,
-    ) -> (Vec<f64>, usize) {
+    fn first_by<const N: usize>(&self, x: &[f64], vars: &[usize], which: &Rows) -> Vec<f64> {
         let nv = vars.len();
         let mut out = Vec::new();
         let mut rows = 0;
@@ -306,7 +301,7 @@ impl<'a> BandedProblem<'a> {
                     .copy_from_slice(&d.d[..chunk.len()]);
             }
         }
-        (out, rows)
+        out
     }
 
     /// The Hessian of `term` over `vars` and, if `s` is given, the fraction `s` last, with
@@ -525,7 +520,7 @@ impl Nlp for BandedProblem<'_> {
             if r < ne {
                 let (k, j) = self.equality(r);
                 let vars = &self.vars_of_equality[r];
-                let (d, _) = self.first(x, vars, &Rows::Continuity { k, j });
+                let d = self.first(x, vars, &Rows::Continuity { k, j });
                 out.set(slot, vars.iter().zip(&d).map(|(&v, &d)| (v, d)));
             } else {
                 let at = &mut next[segment_of(r)];
@@ -545,7 +540,7 @@ impl Nlp for BandedProblem<'_> {
                 rows: &local[a..b],
                 peak_at: &peak_at,
             };
-            let (d, _) = self.first(x, vars, &which);
+            let d = self.first(x, vars, &which);
             for (&slot, row) in slots[a..b].iter().zip(d.chunks_exact(vars.len())) {
                 out.set(
                     slot,
@@ -741,7 +736,7 @@ impl Nlp for ConicVelocity<'_, '_> {
         let r = row.checked_sub(self.0.num_equalities())?;
         let values = self.0.velocity_coefficients(r, &|v: usize| x[v])?;
         let vars = self.0.cone_vars(r);
-        let (d, _) = self.0.first(x, &vars, &Rows::Cone { row: r });
+        let d = self.0.first(x, &vars, &Rows::Cone { row: r });
         let gradients = std::array::from_fn(|j| {
             vars.iter()
                 .enumerate()
