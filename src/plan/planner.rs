@@ -1221,19 +1221,25 @@ fn live_solve(
 
 /// The exchange tries the moving rows live ([`live_solve`]) after this many passes, or
 /// earlier where no peak is over its limit by more than [`LIVE_EXCESS`] (normalised, as the
-/// rows are). The live solve from the first pass stalled where peaks broke their limits by
-/// 1e-4 (2R 1000 points) and converged from 1e-5 down. On 12 3R 300-point paths: 4018
-/// iterations without it, 2628 from the first pass but 85.6 s, 2680 from the second and
-/// 66.8 s (the stalled tries are the costly iterations); the excess rule saves one more pass
-/// on later rounds (2646 iterations). The excess bound went from 1e-6 to 1e-5 on 2026-12-25:
-/// the 12 3R 300-point paths of today's build 1808 -> 1775 iterations, six 2R ones 638 -> 623,
-/// the 40 100-point paths and three 2R 1000-point ones unchanged, the same T to the bit.
+/// rows are). On 12 3R 300-point paths: 4018 iterations without the live solve, 2628 from the
+/// first pass but 85.6 s, 2680 from the second and 66.8 s (the stalled tries were the costly
+/// iterations, with [`LIVE_MAX_ITERATIONS`] then 20). The excess bound was 1e-6, then 1e-5
+/// (2026-12-25: the live solve had stalled from an excess of 1e-4 at 2R 1000 points); with the
+/// live solve given 40 iterations it converges after the first pass on every path measured, so
+/// the bound went to 1e-3 on 2026-12-25, fifteenth session (the largest excess after a first pass on those paths
+/// was 4e-4; a bound of 1 gave the same iterations on all of them). Iterations, against 1e-5
+/// and 20: the 40 100-point paths 1719 -> 1622, six 2R 300-point ones 623 -> 548, 12 3R
+/// 300-point ones 1775 -> 1571, 2R 1000 points 142 -> 123 (seeds 2, 3 and 3R seed 1 together
+/// 440 -> 386); the same T to the bit on all but one (5e-13 relative).
 const LIVE_FROM_PASS: usize = 1;
 /// See [`LIVE_FROM_PASS`].
-const LIVE_EXCESS: f64 = 1e-5;
-/// Iterations of a live solve at most: those that converged took 12-18 from an exchange pass's
-/// optimum; the ones that did not were still far at 20 (stationarity 9e-3 to 0.7).
-const LIVE_MAX_ITERATIONS: usize = 20;
+const LIVE_EXCESS: f64 = 1e-3;
+/// Iterations of a live solve at most (a live solve that does not converge costs them all).
+/// From a first pass's optimum (2R 1000 points: peaks over by up to 1e-4) it converges in
+/// about 20: with the excess bound at 1e-3, a cap of 20 took the 12 3R 300-point paths 1808
+/// iterations in all, 30 1642, 40 1571, 60 the same as 40 on every path (the 40 100-point
+/// paths, 2R 300 and 1000 points: the same from 30 up).
+const LIVE_MAX_ITERATIONS: usize = 40;
 
 /// `problem` by the interior-point solver from `x` at `ip`'s first barrier, or continued from
 /// `state` (taken) where given; a solve started below [`WARM_BARRIER`] or continued that stalls
