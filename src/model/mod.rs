@@ -163,10 +163,6 @@ fn cross<T: Real>(a: V3<T>, b: V3<T>) -> V3<T> {
     ]
 }
 
-fn dot<T: Real>(a: V3<T>, b: V3<T>) -> T {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
 fn add<T: Real>(a: V3<T>, b: V3<T>) -> V3<T> {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
@@ -179,18 +175,46 @@ fn cst3<T: Real>(a: [f64; 3]) -> V3<T> {
     [T::cst(a[0]), T::cst(a[1]), T::cst(a[2])]
 }
 
+// Products with constant vectors go through `Real::scale`, which derivative types compute
+// part by part: the same values as the products with `cst3` vectors, without the product
+// rule's terms that are zero.
+
+/// The constant vector `a` times `k`.
+fn times<T: Real>(a: [f64; 3], k: T) -> V3<T> {
+    [k.scale(a[0]), k.scale(a[1]), k.scale(a[2])]
+}
+
+/// `a × v` for a constant `a`.
+fn cross_cv<T: Real>(a: [f64; 3], v: V3<T>) -> V3<T> {
+    [
+        v[2].scale(a[1]) - v[1].scale(a[2]),
+        v[0].scale(a[2]) - v[2].scale(a[0]),
+        v[1].scale(a[0]) - v[0].scale(a[1]),
+    ]
+}
+
+/// `v × a` for a constant `a`.
+fn cross_vc<T: Real>(v: V3<T>, a: [f64; 3]) -> V3<T> {
+    [
+        v[1].scale(a[2]) - v[2].scale(a[1]),
+        v[2].scale(a[0]) - v[0].scale(a[2]),
+        v[0].scale(a[1]) - v[1].scale(a[0]),
+    ]
+}
+
+/// `a · v` for a constant `a`.
+fn dot_cv<T: Real>(a: [f64; 3], v: V3<T>) -> T {
+    v[0].scale(a[0]) + v[1].scale(a[1]) + v[2].scale(a[2])
+}
+
 /// `m v` for a constant matrix.
 fn mat_vec<T: Real>(m: &[[f64; 3]; 3], v: V3<T>) -> V3<T> {
-    std::array::from_fn(|r| {
-        T::cst(m[r][0]) * v[0] + T::cst(m[r][1]) * v[1] + T::cst(m[r][2]) * v[2]
-    })
+    std::array::from_fn(|r| v[0].scale(m[r][0]) + v[1].scale(m[r][1]) + v[2].scale(m[r][2]))
 }
 
 /// `mᵀ v` for a constant matrix.
 fn mat_t_vec<T: Real>(m: &[[f64; 3]; 3], v: V3<T>) -> V3<T> {
-    std::array::from_fn(|c| {
-        T::cst(m[0][c]) * v[0] + T::cst(m[1][c]) * v[1] + T::cst(m[2][c]) * v[2]
-    })
+    std::array::from_fn(|c| v[0].scale(m[0][c]) + v[1].scale(m[1][c]) + v[2].scale(m[2][c]))
 }
 
 /// The joint's rotation by angle θ (cos `c`, sin `s`) about the unit axis `a`, applied to `v`
@@ -202,9 +226,8 @@ fn rotate<T: Real>(a: [f64; 3], c: T, s: T, v: V3<T>) -> V3<T> {
         [1.0, 0.0, 0.0] => [v[0], c * v[1] - s * v[2], s * v[1] + c * v[2]],
         [0.0, 1.0, 0.0] => [c * v[0] + s * v[2], v[1], c * v[2] - s * v[0]],
         _ => {
-            let ac = cst3::<T>(a);
-            let k = dot(ac, v) * (T::cst(1.0) - c);
-            add(add(scale(v, c), scale(cross(ac, v), s)), scale(ac, k))
+            let k = dot_cv(a, v) * (T::cst(1.0) - c);
+            add(add(scale(v, c), scale(cross_cv(a, v), s)), times(a, k))
         }
     }
 }
@@ -308,7 +331,7 @@ impl Arm {
         }
         for (i, joint) in self.joints.iter().enumerate() {
             if joint.armature != 0.0 {
-                tau[i] += T::cst(joint.armature) * qdd[i];
+                tau[i] += qdd[i].scale(joint.armature);
             }
         }
     }
@@ -412,7 +435,7 @@ impl Arm {
         let mut alpha = [zero; 3];
         let mut acc = cst3::<T>([-gravity[0], -gravity[1], -gravity[2]]);
         for (i, joint) in self.joints.iter().enumerate() {
-            let a = cst3::<T>(joint.axis);
+            let a = joint.axis;
             let mut p = cst3::<T>(joint.translation);
             let (c, s) = match joint.kind {
                 JointKind::Revolute => {
@@ -421,15 +444,20 @@ impl Arm {
                 }
                 JointKind::Prismatic => {
                     let slide = match &joint.rotation {
-                        Some(r) => mat_vec(r, scale(a, q[i])),
-                        None => scale(a, q[i]),
+                        Some(r) => mat_vec(r, times(a, q[i])),
+                        None => times(a, q[i]),
                     };
                     p = add(p, slide);
                     (T::cst(1.0), zero)
                 }
             };
             // The origin's acceleration in the parent's frame, then everything in this frame.
-            let acc_origin = add(add(acc, cross(alpha, p)), cross(omega, cross(omega, p)));
+            // `w × p`, `p` the constant translation of a revolute joint.
+            let lever = |w: V3<T>| match joint.kind {
+                JointKind::Revolute => cross_vc(w, joint.translation),
+                JointKind::Prismatic => cross(w, p),
+            };
+            let acc_origin = add(add(acc, lever(alpha)), cross(omega, lever(omega)));
             let to_body = |v: V3<T>| {
                 let v = match &joint.rotation {
                     Some(r) => mat_t_vec(r, v),
@@ -446,21 +474,23 @@ impl Arm {
             match joint.kind {
                 JointKind::Revolute => {
                     alpha = add(
-                        add(alpha, scale(a, qdd[i])),
-                        cross(omega_in, scale(a, qd[i])),
+                        add(alpha, times(a, qdd[i])),
+                        cross(omega_in, times(a, qd[i])),
                     );
-                    omega = add(omega_in, scale(a, qd[i]));
+                    omega = add(omega_in, times(a, qd[i]));
                 }
                 JointKind::Prismatic => {
                     omega = omega_in;
-                    let coriolis = scale(cross(omega, scale(a, qd[i])), T::cst(2.0));
-                    acc = add(add(acc, scale(a, qdd[i])), coriolis);
+                    let coriolis = cross(omega, times(a, qd[i])).map(|v| v.scale(2.0));
+                    acc = add(add(acc, times(a, qdd[i])), coriolis);
                 }
             }
             let b = &joint.body;
-            let com = cst3::<T>(b.com);
-            let acc_com = add(add(acc, cross(alpha, com)), cross(omega, cross(omega, com)));
-            let force = scale(acc_com, T::cst(b.mass));
+            let acc_com = add(
+                add(acc, cross_vc(alpha, b.com)),
+                cross(omega, cross_vc(omega, b.com)),
+            );
+            let force = acc_com.map(|v| v.scale(b.mass));
             let moment = add(
                 mat_vec(&b.inertia, alpha),
                 cross(omega, mat_vec(&b.inertia, omega)),
@@ -478,14 +508,12 @@ impl Arm {
         for i in (0..n).rev() {
             let joint = &self.joints[i];
             let k = &kin[i];
-            let com = cst3::<T>(joint.body.com);
             // Here f and m are the child's, already in this body's frame, m about this origin.
-            m = add(add(k.moment, m), cross(com, k.force));
+            m = add(add(k.moment, m), cross_cv(joint.body.com, k.force));
             f = add(k.force, f);
-            let a = cst3::<T>(joint.axis);
             tau[i] = match joint.kind {
-                JointKind::Revolute => dot(a, m),
-                JointKind::Prismatic => dot(a, f),
+                JointKind::Revolute => dot_cv(joint.axis, m),
+                JointKind::Prismatic => dot_cv(joint.axis, f),
             };
             // Into the parent's frame, the moment about the parent's origin.
             let to_parent = |v: V3<T>| {
@@ -499,7 +527,13 @@ impl Arm {
                 }
             };
             f = to_parent(f);
-            m = add(to_parent(m), cross(k.p, f));
+            m = add(
+                to_parent(m),
+                match joint.kind {
+                    JointKind::Revolute => cross_cv(joint.translation, f),
+                    JointKind::Prismatic => cross(k.p, f),
+                },
+            );
         }
     }
 
@@ -672,3 +706,50 @@ pub fn array(m: Matrix3<f64>) -> [[f64; 3]; 3] {
 
 /// Chains up to this many joints run the dynamics without allocating.
 const MAX_STACK: usize = 8;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scalar::{Dual, Hyper};
+
+    #[test]
+    fn products_with_constant_vectors_are_the_products_with_their_constants() {
+        // `==` on every part (a zero derivative may differ in its sign: the full rules add
+        // the other terms, zeros, to it).
+        fn same<T: Real + PartialEq>(v: V3<T>, k: T) {
+            let a = [0.3, -1.7, 2.5e-3];
+            let m = [[0.9, -0.1, 0.4], [0.2, 1.1, -0.6], [-0.3, 0.5, 0.8]];
+            let c = cst3::<T>(a);
+            let cst_mat_vec = |v: V3<T>| -> V3<T> {
+                std::array::from_fn(|r| {
+                    T::cst(m[r][0]) * v[0] + T::cst(m[r][1]) * v[1] + T::cst(m[r][2]) * v[2]
+                })
+            };
+            let cst_mat_t_vec = |v: V3<T>| -> V3<T> {
+                std::array::from_fn(|col| {
+                    T::cst(m[0][col]) * v[0] + T::cst(m[1][col]) * v[1] + T::cst(m[2][col]) * v[2]
+                })
+            };
+            assert!(times(a, k) == scale(c, k));
+            assert!(cross_cv(a, v) == cross(c, v));
+            assert!(cross_vc(v, a) == cross(v, c));
+            assert!(dot_cv(a, v) == c[0] * v[0] + c[1] * v[1] + c[2] * v[2]);
+            assert!(mat_vec(&m, v) == cst_mat_vec(v));
+            assert!(mat_t_vec(&m, v) == cst_mat_t_vec(v));
+        }
+        same([0.7, -1.3, 0.2], 1.9);
+        same(
+            [
+                Dual::new(0.7, -1.3),
+                Dual::new(0.2, 0.4),
+                Dual::new(-2.0, 0.1),
+            ],
+            Dual::new(1.9, 0.3),
+        );
+        let h = |x: f64, i: usize| Hyper::<3, 6>::seeded(x, i);
+        same(
+            [h(0.7, 0) * h(-1.3, 1), h(0.2, 1), h(-2.0, 2) * h(0.4, 0)],
+            h(1.9, 2),
+        );
+    }
+}
