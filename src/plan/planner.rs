@@ -1224,13 +1224,13 @@ fn live_solve(
 /// rows are). On 12 3R 300-point paths: 4018 iterations without the live solve, 2628 from the
 /// first pass but 85.6 s, 2680 from the second and 66.8 s (the stalled tries were the costly
 /// iterations, with [`LIVE_MAX_ITERATIONS`] then 20). The excess bound was 1e-6, then 1e-5
-/// (2026-12-25: the live solve had stalled from an excess of 1e-4 at 2R 1000 points); with the
-/// live solve given 40 iterations it converges after the first pass on every path measured, so
-/// the bound went to 1e-3 on 2026-12-25, fifteenth session (the largest excess after a first pass on those paths
-/// was 4e-4; a bound of 1 gave the same iterations on all of them). Iterations, against 1e-5
-/// and 20: the 40 100-point paths 1719 -> 1622, six 2R 300-point ones 623 -> 548, 12 3R
-/// 300-point ones 1775 -> 1571, 2R 1000 points 142 -> 123 (seeds 2, 3 and 3R seed 1 together
-/// 440 -> 386); the same T to the bit on all but one (5e-13 relative).
+/// (the live solve had stalled from an excess of 1e-4 at 2R 1000 points). Given 40 iterations
+/// it converges after the first pass on every path measured, so the bound went to 1e-3
+/// (2026-12-25, fifteenth session; no first pass on those paths left more than 4e-4, and a
+/// bound of 1 gave the same iterations on all of them). Iterations, against 1e-5 and 20: the
+/// 40 100-point paths 1719 -> 1622, six 2R 300-point ones 623 -> 548, 12 3R 300-point ones
+/// 1775 -> 1571, 2R 1000 points 142 -> 123 (seeds 2, 3 and 3R seed 1 together 440 -> 386);
+/// the same T to the bit on all but one (5e-13 relative).
 const LIVE_FROM_PASS: usize = 1;
 /// See [`LIVE_FROM_PASS`].
 const LIVE_EXCESS: f64 = 1e-3;
